@@ -1,0 +1,88 @@
+"""Physics steps per second of the full world (robot, human, room, all objects).
+
+Usage: python benchmarks/world_speed.py [--seconds 10] [--subject 1] [--seed 0]
+
+Runs the scripted robot tour (arms, grippers and base moving; objects resting), timing only
+``mj_step``, and reports steps per second, the multiple of real time, and MuJoCo's own
+per-stage timers. Printed, never asserted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+from _machine import machine_description  # noqa: E402
+
+from hoi_assist_env.robot.tour import default_tour, run_tour  # noqa: E402
+from hoi_assist_env.world import build_world  # noqa: E402
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=10.0, help="simulated seconds per repeat")
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--subject", type=int, default=1)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+
+    t0 = time.perf_counter()
+    world = build_world(args.subject, seed=args.seed)
+    build_s = time.perf_counter() - t0
+    m = world.model
+    print(f"machine: {machine_description()}")
+    print(
+        f"world: {m.nbody} bodies, {m.nv} dofs, {m.nu} actuators, {m.ngeom} geoms; build {build_s * 1e3:.0f} ms"
+    )
+    print(f"timestep {m.opt.timestep * 1e3:.4f} ms, {world.n_substeps} substeps per control step")
+
+    rates = []
+    for _ in range(args.repeats):
+        world.reset()
+        tour = default_tour()
+        steps = 0
+        elapsed = 0.0
+        def timed_step(model, data, nstep=1, mujoco_step=mujoco.mj_step):
+            nonlocal steps, elapsed
+            t = time.perf_counter()
+            mujoco_step(model, data, nstep=nstep)
+            elapsed += time.perf_counter() - t
+            steps += nstep
+
+        original = mujoco.mj_step
+        mujoco.mj_step = timed_step
+        try:
+            while steps * m.opt.timestep < args.seconds:
+                run_tour(world, tour)
+        finally:
+            mujoco.mj_step = original
+        rates.append(steps / elapsed)
+        ncon = world.data.ncon
+    rate = float(np.median(rates))
+    print(
+        f"\nmj_step: {rate:,.0f} steps/s (median of {args.repeats}), "
+        f"{rate * m.opt.timestep:.1f}x real time, {rate / world.n_substeps:,.0f} control steps/s; "
+        f"{ncon} contacts at the end"
+    )
+    timers = {mujoco.mjtTimer(i).name: world.data.timer[i] for i in range(int(mujoco.mjtTimer.mjNTIMER))}
+    step_total = timers["mjTIMER_STEP"].duration or 1.0
+    print("MuJoCo stage shares of mj_step time:")
+    for name in (
+        "mjTIMER_POS_COLLISION",
+        "mjTIMER_POS_MAKE",
+        "mjTIMER_CONSTRAINT",
+        "mjTIMER_POS_KINEMATICS",
+        "mjTIMER_POS_INERTIA",
+    ):
+        if name in timers:
+            print(f"  {name[8:].lower():18s} {100 * timers[name].duration / step_total:5.1f}%")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,179 @@
+"""The ``hoi-assist`` command line: ``info``, ``render-scene`` and ``demo``.
+
+Run ``hoi-assist COMMAND --help`` for each command's options. Rendering commands select the
+headless EGL backend unless ``MUJOCO_GL`` is already set.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import hoi_assist_env.viz.gl  # noqa: F401  (must precede the first mujoco import)
+
+SUBJECT_IDS = (1, 2, 3, 4, 5, 6)
+
+
+def _world_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--subject", type=int, default=1, choices=SUBJECT_IDS, help="subject id (default 1)")
+    parser.add_argument("--seed", type=int, default=0, help="non-negative seed (default 0)")
+
+
+def _nonneg_seed(seed: int) -> int:
+    if seed < 0:
+        raise SystemExit(f"error: --seed must be a non-negative integer, got {seed}")
+    return seed
+
+
+def cmd_info(args: argparse.Namespace) -> int:
+    import mujoco
+    import numpy as np
+
+    from hoi_assist_env.world import OBJECTS, build_world
+
+    world = build_world(args.subject, seed=_nonneg_seed(args.seed))
+    m, idx = world.model, world.index
+    name = lambda kind, i: mujoco.mj_id2name(m, kind, i)  # noqa: E731
+    robot_root = idx.body("mobile_base")
+    robot_mass = float(m.body_subtreemass[robot_root])
+    yumi_mass = float(m.body_subtreemass[idx.body("yumi_body")])
+    print(
+        f"hoi-assist world  subject {world.subject.subject_id} "
+        f"(H {world.subject.height_m:.2f} m, M {world.subject.mass_kg:.0f} kg, {world.subject.handedness}-handed), "
+        f"seed {world.seed}"
+    )
+    print(
+        f"timestep {m.opt.timestep * 1e3:.4f} ms, {world.n_substeps} substeps per {1 / world.control_dt:.0f} Hz "
+        f"control step; integrator {mujoco.mjtIntegrator(m.opt.integrator).name}, "
+        f"cone {mujoco.mjtCone(m.opt.cone).name}, impratio {m.opt.impratio:g}"
+    )
+    print(
+        f"counts: {m.nbody} bodies, {m.njnt} joints, {m.nq} qpos, {m.nv} dofs, {m.nu} actuators, "
+        f"{m.ngeom} geoms, {m.nsite} sites, {m.ncam} cameras"
+    )
+    print(
+        f"robot mass {robot_mass:.1f} kg (YuMi {yumi_mass:.1f} kg, base and mast {robot_mass - yumi_mass:.1f} kg)"
+    )
+    print("\nbodies:")
+    print("  " + ", ".join(name(mujoco.mjtObj.mjOBJ_BODY, i) for i in range(1, m.nbody)))
+    print("\njoints (range):")
+    for j in range(m.njnt):
+        jtype = mujoco.mjtJoint(m.jnt_type[j]).name[6:].lower()
+        rng = f"[{m.jnt_range[j, 0]:+.4f}, {m.jnt_range[j, 1]:+.4f}]" if m.jnt_limited[j] else "unlimited"
+        print(f"  {name(mujoco.mjtObj.mjOBJ_JOINT, j):28s} {jtype:6s} {rng}")
+    print("\nactuators (ctrl range):")
+    for a in range(m.nu):
+        lo, hi = m.actuator_ctrlrange[a]
+        print(
+            f"  {name(mujoco.mjtObj.mjOBJ_ACTUATOR, a):28s} [{lo:+.4f}, {hi:+.4f}]  force <= {m.actuator_forcerange[a, 1]:g}"
+        )
+    print("\ncameras (vertical field of view):")
+    for c in range(m.ncam):
+        print(f"  {name(mujoco.mjtObj.mjOBJ_CAMERA, c):12s} fovy {m.cam_fovy[c]:.0f} deg")
+    print("\nobjects (mass, fetchable, position):")
+    for obj in idx.object_names:
+        info = OBJECTS[obj]
+        mass = float(m.body_subtreemass[idx.object_body[obj]])
+        pos = np.array2string(world.object_position(obj), precision=3, suppress_small=True)
+        print(
+            f"  {obj:12s} {mass:5.3f} kg  {'fetchable' if info.fetchable else 'fixed    '}  {pos}  {info.grasp_part}"
+        )
+    return 0
+
+
+def cmd_render_scene(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from hoi_assist_env.viz.render import CAMERAS, SceneRenderer
+    from hoi_assist_env.viz.video import write_png
+    from hoi_assist_env.world import build_world
+
+    if args.camera not in CAMERAS:
+        raise SystemExit(f"error: unknown camera {args.camera!r}; valid cameras: {', '.join(CAMERAS)}")
+    if Path(args.out).suffix.lower() != ".png":
+        raise SystemExit(f"error: --out must name a .png file, got {args.out!r}")
+    world = build_world(args.subject, seed=_nonneg_seed(args.seed))
+    with SceneRenderer(world, args.width, args.height) as renderer:
+        if args.mode == "rgb":
+            image = renderer.rgb(args.camera)
+        elif args.mode == "depth":
+            depth_mm = np.clip(renderer.depth(args.camera) * 1000.0, 0, 65535)
+            image = depth_mm.astype(np.uint16)
+        else:
+            seg = renderer.segmentation(args.camera)
+            palette = np.random.default_rng(0).integers(
+                40, 256, size=(world.model.ngeom + 1, 3), dtype=np.uint8
+            )
+            palette[-1] = 0
+            image = palette[seg]
+    path = write_png(args.out, image)
+    print(f"wrote {path} ({args.mode}, {args.width}x{args.height}, camera {args.camera})")
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from hoi_assist_env.robot.tour import run_tour
+    from hoi_assist_env.viz.render import SceneRenderer
+    from hoi_assist_env.viz.video import VideoWriter
+    from hoi_assist_env.world import build_world
+
+    start = time.perf_counter()
+    world = build_world(args.subject, seed=_nonneg_seed(args.seed))
+    out = Path(args.out)
+    with SceneRenderer(world, args.width, args.height) as renderer, VideoWriter(out, fps=30) as video:
+        steps = run_tour(world, on_step=lambda w, t: video.append(renderer.rgb(args.camera)))
+    wall = time.perf_counter() - start
+    sim = steps * world.control_dt
+    warnings = world.physics_warnings()
+    print("demo: scripted robot tour (the assistance episode arrives with the environment)")
+    print(f"  simulated {sim:.1f} s in {wall:.1f} s wall ({sim / wall:.2f}x real time, rendering included)")
+    print(f"  physics warnings: {warnings if warnings else 'none'}")
+    print(f"wrote {out.resolve()} ({video.frames} frames, {args.width}x{args.height}, camera {args.camera})")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="hoi-assist", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("info", help="print the model summary: bodies, joints, actuators, cameras, objects")
+    _world_args(p)
+    p.set_defaults(func=cmd_info)
+
+    p = sub.add_parser("render-scene", help="render one image of the scene from a named camera")
+    p.add_argument("--camera", required=True, help="observer, robot_head or overview")
+    p.add_argument("--out", required=True, help="output .png file")
+    p.add_argument(
+        "--mode",
+        default="rgb",
+        choices=("rgb", "depth", "segmentation"),
+        help="rgb (default), depth (16-bit PNG in mm) or segmentation (one colour per geom)",
+    )
+    p.add_argument("--width", type=int, default=640)
+    p.add_argument("--height", type=int, default=480)
+    _world_args(p)
+    p.set_defaults(func=cmd_render_scene)
+
+    p = sub.add_parser("demo", help="the main job: render a short off-screen video and print figures")
+    p.add_argument("--out", default="outputs/demo.mp4", help="output .mp4 (default outputs/demo.mp4)")
+    p.add_argument("--camera", default="overview", choices=("observer", "robot_head", "overview"))
+    p.add_argument("--width", type=int, default=640)
+    p.add_argument("--height", type=int, default=480)
+    _world_args(p)
+    p.set_defaults(func=cmd_demo)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (ValueError, KeyError, FileNotFoundError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""The mobile YuMi: joint groups, home pose and servo commands (controller: later issues)."""

@@ -1,0 +1,1 @@
+"""Off-screen rendering and video."""
