@@ -254,12 +254,14 @@
     <exclude body1="yumi_link_4_r" body2="yumi_link_6_r"/>
     <exclude body1="yumi_link_5_r" body2="yumi_link_7_r"/>
     <exclude body1="yumi_link_6_r" body2="gripper_r_base"/>
+    <exclude body1="yumi_link_5_r" body2="gripper_r_base"/>
     <exclude body1="yumi_link_1_l" body2="yumi_link_3_l"/>
     <exclude body1="yumi_link_2_l" body2="yumi_link_4_l"/>
     <exclude body1="yumi_link_3_l" body2="yumi_link_5_l"/>
     <exclude body1="yumi_link_4_l" body2="yumi_link_6_l"/>
     <exclude body1="yumi_link_5_l" body2="yumi_link_7_l"/>
     <exclude body1="yumi_link_6_l" body2="gripper_l_base"/>
+    <exclude body1="yumi_link_5_l" body2="gripper_l_base"/>
   </contact>
 
   <tendon>
@@ -305,9 +307,9 @@
     <intvelocity name="yumi_joint_5_l" joint="yumi_joint_5_l" class="j_small" ctrlrange="-6.98131700798 6.98131700798" actrange="-1.53588974176 2.40855436775"/>
     <intvelocity name="yumi_joint_6_l" joint="yumi_joint_6_l" class="j_small" ctrlrange="-6.98131700798 6.98131700798" actrange="-3.99680398707 3.99680398707"/>
 
-    <intvelocity name="gripper_r" tendon="gripper_r_opening" kp="3000" dampratio="1"
+    <intvelocity name="gripper_r" tendon="gripper_r_opening" kp="16000" dampratio="1"
                  ctrlrange="-0.025 0.025" actrange="0 0.025" forcerange="-40 40"/>
-    <intvelocity name="gripper_l" tendon="gripper_l_opening" kp="3000" dampratio="1"
+    <intvelocity name="gripper_l" tendon="gripper_l_opening" kp="16000" dampratio="1"
                  ctrlrange="-0.025 0.025" actrange="0 0.025" forcerange="-40 40"/>
   </actuator>
 </mujoco>

@@ -20,8 +20,11 @@
     <global offwidth="1280" offheight="960"/>
     <quality shadowsize="0" offsamples="0"/>
     <headlight ambient="0.35 0.35 0.35" diffuse="0.45 0.45 0.45" specular="0.05 0.05 0.05"/>
-    <map znear="0.01" zfar="30"/>
+    <!-- znear / zfar are fractions of the extent below: 2 cm and 20 m. -->
+    <map znear="0.002" zfar="2"/>
   </visual>
+
+  <statistic extent="10" center="1 0 1"/>
 
   <default>
     <default class="furniture">

@@ -48,6 +48,7 @@ def main() -> None:
         tour = default_tour()
         steps = 0
         elapsed = 0.0
+
         def timed_step(model, data, nstep=1, mujoco_step=mujoco.mj_step):
             nonlocal steps, elapsed
             t = time.perf_counter()

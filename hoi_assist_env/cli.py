@@ -63,7 +63,7 @@ def cmd_info(args: argparse.Namespace) -> int:
         jtype = mujoco.mjtJoint(m.jnt_type[j]).name[6:].lower()
         rng = f"[{m.jnt_range[j, 0]:+.4f}, {m.jnt_range[j, 1]:+.4f}]" if m.jnt_limited[j] else "unlimited"
         print(f"  {name(mujoco.mjtObj.mjOBJ_JOINT, j):28s} {jtype:6s} {rng}")
-    print("\nactuators (ctrl range):")
+    print("\nactuators (ctrl is a velocity: m/s or rad/s; range, force limit in N or N m):")
     for a in range(m.nu):
         lo, hi = m.actuator_ctrlrange[a]
         print(
@@ -173,6 +173,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, KeyError, FileNotFoundError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # e.g. `hoi-assist info | head`
+        sys.stderr.close()
+        return 0
 
 
 if __name__ == "__main__":

@@ -11,7 +11,7 @@ import numpy as np
 
 from hoi_assist_env.robot.servo import setpoint_velocity
 from hoi_assist_env.world import World
-from hoi_assist_env.world.yumi import ARM_VELOCITY_LIMITS, GRIPPER_SPEED_MPS
+from hoi_assist_env.world.yumi import ARM_VELOCITY_LIMITS, GRIPPER_SPEED_MPS, HOME_POSE
 
 
 def arm_ik(world: World, side: str, target_pos, target_mat, q_start=None, iters: int = 200) -> np.ndarray:
@@ -42,6 +42,31 @@ def arm_ik(world: World, side: str, target_pos, target_mat, q_start=None, iters:
         dq = jac.T @ np.linalg.solve(jac @ jac.T + 1e-4 * np.eye(6), err)
         data.qpos[adr] = np.clip(data.qpos[adr] + np.clip(dq, -0.2, 0.2), lo + 1e-3, hi - 1e-3)
     return data.qpos[adr].copy()
+
+
+def arm_ik_away_from_limits(world: World, side: str, target_pos, target_mat, n_seeds: int = 12) -> np.ndarray:
+    """Best of several seeded IK solutions: on target, then farthest from the joint limits.
+
+    A solution with a joint on its limit leaves no room for the straight-line moves that follow.
+    """
+    m, d = world.model, world.data
+    names = _arm_names(side)
+    lo, hi = m.jnt_range[[m.joint(n).id for n in names]].T
+    rng = np.random.default_rng(0)
+    best, best_key = None, None
+    for k in range(n_seeds):
+        seed = HOME_POSE[side] if k == 0 else rng.uniform(0.7 * lo, 0.7 * hi)
+        q = arm_ik(world, side, target_pos, target_mat, seed)
+        data = mujoco.MjData(m)
+        data.qpos[:] = d.qpos
+        data.qpos[world.index.arm_qpos[side]] = q
+        mujoco.mj_kinematics(m, data)
+        err = np.linalg.norm(data.site_xpos[world.index.tcp_site[side]] - target_pos)
+        margin = np.min(np.minimum(q - lo, hi - q) / (hi - lo))
+        key = (err > 1e-3, -margin)
+        if best_key is None or key < best_key:
+            best, best_key = q, key
+    return best
 
 
 def _arm_names(side: str):

@@ -23,6 +23,7 @@ from hoi_assist_env.world.yumi import (
     GRIPPER_OPEN_M,
     GRIPPER_SPEED_MPS,
     HOME_POSE,
+    MIRROR_SIGNS,
     SIDES,
 )
 
@@ -48,7 +49,7 @@ class Waypoint:
 
 def _mirror(q: np.ndarray) -> np.ndarray:
     """The left-arm pose mirroring a right-arm pose (joints 1, 7, 4 and 6 change sign)."""
-    return np.asarray(q) * np.array([-1, 1, -1, 1, -1, 1, -1])
+    return MIRROR_SIGNS * np.asarray(q)
 
 
 _REACH_R = np.array([0.9, -1.1, -1.2, 0.2, 1.2, 0.4, 0.5])

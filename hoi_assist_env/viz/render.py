@@ -62,13 +62,21 @@ class SceneRenderer:
         return self._renderer.render()
 
     def depth(self, camera: str) -> np.ndarray:
-        """(H, W) float32 depth in metres along the camera's optical axis."""
+        """(H, W) float32 depth in metres along the camera's optical axis.
+
+        Pixels that see nothing within the far plane (20 m) read 0, as on a real depth camera
+        reporting no return.
+        """
         self._renderer.enable_depth_rendering()
         try:
             self._update(camera)
-            return self._renderer.render().astype(np.float32)
+            depth = self._renderer.render().astype(np.float32)
         finally:
             self._renderer.disable_depth_rendering()
+        model = self.world.model
+        far = model.vis.map.zfar * model.stat.extent
+        depth[depth >= 0.999 * far] = 0.0
+        return depth
 
     def segmentation(self, camera: str) -> np.ndarray:
         """(H, W) int32 geom id per pixel; -1 where no geom is seen."""

@@ -33,10 +33,9 @@ BASE_ACCELERATION_LIMITS = np.array([1.0, 1.0, 25.0])
 GRIPPER_OPEN_M = 0.025
 GRIPPER_SPEED_MPS = 0.025
 
-#: A collision-free home pose: grippers 0.40 m ahead of yumi_body, 0.44 m apart, 0.20 m up,
-#: pointing down, elbows out. Kinematic order. The left arm mirrors the right (joints 1, 7,
-#: 4 and 6 change sign).
-HOME_POSE: dict[str, np.ndarray] = {
-    "r": np.array([0.4151, -0.4793, -1.0515, 0.6252, 1.5481, -0.4687, 0.9570]),
-    "l": np.array([-0.4158, -0.4775, 1.0497, 0.6253, -1.5499, -0.4664, -0.9564]),
-}
+#: A collision-free home pose: grippers 0.36 m ahead of yumi_body, 0.40 m apart and 0.36 m up
+#: (0.89 m above the floor, clear of table and counter tops), pointing down, elbows out.
+#: Kinematic order. The left arm mirrors the right (joints 1, 7, 4 and 6 change sign).
+_HOME_R = np.array([1.0553, -1.4847, -0.1340, 1.0483, -1.3645, 2.0415, -2.2326])
+MIRROR_SIGNS = np.array([-1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
+HOME_POSE: dict[str, np.ndarray] = {"r": _HOME_R, "l": MIRROR_SIGNS * _HOME_R}

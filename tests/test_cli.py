@@ -1,0 +1,84 @@
+"""The hoi-assist command line: info, render-scene, demo."""
+
+import subprocess
+import sys
+
+import imageio.v2 as imageio
+import pytest
+
+from hoi_assist_env.cli import main
+
+
+def test_info_prints_the_model_summary(capsys):
+    assert main(["info", "--subject", "2"]) == 0
+    out = capsys.readouterr().out
+    for needle in (
+        "bodies",
+        "joints",
+        "actuators",
+        "cameras",
+        "objects",
+        "yumi_joint_7_l",
+        "observer",
+        "mug",
+    ):
+        assert needle in out
+    assert "subject 2" in out
+
+
+@pytest.mark.parametrize("mode", ["rgb", "depth", "segmentation"])
+def test_render_scene_writes_a_png(tmp_path, mode, capsys):
+    out = tmp_path / "sub" / f"{mode}.png"
+    assert (
+        main(
+            [
+                "render-scene",
+                "--camera",
+                "observer",
+                "--out",
+                str(out),
+                "--mode",
+                mode,
+                "--width",
+                "160",
+                "--height",
+                "120",
+            ]
+        )
+        == 0
+    )
+    image = imageio.imread(out)
+    assert image.shape[:2] == (120, 160)
+    assert image.std() > 0
+    assert str(out) in capsys.readouterr().out
+
+
+def test_render_scene_refuses_bad_input(tmp_path):
+    with pytest.raises(SystemExit, match="valid cameras"):
+        main(["render-scene", "--camera", "ceiling", "--out", str(tmp_path / "a.png")])
+    with pytest.raises(SystemExit, match=".png"):
+        main(["render-scene", "--camera", "observer", "--out", str(tmp_path / "a.jpg")])
+    with pytest.raises(SystemExit):
+        main(["render-scene", "--camera", "observer", "--out", str(tmp_path / "a.png"), "--subject", "9"])
+
+
+def test_console_script_runs_from_another_directory(tmp_path):
+    result = subprocess.run(
+        [sys.executable, "-m", "hoi_assist_env.cli", "info"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert "mobile_base" in result.stdout
+
+
+@pytest.mark.slow
+def test_demo_writes_a_video(tmp_path, capsys):
+    out = tmp_path / "demo.mp4"
+    assert main(["demo", "--out", str(out), "--width", "320", "--height", "240"]) == 0
+    reader = imageio.get_reader(out)
+    frames = reader.count_frames()
+    assert frames == 420
+    printed = capsys.readouterr().out
+    assert "physics warnings: none" in printed and str(out.resolve()) in printed
