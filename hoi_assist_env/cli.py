@@ -1,4 +1,4 @@
-"""The ``hoi-assist`` command line: ``info``, ``render-scene`` and ``demo``.
+"""The ``hoi-assist`` command line: ``info``, ``render-scene``, ``dataset`` and ``demo``.
 
 Run ``hoi-assist COMMAND --help`` for each command's options. Rendering commands select the
 headless EGL backend unless ``MUJOCO_GL`` is already set.
@@ -134,6 +134,35 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_dataset(args: argparse.Namespace) -> int:
+    from hoi_assist_env.data import generate_dataset, load_dataset
+
+    start = time.perf_counter()
+    out = generate_dataset(
+        args.out,
+        subjects=args.subjects,
+        episodes_per_subject=args.episodes_per_subject,
+        seed=_nonneg_seed(args.seed),
+        noise=args.noise,
+        activity_set=args.activities,
+        n_activities=args.activities_per_episode,
+        video=args.video,
+        overwrite=args.overwrite,
+    )
+    wall = time.perf_counter() - start
+    dataset = load_dataset(out)
+    seconds = sum(e.duration_s for e in dataset.episodes)
+    size = sum(f.stat().st_size for f in (out / "episodes").glob("*.npz"))
+    print(
+        f"wrote {len(dataset.episodes)} episodes ({seconds / 60:.1f} min of 30 Hz frames) to {out.resolve()}"
+    )
+    print(
+        f"  {seconds / wall:.1f}x real time ({wall:.1f} s wall), {size / 1e6:.1f} MB of arrays "
+        f"({size / 1e6 / (seconds / 3600):.0f} MB per hour)"
+    )
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="hoi-assist", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -156,6 +185,29 @@ def build_parser() -> argparse.ArgumentParser:
     _world_args(p)
     p.set_defaults(func=cmd_render_scene)
 
+    p = sub.add_parser("dataset", help="record episodes of the scripted human (no rendering) to a directory")
+    p.add_argument("--out", required=True, help="output directory (must be new or empty)")
+    p.add_argument(
+        "--subjects", type=int, default=6, help="how many of the default subjects 1..6 (default 6)"
+    )
+    p.add_argument("--episodes-per-subject", type=int, default=4, help="episodes per subject (default 4)")
+    p.add_argument("--seed", type=int, default=0, help="dataset seed (default 0)")
+    p.add_argument(
+        "--noise", default="default", choices=("clean", "default"), help="perception noise (default: default)"
+    )
+    p.add_argument(
+        "--activities",
+        default="daily",
+        choices=("daily", "lab"),
+        help="daily: the first paper's activities; lab: the second paper's SPHOI set (default daily)",
+    )
+    p.add_argument(
+        "--activities-per-episode", type=int, default=4, help="activities in each script (default 4)"
+    )
+    p.add_argument("--video", action="store_true", help="also render each episode with the true tuple drawn")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing hoi-assist dataset in --out")
+    p.set_defaults(func=cmd_dataset)
+
     p = sub.add_parser("demo", help="the main job: render a short off-screen video and print figures")
     p.add_argument("--out", default="outputs/demo.mp4", help="output .mp4 (default outputs/demo.mp4)")
     p.add_argument("--camera", default="overview", choices=("observer", "robot_head", "overview"))
@@ -170,7 +222,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ValueError, KeyError, FileNotFoundError) as err:
+    except (ValueError, KeyError, FileNotFoundError, RuntimeError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # e.g. `hoi-assist info | head`

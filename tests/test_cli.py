@@ -82,3 +82,25 @@ def test_demo_writes_a_video(tmp_path, capsys):
     assert frames == 420
     printed = capsys.readouterr().out
     assert "physics warnings: none" in printed and str(out.resolve()) in printed
+
+
+def test_dataset_command_writes_and_refuses_to_overwrite(tmp_path, capsys):
+    out = tmp_path / "ds"
+    args = [
+        "dataset",
+        "--out",
+        str(out),
+        "--subjects",
+        "1",
+        "--episodes-per-subject",
+        "1",
+        "--activities-per-episode",
+        "1",
+    ]
+    assert main(args) == 0
+    printed = capsys.readouterr().out
+    assert "x real time" in printed and "MB per hour" in printed
+    assert (out / "metadata.json").is_file() and len(list((out / "episodes").glob("*.npz"))) == 1
+    assert main(args) == 2
+    assert "not empty" in capsys.readouterr().err
+    assert main([*args, "--overwrite", "--noise", "clean"]) == 0

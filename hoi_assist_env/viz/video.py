@@ -54,3 +54,34 @@ def write_png(path: str | Path, image: np.ndarray) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     imageio.imwrite(path, image)
     return path
+
+
+class CaptionedEpisodeVideo:
+    """Renders an episode from the observer camera with the true tuple drawn on every frame.
+
+    Use as the ``on_frame(world, label)`` callback of
+    :func:`hoi_assist_env.data.record.record_episode`; call :meth:`close` at the end.
+    """
+
+    def __init__(self, path: str | Path, subject_id: int, width: int = 640, height: int = 480) -> None:
+        self.writer = VideoWriter(path)
+        self.subject_id = subject_id
+        self.size = (width, height)
+        self._renderer = None
+
+    def __call__(self, world, label: int) -> None:
+        from hoi_assist_env.viz.overlay import caption
+        from hoi_assist_env.viz.render import SceneRenderer
+        from hoi_assist_env.vocabulary import label_name
+
+        if self._renderer is None:
+            self._renderer = SceneRenderer(world, *self.size)
+        frame = self._renderer.rgb("observer")
+        lines = [f"subject {self.subject_id}   t = {world.data.time:6.2f} s", f"truth: {label_name(label)}"]
+        self.writer.append(caption(frame, lines))
+
+    def close(self) -> None:
+        self.writer.close()
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

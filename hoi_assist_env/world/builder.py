@@ -57,6 +57,11 @@ class ReachZone:
         return bool(inside and self.centre[2] - 0.01 <= p[2] <= self.centre[2] + height_m)
 
 
+def human_pelvis_position(body: BodyProfile) -> np.ndarray:
+    """World position (3,) of the seated avatar's hip-joint centre for ``body``, metres."""
+    return np.array([*HUMAN_PELVIS_XY, SEAT_TOP_Z + 0.05 * body.height_m])
+
+
 def _yaw_quat(yaw: float) -> np.ndarray:
     return np.array([np.cos(0.5 * yaw), 0.0, 0.0, np.sin(0.5 * yaw)])
 
@@ -97,6 +102,9 @@ class World:
         self.seed = seed
         self.reach_zone = reach_zone
         self.n_substeps = int(round(1.0 / (CONTROL_HZ * model.opt.timestep)))
+        self._sleep_policy = model.tree_sleep_policy.copy()
+        self._contype = model.geom_contype.copy()
+        self._conaffinity = model.geom_conaffinity.copy()
         self.reset()
 
     @property
@@ -106,6 +114,10 @@ class World:
 
     def reset(self) -> None:
         """Return to the initial state: the model's ``initial`` keyframe."""
+        self.model.tree_sleep_policy[:] = self._sleep_policy
+        self.model.body_gravcomp[self.index.object_body_ids] = 0.0
+        self.model.geom_contype[:] = self._contype
+        self.model.geom_conaffinity[:] = self._conaffinity
         mujoco.mj_resetDataKeyframe(self.model, self.data, 0)
         mujoco.mj_forward(self.model, self.data)
 
@@ -132,6 +144,36 @@ class World:
         if name not in self.index.object_body:
             raise KeyError(f"object {name!r} is not in this world; present: {list(self.index.object_names)}")
         return self.data.xpos[self.index.object_body[name]].copy()
+
+    def wake(self, body: int) -> None:
+        """Wake the kinematic tree of ``body`` at the next step.
+
+        MuJoCo wakes a sleeping tree that has a non-zero velocity, so this gives the tree a
+        negligible one (1e-9) when it sleeps.
+        """
+        tree = self.model.body_treeid[body]
+        if tree >= 0 and self.data.tree_asleep[tree] >= 0:
+            self.data.qvel[self.model.tree_dofadr[tree]] = 1e-9
+
+    def keep_awake(self, body: int, awake: bool = True) -> None:
+        """Forbid (``awake``) or allow again the tree of ``body`` to sleep, and wake it.
+
+        For bodies moved kinematically (objects carried by the human): a sleeping tree's
+        geoms are not updated, so they would neither render nor collide where they are.
+        """
+        tree = self.model.body_treeid[body]
+        if tree < 0:
+            return
+        self.model.tree_sleep_policy[tree] = (
+            mujoco.mjtSleepPolicy.mjSLEEP_NEVER if awake else self._sleep_policy[tree]
+        )
+        self.wake(body)
+
+    def set_object_collisions(self, name: str, enabled: bool) -> None:
+        """Turn the contacts of object ``name`` off (while the human carries it) or back on."""
+        geoms = self.index.object_geoms(name)
+        self.model.geom_contype[geoms] = self._contype[geoms] if enabled else 0
+        self.model.geom_conaffinity[geoms] = self._conaffinity[geoms] if enabled else 0
 
     def set_human_qpos(self, qpos: np.ndarray) -> None:
         """Write the avatar's (19,) joint angles (radians) and zero their velocities."""
@@ -208,7 +250,7 @@ def build_spec(
         else:
             spec.delete(obj)
 
-    add_avatar(spec, body, np.array([*HUMAN_PELVIS_XY, SEAT_TOP_Z + 0.05 * body.height_m]))
+    add_avatar(spec, body, human_pelvis_position(body))
     return spec, body, layout, start
 
 

@@ -114,6 +114,11 @@ class WorldIndex:
             geom_object=geom_object,
         )
 
+    @property
+    def object_body_ids(self) -> np.ndarray:
+        """(n_objects,) body ids of the objects, in ``object_names`` order."""
+        return np.array([self.object_body[n] for n in self.object_names], dtype=np.int64)
+
     def body(self, name: str) -> int:
         return _lookup(self.model, _OBJ.mjOBJ_BODY, name, "body")
 

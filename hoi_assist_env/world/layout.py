@@ -109,3 +109,40 @@ def default_layout() -> ObjectLayout:
             "test_tube": Placement("tube_rack", slot=1),
         }
     )
+
+
+def table_layout(activity_set: str = "daily") -> ObjectLayout:
+    """Everything an activity set needs on the table, within the reach zone.
+
+    Every object a script needs sits at least 4 cm inside the zone, so seeded jitter (2 cm)
+    keeps it there. ``"daily"`` (first paper): mug, can, biscuit box and phone (in its stand) within reach,
+    laptop and notebook at the far side. ``"lab"`` (second paper's SPHOI): bottle, cup, tube in
+    its rack, laptop and notebook within reach. Objects the set does not use stay on the
+    counter and the shelf.
+    """
+    base = dict(default_layout().placements)
+    if activity_set == "daily":
+        base.update(
+            {
+                "mug": Placement("table", dx=-0.20, dy=-0.10, yaw=-1.2),
+                "can": Placement("table", dx=-0.22, dy=0.12),
+                "biscuit_box": Placement("table", dx=-0.12, dy=0.32),
+                "phone_stand": Placement("table", dx=-0.12, dy=-0.32, yaw=3.1416),
+                "laptop": Placement("table", dx=0.14, dy=0.25),
+                "notebook": Placement("table", dx=0.16, dy=-0.22),
+            }
+        )
+    elif activity_set == "lab":
+        base.update(
+            {
+                "bottle": Placement("table", dx=-0.24, dy=0.02),
+                "cup": Placement("table", dx=-0.12, dy=-0.05),
+                "tube_rack": Placement("table", dx=-0.12, dy=-0.35),
+                "laptop": Placement("table", dx=-0.13, dy=0.24),
+                "notebook": Placement("table", dx=-0.26, dy=-0.18, yaw=1.5708),
+                "mug": Placement("counter", dx=-0.05, dy=0.05),
+            }
+        )
+    else:
+        raise ValueError(f"unknown activity set {activity_set!r}; valid: ['daily', 'lab']")
+    return ObjectLayout(base)

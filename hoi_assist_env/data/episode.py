@@ -1,0 +1,103 @@
+"""One recorded episode: the perception stream, the ground truth and the script, as arrays.
+
+Shapes (T frames at 30 Hz, K = 11 skeleton joints, O = 9 vocabulary objects):
+
+=================  ===========  =======  ==================================================
+array              shape        dtype    meaning
+=================  ===========  =======  ==================================================
+time               (T,)         float32  seconds since the episode start
+skeleton_3d        (T, K, 3)    float32  joints, torso frame (x right, y up, z away), m
+skeleton_2d        (T, K, 2)    float32  joints, observer pixels (u right, v down)
+object_boxes       (T, O, 4)    float32  x_min, y_min, x_max, y_max, pixels; NaN if unseen
+object_positions   (T, O, 3)    float32  object centres, torso frame, m; NaN if unseen
+object_visible     (T, O)       bool     detection flags
+held               (T, 2)       int8     object index in the right / left hand, -1 empty
+labels             (T,)         int16    ground-truth label id per frame
+script             (S,)         int16    the planned segment labels (no waits)
+=================  ===========  =======  ==================================================
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+
+from hoi_assist_env.perception.frame import Frame, Truth
+
+#: name -> (dtype, trailing shape) of every per-episode array.
+ARRAY_SPECS: dict[str, tuple[str, tuple[int, ...] | None]] = {
+    "time": ("float32", ()),
+    "skeleton_3d": ("float32", (11, 3)),
+    "skeleton_2d": ("float32", (11, 2)),
+    "object_boxes": ("float32", (9, 4)),
+    "object_positions": ("float32", (9, 3)),
+    "object_visible": ("bool", (9,)),
+    "held": ("int8", (2,)),
+    "labels": ("int16", ()),
+}
+
+
+def segments(labels: np.ndarray) -> list[tuple[int, int, int]]:
+    """Maximal runs of equal labels as ``(label, start, end)`` with ``end`` exclusive."""
+    labels = np.asarray(labels)
+    if labels.size == 0:
+        return []
+    change = np.flatnonzero(np.diff(labels)) + 1
+    starts = np.concatenate([[0], change])
+    ends = np.concatenate([change, [labels.size]])
+    return [(int(labels[s]), int(s), int(e)) for s, e in zip(starts, ends)]
+
+
+@dataclass
+class Episode:
+    """A recorded episode (see the module docstring for the arrays)."""
+
+    subject_id: int
+    index: int
+    seed: int
+    activity_set: str
+    time: np.ndarray
+    skeleton_3d: np.ndarray
+    skeleton_2d: np.ndarray
+    object_boxes: np.ndarray
+    object_positions: np.ndarray
+    object_visible: np.ndarray
+    held: np.ndarray
+    labels: np.ndarray
+    script: np.ndarray
+
+    @property
+    def n_frames(self) -> int:
+        return int(self.labels.shape[0])
+
+    @property
+    def duration_s(self) -> float:
+        return self.n_frames / 30.0
+
+    def segments(self) -> list[tuple[int, int, int]]:
+        """Ground-truth segments ``(label, start, end)``."""
+        return segments(self.labels)
+
+    def frames(self, with_truth: bool = False) -> Iterator[Frame]:
+        """The episode as :class:`Frame` s; ``with_truth`` attaches the ground-truth label."""
+        for t in range(self.n_frames):
+            yield Frame(
+                time=float(self.time[t]),
+                skeleton_3d=self.skeleton_3d[t],
+                skeleton_2d=self.skeleton_2d[t],
+                object_boxes=self.object_boxes[t],
+                object_positions=self.object_positions[t],
+                object_visible=self.object_visible[t],
+                held=self.held[t].astype(np.int64),
+                truth=Truth(int(self.labels[t])) if with_truth else None,
+            )
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The per-episode arrays by name, with their on-disk dtypes."""
+        out = {
+            name: np.asarray(getattr(self, name)).astype(dtype) for name, (dtype, _) in ARRAY_SPECS.items()
+        }
+        out["script"] = np.asarray(self.script).astype("int16")
+        return out

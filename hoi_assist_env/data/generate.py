@@ -1,0 +1,85 @@
+"""Generate a dataset: episodes for each subject, written in the documented format."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from tqdm import tqdm
+
+from hoi_assist_env.data.record import record_episode
+from hoi_assist_env.data.storage import prepare_directory, save_episode, subject_metadata, write_metadata
+from hoi_assist_env.human.grammar import ACTIVITY_SETS
+from hoi_assist_env.human.kinematics import AvatarIK
+from hoi_assist_env.human.subjects import DEFAULT_SUBJECTS
+from hoi_assist_env.perception.camera import PinholeCamera
+from hoi_assist_env.perception.noise import NoiseModel
+from hoi_assist_env.world.builder import build_world
+
+
+def generate_dataset(
+    out: str | Path,
+    subjects: int = 6,
+    episodes_per_subject: int = 4,
+    seed: int = 0,
+    noise: str = "default",
+    activity_set: str = "daily",
+    n_activities: int = 4,
+    video: bool = False,
+    overwrite: bool = False,
+    progress: bool = True,
+) -> Path:
+    """Record ``subjects`` x ``episodes_per_subject`` episodes into ``out``; returns ``out``.
+
+    Subjects are the first ``subjects`` default subjects (1..6). ``video`` also renders each
+    episode off-screen (observer camera, 640 x 480) with the true tuple drawn on the frames.
+    """
+    if not 1 <= subjects <= len(DEFAULT_SUBJECTS):
+        raise ValueError(f"subjects must be within 1..{len(DEFAULT_SUBJECTS)}, got {subjects}")
+    if episodes_per_subject < 1:
+        raise ValueError(f"episodes_per_subject must be >= 1, got {episodes_per_subject}")
+    if seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed}")
+    if activity_set not in ACTIVITY_SETS:
+        raise ValueError(f"unknown activity set {activity_set!r}; valid: {list(ACTIVITY_SETS)}")
+    noise_model = NoiseModel.named(noise)
+    out = Path(out)
+    prepare_directory(out, overwrite)
+    profiles = DEFAULT_SUBJECTS[:subjects]
+    episodes = []
+    bar = tqdm(total=subjects * episodes_per_subject, desc="episodes", unit="ep", disable=not progress)
+    for profile in profiles:
+        ik = AvatarIK(profile.body)
+        for index in range(episodes_per_subject):
+            video_writer = None
+            if video:
+                from hoi_assist_env.viz.video import CaptionedEpisodeVideo
+
+                video_writer = CaptionedEpisodeVideo(
+                    out / "videos" / f"s{profile.subject_id}_e{index:04d}.mp4", profile.subject_id
+                )
+            try:
+                episode = record_episode(
+                    profile, index, seed, activity_set, n_activities, noise_model, video_writer, ik
+                )
+            finally:
+                if video_writer is not None:
+                    video_writer.close()
+            save_episode(out, episode)
+            episodes.append(episode)
+            bar.update(1)
+            bar.set_postfix(subject=profile.subject_id, seconds=f"{episode.duration_s:.0f}")
+    bar.close()
+    camera = PinholeCamera.from_world(build_world(1, randomize=False), "observer", 640, 480)
+    write_metadata(
+        out,
+        episodes,
+        {
+            "seed": seed,
+            "activity_set": activity_set,
+            "n_activities": n_activities,
+            "noise": {"name": noise, **noise_model.as_dict()},
+            "camera": camera.to_dict(),
+            "subjects": [subject_metadata(p) for p in profiles],
+        },
+    )
+    return out

@@ -1,0 +1,97 @@
+"""Record episodes: world + scripted human + perception stream, without rendering.
+
+Every episode is reproducible from ``(dataset seed, subject id, episode index)``: a NumPy
+``SeedSequence`` of the three spawns independent generators for the world (layout jitter and
+robot start), the script, the motion noise and the perception noise.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from hoi_assist_env.data.episode import Episode
+from hoi_assist_env.human.driver import HumanDriver
+from hoi_assist_env.human.grammar import ACTIVITY_SETS, sample_script
+from hoi_assist_env.human.kinematics import AvatarIK
+from hoi_assist_env.human.subjects import SubjectProfile, subject_profile
+from hoi_assist_env.perception.frame import Truth
+from hoi_assist_env.perception.noise import NoiseModel
+from hoi_assist_env.perception.stream import PerceptionStream
+from hoi_assist_env.world.builder import World, build_world
+from hoi_assist_env.world.layout import table_layout
+
+#: Upper bound on an episode's length; a script that has not finished by then is cut there.
+MAX_EPISODE_SECONDS = 300.0
+
+
+def episode_generators(
+    seed: int, subject_id: int, index: int
+) -> tuple[int, np.random.Generator, np.random.Generator, np.random.Generator]:
+    """(world seed, script rng, motion rng, noise rng) for one episode."""
+    children = np.random.SeedSequence([int(seed), int(subject_id), int(index)]).spawn(4)
+    world_seed = int(children[0].generate_state(1)[0])
+    return world_seed, *(np.random.default_rng(c) for c in children[1:])
+
+
+def record_episode(
+    subject: int | SubjectProfile,
+    index: int,
+    seed: int,
+    activity_set: str = "daily",
+    n_activities: int = 4,
+    noise: NoiseModel | None = None,
+    on_frame: Callable[[World, int], None] | None = None,
+    ik: AvatarIK | None = None,
+) -> Episode:
+    """Simulate one episode and return its arrays.
+
+    Args:
+        subject: subject id (1..6) or profile.
+        index: episode number within the subject (part of the seed).
+        seed: the dataset seed.
+        activity_set: ``"daily"`` (first paper) or ``"lab"`` (second paper's SPHOI set).
+        n_activities: activities in the script.
+        noise: perception noise (default: ``NoiseModel.default()``).
+        on_frame: called as ``on_frame(world, label)`` after every frame (e.g. to render video).
+        ik: an :class:`AvatarIK` for this subject's body, to reuse across episodes.
+    """
+    if activity_set not in ACTIVITY_SETS:
+        raise ValueError(f"unknown activity set {activity_set!r}; valid: {list(ACTIVITY_SETS)}")
+    profile = subject_profile(subject)
+    world_seed, script_rng, motion_rng, noise_rng = episode_generators(seed, profile.subject_id, index)
+    world = build_world(profile.body, layout=table_layout(activity_set), seed=world_seed % (2**31))
+    script = sample_script(script_rng, profile.habits, activity_set, n_activities)
+    driver = HumanDriver(world, profile, script, motion_rng, ik=ik)
+    stream = PerceptionStream(world, noise if noise is not None else NoiseModel.default(), noise_rng)
+
+    max_frames = int(MAX_EPISODE_SECONDS * 30)
+    frames = []
+    labels = []
+    while not driver.done and len(labels) < max_frames:
+        label = driver.step()
+        world.step()
+        held = (driver.hands.held["r"], driver.hands.held["l"])
+        frames.append(stream.observe(len(labels) * world.control_dt, Truth(label, driver.waiting_for), held))
+        labels.append(label)
+        if on_frame is not None:
+            on_frame(world, label)
+    if world.physics_warnings():
+        raise RuntimeError(f"physics warnings while recording: {world.physics_warnings()}")
+    stack = lambda name: np.stack([getattr(f, name) for f in frames])  # noqa: E731
+    return Episode(
+        subject_id=profile.subject_id,
+        index=int(index),
+        seed=int(seed),
+        activity_set=activity_set,
+        time=np.array([f.time for f in frames], dtype=np.float32),
+        skeleton_3d=stack("skeleton_3d"),
+        skeleton_2d=stack("skeleton_2d"),
+        object_boxes=stack("object_boxes"),
+        object_positions=stack("object_positions"),
+        object_visible=stack("object_visible"),
+        held=stack("held").astype(np.int8),
+        labels=np.array(labels, dtype=np.int16),
+        script=np.array(script, dtype=np.int16),
+    )

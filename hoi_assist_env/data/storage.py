@@ -1,0 +1,207 @@
+"""The on-disk dataset format: one ``.npz`` per episode, metadata in JSON.
+
+Layout of a dataset directory::
+
+    DIR/metadata.json                  format, version, vocabulary, subjects, camera, episodes
+    DIR/episodes/s<subject>_e<index>.npz   the arrays of one episode (see data.episode)
+    DIR/videos/s<subject>_e<index>.mp4     optional, with --video
+
+``metadata.json`` carries: ``format`` ("hoi-assist-dataset"), ``format_version``, the package
+version, the dataset ``seed``, ``frame_rate`` (30), the ``activity_set``, the ``noise`` setting
+and its figures, the ``vocabulary`` (labels as [action, object] in id order, objects), the
+``skeleton_joints``, the observer ``camera`` (intrinsics, pose, conventions), the ``subjects``
+(body and motion figures, habits), an ``arrays`` table (shape, dtype, meaning) and the list of
+``episodes`` (file, subject, index, frames, duration, script).
+
+:func:`load_dataset` checks all of it and raises :class:`DatasetError` -- naming the problem --
+for a missing, foreign or corrupt directory, a vocabulary this package does not share, or an
+episode file whose arrays are missing or malformed.
+"""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from hoi_assist_env import __version__
+from hoi_assist_env.data.episode import ARRAY_SPECS, Episode
+from hoi_assist_env.vocabulary import LABELS, OBJECTS
+from hoi_assist_env.world.avatar import SKELETON_SITES
+
+FORMAT = "hoi-assist-dataset"
+FORMAT_VERSION = 1
+
+ARRAY_DOCS = {
+    "time": "(T,) seconds since the episode start",
+    "skeleton_3d": "(T, K, 3) joints in the torso frame (x right, y up, z away from the camera), metres",
+    "skeleton_2d": "(T, K, 2) joints in observer pixels (u right, v down)",
+    "object_boxes": "(T, O, 4) x_min, y_min, x_max, y_max in pixels; NaN when not visible",
+    "object_positions": "(T, O, 3) object centres in the torso frame, metres; NaN when not visible",
+    "object_visible": "(T, O) detection flags",
+    "held": "(T, 2) vocabulary object index in the right / left hand, -1 empty",
+    "labels": "(T,) ground-truth label id per frame (predictors must not read it)",
+    "script": "(S,) planned segment labels, without the waits inserted at run time",
+}
+
+
+class DatasetError(ValueError):
+    """A dataset directory that cannot be read, with the reason."""
+
+
+@dataclass
+class Dataset:
+    """A loaded dataset: its metadata and episodes."""
+
+    path: Path
+    metadata: dict
+    episodes: list[Episode]
+
+    @property
+    def subjects(self) -> list[int]:
+        return sorted({e.subject_id for e in self.episodes})
+
+
+def vocabulary_metadata() -> dict:
+    return {"labels": [list(label) for label in LABELS], "objects": list(OBJECTS)}
+
+
+def episode_filename(subject_id: int, index: int) -> str:
+    return f"s{subject_id}_e{index:04d}.npz"
+
+
+def prepare_directory(path: Path, overwrite: bool) -> None:
+    """Create ``path``; refuse a non-empty directory unless it is a dataset and ``overwrite``."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise DatasetError(f"{path} exists and is not a directory")
+    if path.exists() and any(path.iterdir()):
+        if not overwrite:
+            raise DatasetError(f"{path} is not empty; choose another --out or pass --overwrite")
+        meta = path / "metadata.json"
+        if not meta.is_file() or _read_json(meta).get("format") != FORMAT:
+            raise DatasetError(f"refusing to overwrite {path}: it is not a hoi-assist dataset")
+        for sub in ("episodes", "videos"):
+            for f in (path / sub).glob("*") if (path / sub).is_dir() else []:
+                f.unlink()
+        meta.unlink()
+    (path / "episodes").mkdir(parents=True, exist_ok=True)
+
+
+def save_episode(path: Path, episode: Episode) -> Path:
+    """Write one episode's arrays (compressed) into ``path/episodes``."""
+    target = Path(path) / "episodes" / episode_filename(episode.subject_id, episode.index)
+    np.savez_compressed(target, **episode.arrays())
+    return target
+
+
+def write_metadata(path: Path, episodes: list[Episode], extra: dict) -> Path:
+    """Write ``metadata.json`` for the episodes saved in ``path``."""
+    meta = {
+        "format": FORMAT,
+        "format_version": FORMAT_VERSION,
+        "package_version": __version__,
+        "frame_rate": 30,
+        "vocabulary": vocabulary_metadata(),
+        "skeleton_joints": list(SKELETON_SITES),
+        "arrays": {name: ARRAY_DOCS[name] for name in (*ARRAY_SPECS, "script")},
+        **extra,
+        "episodes": [
+            {
+                "file": f"episodes/{episode_filename(e.subject_id, e.index)}",
+                "subject": e.subject_id,
+                "index": e.index,
+                "n_frames": e.n_frames,
+                "duration_s": round(e.duration_s, 4),
+                "script": [int(x) for x in e.script],
+            }
+            for e in episodes
+        ],
+    }
+    target = Path(path) / "metadata.json"
+    tmp = target.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(meta, indent=1))
+    tmp.replace(target)
+    return target
+
+
+def _read_json(path: Path) -> dict:
+    try:
+        return json.loads(Path(path).read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise DatasetError(f"corrupt metadata file {path}: {err}") from None
+
+
+def load_dataset(path: str | Path) -> Dataset:
+    """Read a dataset directory written by ``hoi-assist dataset``."""
+    path = Path(path)
+    if not path.is_dir():
+        raise DatasetError(f"no dataset at {path}: the directory does not exist")
+    meta_path = path / "metadata.json"
+    if not meta_path.is_file():
+        raise DatasetError(f"{path} is not a hoi-assist dataset: it has no metadata.json")
+    meta = _read_json(meta_path)
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+        raise DatasetError(
+            f"{path} is not a hoi-assist dataset: metadata.json has format {meta.get('format')!r}"
+            if isinstance(meta, dict)
+            else f"{meta_path} is not a JSON object"
+        )
+    if meta.get("format_version") != FORMAT_VERSION:
+        raise DatasetError(
+            f"dataset format version {meta.get('format_version')} is not supported (this package reads {FORMAT_VERSION})"
+        )
+    if meta.get("vocabulary") != vocabulary_metadata():
+        raise DatasetError(
+            "the dataset's vocabulary differs from this package's; regenerate it with this version"
+        )
+    episodes = []
+    for entry in meta.get("episodes", []):
+        episodes.append(
+            _load_episode(path, entry, meta.get("activity_set", "daily"), int(meta.get("seed", 0)))
+        )
+    return Dataset(path, meta, episodes)
+
+
+def _load_episode(root: Path, entry: dict, activity_set: str, seed: int) -> Episode:
+    try:
+        file = root / entry["file"]
+        subject, index = int(entry["subject"]), int(entry["index"])
+    except (KeyError, TypeError, ValueError) as err:
+        raise DatasetError(f"malformed episode entry in metadata.json: {entry!r} ({err})") from None
+    if not file.is_file():
+        raise DatasetError(f"episode file {file} listed in metadata.json is missing")
+    try:
+        with np.load(file, allow_pickle=False) as npz:
+            arrays = {name: npz[name] for name in (*ARRAY_SPECS, "script")}
+    except KeyError as err:
+        raise DatasetError(f"episode file {file} lacks array {err}") from None
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as err:
+        raise DatasetError(f"episode file {file} is corrupt: {err}") from None
+    n = arrays["labels"].shape[0] if arrays["labels"].ndim == 1 else -1
+    for name, (dtype, trailing) in ARRAY_SPECS.items():
+        a = arrays[name]
+        if a.dtype != np.dtype(dtype) or a.shape != (n, *trailing):
+            raise DatasetError(
+                f"episode file {file}: array {name!r} has shape {a.shape} {a.dtype}, expected ({n}, {', '.join(map(str, trailing))}) {dtype}"
+            )
+    if np.any((arrays["labels"] < 0) | (arrays["labels"] >= len(LABELS))):
+        raise DatasetError(f"episode file {file}: labels outside the vocabulary")
+    return Episode(subject_id=subject, index=index, seed=seed, activity_set=activity_set, **arrays)
+
+
+def subject_metadata(profile) -> dict:
+    """JSON-ready figures of a subject profile."""
+    return {
+        "id": profile.subject_id,
+        "body": {k: v for k, v in asdict(profile.body).items() if k != "shirt_rgba"},
+        "speed": profile.speed,
+        "amplitude": profile.amplitude,
+        "timing_noise": profile.timing_noise,
+        "motion_noise_m": profile.motion_noise_m,
+        "pause_s": list(profile.pause_s),
+        "habits": asdict(profile.habits),
+    }

@@ -1,0 +1,552 @@
+"""Motion synthesis: each segment as keyframes solved onto the avatar with mink.
+
+A segment's motion is a list of :class:`Phase` s. Each phase ends at a keyframe -- a full joint
+configuration solved by :class:`~hoi_assist_env.human.kinematics.AvatarIK` from a hand target
+(reach, grasp, lift, bring to mouth, tilt to pour, hold to the ear, place, return) -- and the
+driver moves between keyframes with a minimum-jerk time profile. Rhythmic parts (sipping,
+talking, chewing, typing, writing, looking around while waiting) are small joint-space
+oscillations around a solved keyframe, so they cost no extra IK.
+
+Targets are computed from where the objects *are* in the simulation when the segment starts,
+so hands reach the objects wherever they lie on the table. Every phase duration is scaled by
+the subject's speed and drawn log-normally with the subject's timing noise; every hand target
+is perturbed by the subject's motion noise.
+
+Frames: world frame, metres, radians. The avatar faces +x.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hoi_assist_env.human.kinematics import AvatarIK, HandTarget
+from hoi_assist_env.human.subjects import SubjectProfile
+from hoi_assist_env.vocabulary import label_of
+from hoi_assist_env.world.avatar import HUMAN_JOINTS, REST_POSE
+from hoi_assist_env.world.objects import object_info
+
+REST_Q = np.array([REST_POSE.get(name, 0.0) for name in HUMAN_JOINTS])
+_J = {name: i for i, name in enumerate(HUMAN_JOINTS)}
+#: Indices of each arm's seven joints in HUMAN_JOINTS.
+ARM_INDICES = {s: [i for name, i in _J.items() if name.endswith(f"_{s}")] for s in ("r", "l")}
+
+
+# ----------------------------------------------------------------------------- events
+@dataclass(frozen=True)
+class Attach:
+    """The hand ``side`` closes on ``obj``: from now on the object follows the hand."""
+
+    side: str
+    obj: str
+
+
+@dataclass(frozen=True)
+class Release:
+    """The hand ``side`` lets go of ``obj``: physics takes the object back."""
+
+    side: str
+    obj: str
+
+
+@dataclass(frozen=True)
+class TakeBiscuit:
+    """The hand ``side`` takes a biscuit from the box (the box stays where it is)."""
+
+    side: str
+
+
+@dataclass(frozen=True)
+class EatBiscuit:
+    """The biscuit in hand ``side`` has been eaten."""
+
+    side: str
+
+
+Event = Attach | Release | TakeBiscuit | EatBiscuit
+
+
+@dataclass
+class Phase:
+    """Move to ``q`` (19,) over ``duration`` seconds (minimum jerk), then apply ``event``."""
+
+    duration: float
+    q: np.ndarray
+    event: Event | None = None
+
+
+# ----------------------------------------------------------------------------- scene facts
+@dataclass
+class ObjectState:
+    """Pose and extent of one object when a segment is planned (world frame)."""
+
+    position: np.ndarray  # (3,) origin: centre of the bottom face
+    rotation: np.ndarray  # (3, 3)
+    height: float  # m, top above the origin
+
+    @property
+    def top(self) -> np.ndarray:
+        return self.position + self.rotation[:, 2] * self.height
+
+    def at_height(self, fraction: float) -> np.ndarray:
+        """Point on the object's axis at ``fraction`` of its height."""
+        return self.position + self.rotation[:, 2] * (fraction * self.height)
+
+
+@dataclass
+class Scene:
+    """What the planner may read: objects, table height, the human's head."""
+
+    objects: dict[str, ObjectState]
+    table_z: float
+    head: np.ndarray  # (3,) centre of the head
+    torso: np.ndarray  # (3,) torso site
+    shoulders: dict[str, np.ndarray]  # side -> (3,)
+    reach_centre: np.ndarray = field(default_factory=lambda: np.zeros(3))  # (3,) reach zone centre
+    reach_half: np.ndarray = field(default_factory=lambda: np.full(2, np.inf))  # (2,) half extents
+
+    def clip_to_reach(self, point: np.ndarray, margin: float = 0.04) -> np.ndarray:
+        """``point`` with x, y moved inside the reach zone shrunk by ``margin``."""
+        half = np.maximum(self.reach_half - margin, 0.0)
+        out = np.asarray(point, dtype=float).copy()
+        out[:2] = np.clip(out[:2], self.reach_centre[:2] - half, self.reach_centre[:2] + half)
+        return out
+
+
+@dataclass
+class HandState:
+    """What the hands hold: an object name, ``"biscuit"`` or ``None``, per side."""
+
+    held: dict[str, str | None] = field(default_factory=lambda: {"r": None, "l": None})
+    origins: dict[str, np.ndarray] = field(default_factory=dict)  # obj -> grasp point at pick-up
+    grasp_rotations: dict[str, np.ndarray] = field(default_factory=dict)  # obj -> hand rotation then
+
+    def side_holding(self, obj: str) -> str | None:
+        for side, held in self.held.items():
+            if held == obj:
+                return side
+        return None
+
+    def free_side(self, preferred: str) -> str | None:
+        other = "l" if preferred == "r" else "r"
+        for side in (preferred, other):
+            if self.held[side] is None:
+                return side
+        return None
+
+
+# ----------------------------------------------------------------------------- rotations
+def _rz(yaw: float) -> np.ndarray:
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _rx(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def _ry(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def _columns(x, y, z) -> np.ndarray:
+    return np.array([x, y, z], dtype=float).T
+
+
+#: Hand frames (columns: hand x, y, z in world axes). The hand's fingers point along -z; the
+#: palm's normal is +y for the right hand and -y for the left.
+SIDE_GRASP = _columns((0, 0, 1), (0, 1, 0), (-1, 0, 0))  # fingers forward, palm inward
+FINGERS_UP = _columns((-1, 0, 0), (0, 1, 0), (0, 0, -1))  # phone at the ear
+TOP_PINCH = {"r": _columns((0, 1, 0), (-1, 0, 0), (0, 0, 1)), "l": _columns((0, -1, 0), (1, 0, 0), (0, 0, 1))}
+PALM_DOWN = {
+    "r": _columns((0, 1, 0), (0, 0, -1), (-1, 0, 0)),
+    "l": _columns((0, -1, 0), (0, 0, 1), (-1, 0, 0)),
+}
+
+#: Fraction of an object's height where the hand holds it.
+GRASP_HEIGHT = {"mug": 0.5, "can": 0.45, "phone": 0.55, "bottle": 0.4, "cup": 0.5, "test_tube": 0.8}
+SIDE_SIGN = {"r": -1.0, "l": 1.0}
+
+
+class SegmentPlanner:
+    """Turns a segment label into phases for one subject.
+
+    Args:
+        ik: the subject's avatar IK.
+        subject: speed, amplitude and noise figures, dominant hand.
+    """
+
+    def __init__(self, ik: AvatarIK, subject: SubjectProfile) -> None:
+        self.ik = ik
+        self.subject = subject
+        self.height = subject.body.height_m
+
+    # -- helpers ------------------------------------------------------------------------
+    def duration(self, nominal: float, rng: np.random.Generator) -> float:
+        """``nominal`` seconds scaled by the subject's speed, with log-normal timing noise."""
+        noise = np.exp(rng.normal(0.0, self.subject.timing_noise))
+        return float(max(nominal * self.subject.speed * noise, 2.0 / 30.0))
+
+    def _jitter(self, point: np.ndarray, rng: np.random.Generator, scale: float = 1.0) -> np.ndarray:
+        return np.asarray(point, dtype=float) + rng.normal(0.0, self.subject.motion_noise_m * scale, size=3)
+
+    def _solve(
+        self, q: np.ndarray, targets: dict[str, HandTarget], orientation_cost: float | None = None
+    ) -> np.ndarray:
+        return self.ik.solve(q, targets, REST_Q, orientation_cost=orientation_cost)
+
+    def hold_point(self, side: str, scene: Scene) -> np.ndarray:
+        """In front of the torso on the hand's side, above the table."""
+        amp = self.subject.amplitude
+        shoulder = scene.shoulders[side]
+        return np.array([scene.torso[0] + 0.30 * amp, 0.55 * shoulder[1], scene.table_z + 0.16 * amp])
+
+    def mouth(self, scene: Scene) -> np.ndarray:
+        return scene.head + np.array([0.055 * self.height, 0.0, -0.035 * self.height])
+
+    def ear(self, side: str, scene: Scene) -> np.ndarray:
+        return scene.head + np.array([0.0, SIDE_SIGN[side] * 0.05 * self.height, -0.01 * self.height])
+
+    def _approach_yaw(self, side: str, point: np.ndarray, scene: Scene) -> float:
+        shoulder = scene.shoulders[side]
+        return float(np.clip(np.arctan2(point[1] - shoulder[1], point[0] - shoulder[0]), -0.9, 0.9))
+
+    def _rest(self, q_now: np.ndarray, rng: np.random.Generator, hands: HandState) -> np.ndarray:
+        """The rest posture, keeping any arm that holds something where it is."""
+        q = REST_Q + rng.normal(0.0, 0.02, size=REST_Q.shape)
+        for side in ("r", "l"):
+            if hands.held[side] not in (None, "biscuit"):
+                q[ARM_INDICES[side]] = q_now[ARM_INDICES[side]]
+        return self.ik.clip(q)
+
+    def _oscillate(
+        self, q: np.ndarray, joints: list[str], amplitude: float, period: float, total: float, rng
+    ) -> list[Phase]:
+        """Half-period phases alternating ``q`` +- ``amplitude`` on ``joints`` for ``total`` s."""
+        phases, t, sign = [], 0.0, 1.0
+        idx = [_J[j] for j in joints]
+        while t < total:
+            dq = np.zeros_like(q)
+            dq[idx] = sign * amplitude * (0.7 + 0.6 * rng.random(len(idx)))
+            half = self.duration(0.5 * period, rng)
+            phases.append(Phase(half, self.ik.clip(q + dq)))
+            t += half
+            sign = -sign
+        phases.append(Phase(self.duration(0.2, rng), q))
+        return phases
+
+    # -- segments -----------------------------------------------------------------------
+    def plan(
+        self, label: int, q_now: np.ndarray, scene: Scene, hands: HandState, rng: np.random.Generator
+    ) -> list[Phase]:
+        """Phases of segment ``label`` from configuration ``q_now`` (19,)."""
+        action, obj = label_of(label)
+        method = getattr(self, f"_plan_{action}")
+        return method(obj, q_now, scene, hands, rng)
+
+    def choose_side(self, obj: str, scene: Scene, hands: HandState) -> str:
+        """The hand for ``obj``: the dominant one unless the object lies well on the other side."""
+        preferred = self.subject.dominant_side
+        y = scene.objects[obj].position[1]
+        if preferred == "r" and y > 0.22 or preferred == "l" and y < -0.22:
+            preferred = "l" if preferred == "r" else "r"
+        side = hands.free_side(preferred)
+        if side is None:
+            raise RuntimeError(f"no free hand to take the {obj}")
+        return side
+
+    def _plan_idle(self, obj, q_now, scene, hands, rng) -> list[Phase]:
+        lo, hi = self.subject.pause_s
+        total = float(rng.uniform(lo, hi))
+        return [Phase(max(total, 2.0 / 30.0), self._rest(q_now, rng, hands))]
+
+    def _plan_wait(self, obj, q_now, scene, hands, rng) -> list[Phase]:
+        """Look toward where the object is (the counter or shelf) and back, hands at rest."""
+        rest = self._rest(q_now, rng, hands)
+        target = scene.objects[obj].position
+        yaw = float(np.arctan2(target[1] - scene.head[1], target[0] - scene.head[0]))
+        look = rest.copy()
+        look[_J["human_neck_twist"]] = np.clip(0.7 * yaw, -1.2, 1.2)
+        look[_J["human_waist_twist"]] = np.clip(0.25 * yaw, -0.6, 0.6)
+        look[_J["human_neck_flex"]] = 0.05
+        return [
+            Phase(self.duration(0.8, rng), look),
+            Phase(self.duration(1.0, rng), look),
+            Phase(self.duration(0.8, rng), rest),
+        ]
+
+    def _reach(self, side, point, yaw, q_now, rng, rotation=None) -> tuple[np.ndarray, np.ndarray]:
+        """Pre-grasp 8 cm back along the approach and 3 cm up, then the grasp point itself."""
+        rot = _rz(yaw) @ SIDE_GRASP if rotation is None else rotation
+        back = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+        pre = self._solve(
+            q_now, {side: HandTarget(self._jitter(point - 0.08 * back + [0, 0, 0.03], rng), rot)}
+        )
+        grasp = self._solve(pre, {side: HandTarget(point, rot)})
+        return pre, grasp
+
+    def _grasp_point(self, obj: str, scene: Scene) -> np.ndarray:
+        return scene.objects[obj].at_height(GRASP_HEIGHT.get(obj, 0.5))
+
+    def _plan_pick_up(self, obj, q_now, scene, hands, rng) -> list[Phase]:
+        if obj == "biscuit_box":
+            side = self.choose_side(obj, scene, hands)
+            box = scene.objects[obj]
+            rot = TOP_PINCH[side]
+            above = self._solve(q_now, {side: HandTarget(self._jitter(box.top + [0, 0, 0.08], rng), rot)})
+            inside = self._solve(above, {side: HandTarget(box.top + [0, 0, 0.005], rot)})
+            up = self._solve(inside, {side: HandTarget(self._jitter(box.top + [0, 0, 0.12], rng), rot)})
+            return [
+                Phase(self.duration(0.45, rng), above),
+                Phase(self.duration(0.30, rng), inside, TakeBiscuit(side)),
+                Phase(self.duration(0.30, rng), up),
+            ]
+        side = self.choose_side(obj, scene, hands)
+        point = self._grasp_point(obj, scene)
+        hands.origins[obj] = point.copy()
+        yaw = self._approach_yaw(side, point, scene)
+        pre, grasp = self._reach(side, point, yaw, q_now, rng)
+        lift = self._solve(
+            grasp, {side: HandTarget(self._jitter(self.hold_point(side, scene), rng), SIDE_GRASP)}
+        )
+        return [
+            Phase(self.duration(0.45, rng), pre),
+            Phase(self.duration(0.30, rng), grasp, Attach(side, obj)),
+            Phase(self.duration(0.40, rng), lift),
+        ]
+
+    def _held_side(self, obj: str, hands: HandState) -> str:
+        side = hands.side_holding(obj)
+        if side is None:
+            raise RuntimeError(f"precondition violated: the {obj} is not in hand")
+        return side
+
+    def _put_back(self, side, obj, q, scene, hands, rng) -> list[Phase]:
+        """Carry ``obj`` back to where it was picked up, set it down, let go, hands to rest."""
+        origin = hands.origins.get(obj, self._grasp_point(obj, scene))
+        # Objects kept in a holder (the tube in its rack, the phone in its stand) go back exactly
+        # where they came from; others land within a few millimetres of it.
+        spread = 0.0 if object_info(obj).holder is not None else 0.005
+        spot = scene.clip_to_reach(origin + np.concatenate([rng.normal(0.0, spread, size=2), [0.004]]))
+        yaw = self._approach_yaw(side, spot, scene)
+        # Set it down at the angle it was picked up: the hand's rotation at the grasp, held firmly.
+        rot = hands.grasp_rotations.get(obj, _rz(yaw) @ SIDE_GRASP)
+        above = self._solve(q, {side: HandTarget(spot + [0, 0, 0.05], rot)}, orientation_cost=1.0)
+        down = self._solve(above, {side: HandTarget(spot, rot)}, orientation_cost=1.0)
+        after = HandState(held={**hands.held, side: None})
+        back = self._solve(
+            down,
+            {side: HandTarget(spot - 0.08 * np.array([np.cos(yaw), np.sin(yaw), 0.0]) + [0, 0, 0.02], rot)},
+        )
+        return [
+            Phase(self.duration(0.55, rng), above),
+            Phase(self.duration(0.30, rng), down, Release(side, obj)),
+            Phase(self.duration(0.25, rng), back),
+            Phase(self.duration(0.50, rng), self._rest(back, rng, after)),
+        ]
+
+    def _plan_drink(self, obj, q_now, scene, hands, rng) -> list[Phase]:
+        side = self._held_side(obj, hands)
+        height = scene.objects[obj].height
+        lip = self.mouth(scene) + np.array([0.02, 0.0, -(1.0 - GRASP_HEIGHT.get(obj, 0.5)) * height])
+        mouth = self._solve(q_now, {side: HandTarget(self._jitter(lip, rng, 0.5), SIDE_GRASP)})
+        tilt = self._solve(
+            mouth, {side: HandTarget(lip + [0.01, 0, 0.01], _ry(-0.75 * self.subject.amplitude) @ SIDE_GRASP)}
+        )
+        sip = self._oscillate(
+            tilt, ["human_neck_flex"], 0.04, 0.9, float(rng.uniform(1.0, 2.5)) * self.subject.speed, rng
+        )
+        hold = self._solve(
+            tilt, {side: HandTarget(self._jitter(self.hold_point(side, scene), rng), SIDE_GRASP)}
+        )
+        return [
+            Phase(self.duration(0.70, rng), mouth),
+            Phase(self.duration(0.40, rng), tilt),
+            *sip,
+            Phase(self.duration(0.35, rng), mouth),
+            Phase(self.duration(0.55, rng), hold),
+            *self._put_back(side, obj, hold, scene, hands, rng),
+        ]
+
+    def _plan_talk(self, obj, q_now, scene, hands, rng) -> list[Phase]:
+        side = self._held_side(obj, hands)
+        ear = self._solve(
+            q_now, {side: HandTarget(self._jitter(self.ear(side, scene), rng, 0.5), FINGERS_UP)}
+        )
+        talk = self._oscillate(
+            ear,
+            ["human_waist_twist", "human_waist_flex"],
+            0.03,
+            3.0,
+            float(rng.uniform(4.0, 12.0)) * self.subject.speed,
+            rng,
+        )
+        hold = self._solve(
+            ear, {side: HandTarget(self._jitter(self.hold_point(side, scene), rng), SIDE_GRASP)}
+        )
+        return [
+            Phase(self.duration(0.80, rng), ear),
+            *talk,
+            Phase(self.duration(0.60, rng), hold),
+            *self._put_back(side, obj, hold, scene, hands, rng),
+        ]
+
+    def _plan_eat(self, obj, q_now, scene, hands, rng) -> list[Phase]:
+        side = hands.side_holding("biscuit")
+        if side is None:
+            raise RuntimeError("precondition violated: no biscuit in hand to eat")
+        mouth = self._solve(
+            q_now, {side: HandTarget(self._jitter(self.mouth(scene) + [0.03, 0, -0.01], rng, 0.5))}
+        )
+        chew = self._oscillate(
+            mouth, ["human_neck_flex"], 0.05, 0.6, float(rng.uniform(1.5, 3.0)) * self.subject.speed, rng
+        )
+        after = HandState(held={**hands.held, side: None})
+        return [
+            Phase(self.duration(0.70, rng), mouth, EatBiscuit(side)),
+            *chew,
+            Phase(self.duration(0.60, rng), self._rest(mouth, rng, after)),
+        ]
+
+    def _pour(self, obj, receiver, q_now, scene, hands, rng) -> tuple[str, list[Phase]]:
+        side = self._held_side(obj, hands)
+        height = scene.objects[obj].height
+        offset = SIDE_SIGN[side] * -0.06  # stand off on the hand's side of the receiver
+        above_point = scene.objects[receiver].top + np.array(
+            [0.0, -offset, 0.06 + GRASP_HEIGHT.get(obj, 0.5) * height]
+        )
+        above = self._solve(q_now, {side: HandTarget(self._jitter(above_point, rng, 0.5), SIDE_GRASP)})
+        angle = np.sign(-offset) * 1.75 * min(self.subject.amplitude, 1.05)
+        tilted = self._solve(above, {side: HandTarget(above_point + [0, 0, 0.02], _rx(angle) @ SIDE_GRASP)})
+        pour = self._oscillate(
+            tilted,
+            ["human_wrist_dev_" + side],
+            0.05,
+            1.2,
+            float(rng.uniform(1.0, 2.0)) * self.subject.speed,
+            rng,
+        )
+        return side, [
+            Phase(self.duration(0.70, rng), above),
+            Phase(self.duration(0.55, rng), tilted),
+            *pour,
+            Phase(self.duration(0.45, rng), above),
+        ]
+
+    def _plan_pour_into_mug(self, obj, q_now, scene, hands, rng) -> list[Phase]:
+        side, phases = self._pour(obj, "mug", q_now, scene, hands, rng)
+        return phases + self._put_back(side, obj, phases[-1].q, scene, hands, rng)
+
+    def _plan_pour_into_cup(self, obj, q_now, scene, hands, rng) -> list[Phase]:
+        return self._pour(obj, "cup", q_now, scene, hands, rng)[1]
+
+    def _plan_pour_into_tube(self, obj, q_now, scene, hands, rng) -> list[Phase]:
+        return self._pour(obj, "test_tube", q_now, scene, hands, rng)[1]
+
+    def _plan_approach(self, obj, q_now, scene, hands, rng) -> list[Phase]:
+        side = self.choose_side(obj, scene, hands)
+        point = self._grasp_point(obj, scene)
+        hands.origins[obj] = point.copy()
+        yaw = self._approach_yaw(side, point, scene)
+        pre, grasp = self._reach(side, point, yaw, q_now, rng)
+        return [
+            Phase(self.duration(0.55, rng), pre),
+            Phase(self.duration(0.35, rng), grasp, Attach(side, obj)),
+        ]
+
+    def _plan_lift(self, obj, q_now, scene, hands, rng) -> list[Phase]:
+        side = self._held_side(obj, hands)
+        lift_to = self.hold_point(side, scene) + [0, 0, 0.03 if obj == "test_tube" else 0.0]
+        hold = self._solve(q_now, {side: HandTarget(self._jitter(lift_to, rng), SIDE_GRASP)})
+        return [Phase(self.duration(0.60, rng), hold)]
+
+    def _plan_check(self, obj, q_now, scene, hands, rng) -> list[Phase]:
+        side = self._held_side(obj, hands)
+        eye = scene.head + np.array([0.28, SIDE_SIGN[side] * 0.04, -0.06])
+        look = self._solve(q_now, {side: HandTarget(self._jitter(eye, rng, 0.5), SIDE_GRASP)})
+        turn = self._oscillate(
+            look,
+            [f"human_forearm_rot_{side}", "human_neck_flex"],
+            0.25,
+            1.6,
+            float(rng.uniform(1.5, 3.0)),
+            rng,
+        )
+        hold = self._solve(
+            look, {side: HandTarget(self._jitter(self.hold_point(side, scene), rng), SIDE_GRASP)}
+        )
+        return [Phase(self.duration(0.70, rng), look), *turn, Phase(self.duration(0.60, rng), hold)]
+
+    def _plan_place(self, obj, q_now, scene, hands, rng) -> list[Phase]:
+        side = self._held_side(obj, hands)
+        return self._put_back(side, obj, q_now, scene, hands, rng)[:2]
+
+    def _plan_retreat(self, obj, q_now, scene, hands, rng) -> list[Phase]:
+        origin = hands.origins.get(obj, self._grasp_point(obj, scene))
+        side = (
+            "r"
+            if abs(scene.shoulders["r"][1] - origin[1]) < abs(scene.shoulders["l"][1] - origin[1])
+            else "l"
+        )
+        yaw = self._approach_yaw(side, origin, scene)
+        back = self._solve(
+            q_now,
+            {side: HandTarget(origin - 0.10 * np.array([np.cos(yaw), np.sin(yaw), 0.0]) + [0, 0, 0.04])},
+        )
+        return [
+            Phase(self.duration(0.30, rng), back),
+            Phase(self.duration(0.55, rng), self._rest(back, rng, hands)),
+        ]
+
+    def _plan_work(self, obj, q_now, scene, hands, rng) -> list[Phase]:
+        laptop = scene.objects["laptop"]
+        keys = laptop.position + laptop.rotation @ np.array([0.02, 0.0, 0.035])
+        targets = {
+            s: HandTarget(
+                self._jitter(keys + laptop.rotation @ np.array([-0.02, SIDE_SIGN[s] * 0.07, 0.0]), rng),
+                PALM_DOWN[s],
+            )
+            for s in ("r", "l")
+        }
+        typing_pose = self._solve(q_now, targets)
+        typing = self._oscillate(
+            typing_pose,
+            ["human_wrist_flex_r", "human_wrist_flex_l", "human_elbow_flex_r"],
+            0.06,
+            0.35,
+            float(rng.uniform(3.0, 8.0)) * self.subject.speed,
+            rng,
+        )
+        return [
+            Phase(self.duration(0.80, rng), typing_pose),
+            *typing,
+            Phase(self.duration(0.70, rng), self._rest(typing_pose, rng, hands)),
+        ]
+
+    def _plan_solve(self, obj, q_now, scene, hands, rng) -> list[Phase]:
+        notebook = scene.objects["notebook"]
+        side = self.subject.dominant_side
+        page = notebook.position + np.array([0.0, 0.0, 0.045])
+        write_pose = self._solve(q_now, {side: HandTarget(self._jitter(page, rng), PALM_DOWN[side])})
+        writing = self._oscillate(
+            write_pose,
+            [f"human_wrist_dev_{side}", f"human_wrist_flex_{side}", "human_neck_flex"],
+            0.08,
+            0.5,
+            float(rng.uniform(3.0, 8.0)) * self.subject.speed,
+            rng,
+        )
+        return [
+            Phase(self.duration(0.80, rng), write_pose),
+            *writing,
+            Phase(self.duration(0.60, rng), self._rest(write_pose, rng, hands)),
+        ]
+
+
+def min_jerk(s: np.ndarray | float) -> np.ndarray | float:
+    """Minimum-jerk profile 10 s^3 - 15 s^4 + 6 s^5 on s in [0, 1]."""
+    s = np.clip(s, 0.0, 1.0)
+    return s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)

@@ -1,0 +1,154 @@
+"""Build one :class:`Frame` per control step from the simulation, with seeded noise.
+
+Object boxes are the image bounds of the projected corners of each object's geom bounding
+boxes (precomputed in the body frame, so a frame costs one vectorised transform). Visibility:
+inside the image, and -- with occlusion on -- a ray from the camera to the object's centre or
+top reaches the object before any other geom (the avatar's arms are what usually block it).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from hoi_assist_env.perception.camera import PinholeCamera
+from hoi_assist_env.perception.frame import Frame, Truth
+from hoi_assist_env.perception.noise import NoiseModel
+from hoi_assist_env.vocabulary import OBJECTS
+from hoi_assist_env.world.builder import World
+from hoi_assist_env.world.geometry import geom_corners_in_body
+
+
+class PerceptionStream:
+    """Observes a world through its ``observer`` camera.
+
+    Args:
+        world: the world to observe.
+        noise: the :class:`NoiseModel` (default: ``NoiseModel.default()``).
+        rng: generator for the noise (seed it for reproducible datasets).
+        width, height: the observer image size the pixels refer to.
+        camera: the camera name.
+    """
+
+    def __init__(
+        self,
+        world: World,
+        noise: NoiseModel | None = None,
+        rng: np.random.Generator | None = None,
+        width: int = 640,
+        height: int = 480,
+        camera: str = "observer",
+    ) -> None:
+        self.world = world
+        self.noise = NoiseModel.default() if noise is None else noise
+        self.rng = np.random.default_rng(0) if rng is None else rng
+        self.camera = PinholeCamera.from_world(world, camera, width, height)
+        m, idx = world.model, world.index
+        # Sensor axes (x right, y up, z away from the camera) as columns in world frame.
+        self.sensor_axes = self.camera.rotation * np.array([1.0, 1.0, -1.0])
+        self.torso_site = idx.site("human_torso")
+        present = [name for name in OBJECTS if name in idx.object_body]
+        self.object_slots = np.array([OBJECTS.index(n) for n in present], dtype=np.int64)
+        self.object_bodies = np.array([idx.object_body[n] for n in present], dtype=np.int64)
+        corners = [geom_corners_in_body(m, idx.object_geoms(n)) for n in present]
+        self._corner_owner = np.concatenate([np.full(len(c), i) for i, c in enumerate(corners)]).astype(
+            np.int64
+        )
+        self._corners = np.concatenate(corners) if corners else np.zeros((0, 3))
+        self._centre_local = (
+            np.array([0.5 * (c.min(0) + c.max(0)) for c in corners]) if corners else np.zeros((0, 3))
+        )
+        self._top_local = (
+            np.array(
+                [
+                    [
+                        0.5 * (c[:, 0].min() + c[:, 0].max()),
+                        0.5 * (c[:, 1].min() + c[:, 1].max()),
+                        0.95 * c[:, 2].max(),
+                    ]
+                    for c in corners
+                ]
+            )
+            if corners
+            else np.zeros((0, 3))
+        )
+        self._object_geom_sets = [set(idx.object_geoms(n).tolist()) for n in present]
+        self._n = len(OBJECTS)
+        self._ray_geom = np.zeros(1, dtype=np.int32)
+
+    def _line_of_sight(self, target: np.ndarray, slot: int) -> bool:
+        m, d = self.world.model, self.world.data
+        origin = self.camera.position
+        direction = target - origin
+        dist = mujoco.mj_ray(m, d, origin, direction, None, 1, -1, self._ray_geom)
+        return dist < 0 or int(self._ray_geom[0]) in self._object_geom_sets[slot] or dist > 1.0
+
+    def observe(
+        self, time: float, truth: Truth | None = None, held: tuple[str | None, str | None] = (None, None)
+    ) -> Frame:
+        """The frame for the current simulation state.
+
+        Args:
+            time: the frame's time stamp, seconds.
+            truth: ground truth to attach (kept apart from the observation).
+            held: names of the objects in the right and left hand (or None).
+        """
+        d, noise, rng = self.world.data, self.noise, self.rng
+        sites = d.site_xpos[self.world.index.skeleton_sites]
+        torso = d.site_xpos[self.torso_site]
+        skeleton_3d = (sites - torso) @ self.sensor_axes
+        skeleton_2d, _ = self.camera.project(sites)
+        if noise.joint_sigma_m:
+            skeleton_3d = skeleton_3d + rng.normal(0.0, noise.joint_sigma_m, skeleton_3d.shape)
+        if noise.joint_sigma_px:
+            skeleton_2d = skeleton_2d + rng.normal(0.0, noise.joint_sigma_px, skeleton_2d.shape)
+
+        boxes = np.full((self._n, 4), np.nan)
+        positions = np.full((self._n, 3), np.nan)
+        visible = np.zeros(self._n, dtype=bool)
+        if len(self.object_bodies):
+            rot = d.xmat[self.object_bodies].reshape(-1, 3, 3)
+            pos = d.xpos[self.object_bodies]
+            world_corners = (
+                np.einsum("nij,nj->ni", rot[self._corner_owner], self._corners) + pos[self._corner_owner]
+            )
+            pix, depth = self.camera.project(world_corners)
+            n_obj = len(self.object_bodies)
+            lo = np.full((n_obj, 2), np.inf)
+            hi = np.full((n_obj, 2), -np.inf)
+            np.minimum.at(lo, self._corner_owner, pix)
+            np.maximum.at(hi, self._corner_owner, pix)
+            in_front = np.ones(n_obj, dtype=bool)
+            np.logical_and.at(in_front, self._corner_owner, depth > 0.05)
+            w, h = self.camera.width, self.camera.height
+            lo_c = np.clip(lo, 0.0, [w, h])
+            hi_c = np.clip(hi, 0.0, [w, h])
+            seen = in_front & (hi_c[:, 0] - lo_c[:, 0] >= 1.0) & (hi_c[:, 1] - lo_c[:, 1] >= 1.0)
+            centres = np.einsum("nij,nj->ni", rot, self._centre_local) + pos
+            if noise.occlusion:
+                tops = np.einsum("nij,nj->ni", rot, self._top_local) + pos
+                for i in np.flatnonzero(seen):
+                    seen[i] = self._line_of_sight(centres[i], i) or self._line_of_sight(tops[i], i)
+            if noise.miss_rate:
+                seen &= rng.random(n_obj) >= noise.miss_rate
+            box = np.concatenate([lo_c, hi_c], axis=1)
+            if noise.box_sigma_px:
+                box = box + rng.normal(0.0, noise.box_sigma_px, box.shape)
+            centre_torso = (centres - torso) @ self.sensor_axes
+            if noise.position_sigma_m:
+                centre_torso = centre_torso + rng.normal(0.0, noise.position_sigma_m, centre_torso.shape)
+            slots = self.object_slots[seen]
+            boxes[slots] = box[seen]
+            positions[slots] = centre_torso[seen]
+            visible[slots] = True
+        held_ids = np.array([OBJECTS.index(h) if h in OBJECTS else -1 for h in held], dtype=np.int64)
+        return Frame(
+            time=float(time),
+            skeleton_3d=skeleton_3d.astype(np.float32),
+            skeleton_2d=skeleton_2d.astype(np.float32),
+            object_boxes=boxes.astype(np.float32),
+            object_positions=positions.astype(np.float32),
+            object_visible=visible,
+            held=held_ids,
+            truth=truth,
+        )

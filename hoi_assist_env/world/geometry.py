@@ -1,0 +1,19 @@
+"""Object extents from their geoms, in the object's body frame."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+_CORNERS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
+
+
+def geom_corners_in_body(model: mujoco.MjModel, geoms: np.ndarray) -> np.ndarray:
+    """(8 * len(geoms), 3) corners of the geoms' local bounding boxes, in their body frame, m."""
+    out = []
+    for g in geoms:
+        rot = np.zeros(9)
+        mujoco.mju_quat2Mat(rot, model.geom_quat[g])
+        local = model.geom_aabb[g, :3] + _CORNERS * model.geom_aabb[g, 3:]
+        out.append(model.geom_pos[g] + local @ rot.reshape(3, 3).T)
+    return np.concatenate(out) if out else np.zeros((0, 3))

@@ -1,0 +1,135 @@
+"""Dataset generation, the on-disk format, errors for bad directories, splits."""
+
+import json
+
+import numpy as np
+import pytest
+
+from hoi_assist_env.data import DatasetError, generate_dataset, leave_one_subject_out, load_dataset
+from hoi_assist_env.data.episode import ARRAY_SPECS
+from hoi_assist_env.data.storage import FORMAT
+from hoi_assist_env.vocabulary import LABELS
+
+
+@pytest.fixture(scope="module")
+def dataset_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ds") / "small"
+    generate_dataset(out, subjects=2, episodes_per_subject=1, seed=4, n_activities=2, progress=False)
+    return out
+
+
+def test_format_and_metadata(dataset_dir):
+    meta = json.loads((dataset_dir / "metadata.json").read_text())
+    assert meta["format"] == FORMAT and meta["frame_rate"] == 30 and meta["seed"] == 4
+    assert meta["vocabulary"]["labels"][1] == ["pick_up", "mug"]
+    assert len(meta["subjects"]) == 2 and meta["camera"]["width"] == 640
+    assert {"package_version", "noise", "skeleton_joints", "arrays", "episodes"} <= set(meta)
+    dataset = load_dataset(dataset_dir)
+    assert dataset.subjects == [1, 2]
+    for ep in dataset.episodes:
+        for name, (dtype, trailing) in ARRAY_SPECS.items():
+            a = getattr(ep, name)
+            assert a.dtype == np.dtype(dtype) and a.shape == (ep.n_frames, *trailing)
+        assert np.all((ep.labels >= 0) & (ep.labels < len(LABELS)))
+        frames = list(ep.frames())
+        assert len(frames) == ep.n_frames and frames[0].truth is None
+
+
+def test_same_seed_same_dataset_bit_for_bit(dataset_dir, tmp_path):
+    again = generate_dataset(
+        tmp_path / "again", subjects=2, episodes_per_subject=1, seed=4, n_activities=2, progress=False
+    )
+    a, b = load_dataset(dataset_dir), load_dataset(again)
+    for ea, eb in zip(a.episodes, b.episodes):
+        for name in (*ARRAY_SPECS, "script"):
+            np.testing.assert_array_equal(getattr(ea, name), getattr(eb, name))
+    other = generate_dataset(
+        tmp_path / "other", subjects=1, episodes_per_subject=1, seed=5, n_activities=2, progress=False
+    )
+    assert not np.array_equal(
+        load_dataset(other).episodes[0].skeleton_3d[:50], a.episodes[0].skeleton_3d[:50]
+    )
+
+
+def test_existing_directories_are_protected(dataset_dir, tmp_path):
+    with pytest.raises(DatasetError, match="not empty"):
+        generate_dataset(dataset_dir, subjects=1, episodes_per_subject=1, progress=False)
+    foreign = tmp_path / "photos"
+    foreign.mkdir()
+    (foreign / "holiday.jpg").write_text("precious")
+    with pytest.raises(DatasetError, match="not a hoi-assist dataset"):
+        generate_dataset(foreign, subjects=1, episodes_per_subject=1, overwrite=True, progress=False)
+    assert (foreign / "holiday.jpg").read_text() == "precious"
+
+
+def test_bad_directories_get_clear_errors(dataset_dir, tmp_path):
+    with pytest.raises(DatasetError, match="does not exist"):
+        load_dataset(tmp_path / "nowhere")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(DatasetError, match="no metadata.json"):
+        load_dataset(tmp_path / "empty")
+    bad = tmp_path / "bad_json"
+    bad.mkdir()
+    (bad / "metadata.json").write_text("{ not json")
+    with pytest.raises(DatasetError, match="corrupt metadata"):
+        load_dataset(bad)
+    (bad / "metadata.json").write_text(json.dumps({"format": "something-else"}))
+    with pytest.raises(DatasetError, match="not a hoi-assist dataset"):
+        load_dataset(bad)
+
+
+def _copy(src, dst):
+    import shutil
+
+    shutil.copytree(src, dst)
+    return dst
+
+
+def test_corrupt_or_foreign_contents(dataset_dir, tmp_path):
+    vocab = _copy(dataset_dir, tmp_path / "vocab")
+    meta = json.loads((vocab / "metadata.json").read_text())
+    meta["vocabulary"]["labels"][1] = ["pick_up", "spoon"]
+    (vocab / "metadata.json").write_text(json.dumps(meta))
+    with pytest.raises(DatasetError, match="vocabulary differs"):
+        load_dataset(vocab)
+
+    corrupt = _copy(dataset_dir, tmp_path / "corrupt")
+    episode = sorted((corrupt / "episodes").glob("*.npz"))[0]
+    episode.write_bytes(b"garbage")
+    with pytest.raises(DatasetError, match="corrupt"):
+        load_dataset(corrupt)
+
+    missing = _copy(dataset_dir, tmp_path / "missing")
+    episode = sorted((missing / "episodes").glob("*.npz"))[0]
+    arrays = dict(np.load(episode))
+    arrays.pop("labels")
+    np.savez(episode, **arrays)
+    with pytest.raises(DatasetError, match="lacks array"):
+        load_dataset(missing)
+
+    shapes = _copy(dataset_dir, tmp_path / "shapes")
+    episode = sorted((shapes / "episodes").glob("*.npz"))[0]
+    arrays = dict(np.load(episode))
+    arrays["skeleton_3d"] = arrays["skeleton_3d"][:, :5]
+    np.savez(episode, **arrays)
+    with pytest.raises(DatasetError, match="skeleton_3d"):
+        load_dataset(shapes)
+
+
+def test_leave_one_subject_out(dataset_dir):
+    dataset = load_dataset(dataset_dir)
+    folds = leave_one_subject_out(dataset.episodes)
+    assert [f.test_subject for f in folds] == [1, 2]
+    for fold in folds:
+        assert all(e.subject_id == fold.test_subject for e in fold.test)
+        assert all(e.subject_id != fold.test_subject for e in fold.train)
+        assert len(fold.train) + len(fold.test) == len(dataset.episodes)
+    with pytest.raises(ValueError, match="at least 2 subjects"):
+        leave_one_subject_out([e for e in dataset.episodes if e.subject_id == 1])
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError, match="subjects"):
+        generate_dataset("/tmp/never", subjects=7, progress=False)
+    with pytest.raises(ValueError, match="noise"):
+        generate_dataset("/tmp/never", noise="loud", progress=False)
