@@ -40,7 +40,7 @@
     <material name="bottle_plastic" rgba="0.55 0.75 0.95 0.75"/>
     <material name="bottle_cap" rgba="0.05 0.25 0.70 1"/>
     <material name="cup_green" rgba="0.20 0.70 0.35 1"/>
-    <material name="glass" rgba="0.85 0.92 0.95 0.55"/>
+    <material name="glass" rgba="0.80 0.90 0.95 0.85"/>
     <material name="tube_liquid" rgba="0.55 0.15 0.65 1"/>
     <material name="rack_yellow" rgba="0.95 0.80 0.15 1"/>
     <material name="laptop_silver" rgba="0.68 0.69 0.71 1"/>

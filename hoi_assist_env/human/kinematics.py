@@ -7,8 +7,10 @@ one keyframe at ~5 ms.
 
 Tasks: a frame task per hand on its ``human_grasp_<side>`` site (position cost 1, orientation
 cost 0.2 by default: reaching the point matters more than the exact wrist angle), a posture task
-toward a reference pose (cost 0.03) that keeps the solution natural and unique, and mink's
-configuration limits (the avatar's joint ranges).
+toward a reference pose (cost 0.03 on the arms, 0.3 on the waist and neck) that keeps the
+solution natural and unique, and mink's configuration limits (the avatar's joint ranges).
+Differential IK is local: :meth:`AvatarIK.solve_robust` also starts from the reference pose
+when the warm start ends more than 1 cm off, and keeps the better solution.
 """
 
 from __future__ import annotations
@@ -62,7 +64,11 @@ class AvatarIK:
             for s in SIDES
         }
         self._orientation_cost = orientation_cost
-        self.posture = mink.PostureTask(self.model, cost=posture_cost)
+        # People reach with their arms first and lean only when they must: the waist and neck
+        # cost ten times more to move away from the reference posture than the arms.
+        cost = np.full(self.model.nv, posture_cost)
+        cost[:5] *= 10.0  # waist (3) and neck (2) come first in HUMAN_JOINTS
+        self.posture = mink.PostureTask(self.model, cost=cost)
         self.limits = [mink.ConfigurationLimit(self.model)]
         self._lo, self._hi = self.model.jnt_range.T.copy()
 
@@ -76,6 +82,13 @@ class AvatarIK:
         data = self.configuration.data
         sid = self.model.site(site).id
         return data.site_xpos[sid].copy(), data.site_xmat[sid].reshape(3, 3).copy()
+
+    def position_error(self, q: np.ndarray, targets: dict[str, HandTarget]) -> float:
+        """Largest distance (m) between a hand's grasp site at ``q`` and its target."""
+        errors = [
+            np.linalg.norm(self.site_pose(q, f"human_grasp_{s}")[0] - t.position) for s, t in targets.items()
+        ]
+        return float(max(errors, default=0.0))
 
     def solve(
         self,
@@ -120,3 +133,20 @@ class AvatarIK:
             if np.linalg.norm(velocity) * dt < 1e-5:
                 break
         return self.configuration.q.copy()
+
+    def solve_robust(
+        self,
+        q_start: np.ndarray,
+        targets: dict[str, HandTarget],
+        reference: np.ndarray,
+        orientation_cost: float | None = None,
+        tolerance_m: float = 0.01,
+    ) -> np.ndarray:
+        """:meth:`solve` from ``q_start``; if a hand ends > ``tolerance_m`` off, also from
+        ``reference``; returns the solution with the smaller position error."""
+        q = self.solve(q_start, targets, reference, orientation_cost=orientation_cost)
+        error = self.position_error(q, targets)
+        if error <= tolerance_m:
+            return q
+        q_ref = self.solve(reference, targets, reference, orientation_cost=orientation_cost)
+        return q_ref if self.position_error(q_ref, targets) < error else q

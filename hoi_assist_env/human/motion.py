@@ -161,6 +161,7 @@ def _columns(x, y, z) -> np.ndarray:
 SIDE_GRASP = _columns((0, 0, 1), (0, 1, 0), (-1, 0, 0))  # fingers forward, palm inward
 FINGERS_UP = _columns((-1, 0, 0), (0, 1, 0), (0, 0, -1))  # phone at the ear
 TOP_PINCH = {"r": _columns((0, 1, 0), (-1, 0, 0), (0, 0, 1)), "l": _columns((0, -1, 0), (1, 0, 0), (0, 0, 1))}
+FACING_MOUTH = {"r": _rz(np.pi / 2) @ FINGERS_UP, "l": _rz(-np.pi / 2) @ FINGERS_UP}  # palm to the face
 PALM_DOWN = {
     "r": _columns((0, 1, 0), (0, 0, -1), (-1, 0, 0)),
     "l": _columns((0, -1, 0), (0, 0, 1), (-1, 0, 0)),
@@ -196,7 +197,7 @@ class SegmentPlanner:
     def _solve(
         self, q: np.ndarray, targets: dict[str, HandTarget], orientation_cost: float | None = None
     ) -> np.ndarray:
-        return self.ik.solve(q, targets, REST_Q, orientation_cost=orientation_cost)
+        return self.ik.solve_robust(q, targets, REST_Q, orientation_cost=orientation_cost)
 
     def hold_point(self, side: str, scene: Scene) -> np.ndarray:
         """In front of the torso on the hand's side, above the table."""
@@ -205,10 +206,31 @@ class SegmentPlanner:
         return np.array([scene.torso[0] + 0.30 * amp, 0.55 * shoulder[1], scene.table_z + 0.16 * amp])
 
     def mouth(self, scene: Scene) -> np.ndarray:
-        return scene.head + np.array([0.055 * self.height, 0.0, -0.035 * self.height])
+        return scene.head + self.mouth_offset()
+
+    def mouth_offset(self) -> np.ndarray:
+        """Mouth relative to the head joint (world axes, upright head), metres."""
+        return np.array([0.055 * self.height, 0.0, -0.035 * self.height])
+
+    def ear_offset(self, side: str) -> np.ndarray:
+        return np.array([0.0, SIDE_SIGN[side] * 0.05 * self.height, -0.01 * self.height])
 
     def ear(self, side: str, scene: Scene) -> np.ndarray:
-        return scene.head + np.array([0.0, SIDE_SIGN[side] * 0.05 * self.height, -0.01 * self.height])
+        return scene.head + self.ear_offset(side)
+
+    def _to_head(
+        self, side: str, q: np.ndarray, offset: np.ndarray, rotation: np.ndarray, rng: np.random.Generator
+    ) -> np.ndarray:
+        """Bring the hand to ``offset`` from the head, where the head *ends up*.
+
+        Solving moves the torso too, so the head target is re-read from the solution and
+        solved once more (two passes settle within millimetres).
+        """
+        noise = rng.normal(0.0, 0.5 * self.subject.motion_noise_m, size=3)
+        for _ in range(2):
+            head, _ = self.ik.site_pose(q, "human_head")
+            q = self._solve(q, {side: HandTarget(head + offset + noise, rotation)})
+        return q
 
     def _approach_yaw(self, side: str, point: np.ndarray, scene: Scene) -> float:
         shoulder = scene.shoulders[side]
@@ -351,17 +373,14 @@ class SegmentPlanner:
     def _plan_drink(self, obj, q_now, scene, hands, rng) -> list[Phase]:
         side = self._held_side(obj, hands)
         height = scene.objects[obj].height
-        lip = self.mouth(scene) + np.array([0.02, 0.0, -(1.0 - GRASP_HEIGHT.get(obj, 0.5)) * height])
-        mouth = self._solve(q_now, {side: HandTarget(self._jitter(lip, rng, 0.5), SIDE_GRASP)})
-        tilt = self._solve(
-            mouth, {side: HandTarget(lip + [0.01, 0, 0.01], _ry(-0.75 * self.subject.amplitude) @ SIDE_GRASP)}
-        )
-        sip = self._oscillate(
-            tilt, ["human_neck_flex"], 0.04, 0.9, float(rng.uniform(1.0, 2.5)) * self.subject.speed, rng
-        )
-        hold = self._solve(
-            tilt, {side: HandTarget(self._jitter(self.hold_point(side, scene), rng), SIDE_GRASP)}
-        )
+        lip = self.mouth_offset() + np.array([0.02, 0.0, -(1.0 - GRASP_HEIGHT.get(obj, 0.5)) * height])
+        mouth = self._to_head(side, q_now, lip, SIDE_GRASP, rng)
+        tilted = _ry(-0.75 * self.subject.amplitude) @ SIDE_GRASP
+        tilt = self._to_head(side, mouth, lip + [0.01, 0.0, 0.01], tilted, rng)
+        sip_s = float(rng.uniform(1.0, 2.5)) * self.subject.speed
+        sip = self._oscillate(tilt, ["human_neck_flex"], 0.04, 0.9, sip_s, rng)
+        hold_at = HandTarget(self._jitter(self.hold_point(side, scene), rng), SIDE_GRASP)
+        hold = self._solve(tilt, {side: hold_at})
         return [
             Phase(self.duration(0.70, rng), mouth),
             Phase(self.duration(0.40, rng), tilt),
@@ -373,20 +392,11 @@ class SegmentPlanner:
 
     def _plan_talk(self, obj, q_now, scene, hands, rng) -> list[Phase]:
         side = self._held_side(obj, hands)
-        ear = self._solve(
-            q_now, {side: HandTarget(self._jitter(self.ear(side, scene), rng, 0.5), FINGERS_UP)}
-        )
-        talk = self._oscillate(
-            ear,
-            ["human_waist_twist", "human_waist_flex"],
-            0.03,
-            3.0,
-            float(rng.uniform(4.0, 12.0)) * self.subject.speed,
-            rng,
-        )
-        hold = self._solve(
-            ear, {side: HandTarget(self._jitter(self.hold_point(side, scene), rng), SIDE_GRASP)}
-        )
+        ear = self._to_head(side, q_now, self.ear_offset(side), FINGERS_UP, rng)
+        talk_s = float(rng.uniform(4.0, 12.0)) * self.subject.speed
+        talk = self._oscillate(ear, ["human_waist_twist", "human_waist_flex"], 0.03, 3.0, talk_s, rng)
+        hold_at = HandTarget(self._jitter(self.hold_point(side, scene), rng), SIDE_GRASP)
+        hold = self._solve(ear, {side: hold_at})
         return [
             Phase(self.duration(0.80, rng), ear),
             *talk,
@@ -398,12 +408,10 @@ class SegmentPlanner:
         side = hands.side_holding("biscuit")
         if side is None:
             raise RuntimeError("precondition violated: no biscuit in hand to eat")
-        mouth = self._solve(
-            q_now, {side: HandTarget(self._jitter(self.mouth(scene) + [0.03, 0, -0.01], rng, 0.5))}
-        )
-        chew = self._oscillate(
-            mouth, ["human_neck_flex"], 0.05, 0.6, float(rng.uniform(1.5, 3.0)) * self.subject.speed, rng
-        )
+        # Fingers up in front of the mouth, palm toward the face, the biscuit at the fingertips.
+        mouth = self._to_head(side, q_now, self.mouth_offset() + [0.04, 0.0, -0.02], FACING_MOUTH[side], rng)
+        chew_s = float(rng.uniform(1.5, 3.0)) * self.subject.speed
+        chew = self._oscillate(mouth, ["human_neck_flex"], 0.05, 0.6, chew_s, rng)
         after = HandState(held={**hands.held, side: None})
         return [
             Phase(self.duration(0.70, rng), mouth, EatBiscuit(side)),
@@ -465,8 +473,7 @@ class SegmentPlanner:
 
     def _plan_check(self, obj, q_now, scene, hands, rng) -> list[Phase]:
         side = self._held_side(obj, hands)
-        eye = scene.head + np.array([0.28, SIDE_SIGN[side] * 0.04, -0.06])
-        look = self._solve(q_now, {side: HandTarget(self._jitter(eye, rng, 0.5), SIDE_GRASP)})
+        look = self._to_head(side, q_now, np.array([0.28, SIDE_SIGN[side] * 0.04, -0.06]), SIDE_GRASP, rng)
         turn = self._oscillate(
             look,
             [f"human_forearm_rot_{side}", "human_neck_flex"],

@@ -68,6 +68,20 @@ def test_preconditions_hold_in_every_frame(episodes):
                     assert released > 0.6 * len(in_hand)
 
 
+def test_drinking_and_eating_bring_the_hand_to_the_mouth(episodes):
+    """Some frame of every drink / eat segment has a hand within 20 cm of the head joint."""
+    head, hands = 0, (8, 5)  # SKELETON_SITES: head, ..., hand_l at 5, hand_r at 8
+    checked = 0
+    for ep in episodes:
+        for label, start, end in segments(ep.labels):
+            if label_of(label)[0] in ("drink", "eat"):
+                sk = ep.skeleton_3d[start:end]
+                closest = min(np.linalg.norm(sk[:, h] - sk[:, head], axis=1).min() for h in hands)
+                assert closest < 0.20, (ep.subject_id, label_of(label), closest)
+                checked += 1
+    assert checked > 3
+
+
 def test_the_script_is_played_in_order(episodes):
     for ep in episodes:
         played = [lab for lab, _, _ in segments(ep.labels) if label_of(lab)[0] != "wait"]
