@@ -322,9 +322,9 @@ class SegmentPlanner:
             inside = self._solve(above, {side: HandTarget(box.top + [0, 0, 0.005], rot)})
             up = self._solve(inside, {side: HandTarget(self._jitter(box.top + [0, 0, 0.12], rng), rot)})
             return [
-                Phase(self.duration(0.45, rng), above),
-                Phase(self.duration(0.30, rng), inside, TakeBiscuit(side)),
-                Phase(self.duration(0.30, rng), up),
+                Phase(self.duration(0.36, rng), above),
+                Phase(self.duration(0.24, rng), inside, TakeBiscuit(side)),
+                Phase(self.duration(0.28, rng), up),
             ]
         side = self.choose_side(obj, scene, hands)
         point = self._grasp_point(obj, scene)
@@ -335,9 +335,9 @@ class SegmentPlanner:
             grasp, {side: HandTarget(self._jitter(self.hold_point(side, scene), rng), SIDE_GRASP)}
         )
         return [
-            Phase(self.duration(0.45, rng), pre),
-            Phase(self.duration(0.30, rng), grasp, Attach(side, obj)),
-            Phase(self.duration(0.40, rng), lift),
+            Phase(self.duration(0.36, rng), pre),
+            Phase(self.duration(0.24, rng), grasp, Attach(side, obj)),
+            Phase(self.duration(0.32, rng), lift),
         ]
 
     def _held_side(self, obj: str, hands: HandState) -> str:
@@ -434,14 +434,14 @@ class SegmentPlanner:
             ["human_wrist_dev_" + side],
             0.05,
             1.2,
-            float(rng.uniform(1.0, 2.0)) * self.subject.speed,
+            float(rng.uniform(0.6, 1.4)) * self.subject.speed,
             rng,
         )
         return side, [
-            Phase(self.duration(0.70, rng), above),
-            Phase(self.duration(0.55, rng), tilted),
+            Phase(self.duration(0.55, rng), above),
+            Phase(self.duration(0.40, rng), tilted),
             *pour,
-            Phase(self.duration(0.45, rng), above),
+            Phase(self.duration(0.35, rng), above),
         ]
 
     def _plan_pour_into_mug(self, obj, q_now, scene, hands, rng) -> list[Phase]:
