@@ -133,3 +133,25 @@ def test_bad_arguments():
         generate_dataset("/tmp/never", subjects=7, progress=False)
     with pytest.raises(ValueError, match="noise"):
         generate_dataset("/tmp/never", noise="loud", progress=False)
+
+
+@pytest.mark.slow
+def test_video_option_renders_each_episode_with_the_truth(tmp_path):
+    import imageio.v2 as imageio
+
+    out = generate_dataset(
+        tmp_path / "video",
+        subjects=1,
+        episodes_per_subject=1,
+        seed=1,
+        n_activities=1,
+        video=True,
+        progress=False,
+    )
+    (video,) = (out / "videos").glob("*.mp4")
+    episode = load_dataset(out).episodes[0]
+    reader = imageio.get_reader(video)
+    assert reader.count_frames() == episode.n_frames
+    first = reader.get_data(0)
+    assert first.shape == (480, 640, 3)
+    assert first[:14].mean() < 60 and first[3:14, 6:200].max() > 200  # the caption band and its text
