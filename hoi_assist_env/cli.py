@@ -1,4 +1,4 @@
-"""The ``hoi-assist`` command line: ``info``, ``render-scene``, ``dataset`` and ``demo``.
+"""The ``hoi-assist`` command line: ``info``, ``render-scene``, ``dataset``, ``benchmark`` and ``demo``.
 
 Run ``hoi-assist COMMAND --help`` for each command's options. Rendering commands select the
 headless EGL backend unless ``MUJOCO_GL`` is already set.
@@ -163,6 +163,41 @@ def cmd_dataset(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_benchmark_prediction(args: argparse.Namespace) -> int:
+    import json
+
+    from hoi_assist_env.data import load_dataset
+    from hoi_assist_env.evaluation.prediction import (
+        MARKDOWN_HEADER,
+        benchmark_prediction,
+        markdown_row,
+        write_results,
+    )
+
+    config = {}
+    if args.config:
+        try:
+            config = json.loads(Path(args.config).read_text())
+        except (OSError, json.JSONDecodeError) as err:
+            raise SystemExit(f"error: cannot read --config {args.config}: {err}") from None
+        if not isinstance(config, dict):
+            raise SystemExit(f"error: --config {args.config} must hold a JSON object of predictor options")
+    dataset = load_dataset(args.data)
+    results, runs = benchmark_prediction(args.predictor, config, dataset, args.protocol)
+    out = write_results(results, runs, args.out, figures=not args.no_figures)
+    print(MARKDOWN_HEADER)
+    print(markdown_row(results))
+    print(f"wrote {out.resolve()}/results.json, results.md" + ("" if args.no_figures else " and figures"))
+    return 0
+
+
+def cmd_benchmark_compare(args: argparse.Namespace) -> int:
+    from hoi_assist_env.evaluation.prediction import compare
+
+    print(compare(args.results))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="hoi-assist", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -207,6 +242,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--video", action="store_true", help="also render each episode with the true tuple drawn")
     p.add_argument("--overwrite", action="store_true", help="replace an existing hoi-assist dataset in --out")
     p.set_defaults(func=cmd_dataset)
+
+    bench = sub.add_parser("benchmark", help="score predictors: `benchmark prediction`, `benchmark compare`")
+    bench_sub = bench.add_subparsers(dest="benchmark", required=True)
+    p = bench_sub.add_parser("prediction", help="train and evaluate a predictor fold by fold on a dataset")
+    p.add_argument(
+        "--predictor",
+        required=True,
+        help="a registered predictor name (oracle, reactive, markov, random, ...)",
+    )
+    p.add_argument("--config", help="JSON file of predictor options")
+    p.add_argument("--data", required=True, help="dataset directory written by `hoi-assist dataset`")
+    p.add_argument("--protocol", default="loso", choices=("loso",), help="leave-one-subject-out (default)")
+    p.add_argument("--out", required=True, help="results directory")
+    p.add_argument("--no-figures", action="store_true", help="skip the matplotlib figures")
+    p.set_defaults(func=cmd_benchmark_prediction)
+    p = bench_sub.add_parser("compare", help="merge results directories into one Markdown table")
+    p.add_argument("results", nargs="+", help="results directories")
+    p.set_defaults(func=cmd_benchmark_compare)
 
     p = sub.add_parser("demo", help="the main job: render a short off-screen video and print figures")
     p.add_argument("--out", default="outputs/demo.mp4", help="output .mp4 (default outputs/demo.mp4)")

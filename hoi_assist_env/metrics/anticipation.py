@@ -41,7 +41,7 @@ def lead_times(true_seq: np.ndarray, predicted_next_seq: np.ndarray, fps: float 
         raise ValueError(f"fps must be positive, got {fps}")
     leads = []
     segs = segments_of(true_seq)
-    for (prev_label, prev_start, _), (label, boundary, _) in zip(segs[:-1], segs[1:]):
+    for (prev_label, _, _), (label, boundary, _) in zip(segs[:-1], segs[1:]):
         if label == IGNORE or prev_label == IGNORE:
             continue
         run = 0

@@ -40,7 +40,11 @@ def test_summary_and_intervals():
     leads = np.array([0.0, 0.0, 0.6, 1.2, 2.0])
     s = summarise_lead_times(leads, n_boot=500, seed=1)
     assert s.boundaries == 5 and s.median_s == pytest.approx(0.6) and s.mean_s == pytest.approx(0.76)
-    assert s.miss_rate == pytest.approx(0.4) and s.share_ge_0_5s == pytest.approx(0.6) and s.share_ge_1_0s == pytest.approx(0.4)
+    assert (
+        s.miss_rate == pytest.approx(0.4)
+        and s.share_ge_0_5s == pytest.approx(0.6)
+        and s.share_ge_1_0s == pytest.approx(0.4)
+    )
     assert s.mean_ci[0] <= s.mean_s <= s.mean_ci[1]
     assert summarise_lead_times(np.array([]), 10).boundaries == 0
 

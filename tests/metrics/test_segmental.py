@@ -5,7 +5,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hoi_assist_env.metrics import confusion_matrix, edit_score, f1_at_k, frame_accuracy, per_class_scores, segments_of
+from hoi_assist_env.metrics import (
+    confusion_matrix,
+    edit_score,
+    f1_at_k,
+    frame_accuracy,
+    per_class_scores,
+    segments_of,
+)
 
 A, B, C = 1, 2, 3
 

@@ -1,0 +1,1 @@
+"""Benchmarks that turn a predictor and a dataset into results (JSON, Markdown, figures)."""

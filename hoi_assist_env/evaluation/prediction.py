@@ -1,0 +1,285 @@
+"""The prediction benchmark: train and evaluate a predictor fold by fold (leave one subject out).
+
+For every fold the predictor is made afresh from its name and configuration, fitted on the
+training subjects (when it learns), then run online over each test episode -- one frame at a
+time, frames without ground truth, the ``oracle`` alone being handed the labels. Scored, with
+the conventions of ``design/metrics.md``:
+
+- *detection*: the recognised current tuple vs the true one;
+- *prediction*: the predicted next-segment tuple vs the true next segment's (frames of an
+  episode's last segment have no target and are ignored);
+- *predicted at 500 ms* (the first paper's frame-wise protocol): ``Prediction.label_at(0.5)``
+  at frame t vs the true label at frame t + 15;
+- lead time per boundary, the false-commit rate at the predictor's commit threshold, latency
+  per frame (wall clock around ``observe``), training time.
+
+"overall" figures pool every test episode (each subject is tested exactly once); per-fold
+figures are also reported with their mean and standard deviation over folds.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import platform
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from hoi_assist_env import __version__
+from hoi_assist_env.data.splits import leave_one_subject_out
+from hoi_assist_env.data.storage import Dataset
+from hoi_assist_env.metrics import (
+    confusion_matrix,
+    edit_score,
+    f1_at_k,
+    false_commit_rate,
+    frame_accuracy,
+    lead_times,
+    next_segment_labels,
+    per_class_scores,
+    summarise_lead_times,
+)
+from hoi_assist_env.predictors import make_predictor
+from hoi_assist_env.vocabulary import LABELS, label_name
+
+OVERLAPS = (0.10, 0.25, 0.50)
+HORIZON_S = 0.5
+HORIZON_FRAMES = 15
+PROTOCOLS = ("loso",)
+
+
+@dataclass
+class EpisodeRun:
+    """Per-frame outputs of a predictor on one test episode."""
+
+    subject: int
+    index: int
+    labels: np.ndarray
+    current: np.ndarray
+    next: np.ndarray
+    confidence: np.ndarray
+    at_horizon: np.ndarray
+    latency_ms: np.ndarray
+
+
+def run_episode(predictor, episode) -> EpisodeRun:
+    """Run ``predictor`` online over ``episode`` (frames without truth)."""
+    predictor.reset()
+    if getattr(predictor, "privileged", False):
+        predictor.set_episode(episode.labels)
+    n = episode.n_frames
+    current, nxt, horizon = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64)
+    confidence, latency = np.empty(n), np.empty(n)
+    for t, frame in enumerate(episode.frames()):
+        start = time.perf_counter()
+        p = predictor.observe(frame)
+        latency[t] = (time.perf_counter() - start) * 1e3
+        current[t], nxt[t], confidence[t], horizon[t] = p.current, p.next, p.confidence, p.label_at(HORIZON_S)
+    return EpisodeRun(
+        episode.subject_id,
+        episode.index,
+        episode.labels.astype(np.int64),
+        current,
+        nxt,
+        confidence,
+        horizon,
+        latency,
+    )
+
+
+def _shifted_truth(labels: np.ndarray, frames: int) -> np.ndarray:
+    """True label ``frames`` ahead of each frame (-1 past the end)."""
+    out = np.full(labels.shape, -1, dtype=np.int64)
+    out[:-frames] = labels[frames:]
+    return out
+
+
+def score_runs(runs: list[EpisodeRun], commit_threshold: float) -> dict:
+    """All the benchmark's figures for a set of episode runs."""
+    truth = [r.labels for r in runs]
+    truth_next = [next_segment_labels(r.labels) for r in runs]
+    truth_ahead = [_shifted_truth(r.labels, HORIZON_FRAMES) for r in runs]
+    current = [r.current for r in runs]
+    nxt = [r.next for r in runs]
+    ahead = [r.at_horizon for r in runs]
+    out = {"episodes": len(runs), "frames": int(sum(r.labels.size for r in runs))}
+    for task, (t, p) in {"detection": (truth, current), "prediction": (truth_next, nxt)}.items():
+        out[task] = {
+            **{
+                f"f1@{int(k * 100)}_{avg}": f1_at_k(t, p, k, avg)
+                for k in OVERLAPS
+                for avg in ("pooled", "sequence")
+            },
+            "edit": edit_score(t, p),
+            "frame_accuracy": frame_accuracy(t, p),
+        }
+    n = len(LABELS)
+    classified = per_class_scores(truth, current, n)
+    predicted = per_class_scores(truth_ahead, ahead, n)
+    out["predicted_at_500ms"] = {"frame_accuracy": frame_accuracy(truth_ahead, ahead)}
+    out["per_class"] = {
+        label_name(i): {
+            "support_frames": int(classified["support"][i]),
+            "classified": {k: float(classified[k][i]) for k in ("precision", "recall", "f1")},
+            "predicted_500ms": {k: float(predicted[k][i]) for k in ("precision", "recall", "f1")},
+        }
+        for i in range(n)
+        if classified["support"][i] > 0
+    }
+    leads = np.concatenate([lead_times(r.labels, r.next) for r in runs]) if runs else np.zeros(0)
+    out["lead_time"] = summarise_lead_times(leads).as_dict()
+    out["lead_time"]["values_s"] = [round(float(v), 4) for v in leads]
+    out["false_commit_rate"] = false_commit_rate(
+        truth_next, nxt, [r.confidence for r in runs], commit_threshold
+    )
+    latency = np.concatenate([r.latency_ms for r in runs]) if runs else np.zeros(1)
+    out["latency_ms"] = {"median": float(np.median(latency)), "p99": float(np.percentile(latency, 99))}
+    out["confusion_classified"] = confusion_matrix(truth, current, n).tolist()
+    out["confusion_predicted_500ms"] = confusion_matrix(truth_ahead, ahead, n).tolist()
+    return out
+
+
+def dataset_id(dataset: Dataset) -> str:
+    """Short content hash of the dataset's metadata (seed, subjects, episodes, scripts)."""
+    digest = hashlib.sha256(json.dumps(dataset.metadata, sort_keys=True).encode()).hexdigest()
+    return digest[:12]
+
+
+def benchmark_prediction(
+    name: str,
+    config: dict,
+    dataset: Dataset,
+    protocol: str = "loso",
+    progress: bool = True,
+) -> tuple[dict, list[EpisodeRun]]:
+    """Results dictionary (see the module docstring) and the per-episode runs."""
+    if protocol not in PROTOCOLS:
+        raise ValueError(f"unknown protocol {protocol!r}; valid: {list(PROTOCOLS)}")
+    make_predictor(name, **config)  # validate the name and options before any work
+    folds = leave_one_subject_out(dataset.episodes)
+    fold_results, all_runs = [], []
+    bar = tqdm(
+        total=sum(len(f.test) for f in folds), desc=f"{name} test episodes", unit="ep", disable=not progress
+    )
+    for fold in folds:
+        predictor = make_predictor(name, **config)
+        start = time.perf_counter()
+        predictor.fit(list(fold.train))
+        train_s = time.perf_counter() - start
+        runs = []
+        for episode in fold.test:
+            runs.append(run_episode(predictor, episode))
+            bar.update(1)
+        scored = score_runs(runs, predictor.commit_threshold)
+        scored.pop("confusion_classified")
+        scored.pop("confusion_predicted_500ms")
+        scored["lead_time"].pop("values_s")
+        fold_results.append({"test_subject": fold.test_subject, "train_time_s": train_s, **scored})
+        all_runs += runs
+    bar.close()
+    predictor = make_predictor(name, **config)
+    overall = score_runs(all_runs, predictor.commit_threshold)
+
+    def across(path: tuple[str, ...]) -> dict:
+        values = []
+        for f in fold_results:
+            v = f
+            for key in path:
+                v = v[key]
+            values.append(v)
+        return {"mean": float(np.mean(values)), "std": float(np.std(values))}
+
+    summary = {
+        f"{task}_f1@{int(k * 100)}_sequence": across((task, f"f1@{int(k * 100)}_sequence"))
+        for task in ("detection", "prediction")
+        for k in OVERLAPS
+    }
+    results = {
+        "predictor": name,
+        "privileged": bool(getattr(predictor, "privileged", False)),
+        "config": predictor.config(),
+        "protocol": protocol,
+        "dataset": {
+            "path": str(dataset.path),
+            "id": dataset_id(dataset),
+            "seed": dataset.metadata.get("seed"),
+            "activity_set": dataset.metadata.get("activity_set"),
+            "subjects": dataset.subjects,
+            "episodes": len(dataset.episodes),
+        },
+        "package_version": __version__,
+        "machine": f"{platform.processor() or platform.machine()}, Python {platform.python_version()}",
+        "train_time_s": {
+            "per_fold": [f["train_time_s"] for f in fold_results],
+            "mean": float(np.mean([f["train_time_s"] for f in fold_results])),
+        },
+        "overall": overall,
+        "folds": fold_results,
+        "across_folds": summary,
+        "conventions": {
+            "f1": "segmental F1@k, IoU >= k; pooled = tp/fp/fn summed over sequences (MS-TCN); "
+            "sequence = mean of per-sequence F1 (2G-GCN); percentages",
+            "prediction_target": "label of the next segment; frames of the last segment ignored",
+            "predicted_500ms": "Prediction.label_at(0.5 s) at frame t vs the true label at t + 15 frames",
+            "lead_time": "per true boundary; missed boundaries count as 0 s in median and mean",
+            "false_commit_rate": f"frames with a wrong next tuple at confidence > commit_threshold "
+            f"({predictor.commit_threshold})",
+            "latency": "wall clock around observe(), per frame, this machine",
+        },
+    }
+    return results, all_runs
+
+
+def markdown_row(results: dict) -> str:
+    o = results["overall"]
+    det, pred, lead = o["detection"], o["prediction"], o["lead_time"]
+    name = results["predictor"] + (" (privileged upper bound)" if results.get("privileged") else "")
+    return (
+        f"| {name} | {det['f1@10_pooled']:.1f} / {det['f1@25_pooled']:.1f} / {det['f1@50_pooled']:.1f} "
+        f"| {pred['f1@10_pooled']:.1f} / {pred['f1@25_pooled']:.1f} / {pred['f1@50_pooled']:.1f} "
+        f"| {pred['f1@10_sequence']:.1f} / {pred['f1@25_sequence']:.1f} / {pred['f1@50_sequence']:.1f} "
+        f"| {pred['edit']:.1f} | {lead['median_s']:.2f} / {lead['mean_s']:.2f} | {100 * lead['miss_rate']:.0f}% "
+        f"| {100 * o['false_commit_rate']:.1f}% | {o['latency_ms']['median']:.3f} / {o['latency_ms']['p99']:.3f} |"
+    )
+
+
+MARKDOWN_HEADER = (
+    "| predictor | detection F1@10/25/50 (pooled) | prediction F1@10/25/50 (pooled) "
+    "| prediction F1@10/25/50 (per-sequence) | prediction edit | lead median / mean (s) | missed "
+    "| false commits | latency median / p99 (ms) |\n|---|---|---|---|---|---|---|---|---|"
+)
+
+
+def write_results(results: dict, runs: list[EpisodeRun], out: str | Path, figures: bool = True) -> Path:
+    """Write results.json, results.md and (optionally) the figures into ``out``."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "results.json").write_text(json.dumps(results, indent=1))
+    (out / "results.md").write_text(MARKDOWN_HEADER + "\n" + markdown_row(results) + "\n")
+    if figures:
+        from hoi_assist_env.viz.figures import prediction_figures
+
+        prediction_figures(results, runs, out)
+    return out
+
+
+def compare(directories: list[str | Path]) -> str:
+    """One Markdown table from several results directories."""
+    rows = []
+    for d in directories:
+        path = Path(d) / "results.json"
+        if not path.is_file():
+            raise FileNotFoundError(f"{d} has no results.json (run `hoi-assist benchmark prediction` first)")
+        rows.append(json.loads(path.read_text()))
+    ids = {r["dataset"]["id"] for r in rows}
+    note = (
+        ""
+        if len(ids) == 1
+        else f"\n\nwarning: the results come from {len(ids)} different datasets: {sorted(ids)}"
+    )
+    rows.sort(key=lambda r: (not r.get("privileged"), r["predictor"]))
+    return MARKDOWN_HEADER + "\n" + "\n".join(markdown_row(r) for r in rows) + note

@@ -1,0 +1,40 @@
+"""Predictors: the interface, the registry, checkpoints and the baselines.
+
+Predictors see only :class:`~hoi_assist_env.perception.frame.Frame` s (without truth) and
+recorded episodes; they never touch MuJoCo.
+"""
+
+from hoi_assist_env.predictors.base import (
+    NO_PREDICTION,
+    BasePredictor,
+    Prediction,
+    Predictor,
+    PrivilegedPredictor,
+)
+from hoi_assist_env.predictors.baselines import (
+    MarkovPredictor,
+    OraclePredictor,
+    RandomPredictor,
+    ReactivePredictor,
+)
+from hoi_assist_env.predictors.checkpoint import CheckpointError
+from hoi_assist_env.predictors.registry import available_predictors, make_predictor, register
+
+for _cls in (OraclePredictor, ReactivePredictor, MarkovPredictor, RandomPredictor):
+    register(_cls)
+
+__all__ = [
+    "NO_PREDICTION",
+    "BasePredictor",
+    "CheckpointError",
+    "MarkovPredictor",
+    "OraclePredictor",
+    "Prediction",
+    "Predictor",
+    "PrivilegedPredictor",
+    "RandomPredictor",
+    "ReactivePredictor",
+    "available_predictors",
+    "make_predictor",
+    "register",
+]

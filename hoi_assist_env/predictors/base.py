@@ -1,0 +1,135 @@
+"""The predictor interface: what every predictor implements and what it returns.
+
+A predictor sees one :class:`~hoi_assist_env.perception.frame.Frame` at a time, online, and
+never the ground truth: :meth:`BasePredictor.observe` refuses a frame that still carries its
+``truth`` (the benchmark hands over ``frame.without_truth()``, and recorded episodes yield
+frames without truth by default), so reading the labels is impossible by construction. The one
+exception is the ``oracle`` baseline, which is *privileged*: the benchmark gives it the
+episode's true labels through :meth:`PrivilegedPredictor.set_episode`, and every table marks it
+as the upper bound it is.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from hoi_assist_env.data.episode import Episode
+from hoi_assist_env.perception.frame import Frame
+
+NO_PREDICTION = -1
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """One frame's output.
+
+    Attributes:
+        current: recognised current label id (-1 when unknown).
+        next: predicted label id of the *next segment* (-1: no prediction).
+        confidence: belief in ``next``, in [0, 1].
+        horizon_s: expected time until the next segment starts, seconds (inf when unknown).
+    """
+
+    current: int
+    next: int
+    confidence: float
+    horizon_s: float = math.inf
+
+    def label_at(self, seconds: float) -> int:
+        """The label expected ``seconds`` from now: ``next`` once its start is that close."""
+        if self.next != NO_PREDICTION and self.horizon_s <= seconds:
+            return self.next
+        return self.current
+
+
+@runtime_checkable
+class Predictor(Protocol):
+    """What the benchmark and the environment's policy call."""
+
+    name: str
+    commit_threshold: float
+
+    def reset(self) -> None: ...
+
+    def observe(self, frame: Frame) -> Prediction: ...
+
+    def fit(self, episodes: Sequence[Episode]) -> None: ...
+
+    def save(self, path: str | Path) -> None: ...
+
+    def load(self, path: str | Path) -> None: ...
+
+
+class BasePredictor(ABC):
+    """Common plumbing: truth guard, config, checkpoints (arrays + JSON, no pickle).
+
+    Subclasses implement :meth:`_observe`, and where they learn :meth:`fit`,
+    :meth:`_state` (arrays to save) and :meth:`_restore`.
+    """
+
+    name = "base"
+    privileged = False
+    learns = False
+
+    def __init__(self, commit_threshold: float = 0.5) -> None:
+        if not 0.0 <= commit_threshold <= 1.0:
+            raise ValueError(f"commit_threshold must be in [0, 1], got {commit_threshold}")
+        self.commit_threshold = float(commit_threshold)
+
+    def config(self) -> dict:
+        """The constructor arguments (JSON-ready), stored in checkpoints and results."""
+        return {"commit_threshold": self.commit_threshold}
+
+    def reset(self) -> None:  # noqa: B027 - optional hook, stateless predictors keep it empty
+        """Forget the current episode (called before each one)."""
+
+    def fit(self, episodes: Sequence[Episode]) -> None:  # noqa: B027 - optional hook
+        """Learn from training episodes (no-op for predictors that do not learn)."""
+
+    def observe(self, frame: Frame) -> Prediction:
+        """The prediction for ``frame``; a frame with ground truth attached is refused."""
+        if frame.truth is not None:
+            raise ValueError("predictors must not see ground truth: pass frame.without_truth()")
+        return self._observe(frame)
+
+    @abstractmethod
+    def _observe(self, frame: Frame) -> Prediction:
+        """The prediction for a frame without truth."""
+
+    # -- checkpoints ---------------------------------------------------------------------
+    def _state(self) -> dict[str, np.ndarray]:
+        return {}
+
+    def _restore(self, arrays: dict[str, np.ndarray]) -> None:  # noqa: B027 - optional hook
+        """Take back the arrays of :meth:`_state` (nothing for stateless predictors)."""
+
+    def save(self, path: str | Path) -> None:
+        """Write ``path`` (.npz arrays) and its ``.json`` metadata (vocabulary, version, config)."""
+        from hoi_assist_env.predictors.checkpoint import save_checkpoint
+
+        save_checkpoint(path, self.name, self.config(), self._state())
+
+    def load(self, path: str | Path) -> None:
+        """Restore the state saved by :meth:`save`; refuses another predictor or vocabulary."""
+        from hoi_assist_env.predictors.checkpoint import load_checkpoint
+
+        config, arrays = load_checkpoint(path, self.name)
+        self.__init__(**config)
+        self._restore(arrays)
+
+
+class PrivilegedPredictor(BasePredictor):
+    """A predictor that is given the episode's true labels: an upper bound, never a method."""
+
+    privileged = True
+
+    @abstractmethod
+    def set_episode(self, labels: np.ndarray) -> None:
+        """Receive the true per-frame labels of the episode about to be observed."""

@@ -1,0 +1,187 @@
+"""Baselines that bracket the scale.
+
+- ``oracle`` -- **privileged upper bound**: given the episode's true labels, it knows the
+  current tuple, the next one and exactly when it starts. Never a method; every table marks it.
+- ``reactive`` -- recognises the current tuple and predicts nothing ahead (``next`` = -1), so
+  its lead time is zero by construction. In the environment it is the robot that acts once it
+  sees the human wait.
+- ``markov`` -- first-order transition statistics over segment labels, learned in ``fit``:
+  next = the most frequent successor of the recognised current label (its frequency is the
+  confidence), horizon = the label's mean duration minus the time it has been recognised.
+- ``random`` -- uniform over the labels seen in training (all labels when not trained); seeded.
+
+``reactive`` and ``markov`` recognise the current tuple with :class:`SoftmaxRecogniser`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from hoi_assist_env.data.episode import Episode
+from hoi_assist_env.metrics.segmental import segments_of
+from hoi_assist_env.perception.frame import Frame
+from hoi_assist_env.predictors.base import NO_PREDICTION, BasePredictor, Prediction, PrivilegedPredictor
+from hoi_assist_env.predictors.recogniser import N_LABELS, SoftmaxRecogniser
+
+FPS = 30.0
+
+
+class OraclePredictor(PrivilegedPredictor):
+    """Reads the true labels (privileged): the upper bound on prediction."""
+
+    name = "oracle"
+
+    def __init__(self, commit_threshold: float = 0.5) -> None:
+        super().__init__(commit_threshold)
+        self._labels = np.zeros(0, dtype=np.int64)
+        self._next = np.zeros(0, dtype=np.int64)
+        self._boundary = np.zeros(0, dtype=np.int64)
+        self._t = 0
+
+    def set_episode(self, labels: np.ndarray) -> None:
+        labels = np.asarray(labels, dtype=np.int64)
+        self._labels = labels
+        self._next = np.full(labels.size, NO_PREDICTION, dtype=np.int64)
+        self._boundary = np.full(labels.size, labels.size, dtype=np.int64)
+        segs = segments_of(labels)
+        for (_, start, end), (label, _, _) in zip(segs[:-1], segs[1:]):
+            self._next[start:end] = label
+            self._boundary[start:end] = end
+        self._t = 0
+
+    def reset(self) -> None:
+        self._t = 0
+
+    def _observe(self, frame: Frame) -> Prediction:
+        if self._t >= self._labels.size:
+            raise RuntimeError(
+                "the oracle was not given this episode's labels (set_episode) or ran past them"
+            )
+        t = self._t
+        self._t += 1
+        nxt = int(self._next[t])
+        horizon = (self._boundary[t] - t) / FPS if nxt != NO_PREDICTION else math.inf
+        return Prediction(int(self._labels[t]), nxt, 1.0 if nxt != NO_PREDICTION else 0.0, float(horizon))
+
+
+class _RecognisingPredictor(BasePredictor):
+    learns = True
+
+    def __init__(self, commit_threshold: float = 0.5, iterations: int = 300, smoothing: float = 0.1) -> None:
+        super().__init__(commit_threshold)
+        self.recogniser = SoftmaxRecogniser(iterations=iterations, smoothing=smoothing)
+
+    def config(self) -> dict:
+        return {
+            **super().config(),
+            "iterations": self.recogniser.iterations,
+            "smoothing": self.recogniser.smoothing,
+        }
+
+    def fit(self, episodes: Sequence[Episode]) -> None:
+        self.recogniser.fit(episodes)
+
+    def reset(self) -> None:
+        self.recogniser.reset()
+
+    def _state(self) -> dict[str, np.ndarray]:
+        return self.recogniser.state()
+
+    def _restore(self, arrays: dict[str, np.ndarray]) -> None:
+        self.recogniser.restore(arrays)
+
+
+class ReactivePredictor(_RecognisingPredictor):
+    """Recognises the current tuple only."""
+
+    name = "reactive"
+
+    def _observe(self, frame: Frame) -> Prediction:
+        current = int(np.argmax(self.recogniser.probabilities(frame)))
+        return Prediction(current, NO_PREDICTION, 0.0, math.inf)
+
+
+class MarkovPredictor(_RecognisingPredictor):
+    """First-order transitions between segment labels, driven by the recogniser."""
+
+    name = "markov"
+
+    def __init__(self, commit_threshold: float = 0.5, iterations: int = 300, smoothing: float = 0.1) -> None:
+        super().__init__(commit_threshold, iterations, smoothing)
+        self.transitions = np.zeros((N_LABELS, N_LABELS))
+        self.mean_duration_s = np.zeros(N_LABELS)
+        self._current = NO_PREDICTION
+        self._elapsed = 0
+
+    def fit(self, episodes: Sequence[Episode]) -> None:
+        super().fit(episodes)
+        counts = np.zeros((N_LABELS, N_LABELS))
+        total = np.zeros(N_LABELS)
+        n = np.zeros(N_LABELS)
+        for ep in episodes:
+            segs = segments_of(ep.labels)
+            for (a, _, _), (b, _, _) in zip(segs[:-1], segs[1:]):
+                counts[a, b] += 1.0
+            for label, start, end in segs:
+                total[label] += (end - start) / FPS
+                n[label] += 1.0
+        rows = counts.sum(axis=1, keepdims=True)
+        self.transitions = np.divide(counts, rows, out=np.zeros_like(counts), where=rows > 0)
+        self.mean_duration_s = np.divide(total, n, out=np.zeros_like(total), where=n > 0)
+
+    def reset(self) -> None:
+        super().reset()
+        self._current, self._elapsed = NO_PREDICTION, 0
+
+    def _observe(self, frame: Frame) -> Prediction:
+        current = int(np.argmax(self.recogniser.probabilities(frame)))
+        if current != self._current:
+            self._current, self._elapsed = current, 0
+        self._elapsed += 1
+        row = self.transitions[current]
+        if row.sum() <= 0:
+            return Prediction(current, NO_PREDICTION, 0.0, math.inf)
+        nxt = int(np.argmax(row))
+        horizon = max(self.mean_duration_s[current] - self._elapsed / FPS, 0.0)
+        return Prediction(current, nxt, float(row[nxt]), float(horizon))
+
+    def _state(self) -> dict[str, np.ndarray]:
+        return {**super()._state(), "transitions": self.transitions, "mean_duration_s": self.mean_duration_s}
+
+    def _restore(self, arrays: dict[str, np.ndarray]) -> None:
+        super()._restore(arrays)
+        self.transitions = np.asarray(arrays["transitions"], dtype=np.float64)
+        self.mean_duration_s = np.asarray(arrays["mean_duration_s"], dtype=np.float64)
+
+
+class RandomPredictor(BasePredictor):
+    """Uniformly random current and next tuples (seeded); chance level."""
+
+    name = "random"
+    learns = True
+
+    def __init__(self, commit_threshold: float = 0.5, seed: int = 0) -> None:
+        super().__init__(commit_threshold)
+        self.seed = int(seed)
+        self.labels = np.arange(N_LABELS)
+        self._rng = np.random.default_rng(self.seed)
+
+    def config(self) -> dict:
+        return {**super().config(), "seed": self.seed}
+
+    def fit(self, episodes: Sequence[Episode]) -> None:
+        seen = np.unique(np.concatenate([e.labels for e in episodes])) if episodes else np.arange(N_LABELS)
+        self.labels = seen.astype(np.int64)
+
+    def _observe(self, frame: Frame) -> Prediction:
+        current, nxt = self._rng.choice(self.labels, size=2)
+        return Prediction(int(current), int(nxt), 1.0 / len(self.labels), float(self._rng.uniform(0.0, 3.0)))
+
+    def _state(self) -> dict[str, np.ndarray]:
+        return {"labels": self.labels}
+
+    def _restore(self, arrays: dict[str, np.ndarray]) -> None:
+        self.labels = np.asarray(arrays["labels"], dtype=np.int64)

@@ -1,0 +1,110 @@
+"""The predictor interface, registry, checkpoints and baselines."""
+
+import json
+
+import numpy as np
+import pytest
+
+from hoi_assist_env.evaluation.prediction import run_episode
+from hoi_assist_env.metrics import lead_times
+from hoi_assist_env.perception.frame import Truth
+from hoi_assist_env.predictors import (
+    NO_PREDICTION,
+    CheckpointError,
+    MarkovPredictor,
+    Prediction,
+    Predictor,
+    available_predictors,
+    make_predictor,
+)
+
+
+def test_registry_lists_and_refuses_clearly():
+    assert {"oracle", "reactive", "markov", "random"} <= set(available_predictors())
+    with pytest.raises(ValueError, match="available predictors"):
+        make_predictor("crystal_ball")
+    with pytest.raises(ValueError, match="valid options"):
+        make_predictor("markov", window=3)
+    assert isinstance(make_predictor("random", seed=2), Predictor)
+
+
+def test_ground_truth_cannot_reach_a_predictor(small_dataset):
+    episode = small_dataset.episodes[0]
+    frame = next(episode.frames(with_truth=True))
+    assert frame.truth == Truth(int(episode.labels[0]))
+    predictor = make_predictor("random")
+    with pytest.raises(ValueError, match="ground truth"):
+        predictor.observe(frame)
+    assert next(episode.frames()).truth is None  # what the benchmark hands over
+
+
+def test_prediction_label_at():
+    p = Prediction(current=3, next=4, confidence=0.8, horizon_s=0.3)
+    assert p.label_at(0.5) == 4 and p.label_at(0.1) == 3
+    assert Prediction(3, NO_PREDICTION, 0.0).label_at(10.0) == 3
+
+
+def test_oracle_is_perfect_and_reactive_has_zero_lead(small_dataset):
+    episode = small_dataset.episodes[0]
+    oracle = run_episode(make_predictor("oracle"), episode)
+    np.testing.assert_array_equal(oracle.current, episode.labels)
+    assert np.all(lead_times(episode.labels, oracle.next) > 0)
+    reactive = make_predictor("reactive")
+    reactive.fit(small_dataset.episodes[1:])
+    run = run_episode(reactive, episode)
+    assert np.all(run.next == NO_PREDICTION)
+    assert np.all(lead_times(episode.labels, run.next) == 0.0)
+    assert np.mean(run.current == episode.labels) > 0.5  # the recogniser works
+
+
+def test_markov_learns_the_transition_table(small_dataset):
+    markov = MarkovPredictor()
+    markov.fit(small_dataset.episodes)
+    rows = markov.transitions.sum(axis=1)
+    assert np.all((np.isclose(rows, 1.0)) | (rows == 0.0))
+    from hoi_assist_env.vocabulary import label_id
+
+    # pick_up mug is always followed by drink mug in the grammar
+    assert markov.transitions[label_id("pick_up", "mug"), label_id("drink", "mug")] == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("name", ["markov", "reactive", "random"])
+def test_save_load_gives_identical_predictions(small_dataset, tmp_path, name):
+    trained = make_predictor(name)
+    trained.fit(small_dataset.episodes[1:])
+    trained.save(tmp_path / "ckpt.npz")
+    restored = make_predictor(name)
+    restored.load(tmp_path / "ckpt.npz")
+    episode = small_dataset.episodes[0]
+    a, b = run_episode(trained, episode), run_episode(restored, episode)
+    if name == "random":  # same seed, same draws from a fresh generator
+        a = run_episode(make_predictor(name), episode)
+        b = run_episode(make_predictor(name), episode)
+    np.testing.assert_array_equal(a.current, b.current)
+    np.testing.assert_array_equal(a.next, b.next)
+    np.testing.assert_array_equal(a.confidence, b.confidence)
+
+
+def test_checkpoint_errors(small_dataset, tmp_path):
+    markov = make_predictor("markov")
+    markov.fit(small_dataset.episodes)
+    path = tmp_path / "m.npz"
+    markov.save(path)
+    with pytest.raises(CheckpointError, match="not 'reactive'"):
+        make_predictor("reactive").load(path)
+    meta = json.loads(path.with_suffix(".json").read_text())
+    meta["vocabulary"][1] = ["pick_up", "spoon"]
+    path.with_suffix(".json").write_text(json.dumps(meta))
+    with pytest.raises(CheckpointError, match="another vocabulary"):
+        make_predictor("markov").load(path)
+    markov.save(path)
+    path.write_bytes(b"not a zip")
+    with pytest.raises(CheckpointError, match="corrupt"):
+        make_predictor("markov").load(path)
+    with pytest.raises(CheckpointError, match="no checkpoint"):
+        make_predictor("markov").load(tmp_path / "missing.npz")
+
+
+def test_untrained_recogniser_says_so(small_dataset):
+    with pytest.raises(RuntimeError, match="not trained"):
+        make_predictor("markov").observe(next(small_dataset.episodes[0].frames()))
