@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hoi_assist_env.metrics.segmental import segments_of
 from hoi_assist_env.perception.frame import Frame, Truth
 
 #: name -> (dtype, trailing shape) of every per-episode array.
@@ -41,13 +42,7 @@ ARRAY_SPECS: dict[str, tuple[str, tuple[int, ...] | None]] = {
 
 def segments(labels: np.ndarray) -> list[tuple[int, int, int]]:
     """Maximal runs of equal labels as ``(label, start, end)`` with ``end`` exclusive."""
-    labels = np.asarray(labels)
-    if labels.size == 0:
-        return []
-    change = np.flatnonzero(np.diff(labels)) + 1
-    starts = np.concatenate([[0], change])
-    ends = np.concatenate([change, [labels.size]])
-    return [(int(labels[s]), int(s), int(e)) for s, e in zip(starts, ends)]
+    return segments_of(labels)
 
 
 @dataclass
