@@ -1,0 +1,190 @@
+"""GWR_a: the first paper's modified GWR with temporal and label associations (Algorithm 1).
+
+On top of :class:`~hoi_assist_env.predictors.gwr.network.GWR`:
+
+- a weighted squared distance that balances the body part and the object part of an
+  action-object segment: each part's dimensions share a total weight of 1 (body dims weigh
+  ``1 / n_body``, object dims ``1 / n_object``);
+- a new neuron whenever the best unit's object (argmax of its object part) differs from the
+  input's, whatever its activity (step 5's ``o_b != o_x``);
+- temporal Hebbian connections ``d omega_ij = mu a_j(t) a_i(t-1)`` between the best units of
+  consecutive samples (Eq. 3), with no link across sequences (:meth:`reset_sequence`);
+- label connections ``d pi_il = gamma a_i(t)`` (Eq. 5), normalised after training by the inverse
+  class frequency and the inverse neuron activation frequency (:meth:`normalise_labels`);
+- recognition by Eq. 6 and prediction by following the strongest outgoing temporal link.
+
+Choices where the paper is silent: a unit that stays best for consecutive samples strengthens
+its self-link (the rule allows i = j), but chain following skips self-links -- it asks which
+*other* unit comes next; a unit with no outgoing link ends the chain.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hoi_assist_env.predictors.gwr.network import GWR, GWRParams
+
+
+class AssociativeGWR(GWR):
+    """GWR_a over inputs whose last ``n_objects`` dims are an object one-hot.
+
+    Args:
+        dim: input dimension (body part first, then the object part).
+        n_labels: number of action labels.
+        n_objects: size of the trailing object one-hot (0: no object part).
+        params: GWR parameters (Table I; maximum edge age 200 for GWR_a).
+        mu, gamma: temporal and label learning rates (Table I: 0.3, 0.5).
+    """
+
+    def __init__(
+        self,
+        dim: int,
+        n_labels: int,
+        n_objects: int,
+        params: GWRParams | None = None,
+        mu: float = 0.3,
+        gamma: float = 0.5,
+        capacity: int = 64,
+    ) -> None:
+        if not 0 <= n_objects < dim:
+            raise ValueError(f"n_objects must be in [0, {dim}), got {n_objects}")
+        n_body = dim - n_objects
+        weights = np.full(dim, 1.0 / n_body)
+        if n_objects:
+            weights[n_body:] = 1.0 / n_objects
+        super().__init__(dim, params or GWRParams(max_edge_age=200), weights, capacity)
+        self.n_labels, self.n_objects, self.n_body = int(n_labels), int(n_objects), n_body
+        self.mu, self.gamma = float(mu), float(gamma)
+        self.temporal = np.zeros((capacity, capacity))
+        self.label_links = np.zeros((capacity, n_labels))
+        self.activations = np.zeros(capacity)
+        self.label_counts = np.zeros(n_labels)
+        self.normalised = np.zeros((capacity, n_labels))
+        self._previous: tuple[int, float] | None = None
+        self._label = -1
+
+    # -- per-neuron arrays -------------------------------------------------------------
+    def _grow_extra(self, old: int, new: int) -> None:
+        temporal = np.zeros((new, new))
+        temporal[:old, :old] = self.temporal
+        self.temporal = temporal
+        self.label_links = np.concatenate([self.label_links, np.zeros((old, self.n_labels))])
+        self.normalised = np.concatenate([self.normalised, np.zeros((old, self.n_labels))])
+        self.activations = np.concatenate([self.activations, np.zeros(old)])
+
+    def _reset_extra(self, r: int) -> None:
+        if not hasattr(self, "temporal"):
+            return
+        self.temporal[r, :] = 0.0
+        self.temporal[:, r] = 0.0
+        self.label_links[r] = 0.0
+        self.normalised[r] = 0.0
+        self.activations[r] = 0.0
+        if self._previous is not None and self._previous[0] == r:
+            self._previous = None
+
+    def object_of(self, vector: np.ndarray) -> int:
+        """Index of the object encoded in a vector's object part (-1 without one)."""
+        if not self.n_objects:
+            return -1
+        part = vector[self.n_body :]
+        return int(np.argmax(part)) if part.max() > 0 else -1
+
+    # -- learning ----------------------------------------------------------------------
+    def _force_insert(self, b: int, x: np.ndarray) -> bool:
+        return self.n_objects > 0 and self.object_of(self.weights[b]) != self.object_of(x)
+
+    def _after_step(self, b: int, activity: float, x: np.ndarray) -> None:
+        if self._previous is not None:
+            i, a_prev = self._previous
+            if self.alive[i]:
+                self.temporal[i, b] += self.mu * activity * a_prev
+        if self._label >= 0:
+            self.label_links[b, self._label] += self.gamma * activity
+        self.activations[b] += 1.0
+        self._previous = (b, activity)
+
+    def reset_sequence(self) -> None:
+        """Start a new sequence: no temporal link from the last sample to the next one."""
+        self._previous = None
+
+    def train_step(self, x: np.ndarray, label: int) -> int:
+        """One sample with its action label; returns the best unit."""
+        if not 0 <= label < self.n_labels:
+            raise ValueError(f"label must be in [0, {self.n_labels}), got {label}")
+        self._label = int(label)
+        self.label_counts[label] += 1.0
+        try:
+            return self.step(x)
+        finally:
+            self._label = -1
+
+    def normalise_labels(self) -> None:
+        """pi_il / (frequency of class l) / (activation count of neuron i), after training."""
+        n = self.size
+        freq = np.where(self.label_counts > 0, self.label_counts, 1.0)
+        act = np.where(self.activations[:n] > 0, self.activations[:n], 1.0)
+        self.normalised[:n] = self.label_links[:n] / freq[None, :] / act[:, None]
+
+    # -- recall ------------------------------------------------------------------------
+    def label_of(self, unit: int) -> int:
+        """Eq. 6: the unit's strongest normalised label link (-1 if it has none)."""
+        row = self.normalised[unit]
+        return int(np.argmax(row)) if row.max() > 0 else -1
+
+    def recognise(self, x: np.ndarray) -> tuple[int, int, float]:
+        """(label, best unit, activity) for one input."""
+        b, activity = self.best(np.asarray(x, dtype=np.float64))
+        return self.label_of(b), b, activity
+
+    def next_unit(self, unit: int, prefer_label: int | None = None) -> int:
+        """The strongest outgoing temporal link to another unit; -1 at the end of a chain.
+
+        With ``prefer_label``, a bifurcation is resolved toward the strongest link whose target
+        carries that label (Eq. 6), when there is one (label-guided generation).
+        """
+        row = self.temporal[unit, : self.size].copy()
+        row[unit] = 0.0
+        row[~self.alive[: self.size]] = 0.0
+        if row.max() <= 0:
+            return -1
+        if prefer_label is not None:
+            targets = np.flatnonzero(row > 0)
+            matching = [t for t in targets if self.label_of(int(t)) == prefer_label]
+            if matching:
+                return int(max(matching, key=lambda t: row[t]))
+        return int(np.argmax(row))
+
+    def follow(self, unit: int, steps: int) -> list[int]:
+        """Units visited by following the chain ``steps`` links from ``unit`` (stops at an end)."""
+        path = [unit]
+        for _ in range(steps):
+            nxt = self.next_unit(path[-1])
+            if nxt < 0 or nxt in path:
+                break
+            path.append(nxt)
+        return path
+
+    def state(self, prefix: str) -> dict[str, np.ndarray]:
+        n = self.size
+        return {
+            **super().state(prefix),
+            f"{prefix}temporal": self.temporal[:n, :n].copy(),
+            f"{prefix}label_links": self.label_links[:n].copy(),
+            f"{prefix}normalised": self.normalised[:n].copy(),
+            f"{prefix}activations": self.activations[:n].copy(),
+            f"{prefix}label_counts": self.label_counts.copy(),
+        }
+
+    def restore(self, arrays: dict[str, np.ndarray], prefix: str) -> None:
+        super().restore(arrays, prefix)
+        n, cap = self.size, self.capacity
+        self.temporal = np.zeros((cap, cap))
+        self.temporal[:n, :n] = arrays[f"{prefix}temporal"]
+        for name in ("label_links", "normalised"):
+            full = np.zeros((cap, self.n_labels))
+            full[:n] = arrays[f"{prefix}{name}"]
+            setattr(self, name, full)
+        self.activations = np.zeros(cap)
+        self.activations[:n] = arrays[f"{prefix}activations"]
+        self.label_counts = np.asarray(arrays[f"{prefix}label_counts"], dtype=np.float64)
