@@ -5,4 +5,11 @@ YuMi predicts the next ``<action, object>`` segment and fetches the object befor
 needed. See the README for the layers and the two commands that set everything up.
 """
 
+import os as _os
+
+# Off-screen rendering needs a headless OpenGL backend chosen before MuJoCo is imported;
+# a user's explicit MUJOCO_GL wins.
+_os.environ.setdefault("MUJOCO_GL", "egl")
+_os.environ.setdefault("PYOPENGL_PLATFORM", _os.environ["MUJOCO_GL"])
+
 __version__ = "0.1.0"

@@ -14,6 +14,9 @@ object_visible     (T, O)       bool     detection flags
 held               (T, 2)       int8     object index in the right / left hand, -1 empty
 labels             (T,)         int16    ground-truth label id per frame
 script             (S,)         int16    the planned segment labels (no waits)
+object_appearance  (O, 17)      float32  appearance features of each object in the observer
+                                         image at the start (perception.appearance); NaN
+                                         rows for objects not in view
 =================  ===========  =======  ==================================================
 """
 
@@ -62,6 +65,7 @@ class Episode:
     held: np.ndarray
     labels: np.ndarray
     script: np.ndarray
+    object_appearance: np.ndarray
 
     @property
     def n_frames(self) -> int:
@@ -87,6 +91,7 @@ class Episode:
                 object_visible=self.object_visible[t],
                 held=self.held[t].astype(np.int64),
                 truth=Truth(int(self.labels[t])) if with_truth else None,
+                object_appearance=self.object_appearance,
             )
 
     def arrays(self) -> dict[str, np.ndarray]:
@@ -95,4 +100,5 @@ class Episode:
             name: np.asarray(getattr(self, name)).astype(dtype) for name, (dtype, _) in ARRAY_SPECS.items()
         }
         out["script"] = np.asarray(self.script).astype("int16")
+        out["object_appearance"] = np.asarray(self.object_appearance).astype("float32")
         return out

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+import mujoco
 import numpy as np
 
 from hoi_assist_env.data.episode import Episode
@@ -16,6 +17,7 @@ from hoi_assist_env.human.driver import HumanDriver
 from hoi_assist_env.human.grammar import ACTIVITY_SETS, sample_script
 from hoi_assist_env.human.kinematics import AvatarIK
 from hoi_assist_env.human.subjects import SubjectProfile, subject_profile
+from hoi_assist_env.perception.appearance import appearance_features
 from hoi_assist_env.perception.frame import Truth
 from hoi_assist_env.perception.noise import NoiseModel
 from hoi_assist_env.perception.stream import PerceptionStream
@@ -66,6 +68,7 @@ def record_episode(
     driver = HumanDriver(world, profile, script, motion_rng, ik=ik)
     stream = PerceptionStream(world, noise if noise is not None else NoiseModel.default(), noise_rng)
 
+    appearance = observe_appearance(world)
     max_frames = int(MAX_EPISODE_SECONDS * 30)
     frames = []
     labels = []
@@ -94,4 +97,16 @@ def record_episode(
         held=stack("held").astype(np.int8),
         labels=np.array(labels, dtype=np.int16),
         script=np.array(script, dtype=np.int16),
+        object_appearance=appearance,
     )
+
+
+def observe_appearance(world: World, width: int = 320, height: int = 240) -> np.ndarray:
+    """Appearance features of every object in one observer image of the current state."""
+    from hoi_assist_env.viz.render import SceneRenderer
+
+    mujoco.mj_forward(world.model, world.data)
+    with SceneRenderer(world, width, height) as renderer:
+        rgb = renderer.rgb("observer")
+        mask = renderer.object_segmentation("observer")
+    return appearance_features(rgb, mask, world.index.object_names)

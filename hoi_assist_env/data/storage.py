@@ -29,11 +29,12 @@ import numpy as np
 
 from hoi_assist_env import __version__
 from hoi_assist_env.data.episode import ARRAY_SPECS, Episode
+from hoi_assist_env.perception.appearance import N_APPEARANCE
 from hoi_assist_env.vocabulary import LABELS, OBJECTS
 from hoi_assist_env.world.avatar import SKELETON_SITES
 
 FORMAT = "hoi-assist-dataset"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 
 ARRAY_DOCS = {
     "time": "(T,) seconds since the episode start",
@@ -45,6 +46,7 @@ ARRAY_DOCS = {
     "held": "(T, 2) vocabulary object index in the right / left hand, -1 empty",
     "labels": "(T,) ground-truth label id per frame (predictors must not read it)",
     "script": "(S,) planned segment labels, without the waits inserted at run time",
+    "object_appearance": "(O, 17) colour and shape features of each object's crop in the observer image at the start; NaN when not in view",
 }
 
 
@@ -107,7 +109,7 @@ def write_metadata(path: Path, episodes: list[Episode], extra: dict) -> Path:
         "frame_rate": 30,
         "vocabulary": vocabulary_metadata(),
         "skeleton_joints": list(SKELETON_SITES),
-        "arrays": {name: ARRAY_DOCS[name] for name in (*ARRAY_SPECS, "script")},
+        "arrays": {name: ARRAY_DOCS[name] for name in (*ARRAY_SPECS, "script", "object_appearance")},
         **extra,
         "episodes": [
             {
@@ -176,7 +178,7 @@ def _load_episode(root: Path, entry: dict, activity_set: str, seed: int) -> Epis
         raise DatasetError(f"episode file {file} listed in metadata.json is missing")
     try:
         with np.load(file, allow_pickle=False) as npz:
-            arrays = {name: npz[name] for name in (*ARRAY_SPECS, "script")}
+            arrays = {name: npz[name] for name in (*ARRAY_SPECS, "script", "object_appearance")}
     except KeyError as err:
         raise DatasetError(f"episode file {file} lacks array {err}") from None
     except (OSError, ValueError, zipfile.BadZipFile, EOFError) as err:
@@ -188,6 +190,10 @@ def _load_episode(root: Path, entry: dict, activity_set: str, seed: int) -> Epis
             raise DatasetError(
                 f"episode file {file}: array {name!r} has shape {a.shape} {a.dtype}, expected ({n}, {', '.join(map(str, trailing))}) {dtype}"
             )
+    if arrays["object_appearance"].shape != (len(OBJECTS), N_APPEARANCE):
+        raise DatasetError(
+            f"episode file {file}: object_appearance has shape {arrays['object_appearance'].shape}"
+        )
     if np.any((arrays["labels"] < 0) | (arrays["labels"] >= len(LABELS))):
         raise DatasetError(f"episode file {file}: labels outside the vocabulary")
     return Episode(subject_id=subject, index=index, seed=seed, activity_set=activity_set, **arrays)

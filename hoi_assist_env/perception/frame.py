@@ -40,6 +40,8 @@ class Frame:
         object_visible: (O,) detection flags.
         held: (2,) vocabulary object index in the right and left hand, -1 when empty.
         truth: ground truth, or None in frames handed to predictors.
+        object_appearance: (O, 17) colour and shape features of each object's crop in the
+            observer image (``perception.appearance``), NaN rows when not seen; None if absent.
     """
 
     time: float
@@ -50,6 +52,7 @@ class Frame:
     object_visible: np.ndarray
     held: np.ndarray
     truth: Truth | None = None
+    object_appearance: np.ndarray | None = None
 
     def without_truth(self) -> Frame:
         """A copy with the ground truth removed (what a predictor may see)."""

@@ -18,15 +18,17 @@ from hoi_assist_env.predictors.baselines import (
     ReactivePredictor,
 )
 from hoi_assist_env.predictors.checkpoint import CheckpointError
+from hoi_assist_env.predictors.gwr.predictor import GWRPredictor
 from hoi_assist_env.predictors.registry import available_predictors, make_predictor, register
 
-for _cls in (OraclePredictor, ReactivePredictor, MarkovPredictor, RandomPredictor):
+for _cls in (OraclePredictor, ReactivePredictor, MarkovPredictor, RandomPredictor, GWRPredictor):
     register(_cls)
 
 __all__ = [
     "NO_PREDICTION",
     "BasePredictor",
     "CheckpointError",
+    "GWRPredictor",
     "MarkovPredictor",
     "OraclePredictor",
     "Prediction",

@@ -1,10 +1,9 @@
-"""Grow-When-Required networks for the first paper's architecture (work in progress).
+"""Grow-When-Required networks for the first paper's architecture.
 
-Done: the vectorised :class:`GWR` (Algorithm 1's growth, habituation, edge ageing and removal)
-and :class:`AssociativeGWR` (GWR_a: weighted distance, object-mismatch insertion, temporal
-Hebbian links, label links with their normalisation, recognition and chain prediction).
-Not yet: the GWR_p / GWR_m / GWR_o hierarchy with delay embedding, the ``gwr`` predictor in the
-registry, motion generation and its CLI -- see the README's status table.
+:class:`GWR` (Algorithm 1's growth, habituation, edge ageing and removal, vectorised),
+:class:`AssociativeGWR` (GWR_a: weighted distance, object-mismatch insertion, temporal Hebbian
+links, label links with their normalisation, recognition and chain prediction), and the
+``gwr`` predictor (``predictor.py``): the GWR_p / GWR_m / GWR_o hierarchy with delay embedding.
 """
 
 from hoi_assist_env.predictors.gwr.associative import AssociativeGWR

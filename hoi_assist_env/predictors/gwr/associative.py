@@ -3,8 +3,8 @@
 On top of :class:`~hoi_assist_env.predictors.gwr.network.GWR`:
 
 - a weighted squared distance that balances the body part and the object part of an
-  action-object segment: each part's dimensions share a total weight of 1 (body dims weigh
-  ``1 / n_body``, object dims ``1 / n_object``);
+  action-object segment: by default each part's dimensions share a total weight of 1 (body
+  dims weigh ``1 / n_body``, object dims ``1 / n_object``); ``part_weights`` sets them;
 - a new neuron whenever the best unit's object (argmax of its object part) differs from the
   input's, whatever its activity (step 5's ``o_b != o_x``);
 - temporal Hebbian connections ``d omega_ij = mu a_j(t) a_i(t-1)`` between the best units of
@@ -45,13 +45,17 @@ class AssociativeGWR(GWR):
         mu: float = 0.3,
         gamma: float = 0.5,
         capacity: int = 64,
+        part_weights: tuple[float, float] | None = None,
     ) -> None:
         if not 0 <= n_objects < dim:
             raise ValueError(f"n_objects must be in [0, {dim}), got {n_objects}")
         n_body = dim - n_objects
-        weights = np.full(dim, 1.0 / n_body)
+        body_w, object_w = (
+            part_weights if part_weights is not None else (1.0 / n_body, 1.0 / max(n_objects, 1))
+        )
+        weights = np.full(dim, float(body_w))
         if n_objects:
-            weights[n_body:] = 1.0 / n_objects
+            weights[n_body:] = float(object_w)
         super().__init__(dim, params or GWRParams(max_edge_age=200), weights, capacity)
         self.n_labels, self.n_objects, self.n_body = int(n_labels), int(n_objects), n_body
         self.mu, self.gamma = float(mu), float(gamma)

@@ -1,0 +1,380 @@
+"""The ``gwr`` predictor: the first paper's hierarchy of GWR networks with action chains.
+
+Streams (Section III-A): GWR_p learns body poses ``p`` (the 11 joints in the torso frame,
+33 values), GWR_m body motion ``m`` (frame differences of ``p``), GWR_o object appearance (the
+17 colour/shape features of the object's crop in the observer image, see
+``perception.appearance``), labelled with object classes by majority vote of the samples each
+neuron wins. Eq. 1: the best-unit weights of GWR_p and GWR_m are delay-embedded over a window of
+``window`` = 15 frames with lag ``lag`` = 3 (components at t, t-3, ..., t-12: five per stream,
+15 frames per action-object segment as the paper states). Eq. 2: the two embeddings and the
+one-hot of the GWR_o class of the *involved* object -- the object in a hand, else the visible
+object nearest to a hand within 0.35 m, else none -- form the action-object segment that GWR_a
+learns with temporal and label links (Algorithm 1, Eqs. 3, 5).
+
+Online (Section III-C/D): the current label is Eq. 6 on GWR_a's best unit, with a majority
+vote over the last ``window`` frames (the paper's vote per sequence, made causal). Prediction
+follows the strongest outgoing temporal link (skipping self-links), and the predicted next
+tuple gets the same causal majority vote over the window (its share of the votes is the
+confidence). *Horizon to steps*:
+consecutive frames often share a best unit, so one step along the chain lasts on average
+``dwell`` frames (the mean length of best-unit runs in training); the label 500 ms ahead is the
+label after ``ceil(15 / dwell)`` steps. The *next segment* is the first unit along the chain
+(up to ``max_chain`` steps) whose label differs from the current one; ``horizon_s`` is the
+steps to reach it times ``dwell / 30``.
+
+Choices where the paper is silent: the skeleton is smoothed by a causal exponential filter
+(weight ``smoothing`` = 0.4 on the new frame) before poses and motions are taken -- with 1 cm
+sensor jitter a raw frame difference is mostly noise; inputs are scaled -- poses and motions by one global factor
+each so that their mean distance to the training mean is ``input_scale`` (0.05), appearance
+features so that each has standard deviation 0.05 -- so that a_T = 0.98 (insert beyond a
+distance of 0.02) means "two fifths of the typical spread" in every stream; each network is capped at ``max_neurons`` (no insertion beyond) to bound memory and
+latency; training frames may be subsampled with ``stride``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Sequence
+
+import numpy as np
+
+from hoi_assist_env.data.episode import Episode
+from hoi_assist_env.perception.appearance import N_APPEARANCE
+from hoi_assist_env.perception.frame import Frame
+from hoi_assist_env.predictors.base import NO_PREDICTION, BasePredictor, Prediction
+from hoi_assist_env.predictors.gwr.associative import AssociativeGWR
+from hoi_assist_env.predictors.gwr.network import GWR, GWRParams
+from hoi_assist_env.vocabulary import LABELS, OBJECTS
+
+HAND_R, HAND_L = 8, 5
+N_LABELS = len(LABELS)
+N_OBJECTS = len(OBJECTS)
+NEAR_HAND_M = 0.35
+
+
+class CappedGWR(GWR):
+    """A GWR that stops inserting once it has ``max_neurons`` neurons."""
+
+    def __init__(self, *args, max_neurons: int = 1000, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.max_neurons = max_neurons
+
+    def _add_neuron(self, weight):
+        if self.n_neurons >= self.max_neurons and self.size >= 2:
+            return int(np.argmin(self.squared_distances(weight)))  # adapt the nearest instead
+        return super()._add_neuron(weight)
+
+
+class CappedAssociativeGWR(AssociativeGWR):
+    def __init__(self, *args, max_neurons: int = 2000, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.max_neurons = max_neurons
+
+    def _add_neuron(self, weight):
+        if self.n_neurons >= self.max_neurons and self.size >= 2:
+            return int(np.argmin(self.squared_distances(weight)))
+        return super()._add_neuron(weight)
+
+
+def involved_object(frame: Frame) -> int:
+    """Vocabulary index of the object the hands deal with (-1: none)."""
+    held = [int(h) for h in np.asarray(frame.held) if h >= 0]
+    if held:
+        return held[0]
+    hands = np.asarray(frame.skeleton_3d)[[HAND_R, HAND_L]]
+    positions = np.asarray(frame.object_positions)
+    distances = np.linalg.norm(hands[:, None, :] - positions[None, :, :], axis=2).min(axis=0)
+    distances = np.where(np.asarray(frame.object_visible) & np.isfinite(distances), distances, np.inf)
+    best = int(np.argmin(distances))
+    return best if distances[best] <= NEAR_HAND_M else -1
+
+
+class GWRPredictor(BasePredictor):
+    """See the module docstring. Defaults are the paper's Table I."""
+
+    name = "gwr"
+    learns = True
+
+    def __init__(
+        self,
+        commit_threshold: float = 0.5,
+        activation_threshold: float = 0.98,
+        firing_threshold: float = 0.1,
+        eps_b: float = 0.1,
+        eps_n: float = 0.01,
+        tau_b: float = 0.3,
+        tau_n: float = 0.1,
+        kappa: float = 1.05,
+        max_edge_age: tuple[int, int, int] = (100, 100, 200),
+        epochs: int = 50,
+        mu: float = 0.3,
+        gamma: float = 0.5,
+        window: int = 15,
+        lag: int = 3,
+        horizon_s: float = 0.5,
+        stride: int = 1,
+        max_neurons: tuple[int, int, int, int] = (600, 600, 200, 1000),
+        max_chain: int = 60,
+        input_scale: float = 0.05,
+        smoothing: float = 0.4,
+    ) -> None:
+        super().__init__(commit_threshold)
+        if window < lag or lag < 1:
+            raise ValueError(f"need window >= lag >= 1, got window={window}, lag={lag}")
+        self.options = {
+            "activation_threshold": activation_threshold,
+            "firing_threshold": firing_threshold,
+            "eps_b": eps_b,
+            "eps_n": eps_n,
+            "tau_b": tau_b,
+            "tau_n": tau_n,
+            "kappa": kappa,
+            "max_edge_age": list(max_edge_age),
+            "epochs": int(epochs),
+            "mu": mu,
+            "gamma": gamma,
+            "window": int(window),
+            "lag": int(lag),
+            "horizon_s": horizon_s,
+            "stride": int(stride),
+            "max_neurons": list(max_neurons),
+            "max_chain": int(max_chain),
+            "input_scale": float(input_scale),
+            "smoothing": float(smoothing),
+        }
+        if not 0.0 < smoothing <= 1.0:
+            raise ValueError(f"smoothing must be in (0, 1], got {smoothing}")
+        self.components = int(math.ceil(window / lag))
+        self.lags = np.arange(self.components) * lag
+        base = dict(
+            activation_threshold=activation_threshold,
+            firing_threshold=firing_threshold,
+            eps_b=eps_b,
+            eps_n=eps_n,
+            tau_b=tau_b,
+            tau_n=tau_n,
+            kappa=kappa,
+        )
+        self.gwr_p = CappedGWR(
+            33, GWRParams(**base, max_edge_age=max_edge_age[0]), max_neurons=max_neurons[0]
+        )
+        self.gwr_m = CappedGWR(
+            33, GWRParams(**base, max_edge_age=max_edge_age[1]), max_neurons=max_neurons[1]
+        )
+        self.gwr_o = CappedGWR(
+            N_APPEARANCE, GWRParams(**base, max_edge_age=max_edge_age[1]), max_neurons=max_neurons[2]
+        )
+        dim_a = 2 * 33 * self.components + N_OBJECTS
+        # Body part: the mean squared distance between the 2 x components embedded pose/motion
+        # vectors; object part: a mismatch (two one-hot entries) weighs like a body difference
+        # of one typical spread -- the two halves of a segment count equally.
+        part_weights = (1.0 / (2 * self.components), 0.5 * input_scale**2)
+        self.gwr_a = CappedAssociativeGWR(
+            dim_a,
+            N_LABELS,
+            N_OBJECTS,
+            GWRParams(**base, max_edge_age=max_edge_age[2]),
+            mu=mu,
+            gamma=gamma,
+            max_neurons=max_neurons[3],
+            part_weights=part_weights,
+        )
+        self.scales = np.ones(3)  # pose, motion (global factors); appearance uses per-feature std
+        self.pose_mean = np.zeros(33)
+        self.appearance_mean = np.zeros(N_APPEARANCE)
+        self.appearance_std = np.ones(N_APPEARANCE)
+        self.object_of_unit = np.zeros(0, dtype=np.int64)
+        self.dwell = 1.0
+        self.fitted = False
+        self.reset()
+
+    def config(self) -> dict:
+        return {**super().config(), **self.options}
+
+    # ------------------------------------------------------------------ encoding
+    def _smoothed(self, skeletons: np.ndarray) -> np.ndarray:
+        """(T, 33) skeletons after the causal exponential filter the online path applies."""
+        alpha = self.options["smoothing"]
+        out = np.empty((len(skeletons), 33))
+        state = None
+        for t, s in enumerate(np.asarray(skeletons, dtype=np.float64).reshape(len(skeletons), -1)):
+            state = s if state is None else (1.0 - alpha) * state + alpha * s
+            out[t] = state
+        return out
+
+    def _pose(self, skeleton: np.ndarray) -> np.ndarray:
+        return (np.asarray(skeleton, dtype=np.float64).reshape(-1) - self.pose_mean) / self.scales[0]
+
+    def _object_onehot(self, frame: Frame) -> np.ndarray:
+        onehot = np.zeros(N_OBJECTS)
+        obj = involved_object(frame)
+        if (
+            obj < 0
+            or frame.object_appearance is None
+            or not np.all(np.isfinite(frame.object_appearance[obj]))
+        ):
+            return onehot
+        features = (
+            np.asarray(frame.object_appearance[obj], dtype=np.float64) - self.appearance_mean
+        ) / self.appearance_std
+        unit, _ = self.gwr_o.best(features)
+        cls = int(self.object_of_unit[unit]) if unit < self.object_of_unit.size else -1
+        if cls >= 0:
+            onehot[cls] = 1.0
+        return onehot
+
+    def _segments(self, episode: Episode):
+        """Yield (frame index, action-object segment) once the window is full."""
+        poses = np.stack([self._pose(s) for s in self._smoothed(episode.skeleton_3d)])
+        motion = np.diff(poses, axis=0, prepend=poses[:1]) * (self.scales[0] / self.scales[1])
+        wp = np.stack([self.gwr_p.weights[self.gwr_p.best(p)[0]] for p in poses])
+        wm = np.stack([self.gwr_m.weights[self.gwr_m.best(m)[0]] for m in motion])
+        frames = list(episode.frames())
+        last = self.lags[-1]
+        for t in range(last, episode.n_frames):
+            rows = t - self.lags
+            yield t, np.concatenate([wp[rows].ravel(), wm[rows].ravel(), self._object_onehot(frames[t])])
+
+    # ------------------------------------------------------------------ training
+    def fit(self, episodes: Sequence[Episode]) -> None:
+        if not episodes:
+            raise ValueError("gwr needs training episodes")
+        epochs, stride = self.options["epochs"], self.options["stride"]
+        smoothed = [self._smoothed(e.skeleton_3d) for e in episodes]
+        skeletons = np.concatenate(smoothed)
+        self.pose_mean = skeletons.mean(axis=0)
+        centred = skeletons - self.pose_mean
+        spread = self.options["input_scale"]
+        self.scales[0] = (float(np.linalg.norm(centred, axis=1).mean()) or 1.0) / spread
+        motions = np.concatenate([np.diff(sk, axis=0) for sk in smoothed])
+        self.scales[1] = (float(np.linalg.norm(motions, axis=1).mean()) or 1.0) / spread
+        poses = centred / self.scales[0]
+        motions = motions / self.scales[1]
+        self.gwr_p.fit(poses[::stride], epochs)
+        self.gwr_m.fit(motions[::stride], epochs)
+
+        samples, classes = [], []
+        for e in episodes:
+            for obj in range(N_OBJECTS):
+                if np.all(np.isfinite(e.object_appearance[obj])):
+                    samples.append(e.object_appearance[obj])
+                    classes.append(obj)
+        if samples:
+            samples = np.asarray(samples, dtype=np.float64)
+            self.appearance_mean = samples.mean(axis=0)
+            self.appearance_std = np.where(samples.std(axis=0) > 1e-6, samples.std(axis=0), 1.0) / spread
+            z = (samples - self.appearance_mean) / self.appearance_std
+            self.gwr_o.fit(z, epochs)
+            votes = np.zeros((self.gwr_o.size, N_OBJECTS))
+            for x, c in zip(z, classes):
+                votes[self.gwr_o.best(x)[0], c] += 1.0
+            self.object_of_unit = np.where(votes.sum(axis=1) > 0, votes.argmax(axis=1), -1)
+
+        sequences = [(list(self._segments(e)), e.labels) for e in episodes]
+        for _ in range(epochs):
+            for segs, labels in sequences:
+                self.gwr_a.reset_sequence()
+                for t, phi in segs[::stride]:
+                    self.gwr_a.train_step(phi, int(labels[t]))
+        self.gwr_a.normalise_labels()
+        runs = []
+        for segs, _ in sequences:
+            units = [self.gwr_a.best(phi)[0] for _, phi in segs]
+            if units:
+                changes = np.flatnonzero(np.diff(units)) + 1
+                runs.append(np.diff(np.concatenate([[0], changes, [len(units)]])))
+        self.dwell = float(np.mean(np.concatenate(runs))) if runs else 1.0
+        self.fitted = True
+
+    # ------------------------------------------------------------------ online
+    def reset(self) -> None:
+        size = int(self.lags[-1]) + 1 if hasattr(self, "lags") else 1
+        self._wp: deque = deque(maxlen=size)
+        self._wm: deque = deque(maxlen=size)
+        self._previous_pose: np.ndarray | None = None
+        self._filtered: np.ndarray | None = None
+        window = self.options["window"] if hasattr(self, "options") else 15
+        self._votes: deque = deque(maxlen=window)
+        self._next_votes: deque = deque(maxlen=window)
+
+    def _observe(self, frame: Frame) -> Prediction:
+        if not self.fitted:
+            raise RuntimeError("the gwr predictor is not trained: call fit() or load a checkpoint first")
+        raw = np.asarray(frame.skeleton_3d, dtype=np.float64).reshape(-1)
+        alpha = self.options["smoothing"]
+        self._filtered = raw if self._filtered is None else (1.0 - alpha) * self._filtered + alpha * raw
+        pose = self._pose(self._filtered)
+        motion = (
+            np.zeros(33)
+            if self._previous_pose is None
+            else (pose - self._previous_pose) * (self.scales[0] / self.scales[1])
+        )
+        self._previous_pose = pose
+        self._wp.append(self.gwr_p.weights[self.gwr_p.best(pose)[0]])
+        self._wm.append(self.gwr_m.weights[self.gwr_m.best(motion)[0]])
+        if len(self._wp) < self._wp.maxlen:
+            return Prediction(NO_PREDICTION, NO_PREDICTION, 0.0, math.inf)  # the window is not full yet
+        wp, wm = list(self._wp), list(self._wm)
+        rows = [len(wp) - 1 - lag for lag in self.lags]
+        phi = np.concatenate(
+            [np.ravel([wp[r] for r in rows]), np.ravel([wm[r] for r in rows]), self._object_onehot(frame)]
+        )
+        label, unit, _ = self.gwr_a.recognise(phi)
+        self._votes.append(label)
+        votes = [v for v in self._votes if v >= 0]
+        current = int(np.bincount(votes).argmax()) if votes else NO_PREDICTION
+        nxt, steps, confidence = self._next_segment(unit, current)
+        # The same causal majority vote over the window smooths the predicted next tuple.
+        self._next_votes.append((nxt, steps, confidence))
+        candidates = [v[0] for v in self._next_votes if v[0] >= 0 and v[0] != current]
+        if not candidates:
+            return Prediction(current, NO_PREDICTION, 0.0, math.inf)
+        voted = int(np.bincount(candidates).argmax())
+        share = candidates.count(voted) / len(self._next_votes)
+        steps = min(v[1] for v in self._next_votes if v[0] == voted)
+        return Prediction(current, voted, float(share), steps * self.dwell / 30.0)
+
+    def _next_segment(self, unit: int, current: int) -> tuple[int, int, float]:
+        """(label, steps, confidence) of the first unit along the chain with another label."""
+        confidence, visited = 1.0, {unit}
+        for step in range(1, self.options["max_chain"] + 1):
+            row = self.gwr_a.temporal[unit, : self.gwr_a.size].copy()
+            row[unit] = 0.0
+            total = row.sum()
+            nxt = self.gwr_a.next_unit(unit)
+            if nxt < 0 or nxt in visited:
+                return NO_PREDICTION, 0, 0.0
+            confidence *= row[nxt] / total
+            label = self.gwr_a.label_of(nxt)
+            if label >= 0 and label != current:
+                return label, step, float(confidence)
+            visited.add(nxt)
+            unit = nxt
+        return NO_PREDICTION, 0, 0.0
+
+    # ------------------------------------------------------------------ checkpoints
+    def _state(self) -> dict[str, np.ndarray]:
+        return {
+            **self.gwr_p.state("p_"),
+            **self.gwr_m.state("m_"),
+            **self.gwr_o.state("o_"),
+            **self.gwr_a.state("a_"),
+            "scales": self.scales,
+            "pose_mean": self.pose_mean,
+            "appearance_mean": self.appearance_mean,
+            "appearance_std": self.appearance_std,
+            "object_of_unit": self.object_of_unit,
+            "dwell": np.array(self.dwell),
+        }
+
+    def _restore(self, arrays: dict[str, np.ndarray]) -> None:
+        for net, prefix in ((self.gwr_p, "p_"), (self.gwr_m, "m_"), (self.gwr_o, "o_"), (self.gwr_a, "a_")):
+            net.restore(arrays, prefix)
+        self.scales = np.asarray(arrays["scales"], dtype=np.float64)
+        self.pose_mean = np.asarray(arrays["pose_mean"], dtype=np.float64)
+        self.appearance_mean = np.asarray(arrays["appearance_mean"], dtype=np.float64)
+        self.appearance_std = np.asarray(arrays["appearance_std"], dtype=np.float64)
+        self.object_of_unit = np.asarray(arrays["object_of_unit"], dtype=np.int64)
+        self.dwell = float(arrays["dwell"])
+        self.fitted = True

@@ -1,0 +1,72 @@
+"""The gwr predictor end to end on a small dataset: trains, predicts valid tuples, round-trips."""
+
+import numpy as np
+import pytest
+
+from hoi_assist_env.evaluation.prediction import run_episode
+from hoi_assist_env.predictors import make_predictor
+from hoi_assist_env.predictors.gwr.predictor import involved_object
+from hoi_assist_env.vocabulary import LABELS
+
+
+@pytest.fixture(scope="module")
+def trained(small_dataset):
+    predictor = make_predictor("gwr", epochs=1, stride=2)
+    predictor.fit([e for e in small_dataset.episodes if e.subject_id != 1])
+    return predictor
+
+
+def test_hierarchy_is_built_and_bounded(trained):
+    assert 2 <= trained.gwr_p.n_neurons <= 600 and 2 <= trained.gwr_m.n_neurons <= 600
+    assert trained.gwr_o.n_neurons >= 2 and np.all(trained.object_of_unit[: trained.gwr_o.size] < 9)
+    assert 2 <= trained.gwr_a.n_neurons <= 1000
+    assert trained.components == 5  # window 15, lag 3: t, t-3, ..., t-12
+    assert trained.gwr_a.dim == 2 * 33 * 5 + 9
+
+
+def test_online_predictions_are_valid_and_beat_chance(trained, small_dataset):
+    episode = [e for e in small_dataset.episodes if e.subject_id == 1][0]
+    run = run_episode(trained, episode)
+    assert np.all(run.current[:12] == -1), "no output before the window is full"
+    valid = run.current[12:]
+    assert np.all((valid >= -1) & (valid < len(LABELS)))
+    assert np.mean(valid == episode.labels[12:]) > 0.25  # 30 labels: chance is a few percent
+    assert np.all((run.confidence >= 0) & (run.confidence <= 1))
+
+
+def test_save_load_gives_identical_predictions(trained, small_dataset, tmp_path):
+    trained.save(tmp_path / "gwr.npz")
+    restored = make_predictor("gwr")
+    restored.load(tmp_path / "gwr.npz")
+    assert restored.config() == trained.config()
+    episode = small_dataset.episodes[0]
+    a, b = run_episode(trained, episode), run_episode(restored, episode)
+    np.testing.assert_array_equal(a.current, b.current)
+    np.testing.assert_array_equal(a.next, b.next)
+
+
+def test_involved_object_prefers_the_held_one(small_dataset):
+    frames = list(small_dataset.episodes[0].frames())
+    held = [f for f in frames if np.any(f.held >= 0)]
+    assert held and involved_object(held[0]) == int(held[0].held[held[0].held >= 0][0])
+
+
+def test_bad_options_are_refused():
+    with pytest.raises(ValueError, match="window"):
+        make_predictor("gwr", window=2, lag=3)
+    with pytest.raises(RuntimeError, match="not trained"):
+        make_predictor("gwr").observe(_any_frame())
+
+
+def _any_frame():
+    from hoi_assist_env.perception.frame import Frame
+
+    return Frame(
+        0.0,
+        np.zeros((11, 3)),
+        np.zeros((11, 2)),
+        np.full((9, 4), np.nan),
+        np.full((9, 3), np.nan),
+        np.zeros(9, bool),
+        np.array([-1, -1]),
+    )
