@@ -46,6 +46,7 @@ class AssociativeGWR(GWR):
         gamma: float = 0.5,
         capacity: int = 64,
         part_weights: tuple[float, float] | None = None,
+        max_neurons: int | None = None,
     ) -> None:
         if not 0 <= n_objects < dim:
             raise ValueError(f"n_objects must be in [0, {dim}), got {n_objects}")
@@ -56,7 +57,7 @@ class AssociativeGWR(GWR):
         weights = np.full(dim, float(body_w))
         if n_objects:
             weights[n_body:] = float(object_w)
-        super().__init__(dim, params or GWRParams(max_edge_age=200), weights, capacity)
+        super().__init__(dim, params or GWRParams(max_edge_age=200), weights, capacity, max_neurons)
         self.n_labels, self.n_objects, self.n_body = int(n_labels), int(n_objects), n_body
         self.mu, self.gamma = float(mu), float(gamma)
         self.temporal = np.zeros((capacity, capacity))

@@ -63,6 +63,7 @@ class GWR:
         params: :class:`GWRParams`.
         feature_weights: (dim,) non-negative weights of the squared distance (default ones).
         capacity: initial number of neuron slots (doubles when full).
+        max_neurons: optional cap; at the cap a sample that would insert adapts the best unit.
     """
 
     def __init__(
@@ -71,6 +72,7 @@ class GWR:
         params: GWRParams | None = None,
         feature_weights: np.ndarray | None = None,
         capacity: int = 64,
+        max_neurons: int | None = None,
     ) -> None:
         self.dim = int(dim)
         self.params = params or GWRParams()
@@ -80,12 +82,14 @@ class GWR:
         if self.feature_weights.shape != (dim,) or np.any(self.feature_weights < 0):
             raise ValueError(f"feature_weights must be ({dim},) and non-negative")
         self.weights = np.zeros((capacity, dim))
+        self.sq_norms = np.zeros(capacity)  # weighted squared norm of each weight, kept current
         self.habituation = np.ones(capacity)
         self.edge_age = np.full((capacity, capacity), -1, dtype=np.int32)
         self.alive = np.zeros(capacity, dtype=bool)
         self.size = 0  # slots in use (alive or holes), [0, size)
         self.inserted = 0
         self.removed = 0
+        self.max_neurons = max_neurons
 
     # ------------------------------------------------------------------ storage
     @property
@@ -100,6 +104,7 @@ class GWR:
         old = self.capacity
         new = 2 * old
         self.weights = np.concatenate([self.weights, np.zeros((old, self.dim))])
+        self.sq_norms = np.concatenate([self.sq_norms, np.zeros(old)])
         self.habituation = np.concatenate([self.habituation, np.ones(old)])
         age = np.full((new, new), -1, dtype=np.int32)
         age[:old, :old] = self.edge_age
@@ -122,6 +127,7 @@ class GWR:
     def _add_neuron(self, weight: np.ndarray) -> int:
         r = self._new_slot()
         self.weights[r] = weight
+        self._refresh_norms(np.array([r]))
         self.habituation[r] = 1.0
         self.edge_age[r, :] = -1
         self.edge_age[:, r] = -1
@@ -143,11 +149,20 @@ class GWR:
     def _connect(self, i: int, j: int) -> None:
         self.edge_age[i, j] = self.edge_age[j, i] = 0
 
+    def _refresh_norms(self, rows: np.ndarray) -> None:
+        w = self.weights[rows]
+        self.sq_norms[rows] = (w * w) @ self.feature_weights
+
     # ------------------------------------------------------------------ queries
     def squared_distances(self, x: np.ndarray) -> np.ndarray:
-        """(size,) weighted squared distances from ``x`` to every slot (inf for holes)."""
-        diff = self.weights[: self.size] - x
-        d2 = (diff * diff) @ self.feature_weights
+        """(size,) weighted squared distances from ``x`` to every slot (inf for holes).
+
+        ``||w - x||^2 = ||w||^2 - 2 w.x + ||x||^2`` in the weighted norm, with the neurons'
+        norms kept up to date: one matrix-vector product per sample.
+        """
+        fx = self.feature_weights * x
+        d2 = self.sq_norms[: self.size] - 2.0 * (self.weights[: self.size] @ fx) + float(x @ fx)
+        np.maximum(d2, 0.0, out=d2)
         d2[~self.alive[: self.size]] = np.inf
         return d2
 
@@ -197,9 +212,10 @@ class GWR:
         self._connect(b, s)
         activity = float(np.exp(-dist))
         inserted = -1
-        if (
+        wants = (
             activity < p.activation_threshold and self.habituation[b] < p.firing_threshold
-        ) or self._force_insert(b, x):
+        ) or self._force_insert(b, x)
+        if wants and (self.max_neurons is None or self.n_neurons < self.max_neurons):
             inserted = self._add_neuron(0.5 * (x + self.weights[b]))
             self._connect(inserted, b)
             self._connect(inserted, s)
@@ -208,6 +224,7 @@ class GWR:
             nb = self.neighbours(b)
             self.weights[b] += p.eps_b * self.habituation[b] * (x - self.weights[b])
             self.weights[nb] += p.eps_n * self.habituation[nb, None] * (x - self.weights[nb])
+            self._refresh_norms(np.append(nb, b))
             self.edge_age[b, nb] += 1
             self.edge_age[nb, b] += 1
         self._after_step(b, activity, x)
@@ -257,3 +274,5 @@ class GWR:
         self.alive[:n] = arrays[f"{prefix}alive"]
         self.feature_weights = np.asarray(arrays[f"{prefix}feature_weights"], dtype=np.float64)
         self.size = n
+        self.sq_norms = np.zeros(cap)
+        self._refresh_norms(np.arange(n))

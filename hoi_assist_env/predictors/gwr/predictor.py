@@ -53,30 +53,6 @@ N_OBJECTS = len(OBJECTS)
 NEAR_HAND_M = 0.35
 
 
-class CappedGWR(GWR):
-    """A GWR that stops inserting once it has ``max_neurons`` neurons."""
-
-    def __init__(self, *args, max_neurons: int = 1000, **kwargs) -> None:
-        super().__init__(*args, **kwargs)
-        self.max_neurons = max_neurons
-
-    def _add_neuron(self, weight):
-        if self.n_neurons >= self.max_neurons and self.size >= 2:
-            return int(np.argmin(self.squared_distances(weight)))  # adapt the nearest instead
-        return super()._add_neuron(weight)
-
-
-class CappedAssociativeGWR(AssociativeGWR):
-    def __init__(self, *args, max_neurons: int = 2000, **kwargs) -> None:
-        super().__init__(*args, **kwargs)
-        self.max_neurons = max_neurons
-
-    def _add_neuron(self, weight):
-        if self.n_neurons >= self.max_neurons and self.size >= 2:
-            return int(np.argmin(self.squared_distances(weight)))
-        return super()._add_neuron(weight)
-
-
 def involved_object(frame: Frame) -> int:
     """Vocabulary index of the object the hands deal with (-1: none)."""
     held = [int(h) for h in np.asarray(frame.held) if h >= 0]
@@ -156,13 +132,9 @@ class GWRPredictor(BasePredictor):
             tau_n=tau_n,
             kappa=kappa,
         )
-        self.gwr_p = CappedGWR(
-            33, GWRParams(**base, max_edge_age=max_edge_age[0]), max_neurons=max_neurons[0]
-        )
-        self.gwr_m = CappedGWR(
-            33, GWRParams(**base, max_edge_age=max_edge_age[1]), max_neurons=max_neurons[1]
-        )
-        self.gwr_o = CappedGWR(
+        self.gwr_p = GWR(33, GWRParams(**base, max_edge_age=max_edge_age[0]), max_neurons=max_neurons[0])
+        self.gwr_m = GWR(33, GWRParams(**base, max_edge_age=max_edge_age[1]), max_neurons=max_neurons[1])
+        self.gwr_o = GWR(
             N_APPEARANCE, GWRParams(**base, max_edge_age=max_edge_age[1]), max_neurons=max_neurons[2]
         )
         dim_a = 2 * 33 * self.components + N_OBJECTS
@@ -170,7 +142,7 @@ class GWRPredictor(BasePredictor):
         # vectors; object part: a mismatch (two one-hot entries) weighs like a body difference
         # of one typical spread -- the two halves of a segment count equally.
         part_weights = (1.0 / (2 * self.components), 0.5 * input_scale**2)
-        self.gwr_a = CappedAssociativeGWR(
+        self.gwr_a = AssociativeGWR(
             dim_a,
             N_LABELS,
             N_OBJECTS,

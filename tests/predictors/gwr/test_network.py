@@ -167,3 +167,12 @@ def test_associative_state_round_trips():
         assert copy.recognise(np.array([x]))[:2] == net.recognise(np.array([x]))[:2]
         unit = net.best(np.array([x]))[0]
         assert copy.next_unit(unit) == net.next_unit(unit)
+
+
+def test_a_capped_network_adapts_instead_of_growing():
+    net = GWR(1, max_neurons=2)
+    net.step(np.array([0.0]))
+    net.step(np.array([1.0]))
+    net.habituation[0] = 0.05
+    net.step(np.array([0.4]))  # would insert without the cap
+    assert net.n_neurons == 2 and net.weights[0, 0] == pytest.approx(0.1 * 0.05 * 0.4)

@@ -1,0 +1,149 @@
+"""GWR speed: the vectorised network against a per-neuron Python loop, and the gwr predictor.
+
+Usage: python benchmarks/gwr_speed.py [--neurons 500] [--dim 339] [--data DIR --epochs 1]
+
+1. Per-sample training time of :class:`GWR` against ``ReferenceLoopGWR`` below -- Algorithm 1
+   written as the paper describes it, one Python loop over neurons for the distances, the
+   neighbours and the edges -- on networks pre-grown to ``--neurons`` units of ``--dim``
+   inputs (339 = GWR_a's input size).
+2. With ``--data``, the ``gwr`` predictor on the first leave-one-subject-out fold of that
+   dataset: training time, network sizes, per-frame online latency (median, p99) and peak
+   resident memory.
+
+Printed, never asserted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import resource
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import numpy as np  # noqa: E402
+from _machine import machine_description  # noqa: E402
+
+from hoi_assist_env.predictors.gwr import GWR, GWRParams  # noqa: E402
+
+
+class ReferenceLoopGWR:
+    """Algorithm 1 with plain Python loops over neurons and edges (for timing only)."""
+
+    def __init__(self, weights: np.ndarray, params: GWRParams) -> None:
+        self.w = [list(map(float, row)) for row in weights]
+        self.h = [1.0] * len(self.w)
+        self.edges: dict[tuple[int, int], int] = {}
+        self.p = params
+
+    def step(self, x) -> None:
+        x = list(map(float, x))
+        best = second = -1
+        d_best = d_second = math.inf
+        for n, w in enumerate(self.w):
+            d = math.sqrt(sum((a - b) ** 2 for a, b in zip(x, w)))
+            if d < d_best:
+                best, d_best, second, d_second = n, d, best, d_best
+            elif d < d_second:
+                second, d_second = n, d
+        key = (min(best, second), max(best, second))
+        self.edges[key] = 0
+        activity = math.exp(-d_best)
+        if activity < self.p.activation_threshold and self.h[best] < self.p.firing_threshold:
+            self.w.append([0.5 * (a + b) for a, b in zip(x, self.w[best])])
+            self.h.append(1.0)
+            r = len(self.w) - 1
+            self.edges[(best, r)] = 0
+            self.edges[(second, r)] = 0
+            del self.edges[key]
+        else:
+            self.w[best] = [b + self.p.eps_b * self.h[best] * (a - b) for a, b in zip(x, self.w[best])]
+            for (i, j), age in list(self.edges.items()):
+                if best in (i, j):
+                    other = j if i == best else i
+                    self.w[other] = [
+                        b + self.p.eps_n * self.h[other] * (a - b) for a, b in zip(x, self.w[other])
+                    ]
+                    self.edges[(i, j)] = age + 1
+        for i, j in list(self.edges):
+            if best in (i, j):
+                other = j if i == best else i
+                self.h[other] += self.p.tau_n * self.p.kappa * (1 - self.h[other]) - self.p.tau_n
+        self.h[best] += self.p.tau_b * self.p.kappa * (1 - self.h[best]) - self.p.tau_b
+        for key, age in list(self.edges.items()):
+            if age > self.p.max_edge_age:
+                del self.edges[key]
+
+
+def time_networks(neurons: int, dim: int, samples: int) -> None:
+    rng = np.random.default_rng(0)
+    weights = rng.normal(size=(neurons, dim))
+    data = rng.normal(size=(samples, dim))
+    params = GWRParams()
+    fast = GWR(dim, params, capacity=neurons)
+    for row in weights:
+        fast._add_neuron(row)
+    for i in range(neurons - 1):
+        fast._connect(i, i + 1)
+    start = time.perf_counter()
+    for x in data:
+        fast.step(x)
+    fast_s = (time.perf_counter() - start) / samples
+    slow = ReferenceLoopGWR(weights, params)
+    for i in range(neurons - 1):
+        slow.edges[(i, i + 1)] = 0
+    n_slow = max(3, samples // 20)
+    start = time.perf_counter()
+    for x in data[:n_slow]:
+        slow.step(x)
+    slow_s = (time.perf_counter() - start) / n_slow
+    print(
+        f"network of {neurons} neurons x {dim} inputs: vectorised {fast_s * 1e3:.3f} ms/sample, "
+        f"per-neuron loop {slow_s * 1e3:.2f} ms/sample -> {slow_s / fast_s:.0f}x faster"
+    )
+
+
+def time_predictor(data: str, epochs: int, stride: int) -> None:
+    from hoi_assist_env.data import leave_one_subject_out, load_dataset
+    from hoi_assist_env.evaluation.prediction import run_episode
+    from hoi_assist_env.predictors import make_predictor
+
+    fold = leave_one_subject_out(load_dataset(data).episodes)[0]
+    predictor = make_predictor("gwr", epochs=epochs, stride=stride)
+    start = time.perf_counter()
+    predictor.fit(list(fold.train))
+    train_s = time.perf_counter() - start
+    latencies = np.concatenate([run_episode(predictor, e).latency_ms for e in fold.test])
+    rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    sizes = [n.n_neurons for n in (predictor.gwr_p, predictor.gwr_m, predictor.gwr_o, predictor.gwr_a)]
+    print(
+        f"gwr predictor, fold 1 ({len(fold.train)} training episodes, {epochs} epochs, stride {stride}): "
+        f"training {train_s:.1f} s; neurons p/m/o/a = {sizes}"
+    )
+    print(
+        f"online latency per frame: median {np.median(latencies):.3f} ms, p99 {np.percentile(latencies, 99):.3f} ms; "
+        f"peak RSS {rss_mb:.0f} MB"
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--neurons", type=int, default=500)
+    parser.add_argument("--dim", type=int, default=339)
+    parser.add_argument("--samples", type=int, default=400)
+    parser.add_argument("--data", help="dataset directory for the predictor timing")
+    parser.add_argument("--epochs", type=int, default=1)
+    parser.add_argument("--stride", type=int, default=1)
+    args = parser.parse_args()
+    print(f"machine: {machine_description()}")
+    for neurons in (100, args.neurons):
+        time_networks(neurons, args.dim, args.samples)
+    if args.data:
+        time_predictor(args.data, args.epochs, args.stride)
+
+
+if __name__ == "__main__":
+    main()
