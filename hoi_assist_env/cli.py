@@ -198,6 +198,39 @@ def cmd_benchmark_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_gwr_generate(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from hoi_assist_env.predictors import make_predictor
+    from hoi_assist_env.viz.skeleton import skeleton_frames
+    from hoi_assist_env.viz.video import VideoWriter, write_png
+    from hoi_assist_env.vocabulary import label_id, label_name
+
+    def parse(pair):
+        action, obj = pair
+        return label_id(action, None if obj in ("none", "null", "-") else obj)
+
+    out = Path(args.out)
+    if out.suffix.lower() not in (".mp4", ".png"):
+        raise SystemExit(f"error: --out must end in .mp4 or .png, got {args.out!r}")
+    predictor = make_predictor("gwr")
+    predictor.load(args.checkpoint)
+    poses, labels = predictor.generate(parse(args.start), parse(args.prefer) if args.prefer else None)
+    titles = [f"step {i}: {label_name(lab) if lab >= 0 else '?'}" for i, lab in enumerate(labels)]
+    if out.suffix.lower() == ".png":
+        picks = np.linspace(0, len(poses) - 1, min(6, len(poses))).round().astype(int)
+        frames = skeleton_frames(poses[picks], [titles[i] for i in picks])
+        write_png(out, np.concatenate(frames, axis=0))
+    else:
+        with VideoWriter(out, fps=10) as video:
+            for frame in skeleton_frames(poses, titles):
+                video.append(frame)
+    chain = [label_name(lab) for i, lab in enumerate(labels) if lab >= 0 and (i == 0 or lab != labels[i - 1])]
+    print(f"generated {len(poses)} steps along the chain: {' -> '.join(chain)}")
+    print(f"wrote {out.resolve()}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="hoi-assist", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -260,6 +293,22 @@ def build_parser() -> argparse.ArgumentParser:
     p = bench_sub.add_parser("compare", help="merge results directories into one Markdown table")
     p.add_argument("results", nargs="+", help="results directories")
     p.set_defaults(func=cmd_benchmark_compare)
+
+    gwr = sub.add_parser("gwr", help="GWR predictor tools: `gwr generate`")
+    gwr_sub = gwr.add_subparsers(dest="gwr", required=True)
+    p = gwr_sub.add_parser(
+        "generate", help="motion generation from a first action-object segment (paper 1, Fig. 7)"
+    )
+    p.add_argument("--checkpoint", required=True, help="a gwr checkpoint (.npz with its .json)")
+    p.add_argument("--start", nargs=2, metavar=("ACTION", "OBJECT"), required=True, help="e.g. pick_up can")
+    p.add_argument(
+        "--prefer",
+        nargs=2,
+        metavar=("ACTION", "OBJECT"),
+        help="label to take at bifurcations, e.g. pour_into_mug can",
+    )
+    p.add_argument("--out", required=True, help=".mp4 animation or .png contact sheet")
+    p.set_defaults(func=cmd_gwr_generate)
 
     p = sub.add_parser("demo", help="the main job: render a short off-screen video and print figures")
     p.add_argument("--out", default="outputs/demo.mp4", help="output .mp4 (default outputs/demo.mp4)")

@@ -325,6 +325,42 @@ class GWRPredictor(BasePredictor):
             unit = nxt
         return NO_PREDICTION, 0, 0.0
 
+    # ------------------------------------------------------------------ generation
+    def start_unit(self, label: int) -> int:
+        """The GWR_a unit that most strongly carries ``label`` (Eq. 6 weights)."""
+        if not self.fitted:
+            raise RuntimeError("the gwr predictor is not trained: call fit() or load a checkpoint first")
+        column = self.gwr_a.normalised[: self.gwr_a.size, label].copy()
+        column[~self.gwr_a.alive[: self.gwr_a.size]] = 0.0
+        if column.max() <= 0:
+            raise ValueError(f"no unit of the trained network carries label {label}")
+        return int(np.argmax(column))
+
+    def decode_pose(self, unit: int) -> np.ndarray:
+        """(11, 3) pose in the torso frame (m) stored in a GWR_a unit (its newest pose component)."""
+        scaled = self.gwr_a.weights[unit, :33]
+        return (scaled * self.scales[0] + self.pose_mean).reshape(11, 3)
+
+    def generate(
+        self, start_label: int, prefer_label: int | None = None, max_steps: int = 900
+    ) -> tuple[np.ndarray, list[int]]:
+        """Motion generation (the paper's Fig. 7): poses along the learned chain.
+
+        Starts at the unit that best carries ``start_label``, follows the strongest temporal
+        links until a unit without outgoing links (or a loop, or ``max_steps``), choosing at a
+        bifurcation the link whose target carries ``prefer_label`` when given. Returns the
+        (steps, 11, 3) pose trajectory (torso frame, m) and the Eq. 6 label of every unit.
+        """
+        unit = self.start_unit(start_label)
+        path, seen = [unit], {unit}
+        while len(path) < max_steps:
+            nxt = self.gwr_a.next_unit(path[-1], prefer_label=prefer_label)
+            if nxt < 0 or nxt in seen:
+                break
+            path.append(nxt)
+            seen.add(nxt)
+        return np.stack([self.decode_pose(u) for u in path]), [self.gwr_a.label_of(u) for u in path]
+
     # ------------------------------------------------------------------ checkpoints
     def _state(self) -> dict[str, np.ndarray]:
         return {

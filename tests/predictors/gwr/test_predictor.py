@@ -70,3 +70,45 @@ def _any_frame():
         np.zeros(9, bool),
         np.array([-1, -1]),
     )
+
+
+def test_generation_follows_the_chain_and_renders(trained, tmp_path):
+    from hoi_assist_env.cli import main
+    from hoi_assist_env.vocabulary import label_id
+
+    poses, labels = trained.generate(label_id("pick_up", "can"))
+    assert poses.ndim == 3 and poses.shape[1:] == (11, 3) and len(labels) == len(poses) >= 1
+    assert labels[0] == label_id("pick_up", "can")
+    assert np.all(np.isfinite(poses)) and np.abs(poses).max() < 1.5  # metres around the torso
+    trained.save(tmp_path / "g.npz")
+    assert (
+        main(
+            [
+                "gwr",
+                "generate",
+                "--checkpoint",
+                str(tmp_path / "g.npz"),
+                "--start",
+                "pick_up",
+                "can",
+                "--out",
+                str(tmp_path / "g.png"),
+            ]
+        )
+        == 0
+    )
+    assert (tmp_path / "g.png").stat().st_size > 1000
+    with pytest.raises(SystemExit, match=".mp4 or .png"):
+        main(
+            [
+                "gwr",
+                "generate",
+                "--checkpoint",
+                str(tmp_path / "g.npz"),
+                "--start",
+                "pick_up",
+                "can",
+                "--out",
+                str(tmp_path / "g.gif"),
+            ]
+        )
