@@ -98,8 +98,12 @@ def prediction_figures(results: dict, runs, out: Path) -> list[Path]:
     for r in runs:
         first.setdefault(r.subject, r)
     chosen = [first[s] for s in sorted(first)]
-    cmap = plt.get_cmap("tab20", len(LABELS))
-    fig, axes = plt.subplots(len(chosen), 1, figsize=(10, 0.9 + 1.1 * len(chosen)), squeeze=False)
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    palette = list(plt.get_cmap("tab20").colors) + list(plt.get_cmap("tab10").colors)
+    cmap = ListedColormap(palette[: len(LABELS)])
+    fig, axes = plt.subplots(len(chosen), 1, figsize=(10, 1.6 + 1.1 * len(chosen)), squeeze=False)
     from hoi_assist_env.metrics import next_segment_labels
 
     for ax, r in zip(axes[:, 0], chosen):
@@ -117,7 +121,15 @@ def prediction_figures(results: dict, runs, out: Path) -> list[Path]:
         ax.set_yticks(range(4), ["true", "recognised", "true next", "predicted next"], fontsize=7)
         ax.set_title(f"subject {r.subject}, episode {r.index}", fontsize=8)
     axes[-1, 0].set_xlabel("time (s)")
-    fig.tight_layout()
+    shown = sorted({int(v) for r in chosen for v in np.concatenate([r.labels, r.current, r.next]) if v >= 0})
+    fig.legend(
+        handles=[Patch(color=palette[i], label=label_name(i)) for i in shown],
+        loc="lower center",
+        ncol=4,
+        fontsize=7,
+        frameon=False,
+    )
+    fig.tight_layout(rect=(0, 0.06 + 0.012 * len(shown) / 4, 1, 1))
     paths.append(out / "timelines.png")
     fig.savefig(paths[-1], dpi=100)
     plt.close(fig)
