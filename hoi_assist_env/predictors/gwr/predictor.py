@@ -94,6 +94,7 @@ class GWRPredictor(BasePredictor):
         max_chain: int = 60,
         input_scale: float = 0.05,
         smoothing: float = 0.4,
+        next_window: int = 15,
     ) -> None:
         super().__init__(commit_threshold)
         if window < lag or lag < 1:
@@ -118,6 +119,7 @@ class GWRPredictor(BasePredictor):
             "max_chain": int(max_chain),
             "input_scale": float(input_scale),
             "smoothing": float(smoothing),
+            "next_window": int(next_window),
         }
         if not 0.0 < smoothing <= 1.0:
             raise ValueError(f"smoothing must be in (0, 1], got {smoothing}")
@@ -268,7 +270,9 @@ class GWRPredictor(BasePredictor):
         self._filtered: np.ndarray | None = None
         window = self.options["window"] if hasattr(self, "options") else 15
         self._votes: deque = deque(maxlen=window)
-        self._next_votes: deque = deque(maxlen=window)
+        self._next_votes: deque = deque(
+            maxlen=self.options["next_window"] if hasattr(self, "options") else window
+        )
 
     def _observe(self, frame: Frame) -> Prediction:
         if not self.fitted:
