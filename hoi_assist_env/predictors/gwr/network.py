@@ -173,6 +173,21 @@ class GWR:
         b, s = (two[0], two[1]) if d2[two[0]] <= d2[two[1]] else (two[1], two[0])
         return int(b), int(s), float(np.sqrt(d2[b]))
 
+    def best_batch(self, data: np.ndarray, chunk: int = 4096) -> np.ndarray:
+        """(N,) best-matching units of the rows of ``data`` (N, dim), by matrix products."""
+        data = np.asarray(data, dtype=np.float64)
+        w = self.weights[: self.size]
+        out = np.empty(len(data), dtype=np.int64)
+        for start in range(0, len(data), chunk):
+            x = data[start : start + chunk]
+            fx = x * self.feature_weights
+            d2 = (
+                self.sq_norms[: self.size][None, :] - 2.0 * (fx @ w.T) + np.einsum("ij,ij->i", x, fx)[:, None]
+            )
+            d2[:, ~self.alive[: self.size]] = np.inf
+            out[start : start + chunk] = np.argmin(d2, axis=1)
+        return out
+
     def best(self, x: np.ndarray) -> tuple[int, float]:
         """Best-matching unit and its activity ``exp(-distance)``."""
         d2 = self.squared_distances(x)
@@ -220,6 +235,7 @@ class GWR:
             self._connect(inserted, b)
             self._connect(inserted, s)
             self.edge_age[b, s] = self.edge_age[s, b] = -1
+            nb = self.neighbours(b)
         else:
             nb = self.neighbours(b)
             self.weights[b] += p.eps_b * self.habituation[b] * (x - self.weights[b])
@@ -228,7 +244,6 @@ class GWR:
             self.edge_age[b, nb] += 1
             self.edge_age[nb, b] += 1
         self._after_step(b, activity, x)
-        nb = self.neighbours(b)
         self.habituation[b] += p.tau_b * p.kappa * (1.0 - self.habituation[b]) - p.tau_b
         self.habituation[nb] += p.tau_n * p.kappa * (1.0 - self.habituation[nb]) - p.tau_n
         old = nb[self.edge_age[b, nb] > p.max_edge_age]

@@ -202,8 +202,8 @@ class GWRPredictor(BasePredictor):
         """Yield (frame index, action-object segment) once the window is full."""
         poses = np.stack([self._pose(s) for s in self._smoothed(episode.skeleton_3d)])
         motion = np.diff(poses, axis=0, prepend=poses[:1]) * (self.scales[0] / self.scales[1])
-        wp = np.stack([self.gwr_p.weights[self.gwr_p.best(p)[0]] for p in poses])
-        wm = np.stack([self.gwr_m.weights[self.gwr_m.best(m)[0]] for m in motion])
+        wp = self.gwr_p.weights[self.gwr_p.best_batch(poses)]
+        wm = self.gwr_m.weights[self.gwr_m.best_batch(motion)]
         frames = list(episode.frames())
         last = self.lags[-1]
         for t in range(last, episode.n_frames):
@@ -254,8 +254,8 @@ class GWRPredictor(BasePredictor):
         self.gwr_a.normalise_labels()
         runs = []
         for segs, _ in sequences:
-            units = [self.gwr_a.best(phi)[0] for _, phi in segs]
-            if units:
+            units = self.gwr_a.best_batch(np.stack([phi for _, phi in segs])) if segs else []
+            if len(units):
                 changes = np.flatnonzero(np.diff(units)) + 1
                 runs.append(np.diff(np.concatenate([[0], changes, [len(units)]])))
         self.dwell = float(np.mean(np.concatenate(runs))) if runs else 1.0

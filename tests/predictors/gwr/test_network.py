@@ -176,3 +176,11 @@ def test_a_capped_network_adapts_instead_of_growing():
     net.habituation[0] = 0.05
     net.step(np.array([0.4]))  # would insert without the cap
     assert net.n_neurons == 2 and net.weights[0, 0] == pytest.approx(0.1 * 0.05 * 0.4)
+
+
+def test_batch_best_units_match_one_by_one():
+    rng = np.random.default_rng(3)
+    net = GWR(4)
+    net.fit(rng.normal(size=(300, 4)), epochs=1)
+    data = rng.normal(size=(50, 4))
+    assert net.best_batch(data).tolist() == [net.best(x)[0] for x in data]
