@@ -13,9 +13,12 @@ learns with temporal and label links (Algorithm 1, Eqs. 3, 5).
 
 Online (Section III-C/D): the current label is Eq. 6 on GWR_a's best unit, with a majority
 vote over the last ``window`` frames (the paper's vote per sequence, made causal). Prediction
-follows the strongest outgoing temporal link (skipping self-links), and the predicted next
-tuple gets the same causal majority vote over the window (its share of the votes is the
-confidence). *Horizon to steps*:
+follows the temporal links (self-links skipped). ``readout="strongest"`` is the paper's rule --
+follow the strongest outgoing link until a unit with another label; the default ``"beam"``
+spreads over the three strongest links per unit with a beam of eight paths (precomputed per
+unit after training) and predicts the next label with the most probability mass, which makes
+the read-out steadier. The predicted next tuple gets the same causal majority vote over the
+window (its share of the votes is the confidence). *Horizon to steps*:
 consecutive frames often share a best unit, so one step along the chain lasts on average
 ``dwell`` frames (the mean length of best-unit runs in training); the label 500 ms ahead is the
 label after ``ceil(15 / dwell)`` steps. The *next segment* is the first unit along the chain
@@ -95,6 +98,7 @@ class GWRPredictor(BasePredictor):
         input_scale: float = 0.05,
         smoothing: float = 0.4,
         next_window: int = 15,
+        readout: str = "beam",
     ) -> None:
         super().__init__(commit_threshold)
         if window < lag or lag < 1:
@@ -120,7 +124,10 @@ class GWRPredictor(BasePredictor):
             "input_scale": float(input_scale),
             "smoothing": float(smoothing),
             "next_window": int(next_window),
+            "readout": readout,
         }
+        if readout not in ("strongest", "beam"):
+            raise ValueError(f"readout must be 'strongest' or 'beam', got {readout!r}")
         if not 0.0 < smoothing <= 1.0:
             raise ValueError(f"smoothing must be in (0, 1], got {smoothing}")
         self.components = int(math.ceil(window / lag))
@@ -259,7 +266,49 @@ class GWRPredictor(BasePredictor):
                 changes = np.flatnonzero(np.diff(units)) + 1
                 runs.append(np.diff(np.concatenate([[0], changes, [len(units)]])))
         self.dwell = float(np.mean(np.concatenate(runs))) if runs else 1.0
+        self._precompute_next()
         self.fitted = True
+
+    def _precompute_next(self, depth: int = 40, beam: int = 8, branches: int = 3) -> None:
+        """Per unit: probability mass and expected steps of each *next* label along its chains.
+
+        A beam search over the temporal links (``branches`` strongest links per unit, the
+        ``beam`` most probable partial paths, up to ``depth`` steps; link probabilities are the
+        normalised outgoing weights, self-links skipped) stops a path at the first unit whose
+        label differs from the start unit's and adds the path's probability to that label.
+        """
+        net = self.gwr_a
+        n = net.size
+        labels = np.array([net.label_of(u) if net.alive[u] else -1 for u in range(n)])
+        temporal = net.temporal[:n, :n].copy()
+        np.fill_diagonal(temporal, 0.0)
+        temporal[:, ~net.alive[:n]] = 0.0
+        totals = temporal.sum(axis=1)
+        self.next_mass = np.zeros((n, N_LABELS))
+        self.next_steps = np.zeros((n, N_LABELS))
+        for unit in np.flatnonzero(net.alive[:n]):
+            start = labels[unit]
+            paths = [(int(unit), 1.0)]
+            for step in range(1, depth + 1):
+                grown = []
+                for node, prob in paths:
+                    if totals[node] <= 0:
+                        continue
+                    row = temporal[node]
+                    top = np.argpartition(row, -branches)[-branches:] if n > branches else np.arange(n)
+                    for t in top:
+                        if row[t] <= 0:
+                            continue
+                        p = prob * row[t] / totals[node]
+                        if labels[t] >= 0 and labels[t] != start:
+                            self.next_mass[unit, labels[t]] += p
+                            self.next_steps[unit, labels[t]] += p * step
+                        else:
+                            grown.append((int(t), p))
+                if not grown:
+                    break
+                grown.sort(key=lambda item: -item[1])
+                paths = grown[:beam]
 
     # ------------------------------------------------------------------ online
     def reset(self) -> None:
@@ -300,7 +349,10 @@ class GWRPredictor(BasePredictor):
         self._votes.append(label)
         votes = [v for v in self._votes if v >= 0]
         current = int(np.bincount(votes).argmax()) if votes else NO_PREDICTION
-        nxt, steps, confidence = self._next_segment(unit, current)
+        if self.options["readout"] == "beam":
+            nxt, steps, confidence = self._next_from_table(unit, current)
+        else:
+            nxt, steps, confidence = self._next_segment(unit, current)
         # The same causal majority vote over the window smooths the predicted next tuple.
         self._next_votes.append((nxt, steps, confidence))
         candidates = [v[0] for v in self._next_votes if v[0] >= 0 and v[0] != current]
@@ -310,6 +362,17 @@ class GWRPredictor(BasePredictor):
         share = candidates.count(voted) / len(self._next_votes)
         steps = min(v[1] for v in self._next_votes if v[0] == voted)
         return Prediction(current, voted, float(share), steps * self.dwell / 30.0)
+
+    def _next_from_table(self, unit: int, current: int) -> tuple[int, int, float]:
+        """(label, steps, confidence) from the precomputed next-label mass of ``unit``."""
+        mass = self.next_mass[unit].copy()
+        if current >= 0:
+            mass[current] = 0.0
+        total = mass.sum()
+        if total <= 0:
+            return NO_PREDICTION, 0, 0.0
+        label = int(np.argmax(mass))
+        return label, int(round(self.next_steps[unit, label] / mass[label])), float(mass[label] / total)
 
     def _next_segment(self, unit: int, current: int) -> tuple[int, int, float]:
         """(label, steps, confidence) of the first unit along the chain with another label."""
@@ -378,6 +441,8 @@ class GWRPredictor(BasePredictor):
             "appearance_std": self.appearance_std,
             "object_of_unit": self.object_of_unit,
             "dwell": np.array(self.dwell),
+            "next_mass": self.next_mass,
+            "next_steps": self.next_steps,
         }
 
     def _restore(self, arrays: dict[str, np.ndarray]) -> None:
@@ -389,4 +454,6 @@ class GWRPredictor(BasePredictor):
         self.appearance_std = np.asarray(arrays["appearance_std"], dtype=np.float64)
         self.object_of_unit = np.asarray(arrays["object_of_unit"], dtype=np.int64)
         self.dwell = float(arrays["dwell"])
+        self.next_mass = np.asarray(arrays["next_mass"], dtype=np.float64)
+        self.next_steps = np.asarray(arrays["next_steps"], dtype=np.float64)
         self.fitted = True
