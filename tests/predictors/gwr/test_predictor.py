@@ -112,3 +112,26 @@ def test_generation_follows_the_chain_and_renders(trained, tmp_path):
                 str(tmp_path / "g.gif"),
             ]
         )
+
+
+def test_beam_readout_table_is_a_distribution(trained):
+    mass = trained.next_mass
+    assert mass.shape == (trained.gwr_a.size, len(LABELS))
+    assert np.all(mass >= 0) and np.all(mass.sum(axis=1) <= 1.0 + 1e-9)
+    labels = [trained.gwr_a.label_of(u) for u in range(trained.gwr_a.size)]
+    for u, lab in enumerate(labels):
+        if lab >= 0:
+            assert mass[u, lab] == 0.0, "the next label differs from the unit's own"
+
+
+def test_both_readouts_predict_valid_tuples(small_dataset):
+    train = [e for e in small_dataset.episodes if e.subject_id != 1]
+    episode = [e for e in small_dataset.episodes if e.subject_id == 1][0]
+    for readout in ("strongest", "beam"):
+        predictor = make_predictor("gwr", epochs=1, stride=3, readout=readout)
+        predictor.fit(train)
+        run = run_episode(predictor, episode)
+        assert np.all((run.next >= -1) & (run.next < len(LABELS)))
+        assert np.all(run.next[run.next >= 0] != run.current[run.next >= 0])
+    with pytest.raises(ValueError, match="readout"):
+        make_predictor("gwr", readout="psychic")
