@@ -81,8 +81,9 @@ def test_generation_follows_the_chain_and_renders(trained, tmp_path):
     assert labels[0] == label_id("pick_up", "can")
     assert np.all(np.isfinite(poses)) and np.abs(poses).max() < 1.5  # metres around the torso
     trained.save(tmp_path / "g.npz")
-    assert (
-        main(
+
+    def generate(out):
+        return main(
             [
                 "gwr",
                 "generate",
@@ -92,26 +93,14 @@ def test_generation_follows_the_chain_and_renders(trained, tmp_path):
                 "pick_up",
                 "can",
                 "--out",
-                str(tmp_path / "g.png"),
+                str(out),
             ]
         )
-        == 0
-    )
+
+    assert generate(tmp_path / "g.png") == 0
     assert (tmp_path / "g.png").stat().st_size > 1000
     with pytest.raises(SystemExit, match=".mp4 or .png"):
-        main(
-            [
-                "gwr",
-                "generate",
-                "--checkpoint",
-                str(tmp_path / "g.npz"),
-                "--start",
-                "pick_up",
-                "can",
-                "--out",
-                str(tmp_path / "g.gif"),
-            ]
-        )
+        generate(tmp_path / "g.gif")
 
 
 def test_beam_readout_table_is_a_distribution(trained):
