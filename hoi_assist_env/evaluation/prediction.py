@@ -98,8 +98,12 @@ def _shifted_truth(labels: np.ndarray, frames: int) -> np.ndarray:
     return out
 
 
-def score_runs(runs: list[EpisodeRun], commit_threshold: float) -> dict:
-    """All the benchmark's figures for a set of episode runs."""
+def score_runs(runs: list[EpisodeRun], commit_threshold: float, details: bool = True) -> dict:
+    """All the benchmark's figures for a set of episode runs.
+
+    ``details`` adds the confusion matrices and the list of lead times (for the overall figures
+    and plots; per-fold results leave them out).
+    """
     truth = [r.labels for r in runs]
     truth_next = [next_segment_labels(r.labels) for r in runs]
     truth_ahead = [_shifted_truth(r.labels, HORIZON_FRAMES) for r in runs]
@@ -132,14 +136,16 @@ def score_runs(runs: list[EpisodeRun], commit_threshold: float) -> dict:
     }
     leads = np.concatenate([lead_times(r.labels, r.next) for r in runs]) if runs else np.zeros(0)
     out["lead_time"] = summarise_lead_times(leads).as_dict()
-    out["lead_time"]["values_s"] = [round(float(v), 4) for v in leads]
+    if details:
+        out["lead_time"]["values_s"] = [round(float(v), 4) for v in leads]
     out["false_commit_rate"] = false_commit_rate(
         truth_next, nxt, [r.confidence for r in runs], commit_threshold
     )
     latency = np.concatenate([r.latency_ms for r in runs]) if runs else np.zeros(1)
     out["latency_ms"] = {"median": float(np.median(latency)), "p99": float(np.percentile(latency, 99))}
-    out["confusion_classified"] = confusion_matrix(truth, current, n).tolist()
-    out["confusion_predicted_500ms"] = confusion_matrix(truth_ahead, ahead, n).tolist()
+    if details:
+        out["confusion_classified"] = confusion_matrix(truth, current, n).tolist()
+        out["confusion_predicted_500ms"] = confusion_matrix(truth_ahead, ahead, n).tolist()
     return out
 
 
@@ -174,10 +180,7 @@ def benchmark_prediction(
         for episode in fold.test:
             runs.append(run_episode(predictor, episode))
             bar.update(1)
-        scored = score_runs(runs, predictor.commit_threshold)
-        scored.pop("confusion_classified")
-        scored.pop("confusion_predicted_500ms")
-        scored["lead_time"].pop("values_s")
+        scored = score_runs(runs, predictor.commit_threshold, details=False)
         fold_results.append({"test_subject": fold.test_subject, "train_time_s": train_s, **scored})
         all_runs += runs
     bar.close()

@@ -46,13 +46,12 @@ from hoi_assist_env.data.episode import Episode
 from hoi_assist_env.perception.appearance import N_APPEARANCE
 from hoi_assist_env.perception.frame import Frame
 from hoi_assist_env.predictors.base import NO_PREDICTION, BasePredictor, Prediction
+from hoi_assist_env.predictors.features import HAND_L, HAND_R, N_OBJECTS
 from hoi_assist_env.predictors.gwr.associative import AssociativeGWR
 from hoi_assist_env.predictors.gwr.network import GWR, GWRParams
-from hoi_assist_env.vocabulary import LABELS, OBJECTS
+from hoi_assist_env.vocabulary import LABELS
 
-HAND_R, HAND_L = 8, 5
 N_LABELS = len(LABELS)
-N_OBJECTS = len(OBJECTS)
 NEAR_HAND_M = 0.35
 
 
