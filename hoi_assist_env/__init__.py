@@ -13,3 +13,17 @@ _os.environ.setdefault("MUJOCO_GL", "egl")
 _os.environ.setdefault("PYOPENGL_PLATFORM", _os.environ["MUJOCO_GL"])
 
 __version__ = "0.1.0"
+
+
+def _register_envs() -> None:
+    import gymnasium as gym
+
+    if "hoi_assist_env/HOIAssist-v0" not in gym.registry:
+        gym.register(
+            id="hoi_assist_env/HOIAssist-v0",
+            entry_point="hoi_assist_env.envs.hoi_assist:HOIAssistEnv",
+            disable_env_checker=False,
+        )
+
+
+_register_envs()

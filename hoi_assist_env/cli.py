@@ -113,25 +113,139 @@ def cmd_render_scene(args: argparse.Namespace) -> int:
     return 0
 
 
+def _episode_caption(info: dict, policy, wait_s: float) -> list[str]:
+    from hoi_assist_env.vocabulary import label_name
+
+    truth = info["truth"]
+    pred = policy.last_prediction
+    predicted = "-" if pred is None or pred.next < 0 else f"{label_name(pred.next)} ({pred.confidence:.2f})"
+    target = info["controller_target"] or "-"
+    return [
+        f"true: {label_name(truth['label'])}    next planned: "
+        + (label_name(truth["next"]) if truth["next"] >= 0 else "-"),
+        f"predicted next: {predicted}",
+        f"robot: {info['controller_status']} ({target})    human wait so far: {wait_s:.1f} s",
+    ]
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
-    from hoi_assist_env.robot.tour import run_tour
-    from hoi_assist_env.viz.render import SceneRenderer
+    from hoi_assist_env.envs.hoi_assist import HOIAssistEnv
+    from hoi_assist_env.evaluation.assistance import make_policy, run_assist_episode
+    from hoi_assist_env.viz.overlay import caption
     from hoi_assist_env.viz.video import VideoWriter
-    from hoi_assist_env.world import build_world
 
     start = time.perf_counter()
-    world = build_world(args.subject, seed=_nonneg_seed(args.seed))
+    policy, training = make_policy(args.predictor, args.checkpoint, progress=not args.quiet)
+    trained = time.perf_counter() - start
+    print(
+        f"demo: predictor {args.predictor} -- {training['source']}"
+        + (f" in {trained:.1f} s" if training.get("episodes") else "")
+    )
+    env = HOIAssistEnv(
+        render_mode="rgb_array",
+        subject=args.subject,
+        camera=args.camera,
+        width=args.width,
+        height=args.height,
+        max_episode_seconds=args.max_seconds,
+        perception=args.perception,
+    )
     out = Path(args.out)
-    with SceneRenderer(world, args.width, args.height) as renderer, VideoWriter(out, fps=30) as video:
-        steps = run_tour(world, on_step=lambda w, t: video.append(renderer.rgb(args.camera)))
-    wall = time.perf_counter() - start
-    sim = steps * world.control_dt
-    warnings = world.physics_warnings()
-    print("demo: scripted robot tour (the assistance episode arrives with the environment)")
-    print(f"  simulated {sim:.1f} s in {wall:.1f} s wall ({sim / wall:.2f}x real time, rendering included)")
-    print(f"  physics warnings: {warnings if warnings else 'none'}")
+    recording = None
+    if args.rerun:
+        from hoi_assist_env.viz.rerun_log import AssistRecording
+
+        recording = AssistRecording(args.rerun)
+    with VideoWriter(out, fps=30) as video:
+
+        def on_step(env, obs, info, policy):
+            lines = _episode_caption(info, policy, info["scores"]["human_wait_s"])
+            video.append(caption(env.render(), lines))
+            if recording is not None:
+                recording(env, obs, info, policy)
+
+        episode_start = time.perf_counter()
+        run = run_assist_episode(env, policy, _nonneg_seed(args.seed), on_step=on_step)
+        wall = time.perf_counter() - episode_start
+    env.close()
+    if recording is not None:
+        recording.close()
+    s = run["scores"]
+    print(f"  subject {s['subject_id']}, script: {' -> '.join(s['script'])}; started away: {s['away']}")
+    print(
+        f"  simulated {s['duration_s']:.1f} s in {wall:.1f} s wall ({s['duration_s'] / wall:.2f}x real time, video included)"
+    )
+    margins = ", ".join(f"{m:+.1f}" for m in s["delivery_margins_s"]) or "-"
+    times = ", ".join(f"{t:.1f}" for t in s["fetch_times_s"]) or "-"
+    print(
+        f"  human wait {s['human_wait_s']:.1f} s over {s['waits']} wait(s); human asked {s['human_asks']} time(s)"
+    )
+    print(
+        f"  deliveries {s['deliveries']} (wrong {s['wrong_fetches']}, failed {s['failed_fetches']}), margins [s]: {margins}"
+    )
+    print(f"  time per fetch [s]: {times}; recoveries {s['recoveries']}")
+    clearance = "-" if s["min_clearance_m"] is None else f"{s['min_clearance_m']:.3f} m"
+    print(f"  robot-human contacts {s['human_contacts']}, minimum clearance {clearance}")
+    if s["truncated"]:
+        print(f"  truncated: {s['truncation_reason']}")
     print(f"wrote {out.resolve()} ({video.frames} frames, {args.width}x{args.height}, camera {args.camera})")
+    if args.rerun:
+        print(f"wrote {Path(args.rerun).resolve()}")
     return 0
+
+
+def cmd_benchmark_assist(args: argparse.Namespace) -> int:
+    from hoi_assist_env.evaluation.assistance import (
+        ASSIST_HEADER,
+        assist_markdown_row,
+        benchmark_assist,
+        write_assist_results,
+    )
+
+    config = _read_config(args.config)
+    on_step = None
+    recording = None
+    if args.rerun:
+        from hoi_assist_env.viz.rerun_log import AssistRecording
+
+        recording = on_step = AssistRecording(args.rerun, cameras=())
+    env_kwargs = {"perception": args.perception, "noise": args.noise, "max_episode_seconds": args.max_seconds}
+    try:
+        results, runs = benchmark_assist(
+            args.predictor,
+            args.episodes,
+            _nonneg_seed(args.seed),
+            args.checkpoint,
+            config,
+            env_kwargs,
+            on_step=on_step,
+        )
+    finally:
+        if recording is not None:
+            recording.close()
+    out = write_assist_results(results, runs, args.out, figures=not args.no_figures)
+    print(ASSIST_HEADER)
+    print(assist_markdown_row(results))
+    t = results["timing"]
+    print(
+        f"  {t['simulated_s']:.0f} s simulated in {t['wall_s']:.0f} s wall ({t['real_time_factor']:.2f}x real time)"
+    )
+    print(f"wrote {out.resolve()}/results.json, results.md" + ("" if args.no_figures else " and figures"))
+    return 0
+
+
+def _read_config(path: str | None) -> dict:
+    import json
+
+    if not path:
+        return {}
+    try:
+        config = json.loads(Path(path).read_text())
+    except (OSError, json.JSONDecodeError) as err:
+        raise SystemExit(f"error: cannot read --config {path}: {err}") from None
+    if not isinstance(config, dict):
+        raise SystemExit(f"error: --config {path} must hold a JSON object of predictor options")
+    return config
 
 
 def cmd_dataset(args: argparse.Namespace) -> int:
@@ -164,7 +278,6 @@ def cmd_dataset(args: argparse.Namespace) -> int:
 
 
 def cmd_benchmark_prediction(args: argparse.Namespace) -> int:
-    import json
 
     from hoi_assist_env.data import load_dataset
     from hoi_assist_env.evaluation.prediction import (
@@ -174,14 +287,7 @@ def cmd_benchmark_prediction(args: argparse.Namespace) -> int:
         write_results,
     )
 
-    config = {}
-    if args.config:
-        try:
-            config = json.loads(Path(args.config).read_text())
-        except (OSError, json.JSONDecodeError) as err:
-            raise SystemExit(f"error: cannot read --config {args.config}: {err}") from None
-        if not isinstance(config, dict):
-            raise SystemExit(f"error: --config {args.config} must hold a JSON object of predictor options")
+    config = _read_config(args.config)
     dataset = load_dataset(args.data)
     results, runs = benchmark_prediction(args.predictor, config, dataset, args.protocol)
     out = write_results(results, runs, args.out, figures=not args.no_figures)
@@ -276,7 +382,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--overwrite", action="store_true", help="replace an existing hoi-assist dataset in --out")
     p.set_defaults(func=cmd_dataset)
 
-    bench = sub.add_parser("benchmark", help="score predictors: `benchmark prediction`, `benchmark compare`")
+    bench = sub.add_parser(
+        "benchmark", help="score predictors: `benchmark prediction`, `benchmark assist`, `benchmark compare`"
+    )
     bench_sub = bench.add_subparsers(dest="benchmark", required=True)
     p = bench_sub.add_parser("prediction", help="train and evaluate a predictor fold by fold on a dataset")
     p.add_argument(
@@ -290,6 +398,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="results directory")
     p.add_argument("--no-figures", action="store_true", help="skip the matplotlib figures")
     p.set_defaults(func=cmd_benchmark_prediction)
+    p = bench_sub.add_parser("assist", help="end-to-end assistance episodes in HOIAssist-v0 with a predictor")
+    p.add_argument(
+        "--predictor", required=True, help="a registered predictor name (oracle, reactive, markov, ...)"
+    )
+    p.add_argument(
+        "--checkpoint", help="predictor checkpoint; without it a learning predictor is fitted on the fly"
+    )
+    p.add_argument("--config", help="JSON file of predictor options")
+    p.add_argument("--episodes", type=int, default=12, help="episodes (subjects cycle 1..6; default 12)")
+    p.add_argument("--seed", type=int, default=0, help="first episode seed (episode i uses seed + i)")
+    p.add_argument("--out", required=True, help="results directory")
+    p.add_argument(
+        "--perception", default="camera", choices=("camera", "oracle"), help="controller perception"
+    )
+    p.add_argument("--noise", default="default", choices=("default", "clean"), help="perception noise")
+    p.add_argument("--max-seconds", type=float, default=300.0, help="episode time limit, simulated s")
+    p.add_argument("--rerun", help="also write a rerun recording (.rrd) of all episodes")
+    p.add_argument("--no-figures", action="store_true", help="skip the matplotlib figures")
+    p.set_defaults(func=cmd_benchmark_assist)
     p = bench_sub.add_parser("compare", help="merge results directories into one Markdown table")
     p.add_argument("results", nargs="+", help="results directories")
     p.set_defaults(func=cmd_benchmark_compare)
@@ -310,12 +437,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help=".mp4 animation or .png contact sheet")
     p.set_defaults(func=cmd_gwr_generate)
 
-    p = sub.add_parser("demo", help="the main job: render a short off-screen video and print figures")
+    p = sub.add_parser(
+        "demo", help="the main job: one assistance episode, video with overlays, printed scores"
+    )
+    p.add_argument(
+        "--predictor", default="markov", help="registered predictor driving the robot (default markov)"
+    )
+    p.add_argument(
+        "--checkpoint", help="predictor checkpoint; without it a learning predictor is fitted on the fly"
+    )
     p.add_argument("--out", default="outputs/demo.mp4", help="output .mp4 (default outputs/demo.mp4)")
+    p.add_argument("--rerun", help="also write a rerun recording to this .rrd file")
     p.add_argument("--camera", default="overview", choices=("observer", "robot_head", "overview"))
     p.add_argument("--width", type=int, default=640)
     p.add_argument("--height", type=int, default=480)
-    _world_args(p)
+    p.add_argument("--subject", type=int, default=1, help="subject id 1..6 (default 1)")
+    p.add_argument("--seed", type=int, default=0, help="episode seed (default 0)")
+    p.add_argument("--max-seconds", type=float, default=240.0, help="episode time limit, simulated s")
+    p.add_argument(
+        "--perception", default="camera", choices=("camera", "oracle"), help="controller perception"
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_demo)
     return parser
 

@@ -271,18 +271,37 @@ def write_results(results: dict, runs: list[EpisodeRun], out: str | Path, figure
 
 
 def compare(directories: list[str | Path]) -> str:
-    """One Markdown table from several results directories."""
+    """One Markdown table from several results directories (prediction and assistance kept apart)."""
     rows = []
     for d in directories:
         path = Path(d) / "results.json"
         if not path.is_file():
-            raise FileNotFoundError(f"{d} has no results.json (run `hoi-assist benchmark prediction` first)")
+            raise FileNotFoundError(
+                f"{d} has no results.json (run `hoi-assist benchmark prediction` or `benchmark assist` first)"
+            )
         rows.append(json.loads(path.read_text()))
-    ids = {r["dataset"]["id"] for r in rows}
-    note = (
-        ""
-        if len(ids) == 1
-        else f"\n\nwarning: the results come from {len(ids)} different datasets: {sorted(ids)}"
-    )
-    rows.sort(key=lambda r: (not r.get("privileged"), r["predictor"]))
-    return MARKDOWN_HEADER + "\n" + "\n".join(markdown_row(r) for r in rows) + note
+    assist = [r for r in rows if r.get("benchmark") == "assist"]
+    prediction = [r for r in rows if r.get("benchmark") != "assist"]
+    tables = []
+    if prediction:
+        ids = {r["dataset"]["id"] for r in prediction}
+        note = (
+            ""
+            if len(ids) == 1
+            else f"\n\nwarning: the results come from {len(ids)} different datasets: {sorted(ids)}"
+        )
+        prediction.sort(key=lambda r: (not r.get("privileged"), r["predictor"]))
+        tables.append(MARKDOWN_HEADER + "\n" + "\n".join(markdown_row(r) for r in prediction) + note)
+    if assist:
+        from hoi_assist_env.evaluation.assistance import ASSIST_HEADER, assist_markdown_row
+
+        setups = {(r["episodes"], r["seed"], json.dumps(r["env"], sort_keys=True)) for r in assist}
+        note = (
+            ""
+            if len(setups) == 1
+            else f"\n\nwarning: the results come from {len(setups)} different episode sets"
+        )
+        order = {"oracle": 0, "reactive": 2}
+        assist.sort(key=lambda r: (order.get(r["predictor"], 1), r["predictor"]))
+        tables.append(ASSIST_HEADER + "\n" + "\n".join(assist_markdown_row(r) for r in assist) + note)
+    return "\n\n".join(tables)

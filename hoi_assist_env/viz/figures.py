@@ -134,3 +134,36 @@ def prediction_figures(results: dict, runs, out: Path) -> list[Path]:
     fig.savefig(paths[-1], dpi=100)
     plt.close(fig)
     return paths
+
+
+def assistance_figures(results: dict, out: Path) -> list[Path]:
+    """``human_wait_by_subject.png`` (mean and 95% interval per subject) and
+    ``delivery_margins.png`` (histogram; negative = the human waited)."""
+    out = Path(out)
+    paths = []
+    subjects = sorted(results["per_subject"], key=int)
+    means = [results["per_subject"][s]["human_wait_s"]["mean"] for s in subjects]
+    cis = np.array([results["per_subject"][s]["human_wait_s"]["ci95"] for s in subjects])
+    fig, ax = plt.subplots(figsize=(5, 3))
+    err = np.abs(np.vstack([np.array(means) - cis[:, 0], cis[:, 1] - np.array(means)]))
+    ax.bar([f"S{s}" for s in subjects], means, yerr=err, capsize=3, color="#4c72b0")
+    ax.set_ylabel("human wait per episode (s)")
+    ax.set_title(f"{results['predictor']}: human wait by subject (95% CI)")
+    fig.tight_layout()
+    paths.append(out / "human_wait_by_subject.png")
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+
+    margins = [m for e in results["per_episode"] for m in e["delivery_margins_s"]]
+    fig, ax = plt.subplots(figsize=(5, 3))
+    if margins:
+        ax.hist(margins, bins=min(30, max(5, len(margins))), color="#55a868")
+    ax.axvline(0.0, color="k", lw=0.8)
+    ax.set_xlabel("delivery margin (s): arrival to first need; < 0 = human waited")
+    ax.set_ylabel("deliveries")
+    ax.set_title(f"{results['predictor']}: delivery margins")
+    fig.tight_layout()
+    paths.append(out / "delivery_margins.png")
+    fig.savefig(paths[-1], dpi=120)
+    plt.close(fig)
+    return paths

@@ -13,6 +13,7 @@ Physics: timestep 1/480 s, 16 substeps per 30 Hz control step (an integer split 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import mujoco
@@ -183,14 +184,55 @@ class World:
         self.data.qpos[self.index.human_qpos] = qpos
         self.data.qvel[self.index.human_dof] = 0.0
 
+    def place_objects(self, layout: ObjectLayout) -> None:
+        """Move the objects to ``layout``'s placements and run forward kinematics.
+
+        Every object of this world must be placed (the world's object set is fixed when it is
+        built); velocities are zeroed and the objects woken. Use after :meth:`reset` to start
+        an episode from another arrangement without rebuilding the model.
+        """
+        missing = sorted(set(self.index.object_names) - set(layout.placements))
+        extra = sorted(set(layout.placements) - set(self.index.object_names))
+        if missing or extra:
+            raise ValueError(
+                f"layout must place exactly this world's objects {list(self.index.object_names)}; "
+                f"missing {missing}, not in this world {extra}"
+            )
+        m, d = self.model, self.data
+        mujoco.mj_kinematics(m, d)
+        surfaces = {}
+        for s in SURFACES:
+            site = self.index.site(f"surface_{s}")
+            surfaces[s] = (d.site_xpos[site].copy(), m.site_size[site, :2].copy())
+
+        def slot_pose(holder: str, i: int) -> tuple[np.ndarray, np.ndarray] | None:
+            sid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{holder}_slot_{i}")
+            return None if sid < 0 else (m.site_pos[sid].copy(), m.site_quat[sid].copy())
+
+        for name in self.index.object_names:
+            pos, quat = _placement_pose(name, layout, surfaces, slot_pose)
+            adr = self.index.object_qpos[name]
+            d.qpos[adr : adr + 3] = pos + np.array([0.0, 0.0, 2e-4])
+            d.qpos[adr + 3 : adr + 7] = quat
+            body = self.index.object_body[name]
+            dof = m.jnt_dofadr[m.body_jntadr[body]]
+            d.qvel[dof : dof + 6] = 0.0
+            self.wake(body)
+        self.layout = layout
+        mujoco.mj_forward(m, d)
+
 
 def _placement_pose(
     name: str,
     layout: ObjectLayout,
     surfaces: dict[str, tuple[np.ndarray, np.ndarray]],
-    spec: mujoco.MjSpec,
+    slot_pose: Callable[[str, int], tuple[np.ndarray, np.ndarray] | None],
 ) -> tuple[np.ndarray, np.ndarray]:
-    """World position (3,) and quaternion (4,) of object ``name``'s origin."""
+    """World position (3,) and quaternion (4,) of object ``name``'s origin.
+
+    ``surfaces`` maps a surface name to its centre (3,) and half extents (2,), world frame;
+    ``slot_pose(holder, i)`` gives slot ``i``'s pose in its holder's frame (None if absent).
+    """
     p: Placement = layout.placements[name]
     if p.surface in SURFACES:
         centre, half = surfaces[p.surface]
@@ -201,15 +243,26 @@ def _placement_pose(
                 f"{p.surface!r}, whose half extents are ({half[0]:.3f}, {half[1]:.3f}) m"
             )
         return centre + np.array([p.dx, p.dy, 0.0]), _yaw_quat(p.yaw)
-    holder_pos, holder_quat = _placement_pose(p.surface, layout, surfaces, spec)
-    slot = spec.site(f"{p.surface}_slot_{p.slot}")
+    holder_pos, holder_quat = _placement_pose(p.surface, layout, surfaces, slot_pose)
+    slot = slot_pose(p.surface, p.slot)
     if slot is None:
         raise ValueError(f"holder {p.surface!r} has no slot {p.slot} for {name!r}")
+    slot_pos, slot_quat = slot
     rot = np.zeros(9)
     mujoco.mju_quat2Mat(rot, holder_quat)
-    pos = holder_pos + rot.reshape(3, 3) @ np.asarray(slot.pos)
-    quat = _quat_mul(_quat_mul(holder_quat, np.asarray(slot.quat)), _yaw_quat(p.yaw))
+    pos = holder_pos + rot.reshape(3, 3) @ np.asarray(slot_pos)
+    quat = _quat_mul(_quat_mul(holder_quat, np.asarray(slot_quat)), _yaw_quat(p.yaw))
     return pos, quat
+
+
+def _spec_slots(spec: mujoco.MjSpec) -> Callable[[str, int], tuple[np.ndarray, np.ndarray] | None]:
+    def slot_pose(holder: str, i: int) -> tuple[np.ndarray, np.ndarray] | None:
+        site = spec.site(f"{holder}_slot_{i}")
+        return (
+            None if site is None else (np.asarray(site.pos, dtype=float), np.asarray(site.quat, dtype=float))
+        )
+
+    return slot_pose
 
 
 def build_spec(
@@ -244,7 +297,7 @@ def build_spec(
     for name in OBJECTS:
         obj = spec.body(name)
         if name in layout.placements:
-            pos, quat = _placement_pose(name, layout, surfaces, spec)
+            pos, quat = _placement_pose(name, layout, surfaces, _spec_slots(spec))
             obj.pos = pos + np.array([0.0, 0.0, 2e-4])
             obj.quat = quat
         else:

@@ -1,0 +1,21 @@
+"""Environments: ``HOIAssist-v0`` (Gymnasium), its dm_control twin, and the predictor policy.
+
+``import hoi_assist_env`` registers ``hoi_assist_env/HOIAssist-v0``.
+"""
+
+from hoi_assist_env.envs.hoi_assist import HOIAssistEnv
+from hoi_assist_env.envs.scenario import Scenario, sample_scenario
+from hoi_assist_env.envs.session import AssistConfig, AssistSession, EpisodeScores
+from hoi_assist_env.envs.spaces import NO_REQUEST, decode_action, encode_request
+
+__all__ = [
+    "NO_REQUEST",
+    "AssistConfig",
+    "AssistSession",
+    "EpisodeScores",
+    "HOIAssistEnv",
+    "Scenario",
+    "decode_action",
+    "encode_request",
+    "sample_scenario",
+]

@@ -1,0 +1,172 @@
+"""``hoi_assist_env/HOIAssist-v0``: the Gymnasium environment.
+
+A thin front end over :class:`~hoi_assist_env.envs.session.AssistSession`: the agent is the
+decision maker of the robot -- each step it may send one ``<action, object>`` request to the
+fetch-and-deliver controller (spaces in :mod:`hoi_assist_env.envs.spaces`). One step is one
+30 Hz control step (16 physics substeps).
+
+Reward per step: ``-wait_cost_per_s * dt`` while the human waits, ``-wrong_fetch_penalty`` per
+wrong delivery, ``-contact_penalty`` per robot-human contact onset (weights in
+:class:`~hoi_assist_env.envs.session.AssistConfig`; defaults 1 per second, 5, 10).
+
+``info`` (every step): ``truth`` (current label, planned and next planned labels, the script,
+what the human waits for, which objects started away), ``controller_status``,
+``controller_target``, ``events`` (requests, human asks, deliveries, failures, contacts of this
+step), ``waiting``, ``scores`` (the episode's :class:`EpisodeScores` so far, as a dict) and, when
+truncated, ``truncation_reason``. Terminates when the script ends; truncates at
+``max_episode_seconds`` or on a MuJoCo physics warning.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+
+from hoi_assist_env.data.record import observe_appearance
+from hoi_assist_env.envs.session import AssistConfig, AssistSession, ControllerFactory
+from hoi_assist_env.envs.spaces import ObservationEncoder, action_space, decode_action
+from hoi_assist_env.world.anthropometry import DEFAULT_BODIES
+
+CAMERAS = ("overview", "observer", "robot_head")
+
+
+class HOIAssistEnv(gym.Env):
+    """See the module docstring.
+
+    Args:
+        render_mode: ``None`` or ``"rgb_array"``.
+        subject: subject id 1..6, or None to draw one per episode from the reset seed.
+        noise: perception noise, ``"default"`` or ``"clean"``.
+        max_episode_seconds: time limit, simulated seconds.
+        camera: the camera :meth:`render` uses (``overview``, ``observer``, ``robot_head``).
+        width, height: render size, pixels.
+        controller_factory: builds the controller (tests swap in doubles; default: the product's).
+        **config: any other :class:`AssistConfig` field (``activity_set``, ``n_activities``,
+            ``p_away``, ``perception``, ``ask_after_s``, reward weights, ``clearance_m``).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+
+    def __init__(
+        self,
+        render_mode: str | None = None,
+        subject: int | None = None,
+        noise: str = "default",
+        max_episode_seconds: float = 300.0,
+        camera: str = "overview",
+        width: int = 640,
+        height: int = 480,
+        controller_factory: ControllerFactory | None = None,
+        **config,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"unknown render_mode {render_mode!r}; valid: {self.metadata['render_modes']} or None"
+            )
+        if subject is not None and subject not in range(1, len(DEFAULT_BODIES) + 1):
+            raise ValueError(f"unknown subject {subject!r}; valid: 1..{len(DEFAULT_BODIES)} or None (random)")
+        if camera not in CAMERAS:
+            raise ValueError(f"unknown camera {camera!r}; valid: {list(CAMERAS)}")
+        valid = set(AssistConfig.__dataclass_fields__) - {"noise", "max_episode_seconds"}
+        unknown = sorted(set(config) - valid)
+        if unknown:
+            raise TypeError(f"unknown option(s) {unknown}; valid options: {sorted(valid)}")
+        self.config = AssistConfig(noise=noise, max_episode_seconds=max_episode_seconds, **config)
+        self.render_mode = render_mode
+        self.fixed_subject = subject
+        self.camera = camera
+        self.width, self.height = int(width), int(height)
+        self._factory = controller_factory
+        self._sessions: dict[int, AssistSession] = {}
+        self.session = self._session(subject or 1)
+        self.action_space = action_space()
+        self.observation_space = self._encoder.space
+        self._renderer = None
+        self._needs_reset = True
+
+    def _session(self, subject: int) -> AssistSession:
+        if subject not in self._sessions:
+            self._sessions[subject] = AssistSession(subject, self.config, self._factory)
+        session = self._sessions[subject]
+        self._encoder = ObservationEncoder(session.world, self.config.max_episode_seconds, (640, 480))
+        if getattr(self, "_renderer", None) is not None and self._renderer.world is not session.world:
+            self._renderer.close()
+            self._renderer = None
+        return session
+
+    # ------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        unknown = sorted(set(options) - {"subject"})
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {unknown}; valid: ['subject']")
+        subject = options.get("subject", self.fixed_subject)
+        if subject is None:
+            subject = int(self.np_random.integers(1, len(DEFAULT_BODIES) + 1))
+        elif subject not in range(1, len(DEFAULT_BODIES) + 1):
+            raise ValueError(f"unknown subject {subject!r}; valid: 1..{len(DEFAULT_BODIES)}")
+        self.session = self._session(int(subject))
+        episode_seed = int(self.np_random.integers(0, 2**31 - 1))
+        frame = self.session.start(episode_seed)
+        self._needs_reset = False
+        obs = self._encoder(frame, self.session.controller, self.session.time)
+        info = self._info([], waiting=False)
+        info["episode_seed"] = episode_seed
+        info["object_appearance"] = observe_appearance(self.session.world)
+        return obs, info
+
+    def step(self, action):
+        if self._needs_reset:
+            raise RuntimeError("call reset() before step(), and again after an episode ends")
+        label, refusal = decode_action(action)
+        session = self.session
+        ctrl, _ = session.before_physics(label)
+        session.world.step(ctrl)
+        result = session.after_physics()
+        events = result.events
+        if refusal is not None:
+            events.insert(
+                0,
+                {
+                    "time_s": session.time,
+                    "kind": "request",
+                    "by": "agent",
+                    "accepted": False,
+                    "reason": refusal,
+                },
+            )
+        obs = self._encoder(result.frame, session.controller, session.time)
+        info = self._info(events, result.waiting)
+        if result.truncation_reason is not None:
+            info["truncation_reason"] = result.truncation_reason
+        if result.terminated or result.truncated:
+            self._needs_reset = True
+        return obs, float(result.reward), bool(result.terminated), bool(result.truncated), info
+
+    def _info(self, events: list[dict], waiting: bool) -> dict:
+        session = self.session
+        controller = session.controller
+        return {
+            "truth": session.truth(),
+            "controller_status": str(getattr(controller.status, "value", controller.status)),
+            "controller_target": controller.target,
+            "events": events,
+            "waiting": bool(waiting),
+            "scores": session.scores.as_dict(),
+            "subject": session.profile.subject_id,
+        }
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without render_mode; make the env with render_mode='rgb_array'")
+            return None
+        if self._renderer is None:
+            from hoi_assist_env.viz.render import SceneRenderer
+
+            self._renderer = SceneRenderer(self.session.world, self.width, self.height)
+        return self._renderer.rgb(self.camera)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

@@ -1,0 +1,92 @@
+"""The referee's view of robot-human safety: contacts and clearance, measured in the simulation.
+
+Independent of the controller's own bookkeeping: every control step the monitor reads MuJoCo's
+contact list for robot-human pairs (a new contact is one that was absent at the previous
+control step) and the smallest distance between any robot and any human collision geom.
+Distances are exact (``mj_geomDistance``) for pairs whose bounding spheres come within
+``exact_within_m``; farther pairs use the bounding-sphere bound, which is a lower bound.
+Contacts and clearance are sampled once per control step (30 Hz), not at every physics substep.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from hoi_assist_env.world.builder import World
+
+ROBOT_CONTYPE_BIT = 2
+HUMAN_CONTYPE_BIT = 8
+
+
+class SafetyMonitor:
+    """Counts robot-human contacts (onsets), their peak normal force and the minimum clearance.
+
+    Args:
+        world: the world to watch.
+        exact_within_m: bounding-sphere gap below which a pair's distance is computed exactly.
+    """
+
+    def __init__(self, world: World, exact_within_m: float = 0.4) -> None:
+        self.world = world
+        m = world.model
+        self.robot_geoms = np.flatnonzero((m.geom_contype & ROBOT_CONTYPE_BIT) != 0)
+        self.human_geoms = np.flatnonzero((m.geom_contype & HUMAN_CONTYPE_BIT) != 0)
+        if self.robot_geoms.size == 0 or self.human_geoms.size == 0:
+            raise ValueError("the world has no robot or no human collision geoms to monitor")
+        self._is_robot = np.zeros(m.ngeom, dtype=bool)
+        self._is_robot[self.robot_geoms] = True
+        self._is_human = np.zeros(m.ngeom, dtype=bool)
+        self._is_human[self.human_geoms] = True
+        self._rbound = m.geom_rbound
+        self.exact_within_m = float(exact_within_m)
+        self._fromto = np.zeros(6)
+        self._wrench = np.zeros(6)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the episode so far."""
+        self.contacts = 0
+        self.peak_force_n = 0.0
+        self.min_clearance_m = np.inf
+        self.last_clearance_m = np.inf
+        self._touching: set[tuple[int, int]] = set()
+
+    def update(self) -> int:
+        """Read the current state; return the number of new robot-human contacts."""
+        m, d = self.world.model, self.world.data
+        touching: set[tuple[int, int]] = set()
+        for i in range(d.ncon):
+            g1, g2 = int(d.contact.geom1[i]), int(d.contact.geom2[i])
+            if (self._is_robot[g1] and self._is_human[g2]) or (self._is_robot[g2] and self._is_human[g1]):
+                touching.add((min(g1, g2), max(g1, g2)))
+                mujoco.mj_contactForce(m, d, i, self._wrench)
+                self.peak_force_n = max(self.peak_force_n, float(abs(self._wrench[0])))
+        new = len(touching - self._touching)
+        self._touching = touching
+        self.contacts += new
+        self.last_clearance_m = 0.0 if touching else self._clearance()
+        self.min_clearance_m = min(self.min_clearance_m, self.last_clearance_m)
+        return new
+
+    def _clearance(self) -> float:
+        d = self.world.data
+        rp = d.geom_xpos[self.robot_geoms]
+        hp = d.geom_xpos[self.human_geoms]
+        gap = (
+            np.linalg.norm(rp[:, None, :] - hp[None, :, :], axis=2)
+            - self._rbound[self.robot_geoms][:, None]
+            - self._rbound[self.human_geoms][None, :]
+        )
+        best = float(gap.min())
+        close = np.argwhere(gap < self.exact_within_m)
+        if close.size == 0:
+            return max(best, 0.0)
+        best = np.inf
+        m = self.world.model
+        for i, j in close:
+            dist = mujoco.mj_geomDistance(
+                m, d, int(self.robot_geoms[i]), int(self.human_geoms[j]), self.exact_within_m, self._fromto
+            )
+            best = min(best, dist)
+        return float(max(best, 0.0))

@@ -1,0 +1,115 @@
+"""One assistance episode's set-up: the human's script and where every object starts.
+
+The human sits at the table and runs a script sampled from their habits. Of the objects the
+script needs, those the robot can fetch (:data:`FETCH_CANDIDATES`) each start *away* -- on the
+counter or the low shelf, out of reach -- with probability ``p_away``, and at least one always
+does, so every episode asks for assistance. Everything else starts at its
+:func:`~hoi_assist_env.world.layout.table_layout` place within reach. The phone stays in its
+stand on the table and the test tube in its rack: the rack is what the robot fetches when the
+tube is needed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hoi_assist_env.human.driver import required_in_reach
+from hoi_assist_env.human.grammar import ACTIVITY_SETS, sample_script
+from hoi_assist_env.human.subjects import SubjectProfile
+from hoi_assist_env.world.layout import ObjectLayout, Placement, table_layout
+
+#: Objects that may start away, per activity set, and the needed object each one brings.
+FETCH_CANDIDATES: dict[str, dict[str, str]] = {
+    "daily": {"mug": "mug", "can": "can", "biscuit_box": "biscuit_box"},
+    "lab": {"bottle": "bottle", "cup": "cup", "test_tube": "tube_rack"},
+}
+
+#: Where away objects are put: surface -> (dx range, dy range) of allowed offsets, metres,
+#: on the robot's side of the surface so the head camera sees them from the floor.
+AWAY_REGIONS: dict[str, tuple[tuple[float, float], tuple[float, float]]] = {
+    "counter": ((-0.14, 0.02), (-0.52, 0.52)),
+    "shelf_low": ((-0.38, 0.38), (-0.06, 0.0)),
+}
+
+#: Smallest distance between two objects' origins on one surface, metres.
+MIN_SPACING_M = 0.16
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """What one episode starts from.
+
+    Attributes:
+        subject_id: the subject (1..6).
+        activity_set: ``"daily"`` or ``"lab"``.
+        script: planned segment label ids.
+        layout: every object's starting placement.
+        away: the objects that start out of reach (body names), sorted.
+        needed: the objects the script needs within reach at some point, sorted.
+    """
+
+    subject_id: int
+    activity_set: str
+    script: tuple[int, ...]
+    layout: ObjectLayout
+    away: tuple[str, ...]
+    needed: tuple[str, ...]
+
+
+def needed_objects(script: list[int] | tuple[int, ...]) -> tuple[str, ...]:
+    """Objects that some segment of ``script`` needs within reach, sorted."""
+    return tuple(sorted({obj for label in script for obj in required_in_reach(label)}))
+
+
+def _away_placement(rng: np.random.Generator, taken: dict[str, list[np.ndarray]], name: str) -> Placement:
+    surfaces = list(AWAY_REGIONS)
+    for _ in range(200):
+        surface = surfaces[int(rng.integers(len(surfaces)))]
+        (x0, x1), (y0, y1) = AWAY_REGIONS[surface]
+        offset = np.array([rng.uniform(x0, x1), rng.uniform(y0, y1)])
+        if all(np.linalg.norm(offset - o) >= MIN_SPACING_M for o in taken[surface]):
+            taken[surface].append(offset)
+            return Placement(
+                surface, dx=float(offset[0]), dy=float(offset[1]), yaw=float(rng.uniform(-0.4, 0.4))
+            )
+    raise RuntimeError(f"no free spot for {name!r} on {surfaces}")  # pragma: no cover - spacing leaves room
+
+
+def sample_scenario(
+    rng: np.random.Generator,
+    subject: SubjectProfile,
+    activity_set: str = "daily",
+    n_activities: int = 3,
+    p_away: float = 0.5,
+) -> Scenario:
+    """Sample a script and a layout for one episode (see the module docstring)."""
+    if activity_set not in ACTIVITY_SETS:
+        raise ValueError(f"unknown activity set {activity_set!r}; valid: {list(ACTIVITY_SETS)}")
+    if not 0.0 <= p_away <= 1.0:
+        raise ValueError(f"p_away must be in [0, 1], got {p_away}")
+    script = sample_script(rng, subject.habits, activity_set, n_activities)
+    needed = needed_objects(script)
+    candidates = FETCH_CANDIDATES[activity_set]
+    fetchable_needed = [obj for obj in needed if obj in candidates]
+    draws = rng.random(len(fetchable_needed)) < p_away
+    if fetchable_needed and not draws.any():
+        draws[int(rng.integers(len(fetchable_needed)))] = True
+    away_bodies = sorted(candidates[obj] for obj, away in zip(fetchable_needed, draws) if away)
+
+    placements = dict(table_layout(activity_set).jittered(rng).placements)
+    taken: dict[str, list[np.ndarray]] = {s: [] for s in AWAY_REGIONS}
+    for name, p in placements.items():
+        if p.surface in taken and name not in away_bodies:
+            taken[p.surface].append(np.array([p.dx, p.dy]))
+    for name in away_bodies:
+        placements[name] = _away_placement(rng, taken, name)
+    return Scenario(
+        subject_id=subject.subject_id,
+        activity_set=activity_set,
+        script=tuple(int(s) for s in script),
+        layout=ObjectLayout(placements),
+        away=tuple(away_bodies),
+        needed=needed,
+    )

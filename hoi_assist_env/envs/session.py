@@ -1,0 +1,444 @@
+"""The assistance episode itself, independent of Gymnasium and dm_control.
+
+An :class:`AssistSession` owns one world (built once per subject), the scripted human, the
+perception stream, the fetch-and-deliver controller and the referee's bookkeeping. Both
+environment front ends drive it the same way, once per 30 Hz control step::
+
+    ctrl = session.before_physics(request)   # request: a label id, or None for "no request"
+    ... physics advances one control step (16 substeps) with ctrl ...
+    result = session.after_physics()          # frame, reward, events, termination
+
+The human *asks*: when they have waited ``ask_after_s`` seconds for an object nobody is
+fetching, the session requests it on their behalf (set ``ask_after_s=None`` to switch that
+off). So a policy that never anticipates still gets served, late -- which is what the
+reactive baseline measures.
+
+Scores follow ``design/metrics.md``: human wait, delivery margin (arrival in the reach zone
+to the human first needing it; negative when they waited), wrong fetches (an object delivered
+that no remaining segment of the script needs), fetch success and time per fetch, drops,
+recoveries, and safety (robot-human contacts, peak force, minimum clearance).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from typing import Protocol
+
+import mujoco
+import numpy as np
+
+from hoi_assist_env.envs.safety import SafetyMonitor
+from hoi_assist_env.envs.scenario import Scenario, sample_scenario
+from hoi_assist_env.human.driver import HumanDriver, required_in_reach
+from hoi_assist_env.human.kinematics import AvatarIK
+from hoi_assist_env.human.subjects import subject_profile
+from hoi_assist_env.perception.frame import Frame, Truth
+from hoi_assist_env.perception.noise import NoiseModel
+from hoi_assist_env.perception.stream import PerceptionStream
+from hoi_assist_env.vocabulary import LABELS, label_of, wait_label
+from hoi_assist_env.world.builder import ROBOT_START_REGION, World, build_world
+from hoi_assist_env.world.objects import OBJECTS as OBJECT_CATALOGUE
+
+#: An object the robot delivers -> the object it brings within reach (the rack brings the tube).
+BRINGS: dict[str, str] = {"tube_rack": "test_tube"}
+#: The object fetched to bring a needed object within reach.
+FETCHED_FOR: dict[str, str] = {v: k for k, v in BRINGS.items()}
+
+CONTROLLER_STATUSES: tuple[str, ...] = ("idle", "approaching", "grasping", "delivering", "done", "failed")
+
+
+class Controller(Protocol):
+    """What the session needs of a fetch-and-deliver controller (see ``robot.controller``)."""
+
+    status: object
+    reason: str | None
+    target: str | None
+    busy: bool
+    events: list
+
+    def reset(self) -> None: ...
+
+    def request(self, label): ...
+
+    def step(self, frame: Frame | None = None) -> np.ndarray: ...
+
+
+ControllerFactory = Callable[[World, "AssistConfig"], Controller]
+
+
+@dataclass(frozen=True)
+class AssistConfig:
+    """Episode and reward settings (all documented in the README's environment section).
+
+    Attributes:
+        activity_set: ``"daily"`` or ``"lab"``.
+        n_activities: activities in the human's script.
+        p_away: chance that each fetchable object the script needs starts out of reach
+            (at least one always does).
+        noise: perception noise, ``"default"`` or ``"clean"``.
+        perception: how the controller localises objects, ``"camera"`` or ``"oracle"``.
+        ask_after_s: seconds of waiting after which the human asks for the object
+            (None: never).
+        max_episode_seconds: time limit (truncation), simulated seconds.
+        wait_cost_per_s: reward lost per second the human waits.
+        wrong_fetch_penalty: reward lost per wrong fetch.
+        contact_penalty: reward lost per robot-human contact onset.
+        clearance_m: the controller's minimum robot-human clearance.
+    """
+
+    activity_set: str = "daily"
+    n_activities: int = 3
+    p_away: float = 0.5
+    noise: str = "default"
+    perception: str = "camera"
+    ask_after_s: float | None = 2.0
+    max_episode_seconds: float = 300.0
+    wait_cost_per_s: float = 1.0
+    wrong_fetch_penalty: float = 5.0
+    contact_penalty: float = 10.0
+    clearance_m: float = 0.15
+
+    def __post_init__(self) -> None:
+        from hoi_assist_env.human.grammar import ACTIVITY_SETS
+
+        if self.activity_set not in ACTIVITY_SETS:
+            raise ValueError(f"unknown activity_set {self.activity_set!r}; valid: {list(ACTIVITY_SETS)}")
+        NoiseModel.named(self.noise)
+        if self.perception not in ("camera", "oracle"):
+            raise ValueError(f"unknown perception {self.perception!r}; valid: ['camera', 'oracle']")
+        if not (isinstance(self.n_activities, int) and self.n_activities >= 1):
+            raise ValueError(f"n_activities must be a positive integer, got {self.n_activities!r}")
+        if not 0.0 <= self.p_away <= 1.0:
+            raise ValueError(f"p_away must be in [0, 1], got {self.p_away}")
+        if self.ask_after_s is not None and not self.ask_after_s >= 0.0:
+            raise ValueError(f"ask_after_s must be >= 0 or None, got {self.ask_after_s}")
+        if not (math.isfinite(self.max_episode_seconds) and self.max_episode_seconds > 0):
+            raise ValueError(f"max_episode_seconds must be a positive number, got {self.max_episode_seconds}")
+        for name in ("wait_cost_per_s", "wrong_fetch_penalty", "contact_penalty", "clearance_m"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+
+
+def default_controller(world: World, config: AssistConfig) -> Controller:
+    """The product's :class:`~hoi_assist_env.robot.controller.FetchDeliverController`."""
+    from hoi_assist_env.robot.controller import FetchDeliverController
+
+    return FetchDeliverController(world, perception=config.perception, clearance_m=config.clearance_m)
+
+
+@dataclass
+class Delivery:
+    """One object the robot put into the reach zone."""
+
+    object: str
+    time_s: float
+    wrong: bool
+    margin_s: float | None = None  # filled once the human needs it (or was waiting)
+
+
+@dataclass
+class EpisodeScores:
+    """The episode's assistance figures (``design/metrics.md``), JSON-ready via :meth:`as_dict`."""
+
+    subject_id: int
+    seed: int
+    duration_s: float = 0.0
+    human_wait_s: float = 0.0
+    waits: int = 0
+    requests: int = 0
+    human_asks: int = 0
+    deliveries: int = 0
+    wrong_fetches: int = 0
+    failed_fetches: int = 0
+    failure_causes: dict[str, int] = field(default_factory=dict)
+    drops: int = 0
+    delivery_margins_s: list[float] = field(default_factory=list)
+    fetch_times_s: list[float] = field(default_factory=list)
+    recoveries: dict[str, int] = field(default_factory=dict)
+    human_contacts: int = 0
+    human_contact_peak_n: float = 0.0
+    min_clearance_m: float = math.inf
+    terminated: bool = False
+    truncated: bool = False
+    truncation_reason: str | None = None
+
+    @property
+    def fetch_success_rate(self) -> float:
+        attempts = self.deliveries + self.failed_fetches
+        return self.deliveries / attempts if attempts else math.nan
+
+    def as_dict(self) -> dict:
+        out = asdict(self)
+        rate = self.fetch_success_rate
+        out["fetch_success_rate"] = None if math.isnan(rate) else rate
+        out["min_clearance_m"] = None if not math.isfinite(self.min_clearance_m) else self.min_clearance_m
+        return out
+
+
+@dataclass
+class StepResult:
+    """What one control step produced."""
+
+    frame: Frame
+    reward: float
+    waiting: bool
+    events: list[dict]
+    terminated: bool
+    truncated: bool
+    truncation_reason: str | None
+
+
+class AssistSession:
+    """One subject's world, stepped through seeded assistance episodes.
+
+    Args:
+        subject: subject id (1..6).
+        config: the :class:`AssistConfig`.
+        controller_factory: builds the controller for the world (default: the product's).
+    """
+
+    def __init__(
+        self,
+        subject: int,
+        config: AssistConfig | None = None,
+        controller_factory: ControllerFactory | None = None,
+    ) -> None:
+        self.config = AssistConfig() if config is None else config
+        self.profile = subject_profile(subject)
+        self.world = build_world(self.profile.body, seed=0, randomize=False)
+        self.ik = AvatarIK(self.profile.body)
+        self.controller = (controller_factory or default_controller)(self.world, self.config)
+        self.safety = SafetyMonitor(self.world)
+        self.noise = NoiseModel.named(self.config.noise)
+        self.scenario: Scenario | None = None
+        self.driver: HumanDriver | None = None
+        self.stream: PerceptionStream | None = None
+        self.frame: Frame | None = None
+        self.scores: EpisodeScores | None = None
+
+    # ------------------------------------------------------------------ episode
+    def start(self, seed: int) -> Frame:
+        """Reset to a new episode drawn from ``seed``; return its first frame."""
+        if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
+            raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+        children = np.random.SeedSequence([int(seed), self.profile.subject_id]).spawn(4)
+        scenario_rng, motion_rng, noise_rng, start_rng = (np.random.default_rng(c) for c in children)
+        world = self.world
+        world.reset()
+        self.scenario = sample_scenario(
+            scenario_rng, self.profile, self.config.activity_set, self.config.n_activities, self.config.p_away
+        )
+        world.place_objects(self.scenario.layout)
+        (x0, x1), (y0, y1) = ROBOT_START_REGION
+        world.data.qpos[world.index.base_qpos] = [
+            start_rng.uniform(x0, x1),
+            start_rng.uniform(y0, y1),
+            start_rng.uniform(-np.pi, np.pi),
+        ]
+        mujoco.mj_forward(world.model, world.data)
+        self.driver = HumanDriver(world, self.profile, list(self.scenario.script), motion_rng, ik=self.ik)
+        self.stream = PerceptionStream(world, self.noise, noise_rng)
+        self.controller.reset()
+        self.safety.reset()
+        self.scores = EpisodeScores(subject_id=self.profile.subject_id, seed=int(seed))
+        self._event_cursor = 0
+        self._seen_index = -1
+        self._wait_started: dict[str, float] = {}
+        self._pending: dict[str, Delivery] = {}
+        self.deliveries: list[Delivery] = []
+        self._request_times: dict[str, float] = {}
+        self._last_ask = -math.inf
+        self._warnings = 0
+        self.frame = self._observe(self.driver.label)
+        self._note_segment(0.0)
+        return self.frame
+
+    @property
+    def time(self) -> float:
+        return float(self.world.data.time)
+
+    def _observe(self, label: int) -> Frame:
+        driver = self.driver
+        held = (driver.hands.held["r"], driver.hands.held["l"])
+        return self.stream.observe(self.time, Truth(label, driver.waiting_for), held)
+
+    # ------------------------------------------------------------------ stepping
+    def before_physics(self, request: int | None) -> tuple[np.ndarray, list[dict]]:
+        """Handle the agent's request, move the human, and return the robot's ctrl (nu,)."""
+        if self.driver is None:
+            raise RuntimeError("call start(seed) before stepping the session")
+        events: list[dict] = []
+        if request is not None:
+            events.append(self._forward_request(int(request), by="agent"))
+        self._maybe_ask(events)
+        self._label = self.driver.step()
+        ctrl = np.asarray(self.controller.step(self.frame.without_truth()), dtype=float)
+        self._pre_events = events
+        return ctrl, events
+
+    def after_physics(self) -> StepResult:
+        """Perceive, score the step and report termination."""
+        cfg, scores, driver = self.config, self.scores, self.driver
+        dt = self.world.control_dt
+        now = self.time
+        events = self._pre_events
+        reward = 0.0
+        waiting = label_of(self._label)[0] == "wait"
+        if waiting:
+            scores.human_wait_s += dt
+            reward -= cfg.wait_cost_per_s * dt
+        self._note_segment(now)
+        for event in self._controller_events(now):
+            events.append(event)
+            if event["kind"] == "delivered" and event.get("wrong"):
+                reward -= cfg.wrong_fetch_penalty
+        new_contacts = self.safety.update()
+        if new_contacts:
+            reward -= cfg.contact_penalty * new_contacts
+            events.append({"time_s": now, "kind": "human_contact", "count": new_contacts})
+        scores.human_contacts = self.safety.contacts
+        scores.human_contact_peak_n = self.safety.peak_force_n
+        scores.min_clearance_m = self.safety.min_clearance_m
+        self.frame = self._observe(self._label)
+        scores.duration_s = now
+
+        terminated = bool(driver.done)
+        truncation_reason = None
+        warnings = sum(self.world.physics_warnings().values())
+        if warnings > self._warnings:
+            truncation_reason = f"physics warning: {self.world.physics_warnings()}"
+            self._warnings = warnings
+        elif now >= cfg.max_episode_seconds - 1e-9 and not terminated:
+            truncation_reason = f"time limit ({cfg.max_episode_seconds:g} s)"
+        truncated = truncation_reason is not None
+        if terminated or truncated:
+            scores.terminated, scores.truncated, scores.truncation_reason = (
+                terminated,
+                truncated,
+                truncation_reason,
+            )
+            scores.recoveries = dict(getattr(self.controller, "recoveries", {}))
+        return StepResult(self.frame, reward, waiting, events, terminated, truncated, truncation_reason)
+
+    # ------------------------------------------------------------------ requests
+    def _forward_request(self, label: int, by: str) -> dict:
+        now = self.time
+        event = {"time_s": now, "kind": "request", "by": by, "label": int(label)}
+        if not 0 <= label < len(LABELS):
+            event.update(accepted=False, reason=f"label id {label} outside 0..{len(LABELS) - 1}")
+            return event
+        obj = label_of(label)[1]
+        event["object"] = obj
+        if obj is None:
+            event.update(accepted=False, reason="the label names no object to fetch")
+            return event
+        fetch = FETCHED_FOR.get(obj, obj)
+        if obj in self.world.index.object_body and self.world.reach_zone.contains(
+            self.world.object_position(obj)
+        ):
+            event.update(accepted=False, reason=f"{obj} is already within reach")
+            return event
+        if self.controller.target == fetch and self.controller.busy:
+            event.update(accepted=True, reason="already fetching")
+            return event
+        result = self.controller.request(label if fetch == obj else (label_of(label)[0], fetch))
+        event.update(accepted=bool(result.accepted), reason=str(result.reason), fetch=fetch)
+        if result.accepted:
+            self.scores.requests += 1
+            self._request_times[fetch] = now
+        return event
+
+    def _maybe_ask(self, events: list[dict]) -> None:
+        cfg, driver = self.config, self.driver
+        obj = driver.waiting_for
+        if cfg.ask_after_s is None or obj is None:
+            return
+        now = self.time
+        fetch = FETCHED_FOR.get(obj, obj)
+        if self.controller.target == fetch and self.controller.busy:
+            return
+        waited = now - self._wait_started.get(obj, now)
+        if waited + 1e-9 < cfg.ask_after_s or now - self._last_ask < max(cfg.ask_after_s, 1.0):
+            return
+        self._last_ask = now
+        self.scores.human_asks += 1
+        events.append(self._forward_request(wait_label(obj), by="human"))
+
+    # ------------------------------------------------------------------ bookkeeping
+    def _note_segment(self, now: float) -> None:
+        """Record when the human first needs objects (a new script index)."""
+        driver = self.driver
+        if driver.done or driver.script_index == self._seen_index:
+            if driver.waiting_for is not None and driver.waiting_for not in self._wait_started:
+                self._wait_started[driver.waiting_for] = now
+                self.scores.waits += 1
+            return
+        self._seen_index = driver.script_index
+        for obj in required_in_reach(driver.script[driver.script_index]):
+            if obj in self._pending:
+                delivery = self._pending.pop(obj)
+                delivery.margin_s = now - delivery.time_s
+                self.scores.delivery_margins_s.append(delivery.margin_s)
+        if driver.waiting_for is not None:
+            self._wait_started[driver.waiting_for] = now
+            self.scores.waits += 1
+
+    def _still_needed(self) -> set[str]:
+        driver = self.driver
+        return {obj for label in driver.script[driver.script_index :] for obj in required_in_reach(label)}
+
+    def _controller_events(self, now: float) -> list[dict]:
+        events = self.controller.events
+        out = []
+        for event in events[self._event_cursor :]:
+            kind, obj = event.kind, event.object
+            record = {"time_s": float(event.time_s), "kind": kind, "object": obj, "detail": event.detail}
+            scores = self.scores
+            if kind == "delivered" and obj is not None:
+                brought = BRINGS.get(obj, obj)
+                wrong = brought not in self._still_needed() or brought in self._pending
+                delivery = Delivery(brought, float(event.time_s), wrong)
+                self.deliveries.append(delivery)
+                scores.deliveries += 1
+                scores.wrong_fetches += int(wrong)
+                if obj in self._request_times:
+                    scores.fetch_times_s.append(float(event.time_s) - self._request_times.pop(obj))
+                if brought in self._wait_started:
+                    delivery.margin_s = self._wait_started.pop(brought) - float(event.time_s)
+                    scores.delivery_margins_s.append(delivery.margin_s)
+                elif not wrong:
+                    self._pending[brought] = delivery
+                record["wrong"] = wrong
+            elif kind == "failed":
+                scores.failed_fetches += 1
+                cause = event.detail or "unknown"
+                scores.failure_causes[cause] = scores.failure_causes.get(cause, 0) + 1
+                self._request_times.pop(obj, None)
+            elif kind == "dropped":
+                scores.drops += 1
+            out.append(record)
+        self._event_cursor = len(events)
+        return out
+
+    def truth(self) -> dict:
+        """Ground truth for ``info``: current and next planned labels, the script, waiting."""
+        driver = self.driver
+        i = driver.script_index
+        nxt = driver.script[i + 1] if i + 1 < len(driver.script) else -1
+        return {
+            "label": int(self._label) if hasattr(self, "_label") else int(driver.label),
+            "planned": int(driver.script[i]) if i < len(driver.script) else -1,
+            "next": int(nxt),
+            "script": [int(s) for s in driver.script],
+            "script_index": int(i),
+            "waiting_for": driver.waiting_for,
+            "away": list(self.scenario.away),
+        }
+
+
+def fetchable(obj: str) -> bool:
+    """Whether the catalogue lets the robot fetch ``obj`` (or the holder that brings it)."""
+    name = FETCHED_FOR.get(obj, obj)
+    return name in OBJECT_CATALOGUE and OBJECT_CATALOGUE[name].fetchable

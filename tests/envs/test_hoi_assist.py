@@ -1,0 +1,147 @@
+"""HOIAssist-v0 with a teleporting controller double (the env's contract and bookkeeping).
+
+The physical controller's end-to-end episodes are in ``test_assist_physical.py``.
+"""
+
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import hoi_assist_env  # noqa: F401 - registers the env
+from hoi_assist_env.envs import NO_REQUEST, HOIAssistEnv, encode_request
+from hoi_assist_env.envs.policy import PredictorPolicy
+from hoi_assist_env.predictors import make_predictor
+from hoi_assist_env.vocabulary import LABELS, label_id
+from tests.envs.doubles import teleport_factory
+
+
+def _env(**kw):
+    kw.setdefault("subject", 1)
+    kw.setdefault("controller_factory", teleport_factory)
+    return HOIAssistEnv(**kw)
+
+
+def _episode(env, policy, seed):
+    obs, info = env.reset(seed=seed)
+    policy.reset(info)
+    total = 0.0
+    while True:
+        obs, reward, terminated, truncated, info = env.step(policy.act(obs, info))
+        total += reward
+        if terminated or truncated:
+            return total, info
+
+
+def test_registered_and_made_by_id():
+    env = gym.make("hoi_assist_env/HOIAssist-v0", subject=2, controller_factory=teleport_factory)
+    obs, info = env.reset(seed=1)
+    assert env.observation_space.contains(obs)
+    assert info["subject"] == 2 and info["truth"]["away"]
+    env.close()
+
+
+def test_check_env_passes_without_warnings():
+    env = gym.make(
+        "hoi_assist_env/HOIAssist-v0",
+        render_mode="rgb_array",
+        subject=1,
+        width=160,
+        height=120,
+        controller_factory=teleport_factory,
+    ).unwrapped
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env, skip_render_check=False)
+    env.close()
+
+
+def test_same_seed_same_episode():
+    rng = np.random.default_rng(0)
+    actions = [env_action for env_action in (NO_REQUEST,) * 40] + [
+        encode_request(label_id("pick_up", "can"))
+    ] * 5
+    runs = []
+    for _ in range(2):
+        env = _env(subject=None)
+        obs, info = env.reset(seed=7)
+        trace = [obs["skeleton_3d"].copy()]
+        for action in actions:
+            obs, reward, *_ = env.step(action)
+            trace.append(np.concatenate([obs["skeleton_3d"].ravel(), obs["robot_qpos"], [reward]]))
+        runs.append((info["subject"], info["episode_seed"], trace))
+    assert runs[0][:2] == runs[1][:2]
+    for a, b in zip(runs[0][2], runs[1][2]):
+        np.testing.assert_array_equal(a, b)
+    del rng
+
+
+@pytest.mark.parametrize(
+    "action",
+    [
+        np.array([0, 0, 0]),
+        np.array([99, 0]),
+        np.array([-1, 0]),
+        np.array([np.nan, 0.0]),
+        np.array([1.5, 0.0]),
+        "x",
+    ],
+)
+def test_bad_actions_raise_value_error(action):
+    env = _env()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action"):
+        env.step(action)
+
+
+def test_non_label_request_is_refused_not_fatal():
+    env = _env()
+    env.reset(seed=0)
+    # (talk, can) is no vocabulary label: refused in info, the episode goes on
+    _, _, _, _, info = env.step(np.array([1 + 4, 1 + 1]))
+    assert info["events"][0]["accepted"] is False and "not a vocabulary label" in info["events"][0]["reason"]
+
+
+def test_oracle_waits_less_than_reactive_and_human_asks(small_dataset):
+    env = _env(subject=3)
+    oracle = PredictorPolicy(make_predictor("oracle"))
+    recogniser = make_predictor("reactive", iterations=50)
+    recogniser.fit(small_dataset.episodes)
+    reactive = PredictorPolicy(recogniser)
+    for seed in (0, 1):
+        r_oracle, i_oracle = _episode(env, oracle, seed)
+        r_react, i_react = _episode(env, reactive, seed)
+        s_o, s_r = i_oracle["scores"], i_react["scores"]
+        assert s_r["human_wait_s"] > s_o["human_wait_s"] + 2.0
+        assert s_o["human_wait_s"] < 0.5 and s_o["human_asks"] == 0
+        assert s_r["human_asks"] >= 1 and s_r["deliveries"] >= 1
+        assert all(m < 0 for m in s_r["delivery_margins_s"])  # reactive: the human always waited
+        assert all(m >= 0 for m in s_o["delivery_margins_s"])
+        assert r_react == pytest.approx(-s_r["human_wait_s"], abs=1e-6)  # no wrong fetch, no contact
+
+
+def test_wrong_fetch_is_penalised():
+    env = _env(subject=1)
+    env.reset(seed=0)  # a daily script never needs the bottle (it stands on the shelf)
+    bottle_label = next(i for i, (a, o) in enumerate(LABELS) if o == "bottle")
+    env.step(encode_request(bottle_label))
+    delivered = []
+    for _ in range(120):
+        _, reward, _, _, info = env.step(NO_REQUEST)
+        delivered += [(reward, e) for e in info["events"] if e["kind"] == "delivered"]
+    assert len(delivered) == 1 and delivered[0][1]["wrong"] is True
+    assert delivered[0][0] <= -5.0
+    assert info["scores"]["wrong_fetches"] == 1
+
+
+def test_request_for_an_object_within_reach_is_refused():
+    env = _env(subject=1)
+    _, info = env.reset(seed=0)
+    world = env.session.world
+    in_reach = next(
+        o for o in ("mug", "can", "biscuit_box") if world.reach_zone.contains(world.object_position(o))
+    )
+    _, _, _, _, info = env.step(encode_request(label_id("pick_up", in_reach)))
+    assert info["events"][0]["accepted"] is False and "within reach" in info["events"][0]["reason"]
