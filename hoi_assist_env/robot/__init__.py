@@ -1,1 +1,14 @@
-"""The mobile YuMi: joint groups, home pose and servo commands (controller: later issues)."""
+"""The mobile YuMi's controller: behaviour tree, whole-body IK with mink, navigation, grasping.
+
+``FetchDeliverController`` (``controller.py``) is the public entry point; ``servo`` and ``tour``
+hold the servo command helpers and the demo's scripted tour.
+"""
+
+from hoi_assist_env.robot.controller import (
+    ControllerStatus,
+    FetchDeliverController,
+    FetchEvent,
+    RequestResult,
+)
+
+__all__ = ["ControllerStatus", "FetchDeliverController", "FetchEvent", "RequestResult"]

@@ -1,0 +1,391 @@
+"""The fetch-and-deliver controller: requests in, one ``ctrl`` vector per control step out.
+
+:class:`FetchDeliverController` owns the behaviour tree (:mod:`hoi_assist_env.robot.bt`), the
+whole-body IK (:mod:`~hoi_assist_env.robot.ik`), the occupancy grid
+(:mod:`~hoi_assist_env.robot.navigation`) and the robot's perception
+(:mod:`~hoi_assist_env.robot.perception`). The caller does::
+
+    controller = FetchDeliverController(world)
+    controller.request(("pick_up", "can"))
+    while controller.busy:
+        world.step(controller.step())
+
+Request policy: an unknown or unfetchable object (or a label without one) is refused with the
+reason. A new request while the robot is still approaching pre-empts the current one; once it
+is grasping or delivering, one request is queued (a later one replaces it) and starts when the
+object in hand has been delivered. The same object again is ``"already fetching"``. After DONE
+or FAILED the robot returns to idle behaviour -- arms home, grippers open, base to the parking
+spot out of the human's way -- and accepts the next request.
+
+Safety: the IK keeps every robot geom ``clearance_m`` from every human geom, the planner keeps
+the base's footprint the same distance from the human's, and base speed drops to 30% near the
+human. Every robot-human contact that nonetheless begins is counted, with the peak normal force.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+import py_trees
+from py_trees.common import Status
+
+from hoi_assist_env.robot.bt import PARK_SPOT, FetchContext, build_tree
+from hoi_assist_env.robot.grasp import fetchable_reason
+from hoi_assist_env.robot.ik import WholeBodyIK
+from hoi_assist_env.robot.navigation import OccupancyGrid, PathFollower, plan
+from hoi_assist_env.robot.perception import Perception
+from hoi_assist_env.vocabulary import LABELS
+from hoi_assist_env.world.builder import World
+from hoi_assist_env.world.objects import OBJECTS
+from hoi_assist_env.world.yumi import BASE_ACCELERATION_LIMITS, GRIPPER_SPEED_MPS, SIDES
+
+
+class ControllerStatus(str, enum.Enum):
+    IDLE = "idle"
+    APPROACHING = "approaching"
+    GRASPING = "grasping"
+    DELIVERING = "delivering"
+    DONE = "done"
+    FAILED = "failed"
+
+
+@dataclass(frozen=True)
+class RequestResult:
+    """The answer to :meth:`FetchDeliverController.request`.
+
+    ``reason``: why it was refused, or "accepted" / "queued" / "pre-empted <old object>" /
+    "already fetching".
+    """
+
+    accepted: bool
+    reason: str
+
+
+@dataclass(frozen=True)
+class FetchEvent:
+    """One entry of the controller's log.
+
+    Attributes:
+        time_s: simulated seconds (``world.data.time``).
+        kind: "request", "refused", "grasped", "delivered", "failed", "dropped", "recovery".
+        object: the object concerned (None for a refused label without one).
+        detail: failure cause ("not_found", "unreachable", "slipped", "timeout"), recovery
+            name, or a short description.
+    """
+
+    time_s: float
+    kind: str
+    object: str | None
+    detail: str
+
+
+_PHASE_STATUS = {
+    "approach": ControllerStatus.APPROACHING,
+    "grasp": ControllerStatus.GRASPING,
+    "deliver": ControllerStatus.DELIVERING,
+}
+
+
+class FetchDeliverController:
+    """Fetches objects for the human with the behaviour tree of the second paper (Fig. 4).
+
+    Args:
+        world: the world to control (robot actuators only; the human is driven elsewhere).
+        perception: ``"camera"`` (head-camera depth + segmentation) or ``"oracle"`` (true poses
+            of objects in the camera's field of view).
+        clearance_m: minimum robot-human distance enforced by the IK and the planner (m).
+        seed: seeds the controller's random choices (ties between free delivery spots).
+        timeout_s: a fetch that takes longer (simulated seconds) fails with "timeout".
+        first_arm: the arm tried first ("r" or "l"); the other is the recovery.
+    """
+
+    def __init__(
+        self,
+        world: World,
+        perception: str = "camera",
+        clearance_m: float = 0.15,
+        seed: int = 0,
+        timeout_s: float = 90.0,
+        first_arm: str = "r",
+    ) -> None:
+        if first_arm not in SIDES:
+            raise ValueError(f"first_arm must be one of {list(SIDES)}, got {first_arm!r}")
+        if timeout_s <= 0:
+            raise ValueError(f"timeout_s must be positive, got {timeout_s}")
+        self.world = world
+        self.perception = Perception(world, perception)
+        self.clearance_m = float(clearance_m)
+        self.seed = int(seed)
+        self.timeout_s = float(timeout_s)
+        self.first_arm = first_arm
+        self.ik = WholeBodyIK(world, clearance_m=clearance_m)
+        m = world.model
+        self._arm_act = {s: m.actuator_actadr[world.index.arm_actuators[s]] for s in SIDES}
+        self._grip_act = {s: int(m.actuator_actadr[world.index.gripper_actuator[s]]) for s in SIDES}
+        self._robot_geoms = set(np.flatnonzero(m.geom_contype == 2).tolist())
+        self._human_geoms = set(np.flatnonzero(m.geom_contype == 8).tolist())
+        self.reset()
+
+    # ------------------------------------------------------------- lifecycle
+    def reset(self) -> None:
+        """Back to idle with an empty log; call after ``world.reset()``."""
+        self.grid = OccupancyGrid.from_world(self.world, human_clearance_m=self.clearance_m)
+        self.rng = np.random.default_rng(self.seed)
+        self.events: list[FetchEvent] = []
+        self.recoveries: dict[str, int] = {"spin_search": 0, "other_arm": 0, "regrasp": 0}
+        self.human_contacts = 0
+        self.human_contact_peak_n = 0.0
+        self._contact_pairs: set[tuple[int, int]] = set()
+        self._status = ControllerStatus.IDLE
+        self.reason: str | None = None
+        self.target: str | None = None
+        self._queued: str | None = None
+        self._tree: py_trees.behaviour.Behaviour | None = None
+        self.ctx = FetchContext(self)
+        self._started = 0.0
+        self._idle_follower: PathFollower | None = None
+        self._idle_planned = False
+        self.last_base_cmd = self.world.data.qvel[self.world.index.base_dof].copy()
+        self.ik.solve_times.clear()
+
+    @property
+    def status(self) -> ControllerStatus:
+        return self._status
+
+    @property
+    def busy(self) -> bool:
+        return self._status in (
+            ControllerStatus.APPROACHING,
+            ControllerStatus.GRASPING,
+            ControllerStatus.DELIVERING,
+        )
+
+    # -------------------------------------------------------------- requests
+    def request(self, label) -> RequestResult:
+        """Ask for the object of ``label`` (a vocabulary id or an ``(action, object)`` tuple)."""
+        obj, bad = self._object_of(label)
+        if bad is None:
+            bad = fetchable_reason(obj)
+        if bad is None and obj not in self.world.index.object_body:
+            bad = f"{obj} is not in this world; present: {list(self.world.index.object_names)}"
+        if bad is not None:
+            self._event("refused", obj, bad)
+            if not self.busy:
+                self.reason = bad
+            return RequestResult(False, bad)
+        if self.busy and obj == self.target:
+            return RequestResult(True, "already fetching")
+        self._event("request", obj, "")
+        if self.busy and self._status == ControllerStatus.APPROACHING:
+            old = self.target
+            self._start(obj)
+            return RequestResult(True, f"pre-empted {old}")
+        if self.busy:
+            self._queued = obj
+            return RequestResult(True, "queued")
+        self._start(obj)
+        return RequestResult(True, "accepted")
+
+    def _object_of(self, label) -> tuple[str | None, str | None]:
+        if isinstance(label, (int, np.integer)) and not isinstance(label, bool):
+            if not 0 <= int(label) < len(LABELS):
+                return None, f"label id {label} out of range 0..{len(LABELS) - 1}"
+            return LABELS[int(label)][1], None
+        if isinstance(label, tuple) and len(label) == 2:
+            if tuple(label) not in LABELS:
+                return None, f"unknown label {tuple(label)!r}; valid labels: {list(LABELS)}"
+            return label[1], None
+        return None, f"a request is a label id (int) or an (action, object) tuple, got {label!r}"
+
+    def _start(self, obj: str) -> None:
+        self.ctx = FetchContext(self)
+        self.ctx.target = obj
+        self.target = obj
+        self.reason = None
+        self._tree = build_tree(self.ctx)
+        self._tree.setup_with_descendants()
+        self._status = ControllerStatus.APPROACHING
+        self._started = float(self.world.data.time)
+
+    def _event(self, kind: str, obj: str | None, detail: str) -> None:
+        self.events.append(FetchEvent(float(self.world.data.time), kind, obj, detail))
+
+    # ------------------------------------------------------------------ step
+    def step(self, frame=None) -> np.ndarray:
+        """The (nu,) control vector for this control step (``frame``: optional perception Frame)."""
+        self._frame = frame
+        self._count_contacts()
+        ctx = self.ctx
+        ctx.reset_motion()
+        if self.busy:
+            if float(self.world.data.time) - self._started > self.timeout_s:
+                self._finish(False, "timeout")
+            else:
+                self._tree.tick_once()
+                self._status = _PHASE_STATUS[ctx.phase]
+                if self._tree.status == Status.SUCCESS:
+                    self._finish(True, None)
+                elif self._tree.status == Status.FAILURE:
+                    self._finish(False, ctx.cause or "unreachable")
+        if not self.busy:
+            self._idle()
+        return self._compose(ctx.motion)
+
+    def _finish(self, ok: bool, cause: str | None) -> None:
+        self._tree.stop(Status.INVALID) if self._tree.status == Status.RUNNING else None
+        if ok:
+            self._status = ControllerStatus.DONE
+        else:
+            self._status = ControllerStatus.FAILED
+            self.reason = cause
+            self._event("failed", self.target, cause)
+        self._idle_follower = None
+        self._idle_planned = False
+        self.ctx.cart.clear()
+        if self._queued is not None:
+            queued, self._queued = self._queued, None
+            self._start(queued)
+
+    def _idle(self) -> None:
+        """Arms home, grippers open (a held object is kept), base to the parking spot."""
+        ctx = self.ctx
+        ctx.reset_motion()
+        if ctx.held is not None:
+            ctx.tuck([ctx.held])
+        if not self._idle_planned:
+            self._idle_planned = True
+            pose = ctx.base_pose
+            if np.linalg.norm(pose[:2] - PARK_SPOT[:2]) > 0.1:
+                route = plan(self.grid, pose, PARK_SPOT)
+                if route is not None:
+                    self._idle_follower = PathFollower(route[0], PARK_SPOT[2], 0.05, 0.05, grid=self.grid)
+        if self._idle_follower is not None:
+            pose, vel = ctx.base_pose, ctx.base_vel
+            ctx.motion.base_velocity = self._idle_follower.command(
+                pose, ctx.base_cmd, self.world.control_dt, ctx.speed_scale()
+            )
+            if self._idle_follower.arrived(pose, vel):
+                self._idle_follower = None
+        else:
+            ctx.motion.base_velocity = self._brake()
+
+    def _brake(self) -> np.ndarray:
+        v = self.last_base_cmd
+        step = BASE_ACCELERATION_LIMITS * self.world.control_dt
+        return np.clip(np.zeros(3), v - step, v + step)
+
+    def arm_setpoints(self) -> dict[str, np.ndarray]:
+        return {s: self.world.data.act[self._arm_act[s]].copy() for s in SIDES}
+
+    def _compose(self, motion) -> np.ndarray:
+        world, idx = self.world, self.world.index
+        ctrl = np.zeros(world.model.nu)
+        self.ik.sync(self.arm_setpoints())
+        base_free = motion.base_velocity is None
+        near = self.ctx.human_distance() < 1.6
+        result = self.ik.solve(
+            motion.arm_targets,
+            base_cost=motion.base_cost if base_free else np.inf,
+            base_speed_scale=0.3 if near else 1.0,
+            ignore_objects=motion.ignore_objects,
+            arm_speed_scale=0.5 if near else 1.0,
+        )
+        for s in SIDES:
+            ctrl[idx.arm_actuators[s]] = result.arm_velocity[s]
+        base = result.base_velocity if base_free else np.asarray(motion.base_velocity, dtype=float)
+        step = BASE_ACCELERATION_LIMITS * world.control_dt
+        base = np.clip(base, self.last_base_cmd - step, self.last_base_cmd + step)
+        self.last_base_cmd = base.copy()
+        ctrl[idx.base_actuators] = base
+        for s in SIDES:
+            target = motion.gripper.get(s, float(world.data.act[self._grip_act[s]]))
+            rate = (target - world.data.act[self._grip_act[s]]) / world.control_dt
+            ctrl[idx.gripper_actuator[s]] = float(np.clip(rate, -GRIPPER_SPEED_MPS, GRIPPER_SPEED_MPS))
+        lo, hi = world.model.actuator_ctrlrange.T
+        return np.clip(ctrl, lo, hi)
+
+    # ------------------------------------------------------------- queries
+    def human_position(self) -> np.ndarray:
+        """The human's torso (3,), world metres: from ``frame`` if given, else the avatar's site.
+
+        The robot is told where the human sits (the paper's robot finds them with its camera
+        in ``LocateHuman``; this position is used for speed limits and clearance checks).
+        """
+        site = self.world.index.site("human_torso")
+        return self.world.data.site_xpos[site].copy()
+
+    def within_reach(self, position: np.ndarray) -> bool:
+        """Whether an object at ``position`` is already in front of an arm (no need to drive)."""
+        pose = self.ctx.base_pose
+        fwd = np.array([np.cos(pose[2]), np.sin(pose[2])])
+        body = pose[:2] + 0.285 * fwd
+        rel = np.asarray(position[:2]) - body
+        ahead = rel @ fwd
+        lateral = rel @ np.array([-fwd[1], fwd[0]])
+        return bool(0.3 <= ahead <= 0.5 and abs(lateral) <= 0.4 and np.linalg.norm(self.ctx.base_vel) < 0.05)
+
+    def holding_ok(self) -> bool:
+        """Proprioceptive grip check: the held object still keeps the fingers apart."""
+        side = self.ctx.held
+        if side is None or self.ctx.target is None:
+            return False
+        width = OBJECTS[self.ctx.target].grasp_width_m
+        return self.ctx.opening(side) > 0.5 * width - 0.004
+
+    def free_spot(self, side: str, reachable=None, tries: int = 6) -> np.ndarray | None:
+        """A free point (3,) on the reach zone's table top for an object held by ``side``.
+
+        Candidates on a 2 cm grid inside the zone (3 cm from its edges), at least the object's
+        radius plus a margin from anything seen standing on the table, ranked by distance from
+        the arm's working point (favouring spots farther from the human); ``reachable(p)``, when
+        given, vets the best ``tries`` candidates in that order.
+        """
+        zone = self.world.reach_zone
+        occupied = self.perception.table_occupancy(exclude=self.ctx.target)
+        radius = 0.06 if self.ctx.target != "biscuit_box" else 0.11
+        pose = self.ctx.base_pose
+        left = np.array([-np.sin(pose[2]), np.cos(pose[2])])
+        arm_point = pose[:2] + (0.285 + 0.2) * np.array([np.cos(pose[2]), np.sin(pose[2])])
+        arm_point += (0.2 if side == "l" else -0.2) * left
+        ranked = []
+        lo = zone.centre[:2] - zone.half_extents + 0.03
+        hi = zone.centre[:2] + zone.half_extents - 0.03
+        torso = self.human_position()
+        for x in np.arange(hi[0], lo[0] - 1e-9, -0.02):
+            for y in np.arange(lo[1], hi[1] + 1e-9, 0.02):
+                p = np.array([x, y])
+                if len(occupied) and np.min(np.linalg.norm(occupied - p, axis=1)) < radius:
+                    continue
+                reach = np.linalg.norm(p - arm_point)
+                human = np.linalg.norm(p - torso[:2])
+                key = reach - 0.2 * min(human, 0.8) + 1e-6 * self.rng.random()
+                ranked.append((key, x, y))
+        ranked.sort()
+        for _, x, y in ranked[:tries]:
+            spot = np.array([x, y, zone.centre[2]])
+            if reachable is None or reachable(spot):
+                return spot
+        return None
+
+    def _count_contacts(self) -> None:
+        m, d = self.world.model, self.world.data
+        pairs = set()
+        wrench = np.zeros(6)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            a, b = int(c.geom1), int(c.geom2)
+            if (a in self._robot_geoms and b in self._human_geoms) or (
+                b in self._robot_geoms and a in self._human_geoms
+            ):
+                pairs.add((min(a, b), max(a, b)))
+                mujoco.mj_contactForce(m, d, i, wrench)
+                self.human_contact_peak_n = max(self.human_contact_peak_n, float(abs(wrench[0])))
+        self.human_contacts += len(pairs - self._contact_pairs)
+        self._contact_pairs = pairs
+
+    def ik_solve_times(self) -> np.ndarray:
+        """Wall-clock seconds of every IK solve since reset (dry runs excluded)."""
+        return np.asarray(self.ik.solve_times)

@@ -1,0 +1,207 @@
+"""Grasp and placement geometry: where the base parks, where the gripper goes.
+
+Frames: world z up. A grasp is the TCP pose at the closed position, given as the object's
+``<name>_grasp`` site (z = approach direction, x = closing direction) placed on the estimated
+object pose. Objects that are round about their vertical axis (can, cup, bottle) may be grasped
+at any rotation about it; every grasp may be turned by pi about its approach axis (the fingers are
+symmetric); of those, the one closest to a reference orientation is used.
+
+On a shelf the board above leaves no room to come from above, so round objects are taken from
+the side there: the approach is horizontal, from the robot toward the object's axis, at the
+grasp site's height. Other objects on a shelf have no grasp the gripper can reach and are
+reported unreachable.
+
+Parking: the base faces the surface's open side (``SURFACE_HEADINGS``), as close as its
+chassis and torso allow (3 cm from the furniture), shifted sideways so that the object lies in
+front of the arm that will grasp it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from hoi_assist_env.world.builder import World
+from hoi_assist_env.world.layout import SURFACES
+from hoi_assist_env.world.objects import OBJECTS
+
+#: Heading (rad) the base faces when working at each surface: toward its open side.
+SURFACE_HEADINGS: dict[str, float] = {
+    "counter": 0.0,
+    "shelf_low": np.pi / 2,
+    "shelf_high": np.pi / 2,
+    "table": np.pi,
+}
+#: Objects whose shape is round about the vertical axis.
+ROUND = ("can", "cup", "bottle", "test_tube")
+#: Robot layers (z range in m, front of the layer ahead of the base origin in m, half width in m).
+_LAYERS = (
+    ((0.03, 0.53), 0.48, 0.3965),  # chassis and pedestal
+    ((0.528, 0.628), 0.475, 0.24),  # YuMi's base
+    ((0.628, 0.89), 0.365, 0.15),  # YuMi's torso
+)
+#: Lateral offset (m) of an arm's working point from the base's centre line (right arm: -).
+ARM_LATERAL_M = 0.20
+#: Distance (m) kept between the robot and furniture when parked.
+PARK_GAP_M = 0.05
+
+
+@dataclass(frozen=True)
+class GraspPlan:
+    """TCP poses for one grasp (world frame): pre-grasp, grasp and lift positions, one rotation."""
+
+    side: str
+    pre: np.ndarray
+    grasp: np.ndarray
+    lift: np.ndarray
+    rotation: np.ndarray
+    kind: str  # "top" or "side"
+
+
+def _rot_z(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def surface_of(world: World, position: np.ndarray, tolerance_m: float = 0.04) -> str | None:
+    """The surface (``table``, ``counter``, ``shelf_low``, ``shelf_high``) an object origin rests on."""
+    m = world.model
+    for name in SURFACES:
+        site = world.index.site(f"surface_{name}")
+        centre, half = world.data.site_xpos[site], m.site_size[site][:2]
+        if (
+            np.all(np.abs(position[:2] - centre[:2]) <= half + 0.05)
+            and abs(position[2] - centre[2]) < tolerance_m
+        ):
+            return name
+    return None
+
+
+def park_distance(
+    world: World, heading: float, lateral_point: np.ndarray, surface_point: np.ndarray
+) -> float:
+    """How far behind ``surface_point`` (along ``heading``) the base origin can stand (m).
+
+    Every furniture geom is projected on the heading; for each robot layer that overlaps it in
+    height and sideways, the layer's front must stay :data:`PARK_GAP_M` short of the geom.
+    """
+    m, d = world.model, world.data
+    fwd = np.array([np.cos(heading), np.sin(heading)])
+    side = np.array([-fwd[1], fwd[0]])
+    best = np.inf  # largest allowed advance of the base beyond the reference point
+    ref = np.asarray(lateral_point[:2], dtype=float)
+    for g in range(m.ngeom):
+        if m.geom_contype[g] != 1 or int(m.geom_type[g]) == int(mujoco.mjtGeom.mjGEOM_PLANE):
+            continue
+        rot = d.geom_xmat[g].reshape(3, 3)
+        if int(m.geom_type[g]) != int(mujoco.mjtGeom.mjGEOM_BOX):
+            r = m.geom_size[g][0]
+            half = np.array([r, r, m.geom_size[g][1]])
+        else:
+            half = np.abs(rot) @ m.geom_size[g]
+        c = d.geom_xpos[g]
+        z0, z1 = c[2] - half[2], c[2] + half[2]
+        rel = c[:2] - ref
+        extent_f = abs(fwd[0]) * half[0] + abs(fwd[1]) * half[1]
+        extent_s = abs(side[0]) * half[0] + abs(side[1]) * half[1]
+        near_face = rel @ fwd - extent_f
+        lateral = rel @ side
+        if near_face < -0.05:  # behind the reference point: not in the way
+            continue
+        for (lz0, lz1), front, half_w in _LAYERS:
+            if z1 <= lz0 or z0 >= lz1:
+                continue
+            if abs(lateral) - extent_s >= half_w + 0.01:
+                continue
+            best = min(best, near_face - front - PARK_GAP_M)
+    del surface_point
+    return best
+
+
+def park_pose(world: World, surface: str, target_xy: np.ndarray, side: str) -> np.ndarray:
+    """Base pose (x, y, yaw) for working on ``target_xy`` at ``surface`` with arm ``side``."""
+    heading = SURFACE_HEADINGS[surface]
+    fwd = np.array([np.cos(heading), np.sin(heading)])
+    left = np.array([-fwd[1], fwd[0]])
+    lateral = -ARM_LATERAL_M if side == "r" else ARM_LATERAL_M
+    if surface == "table":
+        lateral = 0.0  # between the table legs; the arm reaches sideways
+    line = np.asarray(target_xy, dtype=float) - lateral * left
+    if surface == "table":
+        line = np.array([line[0], 0.0])
+    # Start far behind and advance as far as the furniture allows.
+    start = line - 1.5 * fwd
+    advance = park_distance(world, heading, start, line)
+    xy = start + min(advance, 1.5) * fwd
+    return np.array([xy[0], xy[1], heading])
+
+
+def grasp_plan(
+    world: World,
+    name: str,
+    position: np.ndarray,
+    yaw: float,
+    side: str,
+    surface: str | None,
+    base_pose: np.ndarray,
+) -> GraspPlan | None:
+    """TCP poses to grasp object ``name`` at (``position``, ``yaw``) with arm ``side``.
+
+    ``None`` when no grasp fits (a non-round object on a shelf).
+    """
+    m = world.model
+    site = world.index.site(f"{name}_grasp")
+    local_pos = m.site_pos[site].copy()
+    local_rot = np.zeros(9)
+    mujoco.mju_quat2Mat(local_rot, m.site_quat[site])
+    local_rot = local_rot.reshape(3, 3)
+    obj_rot = _rot_z(yaw)
+    grasp = position + obj_rot @ local_pos
+    heading = float(base_pose[2])
+    if surface is not None and surface.startswith("shelf"):
+        if name not in ROUND:
+            return None
+        z = np.array([np.cos(heading), np.sin(heading), 0.0])  # straight in, along the base heading
+        x = np.array([-z[1], z[0], 0.0])
+        rot = np.column_stack([x, np.cross(z, x), z])
+        grasp = np.array([position[0], position[1], grasp[2]])
+        return GraspPlan(
+            side, grasp - 0.10 * z, grasp, grasp + np.array([0, 0, 0.03]) - 0.10 * z, rot, "side"
+        )
+    rot = obj_rot @ local_rot
+    # Reference: fingers closing across the robot's forward direction (x of TCP sideways).
+    ref_x = np.array([-np.sin(heading), np.cos(heading), 0.0])
+    candidates = []
+    angles = np.linspace(0, 2 * np.pi, 24, endpoint=False) if name in ROUND else np.array([0.0, np.pi])
+    for a in angles:
+        c, s = np.cos(a), np.sin(a)
+        spin = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])  # about the grasp's own z
+        r = rot @ spin
+        candidates.append((abs(r[:, 0] @ ref_x), r))
+    rot = max(candidates, key=lambda t: t[0])[1]
+    approach = rot[:, 2]
+    return GraspPlan(side, grasp - 0.10 * approach, grasp, grasp + np.array([0.0, 0.0, 0.15]), rot, "top")
+
+
+def object_height(world: World, name: str) -> float:
+    """Height (m) of the grasp site above the object's origin."""
+    return float(world.model.site_pos[world.index.site(f"{name}_grasp")][2])
+
+
+def fetchable_reason(name: str | None) -> str | None:
+    """Why ``name`` cannot be fetched at all (None: it can be attempted)."""
+    if name is None:
+        return "the label names no object"
+    if name not in OBJECTS:
+        return f"unknown object {name!r}; valid objects: {list(OBJECTS)}"
+    info = OBJECTS[name]
+    if not info.fetchable:
+        return f"{name} is not fetchable: {info.grasp_part}"
+    if info.holder is not None:
+        return (
+            f"{name} is kept in its {info.holder}; fetching it out of the holder is not supported "
+            f"(it cannot stand upright on its own)"
+        )
+    return None

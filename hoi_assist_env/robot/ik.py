@@ -1,0 +1,410 @@
+"""Whole-body differential IK for the mobile YuMi with mink, on a robot-only model.
+
+Solving on the full world (106 dofs: objects' free joints and the avatar) costs ~5 ms per
+step even with everything but the robot frozen; the robot alone has 17 dofs (planar base, two
+7-DoF arms; the fingers are driven directly, not by IK). :class:`WholeBodyIK` therefore builds a
+small IK model from ``assets/mobile_yumi.xml`` and adds what the robot must keep away from:
+
+- the room's furniture (table, counter, shelf, tripod, chair, walls) as static geoms copied
+  from the world at their world poses;
+- the avatar's collision geoms as mocap bodies, moved to the avatar's current pose before every
+  solve (the human moves; the clearance must hold against where it is now);
+- the objects' collision geoms, also as mocap bodies, so the gripper does not sweep through the
+  neighbours of its target (the target and a held object are left out of those pairs).
+
+One solve per control step (1/30 s): a frame task on the active gripper's TCP site, a posture
+task toward the home pose (base dofs weighted so the base moves only where that helps), mink's
+configuration limits (joint ranges), velocity limits (the published arm limits, base
+``BASE_VELOCITY_LIMITS`` scaled down near the human) and three collision-avoidance limits:
+robot-human (``clearance_m``, default 0.15 m), robot-furniture/objects (1 cm) and arm-self
+(1 cm). The solution is the velocity in the robot's tangent space, in the world frame for the base
+(x, y, yaw rates) and rad/s per arm joint (kinematic order).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import mink
+import mujoco
+import numpy as np
+
+from hoi_assist_env.world.assets import ROBOT_XML, asset_path
+from hoi_assist_env.world.builder import World
+from hoi_assist_env.world.yumi import (
+    ARM_JOINTS,
+    ARM_VELOCITY_LIMITS,
+    BASE_JOINTS,
+    BASE_VELOCITY_LIMITS,
+    GRIPPER_JOINTS,
+    HOME_POSE,
+    SIDES,
+    TCP_SITES,
+)
+
+#: Collision bits of the world (see ``assets/``): furniture 1, robot 2, objects 4, human 8.
+_FURNITURE, _ROBOT, _OBJECT, _HUMAN = 1, 2, 4, 8
+
+#: Bodies of the arm the IK keeps away from obstacles, by prefix (links 2..7 and the gripper).
+_ARM_BODIES = (
+    "yumi_link_2",
+    "yumi_link_3",
+    "yumi_link_4",
+    "yumi_link_5",
+    "yumi_link_6",
+    "yumi_link_7",
+    "gripper",
+)
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """One IK step.
+
+    Attributes:
+        base_velocity: (3,) world-frame base rates (vx, vy m/s; yaw rate rad/s).
+        arm_velocity: per side, (7,) joint rates (rad/s), kinematic order.
+        position_error_m: distance between the active TCP and its target before the step.
+        rotation_error_rad: angle between the active TCP frame and its target before the step.
+        solve_time_s: wall time of the solve.
+        feasible: False when the QP had no solution (then all velocities are zero).
+    """
+
+    base_velocity: np.ndarray
+    arm_velocity: dict[str, np.ndarray]
+    position_error_m: float
+    rotation_error_rad: float
+    solve_time_s: float
+    feasible: bool
+
+
+def _robot_spec() -> mujoco.MjSpec:
+    """The robot MJCF without actuators, tendons, equalities and finger joints."""
+    spec = mujoco.MjSpec.from_file(str(asset_path(ROBOT_XML)))
+    for act in list(spec.actuators):
+        spec.delete(act)
+    for eq in list(spec.equalities):
+        spec.delete(eq)
+    for ten in list(spec.tendons):
+        spec.delete(ten)
+    for side in SIDES:
+        for name in GRIPPER_JOINTS[side]:
+            spec.delete(spec.joint(name))
+    return spec
+
+
+def _mat_to_quat(mat: np.ndarray) -> np.ndarray:
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, np.asarray(mat, dtype=float).reshape(9))
+    return quat
+
+
+class WholeBodyIK:
+    """mink IK on a robot-only model mirroring ``world``'s robot, furniture, human and objects.
+
+    Args:
+        world: the world whose robot is solved for (its furniture is copied once; the human's and
+            objects' poses are read from ``world.data`` at every :meth:`solve`).
+        clearance_m: minimum distance between any robot geom and any human geom (m).
+        dt: the control period (s) the velocities are computed for.
+    """
+
+    def __init__(self, world: World, clearance_m: float = 0.15, dt: float | None = None) -> None:
+        if clearance_m < 0:
+            raise ValueError(f"clearance_m must be >= 0, got {clearance_m}")
+        self.world = world
+        self.clearance_m = float(clearance_m)
+        self.dt = world.control_dt if dt is None else float(dt)
+        wm, wd = world.model, world.data
+        spec = _robot_spec()
+        spec.compiler.degree = False
+        # Furniture: geoms at their world poses, on one mocap body that stays at the origin (a
+        # mocap body is its own weld, so mink pairs it with the base, a child of the world).
+        furniture_body = spec.worldbody.add_body()
+        furniture_body.name = "ik_furniture"
+        furniture_body.mocap = True
+        for g in range(wm.ngeom):
+            if wm.geom_contype[g] != _FURNITURE or int(wm.geom_type[g]) == int(mujoco.mjtGeom.mjGEOM_PLANE):
+                continue
+            geom = furniture_body.add_geom()
+            geom.name = f"ik_furniture_{g}"
+            geom.type = mujoco.mjtGeom(wm.geom_type[g])
+            geom.size = wm.geom_size[g].copy()
+            geom.pos = wd.geom_xpos[g].copy()
+            geom.quat = _mat_to_quat(wd.geom_xmat[g])
+            geom.contype, geom.conaffinity = _FURNITURE, 6
+        # Human and object geoms: one mocap body each, posed from the world before every solve.
+        self._human_geoms = np.flatnonzero(wm.geom_contype == _HUMAN)
+        self._object_geoms = np.flatnonzero((world.index.geom_object >= 0) & (wm.geom_contype == _OBJECT))
+        self._mirrored = np.concatenate([self._human_geoms, self._object_geoms])
+        for g in self._mirrored:
+            body = spec.worldbody.add_body()
+            body.name = f"ik_mirror_{g}"
+            body.mocap = True
+            geom = body.add_geom()
+            geom.name = f"ik_mirror_geom_{g}"
+            geom.type = mujoco.mjtGeom(wm.geom_type[g])
+            geom.size = wm.geom_size[g].copy()
+            geom.contype = int(wm.geom_contype[g])
+            geom.conaffinity = 2  # only the robot
+        self.model = spec.compile()
+        m = self.model
+        self.configuration = mink.Configuration(m)
+        self._furniture_mocap = m.body("ik_furniture").mocapid[0]
+        self._mocap = np.array([m.body(f"ik_mirror_{g}").mocapid[0] for g in self._mirrored], dtype=np.int64)
+        self._mirror_ik_geom = {int(g): m.geom(f"ik_mirror_geom_{g}").id for g in self._mirrored}
+        # qpos addresses: world <-> IK model.
+        names = list(BASE_JOINTS) + [n for s in SIDES for n in ARM_JOINTS[s]]
+        self._ik_qpos = np.array([m.jnt_qposadr[m.joint(n).id] for n in names], dtype=np.int64)
+        self._ik_dof = np.array([m.jnt_dofadr[m.joint(n).id] for n in names], dtype=np.int64)
+        self._world_qpos = np.array([wm.jnt_qposadr[wm.joint(n).id] for n in names], dtype=np.int64)
+        self._base_dof = self._ik_dof[:3]
+        self._arm_dof = {s: self._ik_dof[3 + 7 * k : 10 + 7 * k] for k, s in enumerate(SIDES)}
+        self._lo = m.jnt_range[[m.joint(n).id for n in names], 0]
+        self._hi = m.jnt_range[[m.joint(n).id for n in names], 1]
+
+        self.tasks = {
+            s: mink.FrameTask(TCP_SITES[s], "site", position_cost=1.0, orientation_cost=0.5, lm_damping=1e-3)
+            for s in SIDES
+        }
+        self._posture_cost = np.full(m.nv, 0.02)
+        self.posture = mink.PostureTask(m, cost=self._posture_cost)
+        home = np.zeros(m.nq)
+        for s in SIDES:
+            home[self._ik_qpos[3 + 7 * SIDES.index(s) : 10 + 7 * SIDES.index(s)]] = HOME_POSE[s]
+        self._home = home
+        self._velocity = {
+            n: float(ARM_VELOCITY_LIMITS[i]) for s in SIDES for i, n in enumerate(ARM_JOINTS[s])
+        }
+        self.config_limit = mink.ConfigurationLimit(m, min_distance_from_limits=0.02)
+
+        def geoms_of(prefixes: tuple[str, ...], side: str | None = None) -> list[int]:
+            out = []
+            for g in range(m.ngeom):
+                body = m.body(m.geom_bodyid[g]).name
+                if m.geom_contype[g] != _ROBOT:
+                    continue
+                if any(body.startswith(p) for p in prefixes) and (side is None or body.endswith(f"_{side}")):
+                    out.append(g)
+                elif side is not None and body.startswith(f"gripper_{side}"):
+                    out.append(g)
+            return sorted(set(out))
+
+        robot_all = [g for g in range(m.ngeom) if m.geom_contype[g] == _ROBOT]
+        base_geoms = [g for g in robot_all if m.body(m.geom_bodyid[g]).name in ("mobile_base", "yumi_body")]
+        furniture = [g for g in range(m.ngeom) if m.geom_contype[g] == _FURNITURE]
+        human = [self._mirror_ik_geom[int(g)] for g in self._human_geoms]
+        self._arm_geoms = {s: geoms_of(_ARM_BODIES, s) for s in SIDES}
+        # Pads may touch the target object and come close to the surface it rests on.
+        self._arm_no_pads = {
+            s: [g for g in self._arm_geoms[s] if "finger" not in m.body(m.geom_bodyid[g]).name] for s in SIDES
+        }
+        self.human_limit = mink.CollisionAvoidanceLimit(
+            m,
+            [(robot_all, human)],
+            minimum_distance_from_collisions=self.clearance_m,
+            collision_detection_distance=self.clearance_m + 0.15,
+        )
+        self.furniture_limit = mink.CollisionAvoidanceLimit(
+            m,
+            [(self._arm_no_pads["r"] + self._arm_no_pads["l"] + base_geoms, furniture)],
+            minimum_distance_from_collisions=0.01,
+            collision_detection_distance=0.08,
+        )
+        self.self_limit = mink.CollisionAvoidanceLimit(
+            m,
+            [
+                (self._arm_geoms["r"], self._arm_geoms["l"]),
+                (self._arm_geoms["r"] + self._arm_geoms["l"], base_geoms),
+            ],
+            minimum_distance_from_collisions=0.01,
+            collision_detection_distance=0.06,
+        )
+        self._object_limits: dict[tuple[str, tuple[str, ...]], mink.CollisionAvoidanceLimit] = {}
+        self._object_ik_geoms = {
+            name: [
+                self._mirror_ik_geom[int(g)]
+                for g in self._object_geoms
+                if world.index.geom_object[g] == world.index.object_names.index(name)
+            ]
+            for name in world.index.object_names
+        }
+        self.solve_times: list[float] = []
+
+    # ------------------------------------------------------------------ state
+    def sync(self, arm_setpoints: dict[str, np.ndarray] | None = None) -> None:
+        """Copy the robot's joint state and the human's and objects' poses from the world.
+
+        ``arm_setpoints`` (per side, (7,) rad) replaces the measured arm angles (the servo
+        setpoints are what the IK integrates; the servos track them).
+        """
+        wd = self.world.data
+        q = self.configuration.q.copy()
+        q[self._ik_qpos] = wd.qpos[self._world_qpos]
+        if arm_setpoints is not None:
+            for k, s in enumerate(SIDES):
+                if s in arm_setpoints:
+                    q[self._ik_qpos[3 + 7 * k : 10 + 7 * k]] = arm_setpoints[s]
+        q[self._ik_qpos[3:]] = np.clip(q[self._ik_qpos[3:]], self._lo[3:], self._hi[3:])
+        d = self.configuration.data
+        d.mocap_pos[self._mocap] = wd.geom_xpos[self._mirrored]
+        for i, g in zip(self._mocap, self._mirrored):
+            mujoco.mju_mat2Quat(d.mocap_quat[i], wd.geom_xmat[g])
+        self.configuration.update(q)
+
+    def tcp_pose(self, side: str) -> mink.SE3:
+        """The TCP of ``side`` in the IK model's current configuration (world frame)."""
+        return self.configuration.get_transform_frame_to_world(TCP_SITES[side], "site")
+
+    def min_human_distance(self) -> float:
+        """Smallest distance (m) between any robot geom and any human geom right now."""
+        m, d = self.model, self.configuration.data
+        best = np.inf
+        fromto = np.zeros(6)
+        for g1, g2 in self.human_limit.geom_id_pairs:
+            best = min(best, mujoco.mj_geomDistance(m, d, g1, g2, 1.0, fromto))
+        return float(best)
+
+    def _object_limit(self, ignore: tuple[str, ...], side: str) -> mink.CollisionAvoidanceLimit | None:
+        key = (side, tuple(sorted(ignore)))
+        if key not in self._object_limits:
+            others = [g for n, gs in self._object_ik_geoms.items() if n not in ignore for g in gs]
+            if not others:
+                return None
+            self._object_limits[key] = mink.CollisionAvoidanceLimit(
+                self.model,
+                [(self._arm_geoms[side], others)],
+                minimum_distance_from_collisions=0.01,
+                collision_detection_distance=0.06,
+            )
+        return self._object_limits[key]
+
+    # ------------------------------------------------------------------ solve
+    def solve(
+        self,
+        targets: dict[str, tuple[np.ndarray, np.ndarray]],
+        base_cost: float = 1.0,
+        base_speed_scale: float = 1.0,
+        ignore_objects: tuple[str, ...] = (),
+        orientation_cost: float = 0.5,
+        arm_speed_scale: float = 1.0,
+        furniture: bool = True,
+    ) -> IKResult:
+        """One differential IK step toward ``targets`` from the last :meth:`sync`.
+
+        Args:
+            targets: per side, (position (3,), rotation (3, 3)) of the TCP in the world. Arms
+                without a target follow the posture task to their home pose.
+            base_cost: posture weight of the base dofs relative to the arms' (large: the base
+                stays; ``inf`` freezes it).
+            base_speed_scale: factor (0..1] on the base velocity limits (slow near the human).
+            ignore_objects: objects the active gripper may touch (the target, the held object).
+            orientation_cost: weight of the TCP orientation error (position weight 1).
+            arm_speed_scale: factor (0..1] on the arm velocity limits.
+            furniture: whether furniture avoidance is active.
+        """
+        start = time.perf_counter()
+        cfg = self.configuration
+        tasks: list = []
+        pos_err, rot_err = 0.0, 0.0
+        active = list(targets)
+        for side, (pos, rot) in targets.items():
+            task = self.tasks[side]
+            task.set_orientation_cost(orientation_cost)
+            target = mink.SE3.from_rotation_and_translation(
+                mink.SO3.from_matrix(np.asarray(rot)), np.asarray(pos)
+            )
+            task.set_target(target)
+            tasks.append(task)
+            current = self.tcp_pose(side)
+            pos_err = max(pos_err, float(np.linalg.norm(current.translation() - pos)))
+            rel = current.rotation().inverse() @ target.rotation()
+            rot_err = max(rot_err, float(np.linalg.norm(rel.log())))
+        cost = self._posture_cost.copy()
+        frozen_base = not np.isfinite(base_cost)
+        cost[self._base_dof] = 0.0 if frozen_base else 0.02 * base_cost
+        for s in SIDES:
+            if s not in targets:
+                cost[self._arm_dof[s]] = 1.0  # idle arm: back home firmly
+        self.posture.cost[:] = cost
+        target_q = cfg.q.copy()
+        target_q[self._ik_qpos[3:]] = self._home[self._ik_qpos[3:]]
+        self.posture.set_target(target_q)
+        tasks.append(self.posture)
+        velocity = dict(self._velocity)
+        if arm_speed_scale != 1.0:
+            velocity = {k: v * arm_speed_scale for k, v in velocity.items()}
+        for name, v in zip(BASE_JOINTS, BASE_VELOCITY_LIMITS):
+            velocity[name] = 1e-6 if frozen_base else float(v) * base_speed_scale
+        limits = [
+            self.config_limit,
+            mink.VelocityLimit(self.model, velocity),
+            self.human_limit,
+            self.self_limit,
+        ]
+        if furniture:
+            limits.append(self.furniture_limit)
+        for side in active:
+            obj_limit = self._object_limit(ignore_objects, side)
+            if obj_limit is not None:
+                limits.append(obj_limit)
+        feasible = True
+        try:
+            v = mink.solve_ik(cfg, tasks, self.dt, "daqp", damping=1e-3, limits=limits)
+        except mink.NoSolutionFound:
+            v = np.zeros(self.model.nv)
+            feasible = False
+        if frozen_base:
+            v[self._base_dof] = 0.0
+        elapsed = time.perf_counter() - start
+        self.solve_times.append(elapsed)
+        return IKResult(
+            base_velocity=v[self._base_dof].copy(),
+            arm_velocity={s: v[self._arm_dof[s]].copy() for s in SIDES},
+            position_error_m=pos_err,
+            rotation_error_rad=rot_err,
+            solve_time_s=elapsed,
+            feasible=feasible,
+        )
+
+    def reachable(
+        self,
+        targets: dict[str, tuple[np.ndarray, np.ndarray]],
+        iterations: int = 150,
+        tolerance_m: float = 0.005,
+        tolerance_rad: float = 0.05,
+        ignore_objects: tuple[str, ...] = (),
+    ) -> tuple[bool, str]:
+        """Dry run from the last :meth:`sync` (base frozen): can the arms reach ``targets``?
+
+        Integrates the IK for up to ``iterations`` steps on the IK model only (the world is not
+        touched) and restores the configuration. Returns (ok, cause): cause is ``"reached"``,
+        ``"joint_limit"`` (stuck with a joint within 0.03 rad of its range) or ``"out_of_reach"``.
+        """
+        cfg = self.configuration
+        q0 = cfg.q.copy()
+        saved = list(self.solve_times)
+        ok, cause = False, "out_of_reach"
+        try:
+            for _ in range(iterations):
+                r = self.solve(targets, base_cost=np.inf, ignore_objects=ignore_objects)
+                if r.position_error_m < tolerance_m and r.rotation_error_rad < tolerance_rad:
+                    ok, cause = True, "reached"
+                    break
+                if not r.feasible:
+                    break
+                cfg.integrate_inplace(
+                    np.concatenate([r.base_velocity, r.arm_velocity["r"], r.arm_velocity["l"]])[
+                        np.argsort(self._ik_dof)
+                    ],
+                    self.dt,
+                )
+            if not ok:
+                q = cfg.q[self._ik_qpos[3:]]
+                if np.any(np.minimum(q - self._lo[3:], self._hi[3:] - q) < 0.03):
+                    cause = "joint_limit"
+        finally:
+            cfg.update(q0)
+            self.solve_times[:] = saved
+        return ok, cause

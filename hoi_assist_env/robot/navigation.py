@@ -1,0 +1,334 @@
+"""Base navigation: an occupancy grid of the room, A* paths around furniture, a path follower.
+
+The grid (5 cm cells over the room's floor) marks every furniture geom's footprint -- walls,
+table, chair, counter, shelf, tripod pole (geoms wholly below the chassis' 3 cm ground
+clearance, like the tripod's foot, do not block) -- and the seated human's footprint grown by
+the safety clearance. Cells closer to an obstacle than the robot's circumscribed radius (0.62 m,
+half the chassis diagonal) plus a margin are not traversable, so the base may turn anywhere on
+a path. Goals next to furniture (grasping at the counter, delivering at the table) lie inside
+that margin: :func:`plan` ends the grid path at a *staging* pose and the last leg is a straight
+line at the goal's heading, which the caller chose collision free.
+
+:class:`PathFollower` drives the waypoints with the base's velocity and acceleration limits
+(``hoi_assist_env.robot.servo.base_velocity`` on a look-ahead point) and slows near the human.
+"""
+
+from __future__ import annotations
+
+import heapq
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from hoi_assist_env.world.builder import World
+from hoi_assist_env.world.yumi import BASE_ACCELERATION_LIMITS, BASE_VELOCITY_LIMITS
+
+#: Half the chassis diagonal (0.96 x 0.793 m), metres.
+ROBOT_RADIUS_M = 0.5 * float(np.hypot(0.96, 0.793))
+#: Chassis ground clearance: geoms entirely below it do not block the base (m).
+GROUND_CLEARANCE_M = 0.03
+
+
+@dataclass
+class OccupancyGrid:
+    """A 2D grid over the floor.
+
+    Attributes:
+        origin: (2,) world xy of cell (0, 0)'s centre, metres.
+        resolution: cell size, metres.
+        distance: (nx, ny) distance from each cell centre to the nearest obstacle footprint, m.
+    """
+
+    origin: np.ndarray
+    resolution: float
+    distance: np.ndarray
+
+    @classmethod
+    def from_world(
+        cls, world: World, resolution: float = 0.05, human_clearance_m: float = 0.15
+    ) -> OccupancyGrid:
+        m, d = world.model, world.data
+        lo, hi = np.array([-2.5, -3.0]), np.array([4.5, 3.0])
+        for g in range(m.ngeom):  # room extent from the walls
+            if m.geom(g).name.startswith("wall_"):
+                lo = np.minimum(lo, d.geom_xpos[g][:2])
+                hi = np.maximum(hi, d.geom_xpos[g][:2])
+        xs = np.arange(lo[0], hi[0] + 1e-9, resolution)
+        ys = np.arange(lo[1], hi[1] + 1e-9, resolution)
+        cx, cy = np.meshgrid(xs, ys, indexing="ij")
+        dist = np.full(cx.shape, np.inf)
+        boxes = []
+        for g in range(m.ngeom):
+            if m.geom_contype[g] != 1 or int(m.geom_type[g]) == int(mujoco.mjtGeom.mjGEOM_PLANE):
+                continue
+            box = _footprint(m, d, g)
+            if box is not None:
+                boxes.append((box, 0.0))
+        for g in np.flatnonzero(m.geom_contype == 8):  # the human, grown by the clearance
+            box = _footprint(m, d, g)
+            if box is not None:
+                boxes.append((box, human_clearance_m))
+        for (blo, bhi), grow in boxes:
+            dx = np.maximum(np.maximum(blo[0] - cx, cx - bhi[0]), 0.0)
+            dy = np.maximum(np.maximum(blo[1] - cy, cy - bhi[1]), 0.0)
+            dist = np.minimum(dist, np.hypot(dx, dy) - grow)
+        return cls(np.array([xs[0], ys[0]]), resolution, dist)
+
+    def cell(self, xy: np.ndarray) -> tuple[int, int]:
+        i = np.clip(
+            np.round((np.asarray(xy) - self.origin) / self.resolution).astype(int),
+            0,
+            np.array(self.distance.shape) - 1,
+        )
+        return int(i[0]), int(i[1])
+
+    def xy(self, cell: tuple[int, int]) -> np.ndarray:
+        return self.origin + self.resolution * np.asarray(cell, dtype=float)
+
+    def clearance(self, xy: np.ndarray) -> float:
+        """Distance (m) from ``xy`` to the nearest obstacle footprint (cell accuracy)."""
+        return float(self.distance[self.cell(xy)])
+
+    def free(self, xy: np.ndarray, radius: float) -> bool:
+        return self.clearance(xy) >= radius
+
+    def nearest_free(self, xy: np.ndarray, radius: float) -> np.ndarray | None:
+        """The free cell centre closest to ``xy`` (None if there is none)."""
+        ok = self.distance >= radius
+        if not ok.any():
+            return None
+        cells = np.argwhere(ok)
+        centres = self.origin + self.resolution * cells
+        return centres[int(np.argmin(np.linalg.norm(centres - np.asarray(xy)[:2], axis=1)))]
+
+    def astar(self, start: np.ndarray, goal: np.ndarray, radius: float) -> list[np.ndarray] | None:
+        """8-connected A* from ``start`` to ``goal`` (xy) through cells at least ``radius`` clear.
+
+        The start cell is allowed to be inside the margin (the robot may begin next to
+        furniture); cells get cheaper the farther they are from obstacles. Returns world
+        waypoints (line-of-sight shortcut), or None when the goal cannot be reached.
+        """
+        ok = self.distance >= radius
+        s, g = self.cell(start), self.cell(goal)
+        if not ok[g]:
+            return None
+        nx, ny = ok.shape
+        moves = [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)]
+        cost = {s: 0.0}
+        parent: dict[tuple[int, int], tuple[int, int] | None] = {s: None}
+        heap = [(0.0, s)]
+        while heap:
+            _, c = heapq.heappop(heap)
+            if c == g:
+                break
+            for dx, dy in moves:
+                n = (c[0] + dx, c[1] + dy)
+                if not (0 <= n[0] < nx and 0 <= n[1] < ny):
+                    continue
+                if not ok[n] and not (not ok[c] and self.distance[n] >= self.distance[c]):
+                    continue  # leave the margin only by moving away from the obstacle
+                step = np.hypot(dx, dy) * (1.0 + 0.5 / max(self.distance[n], 0.2))
+                new = cost[c] + step
+                if new < cost.get(n, np.inf):
+                    cost[n] = new
+                    parent[n] = c
+                    h = np.hypot(g[0] - n[0], g[1] - n[1])
+                    heapq.heappush(heap, (new + h, n))
+        if g not in parent:
+            return None
+        cells = [g]
+        while parent[cells[-1]] is not None:
+            cells.append(parent[cells[-1]])
+        cells.reverse()
+        return self._shortcut(cells, ok)
+
+    def _shortcut(self, cells: list[tuple[int, int]], ok: np.ndarray) -> list[np.ndarray]:
+        out = [cells[0]]
+        i = 0
+        while i < len(cells) - 1:
+            j = len(cells) - 1
+            while j > i + 1 and not self._line_free(cells[i], cells[j], ok):
+                j -= 1
+            out.append(cells[j])
+            i = j
+        return [self.xy(c) for c in out]
+
+    @staticmethod
+    def _line_free(a: tuple[int, int], b: tuple[int, int], ok: np.ndarray) -> bool:
+        n = int(max(abs(b[0] - a[0]), abs(b[1] - a[1]))) * 2 + 1
+        xs = np.round(np.linspace(a[0], b[0], n)).astype(int)
+        ys = np.round(np.linspace(a[1], b[1], n)).astype(int)
+        return bool(ok[xs[1:], ys[1:]].all()) if n > 1 else True
+
+
+def _footprint(m: mujoco.MjModel, d: mujoco.MjData, g: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """World xy bounding box of geom ``g`` if any of it lies above the ground clearance."""
+    size = m.geom_size[g]
+    rot = d.geom_xmat[g].reshape(3, 3)
+    t = int(m.geom_type[g])
+    if t == int(mujoco.mjtGeom.mjGEOM_BOX):
+        half = np.abs(rot) @ size
+    elif t in (int(mujoco.mjtGeom.mjGEOM_CYLINDER), int(mujoco.mjtGeom.mjGEOM_CAPSULE)):
+        r, h = size[0], size[1] + (size[0] if t == int(mujoco.mjtGeom.mjGEOM_CAPSULE) else 0.0)
+        half = np.abs(rot[:, 2]) * h + r * np.sqrt(np.maximum(1.0 - rot[:, 2] ** 2, 0.0))
+    elif t == int(mujoco.mjtGeom.mjGEOM_ELLIPSOID):
+        half = np.sqrt((rot**2) @ (size**2))
+    elif t == int(mujoco.mjtGeom.mjGEOM_SPHERE):
+        half = np.full(3, size[0])
+    else:
+        half = np.full(3, m.geom_rbound[g])
+    centre = d.geom_xpos[g]
+    if centre[2] + half[2] <= GROUND_CLEARANCE_M:
+        return None
+    return centre[:2] - half[:2], centre[:2] + half[:2]
+
+
+def approach(
+    target: np.ndarray,
+    pose: np.ndarray,
+    command: np.ndarray,
+    v_limit: np.ndarray,
+    dt: float,
+    gain: float = 2.0,
+) -> np.ndarray:
+    """Base velocity (3,) toward ``target`` (x, y, yaw) that stops on it without overshoot.
+
+    Like :func:`hoi_assist_env.robot.servo.base_velocity`, but the stopping speed assumes half
+    the acceleration limit while the rate limit (relative to the previous ``command``) allows
+    all of it, so braking starts early enough for the velocity servo's lag.
+    """
+    error = np.asarray(target, dtype=float) - np.asarray(pose, dtype=float)
+    error[2] = wrap(error[2])
+    stopping = np.sqrt(2.0 * 0.5 * BASE_ACCELERATION_LIMITS * np.maximum(np.abs(error) - 0.002, 0.0))
+    cap = np.minimum(v_limit, stopping)
+    desired = np.clip(gain * error, -cap, cap)
+    step = BASE_ACCELERATION_LIMITS * dt
+    return np.clip(desired, command - step, command + step)
+
+
+def wrap(angle: float) -> float:
+    return float((angle + np.pi) % (2.0 * np.pi) - np.pi)
+
+
+class PathFollower:
+    """Drives the base along waypoints (x, y) and finally to a pose (x, y, yaw).
+
+    The heading is held at the start's yaw until the last waypoint's approach, where it turns to
+    the goal yaw; speeds are capped by ``speed_scale`` (reduced near the human) and by the
+    acceleration limits.
+    """
+
+    def __init__(
+        self,
+        waypoints: list[np.ndarray],
+        goal_yaw: float,
+        tolerance_m: float = 0.01,
+        tolerance_rad: float = 0.01,
+        grid: OccupancyGrid | None = None,
+        stop_at_stage: bool = True,
+    ) -> None:
+        self.grid = grid
+        self.stop_at_stage = stop_at_stage and len(waypoints) > 2
+        self.waypoints = [np.asarray(w, dtype=float) for w in waypoints]
+        self.goal_yaw = float(goal_yaw)
+        self.index = 0
+        self.tolerance_m = tolerance_m
+        self.tolerance_rad = tolerance_rad
+
+    @property
+    def goal(self) -> np.ndarray:
+        return np.array([*self.waypoints[-1], self.goal_yaw])
+
+    def command(
+        self, pose: np.ndarray, velocity: np.ndarray, dt: float, speed_scale: float = 1.0
+    ) -> np.ndarray:
+        """World-frame base velocity (3,) for this control step.
+
+        ``velocity`` is the previous step's *command*: acceleration limits apply to commands.
+        """
+        last = len(self.waypoints) - 1
+        while self.index < last:
+            dist = np.linalg.norm(self.waypoints[self.index] - pose[:2])
+            if self.index == last - 1 and self.stop_at_stage:
+                # The staging point: stop on it, so the straight last leg starts on its line.
+                if dist < 0.02 and np.linalg.norm(velocity[:2]) < 0.05:
+                    self.index += 1
+                    continue
+                target = self.waypoints[self.index]
+                v_stage = BASE_VELOCITY_LIMITS * np.array([speed_scale, speed_scale, 1.0])
+                return approach(np.array([*target, pose[2]]), pose, velocity, v_stage, dt)
+            if dist >= 0.15:
+                break
+            self.index += 1
+        target = self.waypoints[self.index]
+        v_limit = BASE_VELOCITY_LIMITS * np.array([speed_scale, speed_scale, 1.0])
+        if self.index < last:
+            # Intermediate waypoint: aim through it at cruise speed, keep turning toward the goal.
+            direction = target - pose[:2]
+            dist = np.linalg.norm(direction)
+            speed = min(v_limit[0], 1.5 * dist + 0.3)
+            turn = 2.0 * wrap(self.goal_yaw - pose[2])
+            if self.grid is not None and not self.grid.free(pose[:2], ROBOT_RADIUS_M):
+                turn = 0.0  # inside the furniture margin: translate only
+            desired = np.array([*(direction / max(dist, 1e-9) * speed), turn])
+            desired[2] = np.clip(desired[2], -v_limit[2], v_limit[2])
+            step = BASE_ACCELERATION_LIMITS * dt
+            return np.clip(desired, velocity - step, velocity + step)
+        if len(self.waypoints) > 1 and abs(wrap(self.goal_yaw - pose[2])) > 0.08:
+            target = pose[:2]  # final leg (into the furniture margin): turn on the spot first
+        return approach(np.array([*target, self.goal_yaw]), pose, velocity, v_limit, dt)
+
+    def arrived(self, pose: np.ndarray, velocity: np.ndarray) -> bool:
+        return bool(
+            self.index == len(self.waypoints) - 1
+            and np.linalg.norm(self.waypoints[-1] - pose[:2]) < self.tolerance_m
+            and abs(wrap(self.goal_yaw - pose[2])) < self.tolerance_rad
+            and np.linalg.norm(velocity[:2]) < 0.05
+        )
+
+
+def plan(
+    grid: OccupancyGrid,
+    start: np.ndarray,
+    goal: np.ndarray,
+    stage_offset_m: float = 0.5,
+    margin_m: float = 0.05,
+) -> tuple[list[np.ndarray], np.ndarray] | None:
+    """Waypoints from ``start`` (x, y, yaw) to ``goal`` (x, y, yaw), through a staging point.
+
+    The staging point lies ``stage_offset_m`` behind the goal along its heading (or the nearest
+    cell that is clear for turning); the path reaches it on the grid, then runs straight to the
+    goal. Returns (waypoints, staging xy), or None if no path exists.
+    """
+    radius = ROBOT_RADIUS_M + margin_m
+    heading = np.array([np.cos(goal[2]), np.sin(goal[2])])
+    goal_xy = np.asarray(goal[:2], dtype=float)
+    stage = goal_xy
+    if not grid.free(goal_xy, radius):
+        # The first point behind the goal on its heading line that is clear for turning.
+        for offset in np.arange(stage_offset_m, 2.0 + 1e-9, 0.05):
+            stage = goal_xy - offset * heading
+            if grid.free(stage, radius):
+                break
+        else:
+            stage = grid.nearest_free(goal_xy - stage_offset_m * heading, radius)
+            if stage is None:
+                return None
+    start_xy = np.asarray(start[:2], dtype=float)
+    head = [start_xy]
+    if not grid.free(start_xy, radius):
+        # Back straight out of the margin first (the robot faces the furniture it stands at).
+        back = np.array([np.cos(start[2]), np.sin(start[2])])
+        for offset in np.arange(0.1, 1.2 + 1e-9, 0.05):
+            point = start_xy - offset * back
+            if grid.free(point, radius):
+                head.append(point)
+                break
+    path = grid.astar(head[-1], stage, radius)
+    if path is None:
+        return None
+    path = head + path[1:]
+    if np.linalg.norm(path[-1] - goal_xy) > 1e-6:
+        path.append(goal_xy)
+    return path, stage

@@ -1,0 +1,250 @@
+"""Where the robot sees things: object poses from its head camera, or from the simulator.
+
+``camera`` mode renders the ``robot_head`` RGB-D camera off-screen -- depth and segmentation
+only -- and localises an object from its pixels: the pixels' depths are back-projected to world
+points; the object's top face (points within 6 mm of the highest) gives its centre, since a
+camera looking down sees the whole top; principal axes of the top points give its yaw where the
+shape has one (biscuit box, tube rack); the mug's handle pixels (their own geoms) give the
+handle's direction. The origin's height is the top's height minus the object's known height.
+Nothing is read from the simulator's object state. An object with fewer than
+:data:`MIN_PIXELS` pixels in view is *not found* (which is what triggers the spin search).
+
+``oracle`` mode returns the true pose from ``world.data``, but only of an object inside the
+camera's field of view, so the search behaviour stays the same.
+
+The free-spot search for delivery uses the same split: occupancy of the reach zone comes from
+the depth image (camera) or from the objects' true poses (oracle).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from hoi_assist_env.perception.camera import PinholeCamera
+from hoi_assist_env.world.builder import World
+from hoi_assist_env.world.geometry import geom_corners_in_body
+
+PERCEPTION_MODES: tuple[str, ...] = ("camera", "oracle")
+CAMERA = "robot_head"
+#: Fewest object pixels (at the localisation resolution) that count as a detection.
+MIN_PIXELS = 12
+#: Objects whose yaw the camera estimates from the top face's principal axis (mod pi).
+_ELONGATED = ("biscuit_box", "tube_rack", "laptop", "notebook", "phone_stand")
+
+
+@dataclass(frozen=True)
+class ObjectPose:
+    """An object's estimated pose: origin (3,) world metres, yaw (rad) about world z.
+
+    ``pixels`` is the number of object pixels it came from (0 for the oracle).
+    """
+
+    position: np.ndarray
+    yaw: float
+    pixels: int = 0
+
+    def matrix(self) -> np.ndarray:
+        """(4, 4) world-from-object transform (upright object)."""
+        c, s = np.cos(self.yaw), np.sin(self.yaw)
+        t = np.eye(4)
+        t[:3, :3] = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
+        t[:3, 3] = self.position
+        return t
+
+
+def _yaw_of(mat: np.ndarray) -> float:
+    return float(np.arctan2(mat[1, 0], mat[0, 0]))
+
+
+class Perception:
+    """Localises objects and the human for the controller.
+
+    Args:
+        world: the world.
+        mode: ``"camera"`` or ``"oracle"``.
+        width, height: localisation image size in pixels.
+    """
+
+    def __init__(self, world: World, mode: str = "camera", width: int = 320, height: int = 240) -> None:
+        if mode not in PERCEPTION_MODES:
+            raise ValueError(f"unknown perception mode {mode!r}; valid modes: {list(PERCEPTION_MODES)}")
+        self.world = world
+        self.mode = mode
+        self.width, self.height = width, height
+        self._renderer: mujoco.Renderer | None = None
+        m = world.model
+        self._cam = world.index.camera(CAMERA)
+        self._option = mujoco.MjvOption()
+        self._option.sitegroup[:] = 0
+        self._option.geomgroup[:4] = 1
+        self._human_geoms = np.flatnonzero(m.geom_contype == 8)
+        # Object heights (m) and geoms, from the model.
+        self.heights: dict[str, float] = {}
+        for name in world.index.object_names:
+            corners = geom_corners_in_body(m, world.index.object_geoms(name))
+            self.heights[name] = float(corners[:, 2].max())
+        self.renders = 0
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # ---------------------------------------------------------------- camera
+    def camera_model(self, width: int | None = None, height: int | None = None) -> PinholeCamera:
+        return PinholeCamera.from_world(self.world, CAMERA, width or self.width, height or self.height)
+
+    def render(self, width: int | None = None, height: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Depth (H, W) float32 metres (0 = no return) and geom ids (H, W) int32 (-1 = none)."""
+        w, h = width or self.width, height or self.height
+        if self._renderer is None or (self._renderer.width, self._renderer.height) != (w, h):
+            self.close()
+            self._renderer = mujoco.Renderer(self.world.model, height=h, width=w)
+        r = self._renderer
+        r.enable_depth_rendering()
+        r.update_scene(self.world.data, camera=self._cam, scene_option=self._option)
+        depth = r.render().astype(np.float32)
+        r.disable_depth_rendering()
+        r.enable_segmentation_rendering()
+        r.update_scene(self.world.data, camera=self._cam, scene_option=self._option)
+        seg = r.render()
+        r.disable_segmentation_rendering()
+        self.renders += 1
+        ids = seg[..., 0].astype(np.int32)
+        ids[seg[..., 1] != int(mujoco.mjtObj.mjOBJ_GEOM)] = -1
+        model = self.world.model
+        depth[depth >= 0.999 * model.vis.map.zfar * model.stat.extent] = 0.0
+        return depth, ids
+
+    def back_project(self, cam: PinholeCamera, depth: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        """World points (N, 3) of the pixels in ``mask`` with a depth return."""
+        v, u = np.nonzero(mask & (depth > 0))
+        z = depth[v, u].astype(float)
+        k = cam.intrinsics
+        local = np.stack([(u + 0.5 - k[0, 2]) / k[0, 0] * z, -(v + 0.5 - k[1, 2]) / k[1, 1] * z, -z], axis=-1)
+        return cam.position + local @ cam.rotation.T
+
+    def in_view(self, point: np.ndarray, margin_px: float = 2.0) -> bool:
+        """Whether a world point projects inside the head camera's image, in front of it."""
+        cam = self.camera_model()
+        px, depth = cam.project(np.asarray(point, dtype=float)[None])
+        u, v = px[0]
+        return bool(
+            depth[0] > 0.05
+            and margin_px <= u <= cam.width - margin_px
+            and margin_px <= v <= cam.height - margin_px
+        )
+
+    # --------------------------------------------------------------- objects
+    def locate(self, name: str, fine: bool = False) -> ObjectPose | None:
+        """The pose of object ``name`` if the head camera sees it, else ``None``.
+
+        ``fine`` localises at twice the resolution (for the final grasp pose).
+        """
+        idx = self.world.index
+        if name not in idx.object_body:
+            raise KeyError(f"object {name!r} is not in this world; present: {list(idx.object_names)}")
+        if self.mode == "oracle":
+            body = idx.object_body[name]
+            pos = self.world.data.xpos[body]
+            top = pos + np.array([0.0, 0.0, self.heights[name]])
+            if not (self.in_view(pos) or self.in_view(top)):
+                return None
+            return ObjectPose(pos.copy(), _yaw_of(self.world.data.xmat[body].reshape(3, 3)))
+        scale = 2 if fine else 1
+        w, h = self.width * scale, self.height * scale
+        depth, geoms = self.render(w, h)
+        obj = np.full(geoms.shape, -1, dtype=np.int64)
+        seen = geoms >= 0
+        obj[seen] = idx.geom_object[geoms[seen]]
+        mask = obj == idx.object_names.index(name)
+        n = int(mask.sum())
+        if n < MIN_PIXELS * scale * scale:
+            return None
+        cam = self.camera_model(w, h)
+        points = self.back_project(cam, depth, mask)
+        if len(points) < MIN_PIXELS:
+            return None
+        top_z = float(np.percentile(points[:, 2], 98))
+        top = points[points[:, 2] >= top_z - 0.006]
+        centre = top[:, :2].mean(axis=0)
+        yaw = 0.0
+        if name in _ELONGATED and len(top) >= 5:
+            xy = top[:, :2] - centre
+            evals, evecs = np.linalg.eigh(xy.T @ xy)
+            axis = evecs[:, int(np.argmax(evals))]
+            yaw = float(np.arctan2(axis[1], axis[0]))
+        elif name == "mug":
+            handle = np.isin(
+                geoms, [g for g in idx.object_geoms(name) if "handle" in (self.world.model.geom(g).name)]
+            )
+            hp = self.back_project(cam, depth, handle)
+            if len(hp) >= 3:
+                d = hp[:, :2].mean(axis=0) - centre
+                yaw = float(np.arctan2(d[1], d[0]))
+            else:  # the handle is hidden behind the body: it points away from the camera
+                d = centre - cam.position[:2]
+                yaw = float(np.arctan2(d[1], d[0]))
+            # The handle pixels are about 5 cm out from the axis; the rim's centroid is the axis.
+        position = np.array([centre[0], centre[1], top_z - self.heights[name]])
+        return ObjectPose(position, yaw, n)
+
+    # ----------------------------------------------------------------- human
+    def locate_human(self) -> np.ndarray | None:
+        """World position (3,) of the human's torso if it is in view (camera) / always (oracle)."""
+        if self.mode == "oracle":
+            site = self.world.index.site("human_torso")
+            return self.world.data.site_xpos[site].copy()
+        depth, geoms = self.render()
+        mask = np.isin(geoms, self._human_geoms)
+        if int(mask.sum()) < MIN_PIXELS:
+            return None
+        points = self.back_project(self.camera_model(), depth, mask)
+        return np.median(points, axis=0) if len(points) else None
+
+    # ------------------------------------------------------------ free spots
+    def _over_table(self, points: np.ndarray) -> np.ndarray:
+        site = self.world.index.site("surface_table")
+        centre, half = self.world.data.site_xpos[site], self.world.model.site_size[site][:2] + 0.02
+        p = np.atleast_2d(points)
+        inside = np.all(np.abs(p[:, :2] - centre[:2]) <= half, axis=1)
+        return inside if np.ndim(points) == 2 else bool(inside[0])
+
+    def table_occupancy(self, exclude: str | None = None) -> np.ndarray:
+        """(N, 2) world xy of things standing on the table (over 1 cm above its top).
+
+        Camera: depth points over the table's footprint; oracle: the bounding-box corners and
+        centres of every object on the table except ``exclude``.
+        """
+        zone = self.world.reach_zone
+        top = zone.centre[2]
+        if self.mode == "oracle":
+            out = []
+            m, d, idx = self.world.model, self.world.data, self.world.index
+            for name in idx.object_names:
+                if name == exclude:
+                    continue
+                body = idx.object_body[name]
+                if d.xpos[body][2] < top - 0.02 or d.xpos[body][2] > top + 0.05:
+                    continue
+                if not self._over_table(d.xpos[body]):
+                    continue
+                corners = geom_corners_in_body(m, idx.object_geoms(name))
+                world = d.xpos[body] + corners @ d.xmat[body].reshape(3, 3).T
+                lo, hi = world[:, :2].min(axis=0), world[:, :2].max(axis=0)
+                gx, gy = np.meshgrid(np.linspace(lo[0], hi[0], 6), np.linspace(lo[1], hi[1], 6))
+                out.append(np.stack([gx.ravel(), gy.ravel()], axis=-1))
+            return np.concatenate(out) if out else np.zeros((0, 2))
+        depth, geoms = self.render()
+        cam = self.camera_model()
+        points = self.back_project(cam, depth, np.ones_like(depth, dtype=bool))
+        on = (points[:, 2] > top + 0.01) & (points[:, 2] < top + 0.4) & self._over_table(points)
+        robot = np.isin(geoms[depth > 0], np.flatnonzero(self.world.model.geom_contype == 2))
+        keep = on & ~robot
+        if exclude is not None:
+            held = np.isin(geoms[depth > 0], self.world.index.object_geoms(exclude))
+            keep &= ~held
+        return points[keep, :2]
