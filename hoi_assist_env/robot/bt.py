@@ -49,6 +49,8 @@ from hoi_assist_env.world.yumi import BASE_VELOCITY_LIMITS, GRIPPER_OPEN_M, SIDE
 PARK_SPOT = np.array([1.8, -1.4, 2.3])
 #: TCP in the base frame when driving (m): just ahead of the chassis front, above furniture tops.
 TUCK_TCP = {"r": np.array([0.40, -0.22, 1.05]), "l": np.array([0.40, 0.22, 1.05])}
+#: Posture weight of the base (relative to the arms) while reaching: it moves where that helps.
+BASE_COST = 10.0
 #: Height (m) of a carried object's bottom above the table top: clears a laptop's open lid.
 CARRY_CLEARANCE_M = 0.30
 #: Height (m) of the object's bottom above the table when it arrives over its spot.
@@ -71,6 +73,7 @@ class Motion:
     arm_targets: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
     base_velocity: np.ndarray | None = field(default_factory=lambda: np.zeros(3))
     base_cost: float = 100.0
+    base_anchor: np.ndarray | None = None
     gripper: dict[str, float] = field(default_factory=dict)
     ignore_objects: tuple[str, ...] = ()
 
@@ -384,28 +387,64 @@ class Grasp(Leaf):
         ctx.tuck([other])
         if self.stage == "plan":
             surface = surface_of(ctx.world, ctx.pose.position)
-            self.plan = grasp_plan(
-                ctx.world, ctx.target, ctx.pose.position, ctx.pose.yaw, side, surface, ctx.base_pose
+            plans = grasp_plan(
+                ctx.world,
+                ctx.target,
+                ctx.pose.position,
+                ctx.pose.yaw,
+                side,
+                surface,
+                ctx.base_pose,
+                reference=ctx.tcp(side)[1],
             )
+            if not plans:
+                return self.fail("unreachable")
+            causes = []
+            self.plan = None
+            self.anchor = ctx.base_pose if ctx.hold is None else ctx.hold
+            for candidate in plans:  # the first candidate both poses of which the arm reaches
+                c.ik.sync(c.arm_setpoints())
+                ok_pre, cause = c.ik.reachable(
+                    {side: (candidate.pre, candidate.rotation)}, base_cost=BASE_COST, base_anchor=self.anchor
+                )
+                if ok_pre:
+                    c.ik.sync(c.arm_setpoints())
+                    ok, cause = c.ik.reachable(
+                        {side: (candidate.grasp, candidate.rotation)},
+                        ignore_objects=(ctx.target,),
+                        base_cost=BASE_COST,
+                        base_anchor=self.anchor,
+                    )
+                    if ok:
+                        self.plan = candidate
+                        break
+                causes.append(cause)
             if self.plan is None:
+                ctx.event("failed", f"{side} arm: {', '.join(sorted(set(causes)))}")
                 return self.fail("unreachable")
             ctx.plan = self.plan
-            c.ik.sync(c.arm_setpoints())
-            ok_pre, cause = c.ik.reachable({side: (self.plan.pre, self.plan.rotation)})
-            ok, cause2 = c.ik.reachable(
-                {side: (self.plan.grasp, self.plan.rotation)}, ignore_objects=(ctx.target,)
-            )
-            if not (ok_pre and ok):
-                ctx.event("failed", f"{side} arm: {cause if not ok_pre else cause2}")
-                return self.fail("unreachable")
             self.start_z = float(ctx.pose.position[2])
             self._next("pre")
         p = self.plan
+        if self.stage in ("pre", "approach"):
+            if ctx.hold is not None:
+                self.anchor = ctx.hold
+            ctx.hold = None  # whole-body reaching: the IK may move the base
+            ctx.motion.base_velocity = None
+            ctx.motion.base_cost = BASE_COST
+            ctx.motion.base_anchor = self.anchor
+        elif ctx.hold is None:
+            ctx.hold = ctx.base_pose  # the base stands still while closing and lifting
+            ctx.reset_motion()
+            ctx.tuck([other])
         if self.stage == "pre":
             err = ctx.move(side, p.pre, p.rotation, speed=0.5)
-            if err < 0.01 and ctx.rotation_error(side, p.rotation) < 0.05:
+            # Settle on the pre-grasp: the straight descent keeps what lateral error is left, and
+            # the fingers clear a 45 mm object by only 2.5 mm each side.
+            if err < 0.002 and ctx.rotation_error(side, p.rotation) < 0.02:
                 self._next("approach")
-            elif self.stage_k > 150:
+            elif self.stage_k > 200:
+                ctx.event("failed", f"{side} arm: pre-grasp not reached ({err * 1e3:.0f} mm off)")
                 return self.fail("unreachable")
             return Status.RUNNING
         ctx.motion.ignore_objects = (ctx.target,)
@@ -413,7 +452,8 @@ class Grasp(Leaf):
             err = ctx.move(side, p.grasp, p.rotation, speed=0.12)
             if err < 0.004:
                 self._next("close")
-            elif self.stage_k > 90:
+            elif self.stage_k > 150:
+                ctx.event("failed", f"{side} arm: grasp pose not reached ({err * 1e3:.0f} mm off)")
                 return self.fail("unreachable")
             return Status.RUNNING
         if self.stage == "close":

@@ -33,7 +33,7 @@ import py_trees
 from py_trees.common import Status
 
 from hoi_assist_env.robot.bt import PARK_SPOT, FetchContext, build_tree
-from hoi_assist_env.robot.grasp import fetchable_reason
+from hoi_assist_env.robot.grasp import fetch_target
 from hoi_assist_env.robot.ik import WholeBodyIK
 from hoi_assist_env.robot.navigation import OccupancyGrid, PathFollower, plan
 from hoi_assist_env.robot.perception import Perception
@@ -166,19 +166,20 @@ class FetchDeliverController:
     # -------------------------------------------------------------- requests
     def request(self, label) -> RequestResult:
         """Ask for the object of ``label`` (a vocabulary id or an ``(action, object)`` tuple)."""
-        obj, bad = self._object_of(label)
+        named, bad = self._object_of(label)
+        obj = None
         if bad is None:
-            bad = fetchable_reason(obj)
+            obj, bad = fetch_target(named)
         if bad is None and obj not in self.world.index.object_body:
             bad = f"{obj} is not in this world; present: {list(self.world.index.object_names)}"
         if bad is not None:
-            self._event("refused", obj, bad)
+            self._event("refused", named, bad)
             if not self.busy:
                 self.reason = bad
             return RequestResult(False, bad)
         if self.busy and obj == self.target:
             return RequestResult(True, "already fetching")
-        self._event("request", obj, "")
+        self._event("request", obj, "" if obj == named else f"{named} in its {obj}")
         if self.busy and self._status == ControllerStatus.APPROACHING:
             old = self.target
             self._start(obj)
@@ -292,6 +293,7 @@ class FetchDeliverController:
             base_speed_scale=0.3 if near else 1.0,
             ignore_objects=motion.ignore_objects,
             arm_speed_scale=0.5 if near else 1.0,
+            base_anchor=motion.base_anchor,
         )
         for s in SIDES:
             ctrl[idx.arm_actuators[s]] = result.arm_velocity[s]

@@ -41,6 +41,7 @@ _LAYERS = (
     ((0.03, 0.53), 0.48, 0.3965),  # chassis and pedestal
     ((0.528, 0.628), 0.475, 0.24),  # YuMi's base
     ((0.628, 0.89), 0.365, 0.15),  # YuMi's torso
+    ((0.98, 1.30), 0.62, 0.40),  # the tucked arms (elbows out and up, grippers down)
 )
 #: Lateral offset (m) of an arm's working point from the base's centre line (right arm: -).
 ARM_LATERAL_M = 0.20
@@ -146,9 +147,12 @@ def grasp_plan(
     side: str,
     surface: str | None,
     base_pose: np.ndarray,
-) -> GraspPlan | None:
-    """TCP poses to grasp object ``name`` at (``position``, ``yaw``) with arm ``side``.
+    reference: np.ndarray | None = None,
+) -> list[GraspPlan] | None:
+    """Candidate TCP poses to grasp object ``name`` at (``position``, ``yaw``) with arm ``side``.
 
+    Ordered by closeness to ``reference`` (3, 3), the arm's current TCP rotation: the grasp and
+    its turn by pi about the approach axis, for round objects up to four turns about the vertical.
     ``None`` when no grasp fits (a non-round object on a shelf).
     """
     m = world.model
@@ -164,25 +168,37 @@ def grasp_plan(
         if name not in ROUND:
             return None
         z = np.array([np.cos(heading), np.sin(heading), 0.0])  # straight in, along the base heading
-        x = np.array([-z[1], z[0], 0.0])
-        rot = np.column_stack([x, np.cross(z, x), z])
         grasp = np.array([position[0], position[1], grasp[2]])
-        return GraspPlan(
-            side, grasp - 0.10 * z, grasp, grasp + np.array([0, 0, 0.03]) - 0.10 * z, rot, "side"
-        )
+        plans = []
+        for sign in (1.0, -1.0):
+            x = sign * np.array([-z[1], z[0], 0.0])
+            rot = np.column_stack([x, np.cross(z, x), z])
+            lift = grasp + np.array([0, 0, 0.03]) - 0.10 * z
+            plans.append(GraspPlan(side, grasp - 0.10 * z, grasp, lift, rot, "side"))
+        if reference is not None:
+            plans.sort(key=lambda p: -np.trace(reference.T @ p.rotation))
+        return plans
     rot = obj_rot @ local_rot
-    # Reference: fingers closing across the robot's forward direction (x of TCP sideways).
-    ref_x = np.array([-np.sin(heading), np.cos(heading), 0.0])
+    if reference is None:  # fingers closing across the robot's forward direction, pointing down
+        c, s = np.cos(heading), np.sin(heading)
+        reference = np.array([[-s, c, 0.0], [c, s, 0.0], [0.0, 0.0, -1.0]])
     candidates = []
     angles = np.linspace(0, 2 * np.pi, 24, endpoint=False) if name in ROUND else np.array([0.0, np.pi])
     for a in angles:
         c, s = np.cos(a), np.sin(a)
         spin = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])  # about the grasp's own z
         r = rot @ spin
-        candidates.append((abs(r[:, 0] @ ref_x), r))
-    rot = max(candidates, key=lambda t: t[0])[1]
-    approach = rot[:, 2]
-    return GraspPlan(side, grasp - 0.10 * approach, grasp, grasp + np.array([0.0, 0.0, 0.15]), rot, "top")
+        angle = np.arccos(np.clip((np.trace(reference.T @ r) - 1.0) / 2.0, -1.0, 1.0))
+        candidates.append((angle, r))
+    candidates.sort(key=lambda t: t[0])
+    picked = candidates[:: max(1, len(candidates) // 4)][:4] if name in ROUND else candidates
+    plans = []
+    for _, rot in sorted(picked, key=lambda t: t[0]):
+        approach = rot[:, 2]
+        plans.append(
+            GraspPlan(side, grasp - 0.10 * approach, grasp, grasp + np.array([0.0, 0.0, 0.15]), rot, "top")
+        )
+    return plans
 
 
 def object_height(world: World, name: str) -> float:
@@ -190,18 +206,26 @@ def object_height(world: World, name: str) -> float:
     return float(world.model.site_pos[world.index.site(f"{name}_grasp")][2])
 
 
-def fetchable_reason(name: str | None) -> str | None:
-    """Why ``name`` cannot be fetched at all (None: it can be attempted)."""
+def fetch_target(name: str | None) -> tuple[str | None, str | None]:
+    """What the robot carries for a request of ``name``, or why it cannot.
+
+    Returns (object to carry, None) or (None, reason). An object kept in a fetchable holder is
+    fetched in it (the test tube in its rack: a tube cannot stand on its own); one kept in a
+    holder that is not fetchable (the phone in its stand) is refused.
+    """
     if name is None:
-        return "the label names no object"
+        return None, "the label names no object"
     if name not in OBJECTS:
-        return f"unknown object {name!r}; valid objects: {list(OBJECTS)}"
+        return None, f"unknown object {name!r}; valid objects: {list(OBJECTS)}"
     info = OBJECTS[name]
     if not info.fetchable:
-        return f"{name} is not fetchable: {info.grasp_part}"
+        return None, f"{name} is not fetchable: {info.grasp_part}"
     if info.holder is not None:
-        return (
-            f"{name} is kept in its {info.holder}; fetching it out of the holder is not supported "
-            f"(it cannot stand upright on its own)"
+        holder = OBJECTS[info.holder]
+        if holder.fetchable:
+            return holder.name, None
+        return None, (
+            f"{name} is kept in its {info.holder}, which is not fetchable ({holder.grasp_part}); "
+            f"taking {name} out of it is not supported"
         )
-    return None
+    return name, None

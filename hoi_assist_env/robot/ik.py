@@ -46,6 +46,8 @@ from hoi_assist_env.world.yumi import (
 #: Collision bits of the world (see ``assets/``): furniture 1, robot 2, objects 4, human 8.
 _FURNITURE, _ROBOT, _OBJECT, _HUMAN = 1, 2, 4, 8
 
+#: Factor on the base velocity limits when the IK moves the base (whole-body reaching).
+REACH_BASE_SPEED = 0.2
 #: Bodies of the arm the IK keeps away from obstacles, by prefix (links 2..7 and the gripper).
 _ARM_BODIES = (
     "yumi_link_2",
@@ -290,6 +292,7 @@ class WholeBodyIK:
         orientation_cost: float = 0.5,
         arm_speed_scale: float = 1.0,
         furniture: bool = True,
+        base_anchor: np.ndarray | None = None,
     ) -> IKResult:
         """One differential IK step toward ``targets`` from the last :meth:`sync`.
 
@@ -303,6 +306,9 @@ class WholeBodyIK:
             orientation_cost: weight of the TCP orientation error (position weight 1).
             arm_speed_scale: factor (0..1] on the arm velocity limits.
             furniture: whether furniture avoidance is active.
+            base_anchor: (3,) base pose (x, y, yaw) the posture task pulls the base back to
+                (default: where it is, i.e. only its velocity is penalised). The yaw costs ten
+                times more than the translation: turning the chassis near furniture sweeps far.
         """
         start = time.perf_counter()
         cfg = self.configuration
@@ -323,20 +329,22 @@ class WholeBodyIK:
             rot_err = max(rot_err, float(np.linalg.norm(rel.log())))
         cost = self._posture_cost.copy()
         frozen_base = not np.isfinite(base_cost)
-        cost[self._base_dof] = 0.0 if frozen_base else 0.02 * base_cost
+        cost[self._base_dof] = 0.0 if frozen_base else 0.02 * base_cost * np.array([1.0, 1.0, 10.0])
         for s in SIDES:
             if s not in targets:
                 cost[self._arm_dof[s]] = 1.0  # idle arm: back home firmly
         self.posture.cost[:] = cost
         target_q = cfg.q.copy()
         target_q[self._ik_qpos[3:]] = self._home[self._ik_qpos[3:]]
+        if base_anchor is not None:
+            target_q[self._ik_qpos[:3]] = base_anchor
         self.posture.set_target(target_q)
         tasks.append(self.posture)
         velocity = dict(self._velocity)
         if arm_speed_scale != 1.0:
             velocity = {k: v * arm_speed_scale for k, v in velocity.items()}
         for name, v in zip(BASE_JOINTS, BASE_VELOCITY_LIMITS):
-            velocity[name] = 1e-6 if frozen_base else float(v) * base_speed_scale
+            velocity[name] = 1e-6 if frozen_base else float(v) * base_speed_scale * REACH_BASE_SPEED
         limits = [
             self.config_limit,
             mink.VelocityLimit(self.model, velocity),
@@ -375,8 +383,12 @@ class WholeBodyIK:
         tolerance_m: float = 0.005,
         tolerance_rad: float = 0.05,
         ignore_objects: tuple[str, ...] = (),
+        base_cost: float = np.inf,
+        base_anchor: np.ndarray | None = None,
     ) -> tuple[bool, str]:
-        """Dry run from the last :meth:`sync` (base frozen): can the arms reach ``targets``?
+        """Dry run from the last :meth:`sync`: can the arms reach ``targets``?
+
+        ``base_cost`` as in :meth:`solve` (default: the base stays where it is).
 
         Integrates the IK for up to ``iterations`` steps on the IK model only (the world is not
         touched) and restores the configuration. Returns (ok, cause): cause is ``"reached"``,
@@ -388,7 +400,9 @@ class WholeBodyIK:
         ok, cause = False, "out_of_reach"
         try:
             for _ in range(iterations):
-                r = self.solve(targets, base_cost=np.inf, ignore_objects=ignore_objects)
+                r = self.solve(
+                    targets, base_cost=base_cost, ignore_objects=ignore_objects, base_anchor=base_anchor
+                )
                 if r.position_error_m < tolerance_m and r.rotation_error_rad < tolerance_rad:
                     ok, cause = True, "reached"
                     break
