@@ -1,5 +1,6 @@
 """The hoi-assist command line: info, render-scene, demo."""
 
+import json
 import subprocess
 import sys
 
@@ -74,14 +75,46 @@ def test_console_script_runs_from_another_directory(tmp_path):
 
 
 @pytest.mark.slow
-def test_demo_writes_a_video(tmp_path, capsys):
-    out = tmp_path / "demo.mp4"
-    assert main(["demo", "--out", str(out), "--width", "320", "--height", "240"]) == 0
+def test_demo_writes_a_video_and_a_rerun_file(tmp_path, capsys):
+    out, rrd = tmp_path / "demo.mp4", tmp_path / "demo.rrd"
+    args = ["demo", "--predictor", "oracle", "--out", str(out), "--rerun", str(rrd), "--max-seconds", "4"]
+    assert main([*args, "--width", "160", "--height", "120", "--quiet"]) == 0
     reader = imageio.get_reader(out)
-    frames = reader.count_frames()
-    assert frames == 420
+    assert reader.count_frames() == 121  # the reset frame + 4 s at 30 Hz: the time limit ends it
+    assert rrd.stat().st_size > 10_000
     printed = capsys.readouterr().out
-    assert "physics warnings: none" in printed and str(out.resolve()) in printed
+    assert (
+        "human wait" in printed and "truncated: time limit (4 s)" in printed and str(out.resolve()) in printed
+    )
+
+
+def test_benchmark_assist_writes_results(tmp_path, capsys):
+    out = tmp_path / "oracle"
+    args = [
+        "benchmark",
+        "assist",
+        "--predictor",
+        "oracle",
+        "--episodes",
+        "2",
+        "--seed",
+        "5",
+        "--out",
+        str(out),
+    ]
+    assert main([*args, "--max-seconds", "3", "--no-figures"]) == 0
+    results = json.loads((out / "results.json").read_text())
+    assert results["benchmark"] == "assist" and results["episodes"] == 2
+    assert [e["subject_id"] for e in results["per_episode"]] == [1, 2]
+    assert set(results["overall"]) >= {
+        "human_wait_s",
+        "delivery_margin_s",
+        "wrong_fetches",
+        "time_per_fetch_s",
+    }
+    assert "| oracle (privileged) |" in capsys.readouterr().out
+    assert main(["benchmark", "compare", str(out)]) == 0
+    assert main(["benchmark", "assist", "--predictor", "nope", "--episodes", "1", "--out", str(out)]) == 2
 
 
 def test_dataset_command_writes_and_refuses_to_overwrite(tmp_path, capsys):

@@ -6,8 +6,8 @@ When its prediction of the next segment has ``confidence >= commit_threshold`` (
 predictor's own threshold unless given), the policy requests the object that segment needs
 within reach (:func:`~hoi_assist_env.human.driver.required_in_reach`: for ``pick_up can`` the
 can, for ``pour_into_mug can`` the mug).
-Each object is requested at most once per episode, again only after a fetch of it failed, so
-the agent does not flood the controller; objects already within reach are refused by the
+Each object is requested once, and again only ``retry_after_s`` (5 s) after a fetch of it
+failed or dropped it, so the agent does not flood the controller; objects already within reach are refused by the
 environment at no cost.
 
 Privileged predictors (``oracle``) cannot be given per-frame labels ahead of time in a live
@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hoi_assist_env.envs.session import FETCHED_FOR
+from hoi_assist_env.envs.session import BRINGS, FETCHED_FOR
 from hoi_assist_env.envs.spaces import NO_REQUEST, encode_request
 from hoi_assist_env.human.driver import required_in_reach
 from hoi_assist_env.perception.frame import Frame
@@ -76,12 +76,17 @@ class PredictorPolicy:
         commit_threshold: overrides the predictor's ``commit_threshold`` when given.
     """
 
-    def __init__(self, predictor: BasePredictor, commit_threshold: float | None = None) -> None:
+    def __init__(
+        self, predictor: BasePredictor, commit_threshold: float | None = None, retry_after_s: float = 5.0
+    ) -> None:
         threshold = predictor.commit_threshold if commit_threshold is None else float(commit_threshold)
         if not 0.0 <= threshold <= 1.0:
             raise ValueError(f"commit_threshold must be in [0, 1], got {threshold}")
+        if not retry_after_s >= 0.0:
+            raise ValueError(f"retry_after_s must be >= 0, got {retry_after_s}")
         self.predictor = predictor
         self.commit_threshold = threshold
+        self.retry_after_s = float(retry_after_s)
         self.privileged = bool(getattr(predictor, "privileged", False))
         self.last_prediction: Prediction | None = None
         self.reset({})
@@ -93,6 +98,7 @@ class PredictorPolicy:
         self.appearance = info.get("object_appearance")
         self.requested: set[str] = set()
         self.delivered: set[str] = set()
+        self.retry_at: dict[str, float] = {}
         self.last_prediction = None
 
     def _update(self, info: dict) -> None:
@@ -101,32 +107,38 @@ class PredictorPolicy:
             if event.get("kind") == "delivered" and obj is not None:
                 self.delivered.add(obj)
             elif event.get("kind") in ("failed", "dropped") and obj is not None:
-                self.requested.discard(obj)
-                self.requested.discard({v: k for k, v in FETCHED_FOR.items()}.get(obj, obj))
+                for name in (obj, BRINGS.get(obj, obj)):
+                    if name in self.requested:
+                        self.requested.discard(name)
+                        self.retry_at[name] = float(event.get("time_s", 0.0)) + self.retry_after_s
+
+    def _may_request(self, obj: str, now: float) -> bool:
+        return obj not in self.requested and now >= self.retry_at.get(obj, -np.inf)
 
     def act(self, obs: dict, info: dict) -> np.ndarray:
         """The action for this step: a request (2,) or :data:`NO_REQUEST`."""
         self._update(info)
+        now = float(obs["time_s"][0])
         if self.privileged:
-            return self._oracle(info["truth"])
+            return self._oracle(info["truth"], now)
         pred = self.predictor.observe(frame_from_observation(obs, self.appearance))
         self.last_prediction = pred
         if pred.next == NO_PREDICTION or pred.confidence < self.commit_threshold:
             return NO_REQUEST
         choice = request_label_for(pred.next)
-        if choice is None or choice[1] in self.requested:
+        if choice is None or not self._may_request(choice[1], now):
             return NO_REQUEST
         self.requested.add(choice[1])
         return encode_request(choice[0])
 
-    def _oracle(self, truth: dict) -> np.ndarray:
+    def _oracle(self, truth: dict, now: float) -> np.ndarray:
         script, i = truth["script"], truth["script_index"]
         away = set(truth["away"])
         for label in script[i:]:
             for obj in required_in_reach(label):
                 fetched = FETCHED_FOR.get(obj, obj)
                 if fetched in away and fetched not in self.delivered and obj not in self.delivered:
-                    if obj in self.requested:
+                    if not self._may_request(obj, now):
                         return NO_REQUEST  # one fetch at a time, in the order of need
                     self.requested.add(obj)
                     self.last_prediction = Prediction(int(truth["label"]), int(label), 1.0)

@@ -8,7 +8,8 @@ Entities, logged every control step on the timelines ``frame`` (sequence) and ``
 - ``world/objects``: object centres with their names;
 - ``world/robot``: the robot's body origins and its gripper tool-centre points;
 - ``world/reach_zone``: the human's reach zone (a box, logged once);
-- ``camera/<name>``: RGB images from the chosen cameras every ``image_every`` frames;
+- ``camera/<name>``: RGB images (JPEG, quality 80) from the chosen cameras every ``image_every``
+  frames (default 10: 3 images per second);
 - ``labels/true``, ``labels/predicted_next``, ``controller/status``: text logs whenever they
   change, and ``labels/true_id`` / ``labels/predicted_next_id`` as scalar timelines.
 """
@@ -38,7 +39,7 @@ class AssistRecording:
         self,
         path: str | Path,
         cameras: tuple[str, ...] = ("overview",),
-        image_every: int = 3,
+        image_every: int = 10,
         image_size: tuple[int, int] = (320, 240),
     ) -> None:
         self.path = Path(path)
@@ -102,7 +103,7 @@ class AssistRecording:
             rec.log("events", rr.TextLog(", ".join(f"{k}={v}" for k, v in event.items() if k != "time_s")))
         if self.cameras and self._frame % self.image_every == 0:
             for camera in self.cameras:
-                rec.log(f"camera/{camera}", rr.Image(self._renderer.rgb(camera)))
+                rec.log(f"camera/{camera}", rr.Image(self._renderer.rgb(camera)).compress(jpeg_quality=80))
         self._frame += 1
 
     def _start_world(self, world) -> None:

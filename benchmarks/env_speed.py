@@ -1,0 +1,122 @@
+"""HOIAssist-v0 throughput: env steps per second with the oracle policy and the controller active.
+
+Usage: python benchmarks/env_speed.py [--episodes 2] [--subject 1] [--seed 0] [--vector]
+
+Prints, without rendering: env steps per second and the multiple of real time (one step =
+1/30 s), the share of step time spent inside ``mj_step`` (the world's physics step) against
+our Python (human, perception, controller, bookkeeping), the controller's share, peak resident
+memory of the process holding one environment, and (``--vector``) the scaling of
+``AsyncVectorEnv`` over 2 processes. Targets (issue 8): >= 20x real time on one core, < 500 MB.
+Printed, never asserted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import sys
+import time
+from functools import partial
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import numpy as np  # noqa: E402
+from _machine import machine_description  # noqa: E402
+
+from hoi_assist_env.envs import HOIAssistEnv  # noqa: E402
+from hoi_assist_env.envs.policy import PredictorPolicy  # noqa: E402
+from hoi_assist_env.predictors import make_predictor  # noqa: E402
+
+
+class _Timed:
+    """Wraps a callable and sums its wall time."""
+
+    def __init__(self, fn) -> None:
+        self.fn, self.seconds, self.calls = fn, 0.0, 0
+
+    def __call__(self, *args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return self.fn(*args, **kwargs)
+        finally:
+            self.seconds += time.perf_counter() - start
+            self.calls += 1
+
+
+def single(episodes: int, subject: int, seed: int, perception: str) -> None:
+    env = HOIAssistEnv(subject=subject, perception=perception)
+    policy = PredictorPolicy(make_predictor("oracle"))
+    world_step = _Timed(env.session.world.step)
+    env.session.world.step = world_step
+    controller_step = _Timed(env.session.controller.step)
+    env.session.controller.step = controller_step
+    steps, wall = 0, 0.0
+    for i in range(episodes):
+        obs, info = env.reset(seed=seed + i)
+        policy.reset(info)
+        start = time.perf_counter()
+        while True:
+            obs, _, terminated, truncated, info = env.step(policy.act(obs, info))
+            steps += 1
+            if terminated or truncated:
+                break
+        wall += time.perf_counter() - start
+        s = info["scores"]
+        print(
+            f"  episode {i}: {s['duration_s']:.1f} s simulated, wait {s['human_wait_s']:.1f} s, "
+            f"deliveries {s['deliveries']}, failed {s['failed_fetches']}"
+        )
+    rate = steps / wall
+    print(
+        f"env steps/s (no rendering, oracle policy, {perception} perception): {rate:.0f} = {rate / 30:.1f}x real time"
+    )
+    print(
+        f"  share of step time: mj_step {100 * world_step.seconds / wall:.0f}%, "
+        f"controller {100 * controller_step.seconds / wall:.0f}%, "
+        f"rest of our Python {100 * (wall - world_step.seconds - controller_step.seconds) / wall:.0f}%"
+    )
+    print(f"  peak resident memory: {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
+    env.close()
+
+
+def _make(subject: int) -> HOIAssistEnv:
+    return HOIAssistEnv(subject=subject)
+
+
+def vector(steps: int) -> None:
+    import gymnasium as gym
+
+    for n in (1, 2):
+        envs = gym.vector.AsyncVectorEnv([partial(_make, 1 + k) for k in range(n)], context="spawn")
+        envs.reset(seed=0)
+        action = np.zeros((n, 2), dtype=np.int64)
+        start = time.perf_counter()
+        for _ in range(steps):
+            envs.step(action)
+        wall = time.perf_counter() - start
+        envs.close()
+        print(
+            f"AsyncVectorEnv x{n}: {n * steps / wall:.0f} env steps/s in all ({n * steps / wall / 30:.1f}x real time)"
+        )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--episodes", type=int, default=2)
+    parser.add_argument("--subject", type=int, default=1)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--perception", default="camera", choices=("camera", "oracle"))
+    parser.add_argument(
+        "--vector", action="store_true", help="also time AsyncVectorEnv over 1 and 2 processes"
+    )
+    parser.add_argument("--vector-steps", type=int, default=600)
+    args = parser.parse_args()
+    print(machine_description())
+    single(args.episodes, args.subject, args.seed, args.perception)
+    if args.vector:
+        vector(args.vector_steps)
+
+
+if __name__ == "__main__":
+    main()
