@@ -53,8 +53,6 @@ TUCK_TCP = {"r": np.array([0.40, -0.22, 1.05]), "l": np.array([0.40, 0.22, 1.05]
 BASE_COST = 10.0
 #: Height (m) of a carried object's bottom above the table top: clears a laptop's open lid.
 CARRY_CLEARANCE_M = 0.30
-#: Height (m) of the object's bottom above the table when it arrives over its spot.
-OVER_CLEARANCE_M = 0.12
 
 
 @dataclass
@@ -426,7 +424,7 @@ class Grasp(Leaf):
             self.start_z = float(ctx.pose.position[2])
             self._next("pre")
         p = self.plan
-        if self.stage in ("pre", "approach"):
+        if self.stage == "pre":
             if ctx.hold is not None:
                 self.anchor = ctx.hold
             ctx.hold = None  # whole-body reaching: the IK may move the base
@@ -434,14 +432,15 @@ class Grasp(Leaf):
             ctx.motion.base_cost = BASE_COST
             ctx.motion.base_anchor = self.anchor
         elif ctx.hold is None:
-            ctx.hold = ctx.base_pose  # the base stands still while closing and lifting
+            ctx.hold = ctx.base_pose  # the base stands still while descending, closing and lifting
             ctx.reset_motion()
             ctx.tuck([other])
         if self.stage == "pre":
             err = ctx.move(side, p.pre, p.rotation, speed=0.5)
             # Settle on the pre-grasp: the straight descent keeps what lateral error is left, and
             # the fingers clear a 45 mm object by only 2.5 mm each side.
-            if err < 0.002 and ctx.rotation_error(side, p.rotation) < 0.02:
+            rot_err = ctx.rotation_error(side, p.rotation)
+            if (err < 0.003 and rot_err < 0.03) or (self.stage_k > 60 and err < 0.006 and rot_err < 0.05):
                 self._next("approach")
             elif self.stage_k > 200:
                 ctx.event("failed", f"{side} arm: pre-grasp not reached ({err * 1e3:.0f} mm off)")
@@ -572,6 +571,7 @@ class PlaceObject(Leaf):
     def initialise(self) -> None:
         super().initialise()
         self.stage = "look"
+        self.anchor = None
         self.stage_k = 0
 
     def _next(self, stage: str) -> None:
@@ -594,30 +594,44 @@ class PlaceObject(Leaf):
                 return Status.RUNNING
 
             def reachable(p: np.ndarray) -> bool:
-                c.ik.sync(c.arm_setpoints())
-                over = np.array([p[0], p[1], p[2] + h + OVER_CLEARANCE_M])
-                down = np.array([p[0], p[1], p[2] + h + 0.003])
-                ignore = (ctx.target,)
-                return (
-                    c.ik.reachable({side: (over, rot)}, ignore_objects=ignore, tolerance_m=0.008)[0]
-                    and c.ik.reachable({side: (down, rot)}, ignore_objects=ignore)[0]
-                )
+                anchor = ctx.hold if ctx.hold is not None else ctx.base_pose
+                kw = {"ignore_objects": (ctx.target,), "base_cost": BASE_COST, "base_anchor": anchor}
+                for goal, tol in ((p + [0.0, 0.0, h + 0.05], 0.01), (p + [0.0, 0.0, h + 0.003], 0.006)):
+                    c.ik.sync(c.arm_setpoints())
+                    if not c.ik.reachable({side: (goal, rot)}, tolerance_m=tol, **kw)[0]:
+                        return False
+                return True
 
-            spot = c.free_spot(side, reachable)
+            spot = c.free_spot(side, reachable, tries=10)
             if spot is None:
                 return self.fail("unreachable")
             self.spot = spot
-            self.over = np.array([spot[0], spot[1], spot[2] + h + OVER_CLEARANCE_M])
+            # First out over the table at the carrying height (a held object clears a laptop's
+            # lid), then down toward the spot.
+            start = ctx.tcp(side)[0]
+            self.over = np.array([*(start[:2] + 0.6 * (spot[:2] - start[:2])), start[2]])
             self.above = np.array([spot[0], spot[1], spot[2] + h + 0.05])
             self.down = np.array([spot[0], spot[1], spot[2] + h + 0.003])
             self._next("over")
+        if self.stage in ("over", "above", "down"):
+            # Whole-body placing: the base may shift (anchored) to extend the arm's reach.
+            if self.anchor is None:
+                self.anchor = ctx.hold if ctx.hold is not None else ctx.base_pose
+            ctx.hold = None
+            ctx.motion.base_velocity = None
+            ctx.motion.base_cost = BASE_COST
+            ctx.motion.base_anchor = self.anchor
+        elif ctx.hold is None:
+            ctx.hold = ctx.base_pose
+            ctx.reset_motion()
+            ctx.tuck([other])
         if self.stage in ("over", "above"):
             if not c.holding_ok():
                 ctx.event("dropped", "object lost while placing")
                 return self.fail("dropped")
             goal = self.over if self.stage == "over" else self.above
             err = ctx.move(side, goal, rot, speed=0.25 if self.stage == "over" else 0.15)
-            if err < 0.01:
+            if err < (0.02 if self.stage == "over" else 0.01):
                 self._next("above" if self.stage == "over" else "down")
             elif self.stage_k > 180:
                 return self.fail("unreachable")

@@ -340,13 +340,14 @@ class FetchDeliverController:
     def free_spot(self, side: str, reachable=None, tries: int = 6) -> np.ndarray | None:
         """A free point (3,) on the reach zone's table top for an object held by ``side``.
 
-        Candidates on a 2 cm grid inside the zone (3 cm from its edges), at least the object's
-        radius plus a margin from anything seen standing on the table, ranked by distance from
+        Candidates on a 2 cm grid inside the zone (3 cm from its edges), where bare table top was
+        seen, at least the object's radius plus a margin from anything seen standing on the table, ranked by distance from
         the arm's working point (favouring spots farther from the human); ``reachable(p)``, when
-        given, vets the best ``tries`` candidates in that order.
+        given, vets the best ``tries`` candidates in that order (if none passes, the best-ranked
+        one is returned and the arm tries it).
         """
         zone = self.world.reach_zone
-        occupied = self.perception.table_occupancy(exclude=self.ctx.target)
+        occupied, bare = self.perception.table_occupancy(exclude=self.ctx.target)
         radius = 0.06 if self.ctx.target != "biscuit_box" else 0.11
         pose = self.ctx.base_pose
         left = np.array([-np.sin(pose[2]), np.cos(pose[2])])
@@ -361,6 +362,9 @@ class FetchDeliverController:
                 p = np.array([x, y])
                 if len(occupied) and np.min(np.linalg.norm(occupied - p, axis=1)) < radius:
                     continue
+                # Only where bare table was actually seen (what the arm hides is not free).
+                if np.count_nonzero(np.linalg.norm(bare - p, axis=1) < 0.5 * radius) < 8:
+                    continue
                 reach = np.linalg.norm(p - arm_point)
                 human = np.linalg.norm(p - torso[:2])
                 key = reach - 0.2 * min(human, 0.8) + 1e-6 * self.rng.random()
@@ -370,7 +374,8 @@ class FetchDeliverController:
             spot = np.array([x, y, zone.centre[2]])
             if reachable is None or reachable(spot):
                 return spot
-        return None
+        # No dry run converged (they are strict): try the best-ranked spot for real.
+        return np.array([ranked[0][1], ranked[0][2], zone.centre[2]]) if ranked else None
 
     def _count_contacts(self) -> None:
         m, d = self.world.model, self.world.data

@@ -337,7 +337,10 @@ class WholeBodyIK:
         target_q = cfg.q.copy()
         target_q[self._ik_qpos[3:]] = self._home[self._ik_qpos[3:]]
         if base_anchor is not None:
-            target_q[self._ik_qpos[:3]] = base_anchor
+            anchor = np.asarray(base_anchor, dtype=float).copy()
+            yaw = target_q[self._ik_qpos[2]]
+            anchor[2] = yaw + (anchor[2] - yaw + np.pi) % (2.0 * np.pi) - np.pi  # same branch as q
+            target_q[self._ik_qpos[:3]] = anchor
         self.posture.set_target(target_q)
         tasks.append(self.posture)
         velocity = dict(self._velocity)

@@ -213,11 +213,13 @@ class Perception:
         inside = np.all(np.abs(p[:, :2] - centre[:2]) <= half, axis=1)
         return inside if np.ndim(points) == 2 else bool(inside[0])
 
-    def table_occupancy(self, exclude: str | None = None) -> np.ndarray:
-        """(N, 2) world xy of things standing on the table (over 1 cm above its top).
+    def table_occupancy(self, exclude: str | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """World xy of things standing on the table (N, 2) and of bare table seen (M, 2).
 
-        Camera: depth points over the table's footprint; oracle: the bounding-box corners and
-        centres of every object on the table except ``exclude``.
+        Camera: depth points over the table's footprint, more than 1 cm above its top
+        (occupied) or within 5 mm of it (bare); what the robot's own body hides is neither.
+        Oracle: a grid over the bounding box of every object on the table except ``exclude``
+        (occupied), and a 1 cm grid over the whole top (bare).
         """
         zone = self.world.reach_zone
         top = zone.centre[2]
@@ -237,14 +239,23 @@ class Perception:
                 lo, hi = world[:, :2].min(axis=0), world[:, :2].max(axis=0)
                 gx, gy = np.meshgrid(np.linspace(lo[0], hi[0], 6), np.linspace(lo[1], hi[1], 6))
                 out.append(np.stack([gx.ravel(), gy.ravel()], axis=-1))
-            return np.concatenate(out) if out else np.zeros((0, 2))
+            site = idx.site("surface_table")
+            c, half = d.site_xpos[site], m.site_size[site][:2]
+            gx, gy = np.meshgrid(
+                np.arange(c[0] - half[0], c[0] + half[0], 0.01),
+                np.arange(c[1] - half[1], c[1] + half[1], 0.01),
+            )
+            bare = np.stack([gx.ravel(), gy.ravel()], axis=-1)
+            return (np.concatenate(out) if out else np.zeros((0, 2))), bare
         depth, geoms = self.render()
         cam = self.camera_model()
         points = self.back_project(cam, depth, np.ones_like(depth, dtype=bool))
-        on = (points[:, 2] > top + 0.01) & (points[:, 2] < top + 0.4) & self._over_table(points)
+        over = self._over_table(points)
+        on = (points[:, 2] > top + 0.01) & (points[:, 2] < top + 0.4) & over
         robot = np.isin(geoms[depth > 0], np.flatnonzero(self.world.model.geom_contype == 2))
         keep = on & ~robot
         if exclude is not None:
             held = np.isin(geoms[depth > 0], self.world.index.object_geoms(exclude))
             keep &= ~held
-        return points[keep, :2]
+        bare = over & (np.abs(points[:, 2] - top) < 0.005) & ~robot
+        return points[keep, :2], points[bare, :2]

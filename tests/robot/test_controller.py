@@ -46,7 +46,7 @@ def test_invalid_requests_are_refused_and_controller_stays_usable():
     for label, words in [
         (("idle", None), "names no object"),
         (("work", "laptop"), "not fetchable"),
-        (("talk", "phone"), "holder"),
+        (("talk", "phone"), "phone_stand"),
         (("pick_up", "spoon"), "unknown label"),
         (999, "out of range"),
         ("can", "label id"),
