@@ -191,6 +191,18 @@ def cmd_benchmark_prediction(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_benchmark_fetch(args: argparse.Namespace) -> int:
+    from hoi_assist_env.evaluation.fetch import benchmark_fetch, format_summary, write_results
+
+    if args.trials < 1:
+        raise SystemExit(f"error: --trials must be >= 1, got {args.trials}")
+    results = benchmark_fetch(args.trials, _nonneg_seed(args.seed), args.perception)
+    out = write_results(results, args.out)
+    print(format_summary(results))
+    print(f"wrote {out.resolve()}/results.json")
+    return 0
+
+
 def cmd_benchmark_compare(args: argparse.Namespace) -> int:
     from hoi_assist_env.evaluation.prediction import compare
 
@@ -290,6 +302,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="results directory")
     p.add_argument("--no-figures", action="store_true", help="skip the matplotlib figures")
     p.set_defaults(func=cmd_benchmark_prediction)
+    p = bench_sub.add_parser("fetch", help="seeded fetch-and-deliver trials of the robot controller")
+    p.add_argument("--trials", type=int, default=50, help="number of trials (default 50)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the first trial (trial i uses seed + i)")
+    p.add_argument("--perception", default="camera", choices=("camera", "oracle"), help="object localisation")
+    p.add_argument("--out", default="results/fetch", help="results directory (results.json)")
+    p.set_defaults(func=cmd_benchmark_fetch)
     p = bench_sub.add_parser("compare", help="merge results directories into one Markdown table")
     p.add_argument("results", nargs="+", help="results directories")
     p.set_defaults(func=cmd_benchmark_compare)

@@ -46,6 +46,9 @@ from hoi_assist_env.world.yumi import (
 #: Collision bits of the world (see ``assets/``): furniture 1, robot 2, objects 4, human 8.
 _FURNITURE, _ROBOT, _OBJECT, _HUMAN = 1, 2, 4, 8
 
+#: Margin (m) added to the human clearance inside the IK: the damper's linearisation error and
+#: the fingers, fixed closed in the IK model, open up to 25 mm.
+HUMAN_MARGIN_M = 0.015
 #: Factor on the base velocity limits when the IK moves the base (whole-body reaching).
 REACH_BASE_SPEED = 0.2
 #: Bodies of the arm the IK keeps away from obstacles, by prefix (links 2..7 and the gripper).
@@ -202,10 +205,13 @@ class WholeBodyIK:
         self._arm_no_pads = {
             s: [g for g in self._arm_geoms[s] if "finger" not in m.body(m.geom_bodyid[g]).name] for s in SIDES
         }
+        # The velocity damper acts on a linearised distance: a margin and a gentler gain
+        # keep the true distance above the clearance (tested).
         self.human_limit = mink.CollisionAvoidanceLimit(
             m,
             [(robot_all, human)],
-            minimum_distance_from_collisions=self.clearance_m,
+            gain=0.5,
+            minimum_distance_from_collisions=self.clearance_m + HUMAN_MARGIN_M,
             collision_detection_distance=self.clearance_m + 0.15,
         )
         self.furniture_limit = mink.CollisionAvoidanceLimit(

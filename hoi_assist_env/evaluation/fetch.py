@@ -1,0 +1,224 @@
+"""The fetch benchmark: N seeded fetch-and-deliver trials, scored from the simulator's truth.
+
+Trial ``i`` of a run with seed ``S`` uses seed ``S + i`` for everything: which object (one of
+:data:`BENCH_OBJECTS`), where it starts (the counter's front half for every object; the low
+shelf's front for the round ones, half of the time), the world's seeded jitter and the robot's
+random start pose (its heading is uniform, so the object often starts outside the camera's view).
+The rest of the default layout stays where it is; the target is placed at least 12 cm from
+the objects on its surface.
+
+A trial succeeds when the controller reports DONE and the object rests upright (tilt under 10
+degrees) on the table inside the reach zone. Its time is the simulated time from the request to
+DONE (the robot has delivered and moved clear). Failures are counted by the controller's cause
+(``not_found``, ``unreachable``, ``slipped``, ``dropped``, ``timeout``) or ``misplaced`` (DONE, but
+the object is not upright in the zone).
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from hoi_assist_env.world import build_world
+from hoi_assist_env.world.layout import ObjectLayout, Placement, default_layout
+
+#: Objects the benchmark fetches: every fetchable object that rests on a surface.
+BENCH_OBJECTS: tuple[str, ...] = ("can", "bottle", "cup", "mug", "biscuit_box", "tube_rack")
+#: Objects that may also start on the low shelf (round: grasped from the side there).
+SHELF_OBJECTS: tuple[str, ...] = ("can", "bottle", "cup")
+#: Request label per object (the vocabulary tuple a predictor would send).
+REQUEST_LABELS: dict[str, tuple[str, str]] = {
+    "can": ("pick_up", "can"),
+    "bottle": ("approach", "bottle"),
+    "cup": ("wait", "cup"),
+    "mug": ("pick_up", "mug"),
+    "biscuit_box": ("pick_up", "biscuit_box"),
+    "tube_rack": ("approach", "test_tube"),
+}
+
+
+def trial_layout(rng: np.random.Generator, obj: str) -> tuple[ObjectLayout, str]:
+    """The default layout with ``obj`` moved to a random spot; returns (layout, surface)."""
+    base = dict(default_layout().placements)
+    surface = "shelf_low" if obj in SHELF_OBJECTS and rng.random() < 0.5 else "counter"
+    others = [
+        (p.dx, p.dy)
+        for n, p in base.items()
+        if p.surface == surface and n != obj and base.get(n) is not None and n not in ("phone", "test_tube")
+    ]
+    for _ in range(200):
+        if surface == "counter":
+            dx, dy = rng.uniform(-0.20, -0.08), rng.uniform(-0.55, 0.55)
+        else:
+            dx, dy = rng.uniform(-0.38, 0.38), rng.uniform(-0.10, -0.03)
+        if all(np.hypot(dx - ox, dy - oy) >= 0.12 for ox, oy in others):
+            break
+    base[obj] = replace(
+        base[obj], surface=surface, dx=float(dx), dy=float(dy), yaw=float(rng.uniform(-0.3, 0.3))
+    )
+    if obj == "tube_rack":
+        base["test_tube"] = Placement("tube_rack", slot=1)
+    return ObjectLayout(base), surface
+
+
+def run_trial(seed: int, perception: str = "camera", timeout_s: float = 90.0, subject: int = 1) -> dict:
+    """One seeded trial; returns its record (see the module docstring)."""
+    from hoi_assist_env.robot import ControllerStatus, FetchDeliverController
+
+    rng = np.random.default_rng(seed)
+    obj = BENCH_OBJECTS[int(rng.integers(len(BENCH_OBJECTS)))]
+    layout, surface = trial_layout(rng, obj)
+    world = build_world(subject, layout=layout, seed=seed)
+    controller = FetchDeliverController(world, perception=perception, seed=seed, timeout_s=timeout_s)
+    start = world.object_position(obj)
+    wall = time.perf_counter()
+    result = controller.request(REQUEST_LABELS[obj])
+    t0 = float(world.data.time)
+    steps = 0
+    limit = int((timeout_s + 5.0) / world.control_dt)
+    while controller.busy and steps < limit:
+        world.step(controller.step())
+        steps += 1
+    wall = time.perf_counter() - wall
+    pos = world.object_position(obj)
+    z_axis = world.data.xmat[world.index.object_body[obj]].reshape(3, 3)[:, 2]
+    upright = bool(z_axis[2] > np.cos(np.deg2rad(10.0)))
+    resting = abs(pos[2] - world.reach_zone.centre[2]) < 0.01
+    in_zone = world.reach_zone.contains(pos)
+    done = controller.status == ControllerStatus.DONE
+    success = bool(done and upright and resting and in_zone)
+    cause = None if success else ("misplaced" if done else (controller.reason or "unknown"))
+    solve = controller.ik_solve_times()
+    return {
+        "seed": int(seed),
+        "object": obj,
+        "surface": surface,
+        "start_position": [round(float(v), 4) for v in start],
+        "robot_start": [round(float(v), 4) for v in world.model.key_qpos[0][world.index.base_qpos]],
+        "accepted": bool(result.accepted),
+        "success": success,
+        "failure": cause,
+        "time_s": float(world.data.time) - t0,
+        "final_position": [round(float(v), 4) for v in pos],
+        "upright": upright,
+        "in_zone": bool(in_zone),
+        "recoveries": dict(controller.recoveries),
+        "human_contacts": int(controller.human_contacts),
+        "human_contact_peak_n": float(controller.human_contact_peak_n),
+        "ik_solve_ms": [float(v) * 1e3 for v in solve],
+        "wall_s": wall,
+        "events": [
+            {"time_s": round(e.time_s, 3), "kind": e.kind, "object": e.object, "detail": e.detail}
+            for e in controller.events
+        ],
+    }
+
+
+def benchmark_fetch(
+    trials: int = 50,
+    seed: int = 0,
+    perception: str = "camera",
+    timeout_s: float = 90.0,
+    progress: bool = True,
+) -> dict:
+    """Run ``trials`` trials (seeds ``seed`` .. ``seed + trials - 1``) and summarise them."""
+    if trials < 1:
+        raise ValueError(f"trials must be >= 1, got {trials}")
+    if perception not in ("camera", "oracle"):
+        raise ValueError(f"unknown perception {perception!r}; valid: ['camera', 'oracle']")
+    records = []
+    for i in range(trials):
+        rec = run_trial(seed + i, perception, timeout_s)
+        records.append(rec)
+        if progress:
+            print(
+                f"  trial {i + 1}/{trials} seed {seed + i} {rec['object']:<11} on {rec['surface']:<9} "
+                f"{'ok ' if rec['success'] else 'FAIL'} {rec['time_s']:5.1f} s sim, {rec['wall_s']:5.1f} s wall"
+                + ("" if rec["success"] else f" ({rec['failure']})"),
+                flush=True,
+            )
+    return summarise(records, perception=perception, seed=seed, timeout_s=timeout_s)
+
+
+def summarise(records: list[dict], perception: str, seed: int, timeout_s: float) -> dict:
+    """The figures of the issue from trial records."""
+    ok = [r for r in records if r["success"]]
+    times = np.array([r["time_s"] for r in ok]) if ok else np.zeros(0)
+    failures: dict[str, int] = {
+        c: 0 for c in ("not_found", "unreachable", "slipped", "dropped", "timeout", "misplaced")
+    }
+    for r in records:
+        if not r["success"]:
+            failures[r["failure"]] = failures.get(r["failure"], 0) + 1
+    recoveries: dict[str, int] = {}
+    for r in records:
+        for k, v in r["recoveries"].items():
+            recoveries[k] = recoveries.get(k, 0) + v
+    solve = np.concatenate([np.asarray(r["ik_solve_ms"]) for r in records]) if records else np.zeros(0)
+    sim = float(sum(r["time_s"] for r in records))
+    wall = float(sum(r["wall_s"] for r in records))
+    per_object = {}
+    for r in records:
+        o = per_object.setdefault(r["object"], {"trials": 0, "successes": 0})
+        o["trials"] += 1
+        o["successes"] += int(r["success"])
+    return {
+        "benchmark": "fetch",
+        "trials": len(records),
+        "seed": seed,
+        "perception": perception,
+        "timeout_s": timeout_s,
+        "success_rate": len(ok) / max(len(records), 1),
+        "time_per_fetch_s": {
+            "median": float(np.median(times)) if len(times) else None,
+            "mean": float(np.mean(times)) if len(times) else None,
+            "std": float(np.std(times)) if len(times) else None,
+            "paper_real_robot": {"mean": 76.0, "std": 16.2},
+            "note": "successful trials, simulated seconds from the request to DONE",
+        },
+        "failures": failures,
+        "recoveries": recoveries,
+        "human_contacts": int(sum(r["human_contacts"] for r in records)),
+        "human_contact_peak_n": float(max((r["human_contact_peak_n"] for r in records), default=0.0)),
+        "ik_solve_ms": {
+            "median": float(np.median(solve)) if len(solve) else None,
+            "p99": float(np.percentile(solve, 99)) if len(solve) else None,
+        },
+        "per_object": per_object,
+        "simulated_s": sim,
+        "wall_s": wall,
+        "real_time_factor": sim / wall if wall > 0 else None,
+        "machine": f"{platform.processor() or platform.machine()}, Python {platform.python_version()}",
+        "trials_detail": [{k: v for k, v in r.items() if k != "ik_solve_ms"} for r in records],
+    }
+
+
+def write_results(results: dict, out: str | Path) -> Path:
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "results.json").write_text(json.dumps(results, indent=2))
+    return out
+
+
+def format_summary(r: dict) -> str:
+    t = r["time_per_fetch_s"]
+    fmt = lambda v: "n/a" if v is None else f"{v:.1f}"  # noqa: E731
+    lines = [
+        f"fetch benchmark: {r['trials']} trials, seed {r['seed']}, perception {r['perception']}",
+        f"  success rate        {100 * r['success_rate']:.0f}%",
+        f"  time per fetch (s)  median {fmt(t['median'])}, mean {fmt(t['mean'])}, std {fmt(t['std'])}"
+        f"  (paper's real robot: mean 76, std 16.2)",
+        "  failures            " + ", ".join(f"{k} {v}" for k, v in r["failures"].items()),
+        "  recoveries          " + ", ".join(f"{k} {v}" for k, v in r["recoveries"].items()),
+        f"  robot-human contacts {r['human_contacts']} (peak {r['human_contact_peak_n']:.1f} N)",
+        f"  IK solve per step   median {r['ik_solve_ms']['median']:.2f} ms, p99 {r['ik_solve_ms']['p99']:.2f} ms",
+        "  per object          "
+        + ", ".join(f"{k} {v['successes']}/{v['trials']}" for k, v in sorted(r["per_object"].items())),
+        f"  simulated {r['simulated_s']:.0f} s in {r['wall_s']:.0f} s wall ({r['real_time_factor']:.1f}x real time)",
+    ]
+    return "\n".join(lines)

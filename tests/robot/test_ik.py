@@ -1,0 +1,63 @@
+"""Whole-body IK: joint and velocity limits, and the clearance to the human."""
+
+import mujoco
+import numpy as np
+
+from hoi_assist_env.robot.bt import _DOWN
+from hoi_assist_env.robot.ik import WholeBodyIK
+from hoi_assist_env.world import build_world
+from hoi_assist_env.world.yumi import ARM_VELOCITY_LIMITS, BASE_VELOCITY_LIMITS, SIDES
+
+
+def _world_at(base):
+    world = build_world(1, seed=0, randomize=False)
+    world.data.qpos[world.index.base_qpos] = base
+    mujoco.mj_forward(world.model, world.data)
+    return world
+
+
+def _integrate(ik, result):
+    v = np.concatenate([result.base_velocity, result.arm_velocity["r"], result.arm_velocity["l"]])
+    ik.configuration.integrate_inplace(v, ik.dt)
+    return v
+
+
+def test_ik_respects_joint_and_velocity_limits():
+    world = _world_at((1.8, -1.4, 0.3))
+    ik = WholeBodyIK(world)
+    ik.sync()
+    rng = np.random.default_rng(3)
+    lo, hi = ik._lo, ik._hi
+    base = world.data.qpos[world.index.base_qpos]
+    for _ in range(4):  # far targets, some out of reach, both arms, base free
+        targets = {
+            s: (base + np.array([0.0, 0.0, 0.0]) + [*rng.uniform(-0.9, 0.9, 2), rng.uniform(0.4, 1.5)], _DOWN)
+            for s in SIDES
+        }
+        for _ in range(60):
+            result = ik.solve(targets, base_cost=1.0)
+            assert result.feasible
+            for s in SIDES:
+                assert np.all(np.abs(result.arm_velocity[s]) <= ARM_VELOCITY_LIMITS + 1e-6)
+            assert np.all(np.abs(result.base_velocity) <= 0.2 * BASE_VELOCITY_LIMITS + 1e-6)
+            _integrate(ik, result)
+            q = ik.configuration.q
+            assert np.all(q[3:] >= lo[3:] - 1e-6) and np.all(q[3:] <= hi[3:] + 1e-6)
+    assert len(ik.solve_times) == 240
+
+
+def test_ik_keeps_the_clearance_to_the_human_even_when_asked_to_touch():
+    world = _world_at((0.765, 0.0, np.pi))  # the delivery pose at the table
+    ik = WholeBodyIK(world, clearance_m=0.15)
+    ik.sync()
+    hand = world.data.site_xpos[world.index.site("human_hand_r")].copy()
+    start = ik.min_human_distance()
+    assert start > 0.15
+    closest = np.inf
+    for _ in range(120):  # ask the right TCP to go to the human's hand
+        result = ik.solve({"l": (hand, _DOWN)}, base_cost=np.inf, arm_speed_scale=0.5)  # as near the human
+        _integrate(ik, result)
+        closest = min(closest, ik.min_human_distance())
+    assert closest >= 0.15 - 2e-3, f"robot came {closest:.3f} m from the human"
+    tcp = ik.tcp_pose("l").translation()
+    assert np.linalg.norm(tcp - hand) > 0.1, "the TCP stopped short of the hand"
