@@ -98,6 +98,7 @@ class FetchContext:
         self.held: str | None = None  # side holding the target
         self.plan: GraspPlan | None = None
         self.carry_rot: np.ndarray | None = None  # TCP rotation in the base frame while carrying
+        self.grasp_offset = np.zeros(3)  # grasp point minus object origin, base frame
         self.cart: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         self.first_arm = controller.first_arm
         self.tried: list[str] = []
@@ -448,7 +449,18 @@ class Grasp(Leaf):
             return Status.RUNNING
         ctx.motion.ignore_objects = (ctx.target,)
         if self.stage == "approach":
-            err = ctx.move(side, p.grasp, p.rotation, speed=0.12)
+            # Hover with the fingertips ~1.5 cm short of the object and settle sideways to
+            # 1.5 mm (the open fingers clear a 45 mm object by 2.5 mm), then go in slowly.
+            hover = p.grasp - 0.045 * p.rotation[:, 2]
+            err = ctx.move(side, hover, p.rotation, speed=0.12)
+            if err < 0.0015 or (self.stage_k > 60 and err < 0.003):
+                self._next("insert")
+            elif self.stage_k > 150:
+                ctx.event("failed", f"{side} arm: hover pose not reached ({err * 1e3:.0f} mm off)")
+                return self.fail("unreachable")
+            return Status.RUNNING
+        if self.stage == "insert":
+            err = ctx.move(side, p.grasp, p.rotation, speed=0.05)
             if err < 0.004:
                 self._next("close")
             elif self.stage_k > 150:
@@ -478,6 +490,8 @@ class Grasp(Leaf):
                 ctx.held = side
                 _, rot = ctx.tcp(side)
                 ctx.carry_rot = ctx.base_rot().T @ rot
+                # Where the grasp point sits relative to the object's origin, in the base frame.
+                ctx.grasp_offset = ctx.base_rot().T @ (p.grasp - ctx.pose.position)
                 ctx.event("grasped", f"{side} arm, {p.kind} grasp")
                 return Status.SUCCESS
             if self.stage_k > 120:
@@ -587,7 +601,6 @@ class PlaceObject(Leaf):
         other = "l" if side == "r" else "r"
         ctx.tuck([other])
         rot = ctx.base_rot() @ ctx.carry_rot
-        h = object_height(ctx.world, ctx.target)
         if self.stage == "look":
             ctx.tuck([side])
             if self.stage_k < 10:
@@ -596,7 +609,11 @@ class PlaceObject(Leaf):
             def reachable(p: np.ndarray) -> bool:
                 anchor = ctx.hold if ctx.hold is not None else ctx.base_pose
                 kw = {"ignore_objects": (ctx.target,), "base_cost": BASE_COST, "base_anchor": anchor}
-                for goal, tol in ((p + [0.0, 0.0, h + 0.05], 0.01), (p + [0.0, 0.0, h + 0.003], 0.006)):
+                offset = ctx.base_rot() @ ctx.grasp_offset
+                for goal, tol in (
+                    (p + offset + [0.0, 0.0, 0.05], 0.01),
+                    (p + offset + [0.0, 0.0, 0.003], 0.006),
+                ):
                     c.ik.sync(c.arm_setpoints())
                     if not c.ik.reachable({side: (goal, rot)}, tolerance_m=tol, **kw)[0]:
                         return False
@@ -610,8 +627,9 @@ class PlaceObject(Leaf):
             # lid), then down toward the spot.
             start = ctx.tcp(side)[0]
             self.over = np.array([*(start[:2] + 0.6 * (spot[:2] - start[:2])), start[2]])
-            self.above = np.array([spot[0], spot[1], spot[2] + h + 0.05])
-            self.down = np.array([spot[0], spot[1], spot[2] + h + 0.003])
+            offset = ctx.base_rot() @ ctx.grasp_offset  # the TCP above the spot for the object's origin
+            self.above = spot + offset + np.array([0.0, 0.0, 0.05])
+            self.down = spot + offset + np.array([0.0, 0.0, 0.003])
             self._next("over")
         if self.stage in ("over", "above", "down"):
             # Whole-body placing: the base may shift (anchored) to extend the arm's reach.

@@ -179,6 +179,10 @@ class FetchDeliverController:
             return RequestResult(False, bad)
         if self.busy and obj == self.target:
             return RequestResult(True, "already fetching")
+        if self.world.reach_zone.contains(self.world.object_position(obj)) and obj != self.ctx.target:
+            reason = f"{obj} is already within the human's reach"
+            self._event("refused", named, reason)
+            return RequestResult(False, reason)
         self._event("request", obj, "" if obj == named else f"{named} in its {obj}")
         if self.busy and self._status == ControllerStatus.APPROACHING:
             old = self.target
