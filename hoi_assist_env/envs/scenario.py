@@ -6,7 +6,8 @@ counter or the low shelf, out of reach -- with probability ``p_away``, and at le
 does, so every episode asks for assistance. Everything else starts at its
 :func:`~hoi_assist_env.world.layout.table_layout` place within reach. The phone stays in its
 stand on the table and the test tube in its rack: the rack is what the robot fetches when the
-tube is needed.
+tube is needed. In the daily set the laptop and notebook, which its scripts never use, stand at
+the back of the counter, so the table keeps room for deliveries.
 """
 
 from __future__ import annotations
@@ -26,15 +27,27 @@ FETCH_CANDIDATES: dict[str, dict[str, str]] = {
     "lab": {"bottle": "bottle", "cup": "cup", "test_tube": "tube_rack"},
 }
 
-#: Where away objects are put: surface -> (dx range, dy range) of allowed offsets, metres,
-#: on the robot's side of the surface so the head camera sees them from the floor.
+#: Where away objects are put: surface -> (dx range, dy range) of allowed offsets, metres --
+#: the front of the counter and of the low shelf, the regions the fetch benchmark
+#: (``evaluation/fetch.py``) draws from, so its success rate applies here.
 AWAY_REGIONS: dict[str, tuple[tuple[float, float], tuple[float, float]]] = {
-    "counter": ((-0.14, 0.02), (-0.52, 0.52)),
-    "shelf_low": ((-0.38, 0.38), (-0.06, 0.0)),
+    "counter": ((-0.20, -0.08), (-0.55, 0.55)),
+    "shelf_low": ((-0.38, 0.38), (-0.10, -0.03)),
+}
+
+#: Objects that may stand on the low shelf (round: grasped from the side there); others use the counter.
+SHELF_OBJECTS: tuple[str, ...] = ("can", "bottle", "cup")
+
+#: Objects a set does not use that would crowd the table: kept at the back of the counter.
+OFF_TABLE: dict[str, dict[str, Placement]] = {
+    "daily": {
+        "laptop": Placement("counter", dx=0.10, dy=0.38),
+        "notebook": Placement("counter", dx=0.12, dy=-0.40),
+    },
 }
 
 #: Smallest distance between two objects' origins on one surface, metres.
-MIN_SPACING_M = 0.16
+MIN_SPACING_M = 0.15
 
 
 @dataclass(frozen=True)
@@ -64,7 +77,7 @@ def needed_objects(script: list[int] | tuple[int, ...]) -> tuple[str, ...]:
 
 
 def _away_placement(rng: np.random.Generator, taken: dict[str, list[np.ndarray]], name: str) -> Placement:
-    surfaces = list(AWAY_REGIONS)
+    surfaces = list(AWAY_REGIONS) if name in SHELF_OBJECTS else ["counter"]
     for _ in range(200):
         surface = surfaces[int(rng.integers(len(surfaces)))]
         (x0, x1), (y0, y1) = AWAY_REGIONS[surface]
@@ -99,6 +112,7 @@ def sample_scenario(
     away_bodies = sorted(candidates[obj] for obj, away in zip(fetchable_needed, draws) if away)
 
     placements = dict(table_layout(activity_set).jittered(rng).placements)
+    placements.update(OFF_TABLE.get(activity_set, {}))
     taken: dict[str, list[np.ndarray]] = {s: [] for s in AWAY_REGIONS}
     for name, p in placements.items():
         if p.surface in taken and name not in away_bodies:
