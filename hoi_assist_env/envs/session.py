@@ -8,7 +8,8 @@ environment front ends drive it the same way, once per 30 Hz control step::
     ... physics advances one control step (16 substeps) with ctrl ...
     result = session.after_physics()          # frame, reward, events, termination
 
-The human *asks*: when they have waited ``ask_after_s`` seconds for an object nobody is
+The human takes a delivered object only once the robot has let go and withdrawn its arm (the
+controller is no longer busy with it). The human *asks*: when they have waited ``ask_after_s`` seconds for an object nobody is
 fetching, the session requests it on their behalf (set ``ask_after_s=None`` to switch that
 off). So a policy that never anticipates still gets served, late -- which is what the
 reactive baseline measures.
@@ -238,7 +239,9 @@ class AssistSession:
             start_rng.uniform(-np.pi, np.pi),
         ]
         mujoco.mj_forward(world.model, world.data)
-        self.driver = HumanDriver(world, self.profile, list(self.scenario.script), motion_rng, ik=self.ik)
+        self.driver = HumanDriver(
+            world, self.profile, list(self.scenario.script), motion_rng, ik=self.ik, available=self._available
+        )
         self.stream = PerceptionStream(world, self.noise, noise_rng)
         self.controller.reset()
         self.safety.reset()
@@ -263,6 +266,11 @@ class AssistSession:
         driver = self.driver
         held = (driver.hands.held["r"], driver.hands.held["l"])
         return self.stream.observe(self.time, Truth(label, driver.waiting_for), held)
+
+    def _available(self, obj: str) -> bool:
+        """The human takes an object only once the robot has let go of it and withdrawn its arm."""
+        controller = self.controller
+        return not (controller.busy and controller.target == FETCHED_FOR.get(obj, obj))
 
     # ------------------------------------------------------------------ stepping
     def before_physics(self, request: int | None) -> tuple[np.ndarray, list[dict]]:

@@ -17,6 +17,8 @@ there. Preconditions are enforced: a segment that needs an object in hand raises
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import mujoco
 import numpy as np
 
@@ -79,6 +81,8 @@ class HumanDriver:
         script: planned segment labels (see :func:`hoi_assist_env.human.grammar.sample_script`).
         rng: generator for motion and timing noise (seeded by the caller).
         ik: reuse an :class:`AvatarIK` built for the same body (optional).
+        available: ``available(obj)`` is False while someone else still handles ``obj`` (the
+            robot placing it): the human treats it as not yet within reach. Default: always True.
     """
 
     def __init__(
@@ -88,6 +92,7 @@ class HumanDriver:
         script: list[int],
         rng: np.random.Generator,
         ik: AvatarIK | None = None,
+        available: Callable[[str], bool] | None = None,
     ) -> None:
         if world.subject.height_m != subject.body.height_m:
             raise ValueError("the world's avatar was built for another body than this subject's")
@@ -95,6 +100,7 @@ class HumanDriver:
             raise ValueError("the script is empty")
         self.world = world
         self.subject = subject
+        self.available = available
         self.script = list(script)
         self.rng = rng
         self.ik = ik if ik is not None else AvatarIK(subject.body)
@@ -138,8 +144,10 @@ class HumanDriver:
         )
 
     def in_reach(self, obj: str) -> bool:
-        """Whether ``obj`` lies in the reach zone now (read from the simulation)."""
+        """Whether ``obj`` lies in the reach zone now (read from the simulation) and is free to take."""
         if obj not in self.world.index.object_body:
+            return False
+        if self.available is not None and not self.available(obj):
             return False
         return self.world.reach_zone.contains(self.world.object_position(obj))
 
