@@ -453,7 +453,11 @@ class Grasp(Leaf):
             # 1.5 mm (the open fingers clear a 45 mm object by 2.5 mm), then go in slowly.
             hover = p.grasp - 0.045 * p.rotation[:, 2]
             err = ctx.move(side, hover, p.rotation, speed=0.12)
-            if err < 0.0015 or (self.stage_k > 60 and err < 0.003):
+            e = hover - ctx.tcp(side)[0]
+            lateral = float(np.linalg.norm(e - (e @ p.rotation[:, 2]) * p.rotation[:, 2]))
+            if err < 0.01 and (
+                lateral < 0.0015 or (self.stage_k > 45 and lateral < 0.003) or self.stage_k > 90
+            ):
                 self._next("insert")
             elif self.stage_k > 150:
                 ctx.event("failed", f"{side} arm: hover pose not reached ({err * 1e3:.0f} mm off)")
@@ -619,7 +623,7 @@ class PlaceObject(Leaf):
                         return False
                 return True
 
-            spot = c.free_spot(side, reachable, tries=10)
+            spot = c.free_spot(side, reachable, tries=10, tcp_offset=ctx.base_rot() @ ctx.grasp_offset)
             if spot is None:
                 return self.fail("unreachable")
             self.spot = spot

@@ -341,14 +341,17 @@ class FetchDeliverController:
         width = OBJECTS[self.ctx.target].grasp_width_m
         return self.ctx.opening(side) > 0.5 * width - 0.004
 
-    def free_spot(self, side: str, reachable=None, tries: int = 6) -> np.ndarray | None:
+    def free_spot(
+        self, side: str, reachable=None, tries: int = 6, tcp_offset: np.ndarray | None = None
+    ) -> np.ndarray | None:
         """A free point (3,) on the reach zone's table top for an object held by ``side``.
 
         Candidates on a 2 cm grid inside the zone (3 cm from its edges), where bare table top was
         seen, at least the object's radius plus a margin from anything seen standing on the table, ranked by distance from
         the arm's working point (favouring spots farther from the human); ``reachable(p)``, when
         given, vets the best ``tries`` candidates in that order (if none passes, the best-ranked
-        one is returned and the arm tries it).
+        one is returned and the arm tries it). ``tcp_offset`` (3,): where the TCP is relative to
+        the object's origin (a mug held by its handle); reach is ranked for the TCP.
         """
         zone = self.world.reach_zone
         occupied, bare = self.perception.table_occupancy(exclude=self.ctx.target)
@@ -369,7 +372,7 @@ class FetchDeliverController:
                 # Only where bare table was actually seen (what the arm hides is not free).
                 if np.count_nonzero(np.linalg.norm(bare - p, axis=1) < 0.5 * radius) < 8:
                     continue
-                reach = np.linalg.norm(p - arm_point)
+                reach = np.linalg.norm(p + (0.0 if tcp_offset is None else tcp_offset[:2]) - arm_point)
                 human = np.linalg.norm(p - torso[:2])
                 key = reach - 0.2 * min(human, 0.8) + 1e-6 * self.rng.random()
                 ranked.append((key, x, y))

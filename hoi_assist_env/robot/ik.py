@@ -48,7 +48,7 @@ _FURNITURE, _ROBOT, _OBJECT, _HUMAN = 1, 2, 4, 8
 
 #: Margin (m) added to the human clearance inside the IK: the damper's linearisation error and
 #: the fingers, fixed closed in the IK model, open up to 25 mm.
-HUMAN_MARGIN_M = 0.015
+HUMAN_MARGIN_M = 0.005
 #: Factor on the base velocity limits when the IK moves the base (whole-body reaching).
 REACH_BASE_SPEED = 0.2
 #: Bodies of the arm the IK keeps away from obstacles, by prefix (links 2..7 and the gripper).
