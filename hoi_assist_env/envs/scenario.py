@@ -1,9 +1,11 @@
 """One assistance episode's set-up: the human's script and where every object starts.
 
 The human sits at the table and runs a script sampled from their habits. Of the objects the
-script needs, those the robot can fetch (:data:`FETCH_CANDIDATES`) each start *away* -- on the
-counter or the low shelf, out of reach -- with probability ``p_away``, and at least one always
-does, so every episode asks for assistance. Everything else starts at its
+script needs, those the robot can fetch (:data:`FETCH_CANDIDATES`) and that the first activity
+does not need each start *away* -- on the counter or the low shelf, out of reach -- with
+probability ``p_away``, and at least one always does, so every episode asks for assistance and
+anticipation has the first activity's duration to pay off (when the first activity needs every
+fetchable object, any of them may start away). Everything else starts at its
 :func:`~hoi_assist_env.world.layout.table_layout` place within reach. The phone stays in its
 stand on the table and the test tube in its rack: the rack is what the robot fetches when the
 tube is needed. In the daily set the laptop and notebook, which its scripts never use, stand at
@@ -17,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hoi_assist_env.human.driver import required_in_reach
-from hoi_assist_env.human.grammar import ACTIVITY_SETS, sample_script
+from hoi_assist_env.human.grammar import ACTIVITY_SETS, IDLE, sample_script
 from hoi_assist_env.human.subjects import SubjectProfile
 from hoi_assist_env.world.layout import ObjectLayout, Placement, table_layout
 
@@ -76,6 +78,19 @@ def needed_objects(script: list[int] | tuple[int, ...]) -> tuple[str, ...]:
     return tuple(sorted({obj for label in script for obj in required_in_reach(label)}))
 
 
+def _first_activity(script: list[int] | tuple[int, ...]) -> dict[str, int]:
+    """Object -> index of the first activity (0-based; activities end at ``idle``) that needs it."""
+    first: dict[str, int] = {}
+    activity = -1
+    for label in script:
+        if label == IDLE:
+            activity += 1
+            continue
+        for obj in required_in_reach(label):
+            first.setdefault(obj, max(activity, 0))
+    return first
+
+
 def _away_placement(rng: np.random.Generator, taken: dict[str, list[np.ndarray]], name: str) -> Placement:
     surfaces = list(AWAY_REGIONS) if name in SHELF_OBJECTS else ["counter"]
     for _ in range(200):
@@ -105,7 +120,10 @@ def sample_scenario(
     script = sample_script(rng, subject.habits, activity_set, n_activities)
     needed = needed_objects(script)
     candidates = FETCH_CANDIDATES[activity_set]
-    fetchable_needed = [obj for obj in needed if obj in candidates]
+    first_activity = _first_activity(script)
+    fetchable_needed = [obj for obj in needed if obj in candidates and first_activity[obj] >= 1]
+    if not fetchable_needed:  # everything is needed in the first activity: any of it may be away
+        fetchable_needed = [obj for obj in needed if obj in candidates]
     draws = rng.random(len(fetchable_needed)) < p_away
     if fetchable_needed and not draws.any():
         draws[int(rng.integers(len(fetchable_needed)))] = True

@@ -39,3 +39,15 @@ def test_away_objects_start_out_of_reach_and_apart():
                 assert np.linalg.norm(positions[name][:2] - positions[other][:2]) >= 0.15, (name, other)
         world.step(n_control_steps=15)
         assert not world.physics_warnings()
+
+
+def test_away_objects_are_not_needed_by_the_first_activity_when_avoidable():
+    from hoi_assist_env.envs.scenario import _first_activity
+
+    profile = subject_profile(2)
+    for seed in range(20):
+        scenario = sample_scenario(np.random.default_rng(seed), profile, "daily")
+        first = _first_activity(scenario.script)
+        later = [o for o in scenario.needed if o in FETCH_CANDIDATES["daily"] and first[o] >= 1]
+        if later:
+            assert all(first[o] >= 1 for o in scenario.away), (seed, scenario.away, first)
