@@ -27,7 +27,7 @@ class SafetyMonitor:
         exact_within_m: bounding-sphere gap below which a pair's distance is computed exactly.
     """
 
-    def __init__(self, world: World, exact_within_m: float = 0.4) -> None:
+    def __init__(self, world: World, exact_within_m: float = 0.25) -> None:
         self.world = world
         m = world.model
         self.robot_geoms = np.flatnonzero((m.geom_contype & ROBOT_CONTYPE_BIT) != 0)

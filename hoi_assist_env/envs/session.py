@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from typing import Protocol
 
 import mujoco
@@ -171,7 +171,10 @@ class EpisodeScores:
         return self.deliveries / attempts if attempts else math.nan
 
     def as_dict(self) -> dict:
-        out = asdict(self)
+        out = {
+            k: (list(v) if isinstance(v, list) else dict(v) if isinstance(v, dict) else v)
+            for k, v in self.__dict__.items()
+        }
         rate = self.fetch_success_rate
         out["fetch_success_rate"] = None if math.isnan(rate) else rate
         out["min_clearance_m"] = None if not math.isfinite(self.min_clearance_m) else self.min_clearance_m
@@ -314,7 +317,7 @@ class AssistSession:
 
         terminated = bool(driver.done)
         truncation_reason = None
-        warnings = sum(self.world.physics_warnings().values())
+        warnings = int(self.world.data.warning.number.sum())
         if warnings > self._warnings:
             truncation_reason = f"physics warning: {self.world.physics_warnings()}"
             self._warnings = warnings
