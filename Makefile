@@ -35,6 +35,7 @@ lint: $(STAMP)
 benchmarks: $(STAMP)
 	$(PY) benchmarks/world_speed.py
 	$(PY) benchmarks/render_speed.py
+	$(PY) benchmarks/env_speed.py
 
 clean:
 	rm -rf $(VENV) outputs build *.egg-info .pytest_cache .ruff_cache

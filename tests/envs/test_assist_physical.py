@@ -36,3 +36,19 @@ def test_oracle_fetch_shortens_the_wait_against_reactive(small_dataset):
     # anticipation pays: the oracle's request at t = 0 saves the ask and most of the fetch
     assert reactive["human_wait_s"] > s["human_wait_s"] + 10.0
     assert reactive["human_contacts"] == 0
+
+
+@pytest.mark.slow
+def test_check_env_with_the_physical_controller():
+    import warnings
+
+    import gymnasium as gym
+    from gymnasium.utils.env_checker import check_env
+
+    import hoi_assist_env  # noqa: F401
+
+    env = gym.make("hoi_assist_env/HOIAssist-v0", subject=1, render_mode="rgb_array", width=160, height=120)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env.unwrapped)
+    env.close()
