@@ -106,7 +106,7 @@ class PredictorPolicy:
             obj = event.get("object")
             if event.get("kind") == "delivered" and obj is not None:
                 self.delivered.add(obj)
-            elif event.get("kind") in ("failed", "dropped") and obj is not None:
+            elif event.get("kind") in ("fetch_failed", "dropped") and obj is not None:
                 for name in (obj, BRINGS.get(obj, obj)):
                     if name in self.requested:
                         self.requested.discard(name)

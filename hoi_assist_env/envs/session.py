@@ -23,6 +23,7 @@ recoveries, and safety (robot-human contacts, peak force, minimum clearance).
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -46,6 +47,9 @@ from hoi_assist_env.world.objects import OBJECTS as OBJECT_CATALOGUE
 BRINGS: dict[str, str] = {"tube_rack": "test_tube"}
 #: The object fetched to bring a needed object within reach.
 FETCHED_FOR: dict[str, str] = {v: k for k, v in BRINGS.items()}
+
+#: Controller "failed" events that report one arm's attempt, not the request's failure.
+ARM_ATTEMPT = re.compile(r"^[rl] arm:")
 
 CONTROLLER_STATUSES: tuple[str, ...] = ("idle", "approaching", "grasping", "delivering", "done", "failed")
 
@@ -422,11 +426,14 @@ class AssistSession:
                 elif not wrong:
                     self._pending[brought] = delivery
                 record["wrong"] = wrong
-            elif kind == "failed":
-                scores.failed_fetches += 1
+            elif kind == "failed" and not ARM_ATTEMPT.match(event.detail or ""):
+                # the request failed ("<side> arm: ..." events are one arm's attempt, which the
+                # other-arm recovery may still rescue)
                 cause = event.detail or "unknown"
+                scores.failed_fetches += 1
                 scores.failure_causes[cause] = scores.failure_causes.get(cause, 0) + 1
                 self._request_times.pop(obj, None)
+                record["kind"] = "fetch_failed"
             elif kind == "dropped":
                 scores.drops += 1
             out.append(record)
