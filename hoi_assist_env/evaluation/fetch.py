@@ -4,8 +4,10 @@ Trial ``i`` of a run with seed ``S`` uses seed ``S + i`` for everything: which o
 :data:`BENCH_OBJECTS`), where it starts (the counter's front half for every object; the low
 shelf's front for the round ones, half of the time), the world's seeded jitter and the robot's
 random start pose (its heading is uniform, so the object often starts outside the camera's view).
-The rest of the default layout stays where it is; the target is placed at least 12 cm from
-the objects on its surface.
+The rest of the default layout stays where it is, except that the laptop and the notebook stand
+at the back of the counter as in the environment's daily scenario
+(:data:`hoi_assist_env.envs.scenario.OFF_TABLE`), so the table holds only the mug when it is not
+the target; the target is placed at least 12 cm from the objects on its surface.
 
 A trial succeeds when the controller reports DONE and the object rests upright (tilt under 10
 degrees) on the table inside the reach zone. Its time is the simulated time from the request to
@@ -24,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hoi_assist_env.envs.scenario import OFF_TABLE
 from hoi_assist_env.world import build_world
 from hoi_assist_env.world.layout import ObjectLayout, Placement, default_layout
 
@@ -45,6 +48,7 @@ REQUEST_LABELS: dict[str, tuple[str, str]] = {
 def trial_layout(rng: np.random.Generator, obj: str) -> tuple[ObjectLayout, str]:
     """The default layout with ``obj`` moved to a random spot; returns (layout, surface)."""
     base = dict(default_layout().placements)
+    base.update(OFF_TABLE["daily"])
     surface = "shelf_low" if obj in SHELF_OBJECTS and rng.random() < 0.5 else "counter"
     others = [
         (p.dx, p.dy)

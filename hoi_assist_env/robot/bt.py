@@ -750,8 +750,12 @@ class Regrasp(py_trees.decorators.Decorator):
         return status
 
 
-def build_tree(ctx: FetchContext) -> py_trees.behaviour.Behaviour:
-    """The tree above, for the context's current target."""
+def build_tree(ctx: FetchContext, deliver_only: bool = False) -> py_trees.behaviour.Behaviour:
+    """The tree above, for the context's current target.
+
+    ``deliver_only``: the object is already in hand (its last delivery failed): only
+    ``DeliverObject``.
+    """
     find = py_trees.composites.Selector(
         "FindTarget", memory=True, children=[Localise("Localise", ctx), SpinSearch("SpinSearch", ctx)]
     )
@@ -794,5 +798,9 @@ def build_tree(ctx: FetchContext) -> py_trees.behaviour.Behaviour:
             Retreat("Retreat", ctx),
         ],
     )
+    if deliver_only:
+        return Regrasp(
+            "Regrasp", py_trees.composites.Sequence("Redeliver", memory=True, children=[deliver]), ctx, 0
+        )
     fetch = py_trees.composites.Sequence("FetchAndDeliver", memory=True, children=[get, deliver])
     return Regrasp("Regrasp", fetch, ctx)

@@ -17,9 +17,21 @@ object in hand has been delivered. The same object again is ``"already fetching"
 or FAILED the robot returns to idle behaviour -- arms home, grippers open, base to the parking
 spot out of the human's way -- and accepts the next request.
 
-Safety: the IK keeps every robot geom ``clearance_m`` from every human geom, the planner keeps
-the base's footprint the same distance from the human's, and base speed drops to 30% near the
-human. Every robot-human contact that nonetheless begins is counted, with the peak normal force.
+After a failure the state stays clean and refusals are cheap (no tree is started): an object
+whose *delivery* failed stays in the hand (tucked); asking for it again retries only the
+delivery, and other requests are refused until then (the hand is not free). An object that lies
+on no surface (dropped on the floor) is refused; one whose fetch failed and has not moved since
+is refused for :data:`RETRY_AFTER_S`. A refusal repeated back to back is logged once.
+
+Safety: the IK keeps every robot geom ``clearance_m`` from every human geom (and, since the
+human moves kinematically and can move into the robot, makes a pair inside the clearance
+separate again), the planner keeps the base's footprint the same distance from the human's, and
+base speed drops to 30% near the human. On top of that the controller *yields*: when any human
+geom comes within ``clearance_m + guard_m`` of any robot geom, the task pauses (its timers and
+the fetch timeout stop), the grippers hold their opening, the base brakes and the arms back off
+(toward the base and up); the task resumes 0.5 s after the human has left the band by 3 cm.
+Arm speed falls with the remaining margin inside ``guard_m`` (to half at the clearance). Every robot-human contact that
+nonetheless begins is counted, with the peak normal force.
 """
 
 from __future__ import annotations
@@ -33,7 +45,7 @@ import py_trees
 from py_trees.common import Status
 
 from hoi_assist_env.robot.bt import PARK_SPOT, FetchContext, build_tree
-from hoi_assist_env.robot.grasp import fetch_target
+from hoi_assist_env.robot.grasp import fetch_target, surface_of
 from hoi_assist_env.robot.ik import WholeBodyIK
 from hoi_assist_env.robot.navigation import OccupancyGrid, PathFollower, plan
 from hoi_assist_env.robot.perception import Perception
@@ -41,6 +53,11 @@ from hoi_assist_env.vocabulary import LABELS
 from hoi_assist_env.world.builder import World
 from hoi_assist_env.world.objects import OBJECTS
 from hoi_assist_env.world.yumi import BASE_ACCELERATION_LIMITS, GRIPPER_SPEED_MPS, SIDES
+
+#: Seconds after a failed fetch before the same object, unmoved, is tried again.
+RETRY_AFTER_S = 20.0
+#: Extra clearance (m) the IK keeps while a human geom within 0.5 m of the robot is moving.
+MOVING_HUMAN_MARGIN_M = 0.05
 
 
 class ControllerStatus(str, enum.Enum):
@@ -70,7 +87,8 @@ class FetchEvent:
 
     Attributes:
         time_s: simulated seconds (``world.data.time``).
-        kind: "request", "refused", "grasped", "delivered", "failed", "dropped", "recovery".
+        kind: "request", "refused", "grasped", "delivered", "failed", "dropped", "recovery",
+            "yield" (paused for a human moving close), "resumed".
         object: the object concerned (None for a refused label without one).
         detail: failure cause ("not_found", "unreachable", "slipped", "timeout"), recovery
             name, or a short description.
@@ -100,6 +118,7 @@ class FetchDeliverController:
         seed: seeds the controller's random choices (ties between free delivery spots).
         timeout_s: a fetch that takes longer (simulated seconds) fails with "timeout".
         first_arm: the arm tried first ("r" or "l"); the other is the recovery.
+        guard_m: band above ``clearance_m`` (m) in which the robot pauses and backs off.
     """
 
     def __init__(
@@ -110,7 +129,10 @@ class FetchDeliverController:
         seed: int = 0,
         timeout_s: float = 90.0,
         first_arm: str = "r",
+        guard_m: float = 0.10,
     ) -> None:
+        if guard_m < 0:
+            raise ValueError(f"guard_m must be >= 0, got {guard_m}")
         if first_arm not in SIDES:
             raise ValueError(f"first_arm must be one of {list(SIDES)}, got {first_arm!r}")
         if timeout_s <= 0:
@@ -121,12 +143,15 @@ class FetchDeliverController:
         self.seed = int(seed)
         self.timeout_s = float(timeout_s)
         self.first_arm = first_arm
+        self.guard_m = float(guard_m)
         self.ik = WholeBodyIK(world, clearance_m=clearance_m)
         m = world.model
         self._arm_act = {s: m.actuator_actadr[world.index.arm_actuators[s]] for s in SIDES}
         self._grip_act = {s: int(m.actuator_actadr[world.index.gripper_actuator[s]]) for s in SIDES}
-        self._robot_geoms = set(np.flatnonzero(m.geom_contype == 2).tolist())
-        self._human_geoms = set(np.flatnonzero(m.geom_contype == 8).tolist())
+        self._robot_geom_ids = np.flatnonzero(m.geom_contype == 2)
+        self._human_geom_ids = np.flatnonzero(m.geom_contype == 8)
+        self._robot_geoms = set(self._robot_geom_ids.tolist())
+        self._human_geoms = set(self._human_geom_ids.tolist())
         self.reset()
 
     # ------------------------------------------------------------- lifecycle
@@ -143,6 +168,7 @@ class FetchDeliverController:
         self.reason: str | None = None
         self.target: str | None = None
         self._queued: str | None = None
+        self._failed: dict[str, tuple[np.ndarray, str, float]] = {}
         self._tree: py_trees.behaviour.Behaviour | None = None
         self.ctx = FetchContext(self)
         self._started = 0.0
@@ -150,6 +176,18 @@ class FetchDeliverController:
         self._idle_planned = False
         self.last_base_cmd = self.world.data.qvel[self.world.index.base_dof].copy()
         self.ik.solve_times.clear()
+        self.clearance_now = np.inf
+        self.min_clearance = np.inf
+        self.yielding = False
+        self.yield_count = 0
+        self._clear_steps = 0
+        self._retreat: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        self._still_steps = 0
+        self._human_moving = False
+        self._human_prev: np.ndarray | None = None
+        self.human_speed_near = 0.0
+        self._human_active_at = -np.inf
+        self.ik.set_clearance(self.clearance_m)
 
     @property
     def status(self) -> ControllerStatus:
@@ -179,6 +217,13 @@ class FetchDeliverController:
             return RequestResult(False, bad)
         if self.busy and obj == self.target:
             return RequestResult(True, "already fetching")
+        bad = self._cannot_retry(obj)
+        if bad is not None:
+            # Cheap and logged once: the human (or a policy) may ask many times a second.
+            last = self.events[-1] if self.events else None
+            if last is None or (last.kind, last.object, last.detail) != ("refused", obj, bad):
+                self._event("refused", obj, bad)
+            return RequestResult(False, bad)
         if self.world.reach_zone.contains(self.world.object_position(obj)) and obj != self.ctx.target:
             reason = f"{obj} is already within the human's reach"
             self._event("refused", named, reason)
@@ -205,12 +250,45 @@ class FetchDeliverController:
             return label[1], None
         return None, f"a request is a label id (int) or an (action, object) tuple, got {label!r}"
 
+    def _cannot_retry(self, obj: str) -> str | None:
+        """Why a new fetch of ``obj`` would fail at once (None: it may be tried).
+
+        - The robot still holds another object whose delivery failed: it is delivered first
+          (ask for it again) -- the hand is not free.
+        - ``obj`` lies on no surface the robot picks from (dropped on the floor).
+        - Its last fetch failed less than :data:`RETRY_AFTER_S` ago and it has not moved since.
+        """
+        held = self.ctx.target if self.ctx.held is not None and not self.busy else None
+        if held is not None and held != obj:
+            return f"holding {held}, whose delivery failed ({self.reason}); ask for {held} again to retry it"
+        if held == obj:
+            return None
+        position = self.world.object_position(obj)
+        if surface_of(self.world, position) is None:
+            return f"{obj} is not on the table, the counter or a shelf (dropped?); it cannot be picked up"
+        failed = self._failed.get(obj)
+        if failed is not None:
+            where, cause, when = failed
+            now = float(self.world.data.time)
+            if now - when < RETRY_AFTER_S and np.linalg.norm(position - where) < 0.02:
+                return (
+                    f"the fetch of {obj} failed ({cause}) {now - when:.0f} s ago and it has not moved; "
+                    f"retry after {RETRY_AFTER_S:.0f} s"
+                )
+        return None
+
     def _start(self, obj: str) -> None:
+        old = self.ctx
         self.ctx = FetchContext(self)
         self.ctx.target = obj
         self.target = obj
         self.reason = None
-        self._tree = build_tree(self.ctx)
+        deliver_only = old.held is not None and old.target == obj
+        if deliver_only:  # still in hand from a failed delivery: deliver it again
+            for name in ("held", "carry_rot", "grasp_offset", "pose", "plan", "surface"):
+                if hasattr(old, name):
+                    setattr(self.ctx, name, getattr(old, name))
+        self._tree = build_tree(self.ctx, deliver_only=deliver_only)
         self._tree.setup_with_descendants()
         self._status = ControllerStatus.APPROACHING
         self._started = float(self.world.data.time)
@@ -223,9 +301,13 @@ class FetchDeliverController:
         """The (nu,) control vector for this control step (``frame``: optional perception Frame)."""
         self._frame = frame
         self._count_contacts()
+        self._watch_human()
         ctx = self.ctx
         ctx.reset_motion()
-        if self.busy:
+        if self.busy and self.yielding:
+            self._started += self.world.control_dt  # a pause for the human is not the robot's time
+            self._back_off()
+        elif self.busy:
             if float(self.world.data.time) - self._started > self.timeout_s:
                 self._finish(False, "timeout")
             else:
@@ -239,6 +321,106 @@ class FetchDeliverController:
             self._idle()
         return self._compose(ctx.motion)
 
+    # ---------------------------------------------------------------- safety
+    def human_clearance(self, limit: float = 1.0) -> tuple[float, int, np.ndarray]:
+        """Smallest robot-human geom distance now (m, capped at ``limit``).
+
+        Returns (distance, human geom id or -1, unit normal (3,) from the human toward the robot).
+        Pairs whose bounding spheres are ``limit`` apart are skipped (vectorised broadphase).
+        """
+        m, d = self.world.model, self.world.data
+        r, h = self._robot_geom_ids, self._human_geom_ids
+        gap = (
+            np.linalg.norm(d.geom_xpos[r][:, None, :] - d.geom_xpos[h][None, :, :], axis=-1)
+            - m.geom_rbound[r][:, None]
+            - m.geom_rbound[h][None, :]
+        )
+        best, best_h, normal = float(limit), -1, np.zeros(3)
+        fromto = np.zeros(6)
+        for a, b in np.argwhere(gap < limit):
+            dist = mujoco.mj_geomDistance(m, d, int(r[a]), int(h[b]), limit, fromto)
+            if dist < best:
+                best, best_h = float(dist), int(h[b])
+                n = fromto[:3] - fromto[3:]
+                norm = np.linalg.norm(n)
+                normal = n / norm if norm > 1e-9 else np.zeros(3)
+        return best, best_h, normal
+
+    def _watch_human(self) -> None:
+        """Update the clearance and the yield state (see the module docstring)."""
+        d = self.world.data
+        hpos = d.geom_xpos[self._human_geom_ids].copy()
+        prev, self._human_prev = self._human_prev, hpos
+        dist, geom, normal = self.human_clearance(self.clearance_m + 3.0 * self.guard_m)
+        self.clearance_now = dist
+        self.min_clearance = min(self.min_clearance, dist)
+        approach_speed = 0.0  # how fast the nearest human geom moves toward the robot (m/s)
+        self.human_speed_near = 0.0  # fastest human geom within 0.5 m of the robot (m/s)
+        if prev is not None:
+            speed = np.linalg.norm(hpos - prev, axis=1) / self.world.control_dt
+            m = self.world.model
+            gap = (
+                np.linalg.norm(d.geom_xpos[self._robot_geom_ids][:, None, :] - hpos[None, :, :], axis=-1)
+                - m.geom_rbound[self._robot_geom_ids][:, None]
+                - m.geom_rbound[self._human_geom_ids][None, :]
+            ).min(axis=0)
+            near = gap < 0.5
+            self.human_speed_near = float(speed[near].max()) if near.any() else 0.0
+            if geom >= 0:
+                k = int(np.searchsorted(self._human_geom_ids, geom))
+                approach_speed = float((hpos[k] - prev[k]) @ normal) / self.world.control_dt
+        self._human_moving = approach_speed > 0.02
+        # A moving human nearby widens the IK's clearance (the arm backs off to it): the human
+        # moves between control steps and the arm needs room to react.
+        now = float(d.time)
+        if self.human_speed_near > 0.05:
+            self._human_active_at = now
+        extra = MOVING_HUMAN_MARGIN_M if self.human_speed_near > 0.05 else 0.0
+        self.ik.set_clearance(self.clearance_m + extra)
+        # While the human's arms have been active near the robot in the last 3 s, the IK also
+        # accounts for the open fingers (its model holds them closed).
+        self.ik.finger_margin = now - self._human_active_at < 3.0
+        band = self.clearance_m + self.guard_m
+        if not self.busy:
+            self.yielding = False
+            return
+        if not self.yielding:
+            # Only a human moving toward the robot makes it yield: the robot's own approach to a
+            # still human is bounded by the IK's clearance.
+            if dist < band and (self._human_moving or dist < self.clearance_m):
+                self.yielding = True
+                self.yield_count += 1
+                self._clear_steps = 0
+                self._still_steps = 0
+                self._retreat = {}
+                self.ctx.cart.clear()
+                self._event("yield", self.target, f"human {dist:.3f} m from the robot, moving closer")
+            return
+        self._clear_steps = self._clear_steps + 1 if dist > band + 0.03 else 0
+        self._still_steps = self._still_steps + 1 if not self._human_moving else 0
+        if self._clear_steps >= 15 or (self._still_steps >= 30 and dist >= self.clearance_m + 0.01):
+            self.yielding = False
+            self.ctx.cart.clear()
+            self._event("resumed", self.target, f"human {dist:.3f} m from the robot")
+
+    def _back_off(self) -> None:
+        """While yielding: grippers hold, base brakes, arms move back toward the base and up."""
+        ctx, motion = self.ctx, self.ctx.motion
+        for s in SIDES:
+            motion.gripper[s] = float(self.world.data.act[self._grip_act[s]])
+        motion.base_velocity = self._brake()
+        rot_b = ctx.base_rot()
+        origin = np.array([*ctx.base_pose[:2], 0.0])
+        for s in SIDES:
+            pos, rot = ctx.tcp(s)
+            if s not in self._retreat:
+                local = rot_b.T @ (pos - origin)
+                local[0] = max(min(local[0], 0.40), local[0] - 0.20)  # not into the torso
+                local[2] += 0.05
+                self._retreat[s] = (origin + rot_b @ local, rot)
+            goal, goal_rot = self._retreat[s]
+            ctx.move(s, goal, goal_rot, speed=0.25)
+
     def _finish(self, ok: bool, cause: str | None) -> None:
         self._tree.stop(Status.INVALID) if self._tree.status == Status.RUNNING else None
         if ok:
@@ -247,6 +429,12 @@ class FetchDeliverController:
             self._status = ControllerStatus.FAILED
             self.reason = cause
             self._event("failed", self.target, cause)
+            if self.ctx.held is None and self.target is not None:
+                self._failed[self.target] = (
+                    self.world.object_position(self.target),
+                    cause,
+                    float(self.world.data.time),
+                )
         self._idle_follower = None
         self._idle_planned = False
         self.ctx.cart.clear()
@@ -282,6 +470,13 @@ class FetchDeliverController:
         step = BASE_ACCELERATION_LIMITS * self.world.control_dt
         return np.clip(np.zeros(3), v - step, v + step)
 
+    def _margin_scale(self) -> float:
+        """Arm speed factor: 1 beyond ``guard_m`` of margin over the clearance, down to 0.5 at it."""
+        if self.guard_m == 0:
+            return 1.0
+        margin = (self.clearance_now - self.clearance_m) / self.guard_m
+        return float(np.clip(0.5 + 0.5 * margin, 0.5, 1.0))
+
     def arm_setpoints(self) -> dict[str, np.ndarray]:
         return {s: self.world.data.act[self._arm_act[s]].copy() for s in SIDES}
 
@@ -296,7 +491,7 @@ class FetchDeliverController:
             base_cost=motion.base_cost if base_free else np.inf,
             base_speed_scale=0.3 if near else 1.0,
             ignore_objects=motion.ignore_objects,
-            arm_speed_scale=0.5 if near else 1.0,
+            arm_speed_scale=1.0 if self.yielding else (0.5 if near else 1.0) * self._margin_scale(),
             base_anchor=motion.base_anchor,
         )
         for s in SIDES:

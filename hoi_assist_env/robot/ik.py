@@ -29,6 +29,8 @@ from dataclasses import dataclass
 import mink
 import mujoco
 import numpy as np
+from mink.limits.collision_avoidance_limit import compute_contact_normal_jacobian
+from mink.limits.limit import Constraint
 
 from hoi_assist_env.world.assets import ROBOT_XML, asset_path
 from hoi_assist_env.world.builder import World
@@ -51,6 +53,9 @@ _FURNITURE, _ROBOT, _OBJECT, _HUMAN = 1, 2, 4, 8
 HUMAN_MARGIN_M = 0.005
 #: Factor on the base velocity limits when the IK moves the base (whole-body reaching).
 REACH_BASE_SPEED = 0.2
+#: Separation speed (m/s) the IK demands of a robot-human pair closer than the clearance (the
+#: human moves kinematically and can move into the robot; see :class:`SeparatingLimit`).
+HUMAN_PUSH_SPEED_MPS = 0.5
 #: Bodies of the arm the IK keeps away from obstacles, by prefix (links 2..7 and the gripper).
 _ARM_BODIES = (
     "yumi_link_2",
@@ -82,6 +87,47 @@ class IKResult:
     rotation_error_rad: float
     solve_time_s: float
     feasible: bool
+
+
+class SeparatingLimit(mink.CollisionAvoidanceLimit):
+    """mink's collision-avoidance limit that also *restores* the minimum distance.
+
+    mink's limit only forbids closing in on a pair that is already nearer than
+    ``minimum_distance_from_collisions``; a human who moves into the robot then stays inside the
+    clearance. Here such a pair must separate by half the violation per step, at most
+    ``push_speed`` m/s (QP row: ``n . J dq >= min(0.5 (d_min - d), push_speed dt)``). With
+    ``push_speed = 0`` it is mink's limit. The solver may find the demand infeasible (the arm is
+    cornered); :meth:`WholeBodyIK.solve` then retries without it.
+    """
+
+    push_speed: float = HUMAN_PUSH_SPEED_MPS
+    #: Per pair, extra distance (m) on top of the minimum (fingers the IK model holds closed).
+    pair_extra: np.ndarray | None = None
+
+    def compute_qp_inequalities(self, configuration: mink.Configuration, dt: float) -> Constraint:
+        model, data = self.model, configuration.data
+        upper = np.full((self.max_num_contacts,), np.inf)
+        coefficients = np.zeros((self.max_num_contacts, model.nv))
+        distmax, min_dist = self.collision_detection_distance, self.minimum_distance_from_collisions
+        if self.broadphase and self.max_num_contacts >= self.broadphase_min_pairs:
+            indices = self._broadphase_survivors(data)
+        else:
+            indices = range(self.max_num_contacts)
+        for idx in indices:
+            g1, g2 = self.geom_id_pairs[idx]
+            dist = mujoco.mj_geomDistance(model, data, g1, g2, distmax, self._fromto)
+            if abs(dist - distmax) < 1e-12:
+                continue
+            row = compute_contact_normal_jacobian(
+                model, data, g1, g2, self._fromto, self._normal, self._jac1, self._jac2
+            )
+            need = min_dist if self.pair_extra is None else min_dist + self.pair_extra[idx]
+            if dist > need:
+                upper[idx] = self.gain * (dist - need) / dt + self.bound_relaxation
+            else:
+                upper[idx] = -min(0.5 * (need - dist), self.push_speed * dt)
+            coefficients[idx] = (-1.0 if dist >= 0 else 1.0) * row
+        return Constraint(G=coefficients, h=upper)
 
 
 def _robot_spec() -> mujoco.MjSpec:
@@ -207,13 +253,40 @@ class WholeBodyIK:
         }
         # The velocity damper acts on a linearised distance: a margin and a gentler gain
         # keep the true distance above the clearance (tested).
-        self.human_limit = mink.CollisionAvoidanceLimit(
+        self.human_limit = SeparatingLimit(
             m,
             [(robot_all, human)],
             gain=0.5,
             minimum_distance_from_collisions=self.clearance_m + HUMAN_MARGIN_M,
             collision_detection_distance=self.clearance_m + 0.15,
         )
+
+        # The IK model's fingers are fixed closed; the real ones stand open by the gripper's
+        # opening (up to 25 mm each, more around a held object): pairs of a finger and the
+        # human's arms or head (what moves toward the robot) keep that much more distance.
+        def body(g: int) -> str:
+            return m.body(m.geom_bodyid[g]).name
+
+        moving = ("human_hand", "human_forearm", "human_upper_arm", "human_head")
+        world_geom = {ik_g: g for g, ik_g in self._mirror_ik_geom.items()}
+
+        def human_body(ik_g: int) -> str:
+            return wm.body(wm.geom_bodyid[world_geom[ik_g]]).name
+
+        self._finger_pairs = {
+            s: np.array(
+                [
+                    f"gripper_{s}_finger" in body(g1) and human_body(g2).startswith(moving)
+                    for g1, g2 in self.human_limit.geom_id_pairs
+                ],
+                dtype=bool,
+            )
+            for s in SIDES
+        }
+        self.human_limit.pair_extra = np.zeros(len(self.human_limit.geom_id_pairs))
+        #: Whether the finger pairs get the extra distance (the controller sets it while the
+        #: human's arms are active near the robot; a still human is kept at the plain clearance).
+        self.finger_margin = False
         self.furniture_limit = mink.CollisionAvoidanceLimit(
             m,
             [(self._arm_no_pads["r"] + self._arm_no_pads["l"] + base_geoms, furniture)],
@@ -255,11 +328,26 @@ class WholeBodyIK:
                 if s in arm_setpoints:
                     q[self._ik_qpos[3 + 7 * k : 10 + 7 * k]] = arm_setpoints[s]
         q[self._ik_qpos[3:]] = np.clip(q[self._ik_qpos[3:]], self._lo[3:], self._hi[3:])
+        extra = self.human_limit.pair_extra
+        extra[:] = 0.0
+        for s in SIDES if self.finger_margin else ():
+            opening = float(np.max(wd.qpos[self.world.index.gripper_qpos[s]]))
+            extra[self._finger_pairs[s]] = max(opening, 0.0)
         d = self.configuration.data
         d.mocap_pos[self._mocap] = wd.geom_xpos[self._mirrored]
         for i, g in zip(self._mocap, self._mirrored):
             mujoco.mju_mat2Quat(d.mocap_quat[i], wd.geom_xmat[g])
         self.configuration.update(q)
+
+    def set_clearance(self, clearance_m: float) -> None:
+        """Change the robot-human clearance (m) the IK keeps from the next solve on.
+
+        The controller widens it while the human moves near the robot; pairs inside the new
+        clearance are pushed apart (:class:`SeparatingLimit`).
+        """
+        if clearance_m < 0:
+            raise ValueError(f"clearance_m must be >= 0, got {clearance_m}")
+        self.human_limit.minimum_distance_from_collisions = float(clearance_m) + HUMAN_MARGIN_M
 
     def tcp_pose(self, side: str) -> mink.SE3:
         """The TCP of ``side`` in the IK model's current configuration (world frame)."""
@@ -370,8 +458,16 @@ class WholeBodyIK:
         try:
             v = mink.solve_ik(cfg, tasks, self.dt, "daqp", damping=1e-3, limits=limits)
         except mink.NoSolutionFound:
-            v = np.zeros(self.model.nv)
-            feasible = False
+            # Cornered: the separation demanded of pairs inside the clearance cannot be met.
+            # Retry only forbidding them to close in further (mink's damper).
+            self.human_limit.push_speed = 0.0
+            try:
+                v = mink.solve_ik(cfg, tasks, self.dt, "daqp", damping=1e-3, limits=limits)
+            except mink.NoSolutionFound:
+                v = np.zeros(self.model.nv)
+                feasible = False
+            finally:
+                self.human_limit.push_speed = HUMAN_PUSH_SPEED_MPS
         if frozen_base:
             v[self._base_dof] = 0.0
         elapsed = time.perf_counter() - start

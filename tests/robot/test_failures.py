@@ -1,0 +1,49 @@
+"""A failed fetch leaves a clean state: the object in hand is delivered on the next request, and
+requests that would fail at once are refused cheaply, logged once."""
+
+import numpy as np
+
+from hoi_assist_env.robot import ControllerStatus, FetchDeliverController
+from hoi_assist_env.world import build_world
+
+from .test_controller import assert_delivered_upright, run_until_idle
+
+
+def test_failed_delivery_keeps_the_object_and_the_next_request_delivers_it():
+    world = build_world(1, seed=0)
+    controller = FetchDeliverController(world, perception="oracle")
+    free_spot = controller.free_spot
+    controller.free_spot = lambda *args, **kwargs: None  # staged: no free spot in the zone
+    assert controller.request(("pick_up", "can")).accepted
+    run_until_idle(world, controller)
+    assert controller.status == ControllerStatus.FAILED and controller.reason == "unreachable"
+    assert controller.ctx.held is not None, "the can should stay in the hand"
+    # Another object while the hand is not free: refused at once, the refusal logged once.
+    n_events = len(controller.events)
+    for _ in range(30):
+        result = controller.request(("approach", "bottle"))
+        assert not result.accepted and "holding can" in result.reason, result.reason
+        world.step(controller.step())
+    assert len(controller.events) == n_events + 1
+    assert not controller.busy
+    # The can again: only the delivery is retried (no new grasp), and it succeeds.
+    controller.free_spot = free_spot
+    result = controller.request(("pick_up", "can"))
+    assert result.accepted, result.reason
+    run_until_idle(world, controller)
+    assert controller.status == ControllerStatus.DONE, (controller.reason, controller.events)
+    assert_delivered_upright(world, "can")
+    assert [e.kind for e in controller.events].count("grasped") == 1
+
+
+def test_object_on_the_floor_is_refused_cheaply():
+    world = build_world(1, seed=0)
+    controller = FetchDeliverController(world, perception="oracle")
+    adr = world.index.object_qpos["can"]
+    world.data.qpos[adr : adr + 3] = [1.0, 1.0, 0.05]
+    world.step()
+    for _ in range(10):
+        result = controller.request(("pick_up", "can"))
+        assert not result.accepted and "dropped" in result.reason, result.reason
+    assert [e.kind for e in controller.events] == ["refused"]
+    assert controller.status == ControllerStatus.IDLE and np.all(np.isfinite(controller.step()))
