@@ -470,8 +470,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--width", type=int, default=640)
     p.add_argument("--height", type=int, default=480)
     p.add_argument("--subject", type=int, default=2, help="subject id 1..6 (default 2)")
-    p.add_argument("--seed", type=int, default=4, help="episode seed (default 4: the can starts on the counter)")
-    p.add_argument("--max-seconds", type=float, default=240.0, help="episode time limit, simulated s")
+    p.add_argument(
+        "--seed", type=int, default=4, help="episode seed (default 4: the can starts on the counter)"
+    )
+    p.add_argument(
+        "--max-seconds", type=float, default=120.0, help="episode time limit, simulated s (default 120)"
+    )
     p.add_argument(
         "--perception", default="camera", choices=("camera", "oracle"), help="controller perception"
     )
