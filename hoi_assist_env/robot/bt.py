@@ -319,6 +319,7 @@ class DriveToTarget(Leaf):
         if self.follower is None:
             surface = surface_of(ctx.world, ctx.pose.position)
             if surface is None:
+                ctx.event("failed", "the object rests on no known surface")
                 return self.fail("unreachable")
             ctx.surface = surface
             if ctx.c.within_reach(ctx.pose.position):
@@ -327,6 +328,7 @@ class DriveToTarget(Leaf):
             goal = park_pose(ctx.world, surface, ctx.pose.position[:2], ctx.first_arm)
             route = plan(ctx.c.grid, ctx.base_pose, goal)
             if route is None:
+                ctx.event("failed", "no path to the parking pose")
                 return self.fail("unreachable")
             self.follower = PathFollower(route[0], goal[2], grid=ctx.c.grid)
             ctx.hold = None
@@ -397,6 +399,7 @@ class Grasp(Leaf):
                 reference=ctx.tcp(side)[1],
             )
             if not plans:
+                ctx.event("failed", f"no grasp of {ctx.target} fits on {surface}")
                 return self.fail("unreachable")
             causes = []
             self.plan = None
@@ -478,6 +481,7 @@ class Grasp(Leaf):
             if self.stage_k > 15 and (self.stage_k > 50 or ctx.opening(side) < 0.5 * width + 0.0005):
                 if ctx.opening(side) < 0.5 * width - 0.004:
                     ctx.motion.gripper[side] = GRIPPER_OPEN_M
+                    ctx.event("failed", f"{side} arm: fingers closed on nothing (missed the grasp)")
                     return self.fail("slipped")
                 if self.stage_k > 60:
                     self._next("lift")
@@ -499,6 +503,7 @@ class Grasp(Leaf):
                 ctx.event("grasped", f"{side} arm, {p.kind} grasp")
                 return Status.SUCCESS
             if self.stage_k > 120:
+                ctx.event("failed", f"{side} arm: lift pose not reached ({err * 1e3:.0f} mm off)")
                 return self.fail("unreachable")
             return Status.RUNNING
         return Status.RUNNING
@@ -591,9 +596,23 @@ class PlaceObject(Leaf):
         self.stage = "look"
         self.anchor = None
         self.stage_k = 0
+        self.clutter_top: float | None = None
 
     def _next(self, stage: str) -> None:
         self.stage, self.stage_k = stage, 0
+
+    def _over_point(self, start: np.ndarray, spot: np.ndarray, offset: np.ndarray) -> np.ndarray:
+        """The TCP waypoint (3,) out over the table on the way from ``start`` to ``spot``.
+
+        60% of the way across, high enough for the held object's bottom to pass 4 cm over the
+        tallest object seen on the table (and at least 5 cm above the spot), never higher than
+        the carrying height: the arm reaches less far the higher the TCP (a fixed carrying
+        height left far spots out of reach).
+        """
+        if self.clutter_top is None:
+            self.clutter_top = self.ctx.c.perception.table_clutter_top(exclude=self.ctx.target)
+        z = max(float(spot[2] + offset[2]) + 0.05, self.clutter_top + 0.04 + float(offset[2]))
+        return np.array([*(start[:2] + 0.6 * (spot[:2] - start[:2])), min(z, float(start[2]))])
 
     def run(self) -> Status:
         ctx = self.ctx
@@ -610,11 +629,14 @@ class PlaceObject(Leaf):
             if self.stage_k < 10:
                 return Status.RUNNING
 
+            start = ctx.tcp(side)[0]
+
             def reachable(p: np.ndarray) -> bool:
                 anchor = ctx.hold if ctx.hold is not None else ctx.base_pose
                 kw = {"ignore_objects": (ctx.target,), "base_cost": BASE_COST, "base_anchor": anchor}
                 offset = ctx.base_rot() @ ctx.grasp_offset
                 for goal, tol in (
+                    (self._over_point(start, p, offset), 0.02),
                     (p + offset + [0.0, 0.0, 0.05], 0.01),
                     (p + offset + [0.0, 0.0, 0.003], 0.006),
                 ):
@@ -625,15 +647,16 @@ class PlaceObject(Leaf):
 
             spot = c.free_spot(side, reachable, tries=10, tcp_offset=ctx.base_rot() @ ctx.grasp_offset)
             if spot is None:
+                ctx.event("failed", f"{side} arm: no free spot seen in the reach zone")
                 return self.fail("unreachable")
             self.spot = spot
             # First out over the table at the carrying height (a held object clears a laptop's
             # lid), then down toward the spot.
             start = ctx.tcp(side)[0]
-            self.over = np.array([*(start[:2] + 0.6 * (spot[:2] - start[:2])), start[2]])
             offset = ctx.base_rot() @ ctx.grasp_offset  # the TCP above the spot for the object's origin
             self.above = spot + offset + np.array([0.0, 0.0, 0.05])
             self.down = spot + offset + np.array([0.0, 0.0, 0.003])
+            self.over = self._over_point(start, spot, offset)
             self._next("over")
         if self.stage in ("over", "above", "down"):
             # Whole-body placing: the base may shift (anchored) to extend the arm's reach.
@@ -652,10 +675,18 @@ class PlaceObject(Leaf):
                 ctx.event("dropped", "object lost while placing")
                 return self.fail("dropped")
             goal = self.over if self.stage == "over" else self.above
-            err = ctx.move(side, goal, rot, speed=0.25 if self.stage == "over" else 0.15)
+            # An object held off its centre (a mug by its handle) turns in the pinch when the
+            # hand accelerates: move it slowly.
+            slow = 0.4 if np.linalg.norm(ctx.grasp_offset[:2]) > 0.02 else 1.0
+            err = ctx.move(side, goal, rot, speed=slow * (0.25 if self.stage == "over" else 0.15))
             if err < (0.02 if self.stage == "over" else 0.01):
                 self._next("above" if self.stage == "over" else "down")
             elif self.stage_k > 180:
+                ctx.event(
+                    "failed",
+                    f"{side} arm: placing at ({self.spot[0]:.2f}, {self.spot[1]:.2f}), {self.stage} pose "
+                    f"not reached ({err * 1e3:.0f} mm off)",
+                )
                 return self.fail("unreachable")
             return Status.RUNNING
         if self.stage == "down":

@@ -83,9 +83,13 @@ class Perception:
         self._human_geoms = np.flatnonzero(m.geom_contype == 8)
         # Object heights (m) and geoms, from the model.
         self.heights: dict[str, float] = {}
+        #: Half length and half width (m) of each object's top layer (geoms within 6 mm of its top).
+        self.top_half: dict[str, np.ndarray] = {}
         for name in world.index.object_names:
             corners = geom_corners_in_body(m, world.index.object_geoms(name))
             self.heights[name] = float(corners[:, 2].max())
+            top = corners[corners[:, 2] >= corners[:, 2].max() - 0.006]
+            self.top_half[name] = np.abs(top[:, :2]).max(axis=0)
         self.renders = 0
 
     def close(self) -> None:
@@ -176,7 +180,9 @@ class Perception:
             xy = top[:, :2] - centre
             evals, evecs = np.linalg.eigh(xy.T @ xy)
             axis = evecs[:, int(np.argmax(evals))]
+            axis = self._refine_axis(top[:, :2], axis)
             yaw = float(np.arctan2(axis[1], axis[0]))
+            centre = self._fit_footprint(name, top[:, :2], centre, axis, cam.position[:2])
         elif name == "mug":
             handle = np.isin(
                 geoms, [g for g in idx.object_geoms(name) if "handle" in (self.world.model.geom(g).name)]
@@ -191,6 +197,46 @@ class Perception:
             # The handle pixels are about 5 cm out from the axis; the rim's centroid is the axis.
         position = np.array([centre[0], centre[1], top_z - self.heights[name]])
         return ObjectPose(position, yaw, n)
+
+    @staticmethod
+    def _refine_axis(xy: np.ndarray, axis: np.ndarray) -> np.ndarray:
+        """The long axis (2,) of a rectangle's seen pixels: the turn (within 6 degrees of the
+        principal axis ``axis``, 0.2 degree steps) across which the pixels are narrowest.
+
+        The principal axis of a partly hidden rectangle is biased; its narrowest width is not.
+        """
+        base = float(np.arctan2(axis[1], axis[0]))
+        angles = base + np.deg2rad(np.arange(-6.0, 6.0001, 0.2))
+        across = np.stack([-np.sin(angles), np.cos(angles)], axis=1)  # (A, 2)
+        proj = xy @ across.T  # (N, A)
+        width = proj.max(axis=0) - proj.min(axis=0)
+        best = angles[int(np.argmin(width))]
+        return np.array([np.cos(best), np.sin(best)])
+
+    def _fit_footprint(
+        self, name: str, xy: np.ndarray, centre: np.ndarray, axis: np.ndarray, camera_xy: np.ndarray
+    ) -> np.ndarray:
+        """Centre (2,) of an elongated object's known top rectangle fitted to its seen top pixels.
+
+        The centroid of what is seen is biased where part of the top is hidden (the test tube
+        standing in its rack hides the rails behind it). Along the principal ``axis`` and across
+        it: where the seen extent spans the known length (within 1 cm) its midpoint is the centre;
+        otherwise the edge nearer the camera (which nothing stands in front of) is taken as the
+        true edge and the centre lies the known half length behind it.
+        """
+        half = self.top_half[name]
+        out = centre.copy()
+        for direction, h in ((axis, half[0]), (np.array([-axis[1], axis[0]]), half[1])):
+            proj = (xy - centre) @ direction
+            lo, hi = float(proj.min()), float(proj.max())
+            if hi - lo >= 2.0 * h - 0.01:
+                shift = 0.5 * (lo + hi)
+            elif (camera_xy - centre) @ direction < 0.5 * (lo + hi):
+                shift = lo + h
+            else:
+                shift = hi - h
+            out = out + shift * direction
+        return out
 
     # ----------------------------------------------------------------- human
     def locate_human(self) -> np.ndarray | None:
@@ -212,6 +258,34 @@ class Perception:
         p = np.atleast_2d(points)
         inside = np.all(np.abs(p[:, :2] - centre[:2]) <= half, axis=1)
         return inside if np.ndim(points) == 2 else bool(inside[0])
+
+    def table_clutter_top(self, exclude: str | None = None) -> float:
+        """World z (m) of the highest object standing on the table (its top), other than ``exclude``.
+
+        The table top's height when nothing stands on it. Camera: the highest depth point over
+        the table's footprint that belongs to an object (not the robot, not the human; what is
+        hidden is not seen). Oracle: the top of every object resting on the table.
+        """
+        top = float(self.world.reach_zone.centre[2])
+        idx = self.world.index
+        if self.mode == "oracle":
+            d = self.world.data
+            best = top
+            for name in idx.object_names:
+                pos = d.xpos[idx.object_body[name]]
+                if name == exclude or not (top - 0.02 < pos[2] < top + 0.05) or not self._over_table(pos):
+                    continue
+                best = max(best, float(pos[2]) + self.heights[name])
+            return best
+        depth, geoms = self.render()
+        points = self.back_project(self.camera_model(), depth, np.ones_like(depth, dtype=bool))
+        g = geoms[depth > 0]
+        obj = np.full(g.shape, -1, dtype=np.int64)
+        obj[g >= 0] = idx.geom_object[g[g >= 0]]
+        keep = (obj >= 0) & self._over_table(points) & (points[:, 2] < top + 0.4)
+        if exclude is not None:
+            keep &= obj != idx.object_names.index(exclude)
+        return max(top, float(points[keep, 2].max())) if np.any(keep) else top
 
     def table_occupancy(self, exclude: str | None = None) -> tuple[np.ndarray, np.ndarray]:
         """World xy of things standing on the table (N, 2) and of bare table seen (M, 2).
