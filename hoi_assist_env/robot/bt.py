@@ -163,7 +163,9 @@ class FetchContext:
             rot = self.base_rot() @ _DOWN
             if s == self.held:
                 h = object_height(self.world, self.target) if self.target else 0.1
-                local[0] = 0.48  # out at the chassis front, clear of the arm's own links
+                # Out at the chassis front, clear of the arm's own links; an object held off its
+                # centre (a mug by its handle, body toward the robot) so much farther out.
+                local[0] = 0.48 + max(0.0, float(self.grasp_offset[0]))
                 local[2] = max(local[2], 0.74 + h + CARRY_CLEARANCE_M)
                 rot = self.base_rot() @ self.carry_rot
             self.move(s, self.base_to_world(local), rot, speed=0.6, world_fixed=False)
@@ -312,6 +314,7 @@ class DriveToTarget(Leaf):
     def initialise(self) -> None:
         super().initialise()
         self.follower = None
+        self.stalled = 0
 
     def run(self) -> Status:
         ctx = self.ctx
@@ -339,6 +342,21 @@ class DriveToTarget(Leaf):
         if self.follower.arrived(pose, vel):
             ctx.hold = self.follower.goal
             return Status.SUCCESS
+        # Blocked short of the parking pose (the base pressing on furniture or on an object the
+        # tucked arm touches): stalled for 1.5 s within 6 cm of it, grasp from where it stands
+        # (reaching is whole-body); stalled farther away, give up.
+        if np.linalg.norm(vel) < 0.01 and self.k > 30:
+            self.stalled += 1
+        else:
+            self.stalled = 0
+        if self.stalled > 45:
+            short = float(np.linalg.norm(self.follower.goal[:2] - pose[:2]))
+            if short < 0.06:
+                ctx.event("parked", f"blocked {short * 100:.0f} cm short of the parking pose")
+                ctx.hold = pose
+                return Status.SUCCESS
+            ctx.event("failed", f"base blocked {short * 100:.0f} cm short of the parking pose")
+            return self.fail("unreachable")
         return Status.RUNNING
 
 
@@ -500,6 +518,13 @@ class Grasp(Leaf):
                 ctx.carry_rot = ctx.base_rot().T @ rot
                 # Where the grasp point sits relative to the object's origin, in the base frame.
                 ctx.grasp_offset = ctx.base_rot().T @ (p.grasp - ctx.pose.position)
+                if ctx.grasp_offset[0] > 0.02:
+                    # Held off its centre with the body toward the robot (a mug by a handle that
+                    # pointed away): carry it turned by pi about the TCP's vertical axis, body out
+                    # ahead of the hand, where it clears the arm's own links.
+                    flip = _rot_about_z(np.pi)
+                    ctx.carry_rot = flip @ ctx.carry_rot
+                    ctx.grasp_offset = flip @ ctx.grasp_offset
                 ctx.event("grasped", f"{side} arm, {p.kind} grasp")
                 return Status.SUCCESS
             if self.stage_k > 120:

@@ -45,7 +45,7 @@ import py_trees
 from py_trees.common import Status
 
 from hoi_assist_env.robot.bt import PARK_SPOT, FetchContext, build_tree
-from hoi_assist_env.robot.grasp import fetch_target, surface_of
+from hoi_assist_env.robot.grasp import ROUND, fetch_target, surface_of
 from hoi_assist_env.robot.ik import WholeBodyIK
 from hoi_assist_env.robot.navigation import OccupancyGrid, PathFollower, plan
 from hoi_assist_env.robot.perception import Perception
@@ -264,8 +264,15 @@ class FetchDeliverController:
         if held == obj:
             return None
         position = self.world.object_position(obj)
-        if surface_of(self.world, position) is None:
+        surface = surface_of(self.world, position)
+        if surface is None:
             return f"{obj} is not on the table, the counter or a shelf (dropped?); it cannot be picked up"
+        if surface.startswith("shelf") and obj not in ROUND:
+            return (
+                f"{obj} is on the {surface}: the board above leaves no room for a grasp from above and "
+                f"only round objects ({', '.join(r for r in ROUND if OBJECTS[r].holder is None)}) "
+                "are grasped from the side there"
+            )
         failed = self._failed.get(obj)
         if failed is not None:
             where, cause, when = failed

@@ -47,3 +47,13 @@ def test_object_on_the_floor_is_refused_cheaply():
         assert not result.accepted and "dropped" in result.reason, result.reason
     assert [e.kind for e in controller.events] == ["refused"]
     assert controller.status == ControllerStatus.IDLE and np.all(np.isfinite(controller.step()))
+
+
+def test_tube_rack_on_the_high_shelf_is_refused_up_front():
+    world = build_world(1, seed=0)  # the default layout keeps the tube rack on the high shelf
+    controller = FetchDeliverController(world, perception="oracle")
+    result = controller.request(("approach", "test_tube"))
+    assert not result.accepted and "tube_rack is on the shelf_high" in result.reason, result.reason
+    assert "can, cup, bottle" in result.reason
+    assert controller.status == ControllerStatus.IDLE
+    assert controller.request(("pick_up", "can")).accepted  # still usable
