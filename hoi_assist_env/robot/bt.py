@@ -372,6 +372,7 @@ class Grasp(Leaf):
         self.stage = "start"
         self.stage_k = 0
         self.side = None
+        self.bias = np.zeros(3)  # lateral correction added to the hover and grasp targets (m)
 
     def _next(self, stage: str) -> None:
         self.stage, self.stage_k = stage, 0
@@ -473,9 +474,15 @@ class Grasp(Leaf):
             # Hover with the fingertips ~1.5 cm short of the object and settle sideways to
             # 1.5 mm (the open fingers clear a 45 mm object by 2.5 mm), then go in slowly.
             hover = p.grasp - 0.045 * p.rotation[:, 2]
-            err = ctx.move(side, hover, p.rotation, speed=0.12)
             e = hover - ctx.tcp(side)[0]
-            lateral = float(np.linalg.norm(e - (e @ p.rotation[:, 2]) * p.rotation[:, 2]))
+            e_lat = e - (e @ p.rotation[:, 2]) * p.rotation[:, 2]
+            lateral = float(np.linalg.norm(e_lat))
+            # Integral correction of the lateral tracking error (the posture task and the limits
+            # leave a few mm at a far reach; the fingers clear a 45 mm object by 2.5 mm).
+            if self.stage_k > 15:
+                self.bias = np.clip(self.bias + 0.1 * e_lat, -0.015, 0.015)
+            err = ctx.move(side, hover + self.bias, p.rotation, speed=0.12)
+            err = float(np.linalg.norm(hover - ctx.tcp(side)[0]))
             if err < 0.01 and (
                 lateral < 0.0015 or (self.stage_k > 45 and lateral < 0.003) or self.stage_k > 90
             ):
@@ -485,7 +492,8 @@ class Grasp(Leaf):
                 return self.fail("unreachable")
             return Status.RUNNING
         if self.stage == "insert":
-            err = ctx.move(side, p.grasp, p.rotation, speed=0.05)
+            ctx.move(side, p.grasp + self.bias, p.rotation, speed=0.05)
+            err = float(np.linalg.norm(p.grasp - ctx.tcp(side)[0]))
             if err < 0.004:
                 self._next("close")
             elif self.stage_k > 150:
