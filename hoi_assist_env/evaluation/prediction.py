@@ -67,17 +67,31 @@ class EpisodeRun:
 
 
 def run_episode(predictor, episode) -> EpisodeRun:
-    """Run ``predictor`` online over ``episode`` (frames without truth)."""
+    """Run ``predictor`` over ``episode`` (frames without truth).
+
+    Online -- one ``observe`` per frame -- unless the predictor is ``offline`` (non-causal: it
+    needs the whole sequence); then one ``predict_sequence`` call, and every frame's latency is
+    that call's time divided by the number of frames.
+    """
     predictor.reset()
     if getattr(predictor, "privileged", False):
         predictor.set_episode(episode.labels)
     n = episode.n_frames
     current, nxt, horizon = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64)
     confidence, latency = np.empty(n), np.empty(n)
-    for t, frame in enumerate(episode.frames()):
+    if getattr(predictor, "offline", False):
         start = time.perf_counter()
-        p = predictor.observe(frame)
-        latency[t] = (time.perf_counter() - start) * 1e3
+        predictions = predictor.predict_sequence(list(episode.frames()))
+        latency[:] = (time.perf_counter() - start) * 1e3 / max(n, 1)
+        if len(predictions) != n:
+            raise RuntimeError(f"{predictor.name} returned {len(predictions)} predictions for {n} frames")
+    else:
+        predictions = []
+        for t, frame in enumerate(episode.frames()):
+            start = time.perf_counter()
+            predictions.append(predictor.observe(frame))
+            latency[t] = (time.perf_counter() - start) * 1e3
+    for t, p in enumerate(predictions):
         current[t], nxt[t], confidence[t], horizon[t] = p.current, p.next, p.confidence, p.label_at(HORIZON_S)
     return EpisodeRun(
         episode.subject_id,
@@ -204,6 +218,7 @@ def benchmark_prediction(
     results = {
         "predictor": name,
         "privileged": bool(getattr(predictor, "privileged", False)),
+        "evaluation": "offline" if getattr(predictor, "offline", False) else "online",
         "config": predictor.config(),
         "protocol": protocol,
         "dataset": {
@@ -231,7 +246,10 @@ def benchmark_prediction(
             "lead_time": "per true boundary; missed boundaries count as 0 s in median and mean",
             "false_commit_rate": f"frames with a wrong next tuple at confidence > commit_threshold "
             f"({predictor.commit_threshold})",
-            "latency": "wall clock around observe(), per frame, this machine",
+            "evaluation": "online: observe() frame by frame, past frames only; offline: one "
+            "predict_sequence() call over the whole episode (non-causal, sees the future)",
+            "latency": "wall clock around observe(), per frame, this machine (offline: the "
+            "predict_sequence() time divided by the frames)",
         },
     }
     return results, all_runs
@@ -241,6 +259,8 @@ def markdown_row(results: dict) -> str:
     o = results["overall"]
     det, pred, lead = o["detection"], o["prediction"], o["lead_time"]
     name = results["predictor"] + (" (privileged upper bound)" if results.get("privileged") else "")
+    if results.get("evaluation") == "offline":
+        name += " (offline, non-causal)"
     return (
         f"| {name} | {det['f1@10_pooled']:.1f} / {det['f1@25_pooled']:.1f} / {det['f1@50_pooled']:.1f} "
         f"| {pred['f1@10_pooled']:.1f} / {pred['f1@25_pooled']:.1f} / {pred['f1@50_pooled']:.1f} "

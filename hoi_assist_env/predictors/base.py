@@ -77,6 +77,11 @@ class BasePredictor(ABC):
     name = "base"
     privileged = False
     learns = False
+    #: True for a predictor that needs the whole sequence at once (non-causal): the benchmark
+    #: calls :meth:`predict_sequence` instead of :meth:`observe` and labels its results offline.
+    offline = False
+    #: array format of :meth:`save` checkpoints: "npz" or "safetensors".
+    checkpoint_format = "npz"
 
     def __init__(self, commit_threshold: float = 0.5) -> None:
         if not 0.0 <= commit_threshold <= 1.0:
@@ -103,6 +108,18 @@ class BasePredictor(ABC):
     def _observe(self, frame: Frame) -> Prediction:
         """The prediction for a frame without truth."""
 
+    def predict_sequence(self, frames: Sequence[Frame]) -> list[Prediction]:
+        """Predictions for every frame of one episode (frames without truth).
+
+        The default resets and calls :meth:`observe` frame by frame, so it is causal; an
+        ``offline`` predictor overrides it and may use the whole sequence.
+        """
+        frames = list(frames)
+        if any(f.truth is not None for f in frames):
+            raise ValueError("predictors must not see ground truth: pass frame.without_truth()")
+        self.reset()
+        return [self._observe(f) for f in frames]
+
     # -- checkpoints ---------------------------------------------------------------------
     def _state(self) -> dict[str, np.ndarray]:
         return {}
@@ -111,16 +128,16 @@ class BasePredictor(ABC):
         """Take back the arrays of :meth:`_state` (nothing for stateless predictors)."""
 
     def save(self, path: str | Path) -> None:
-        """Write ``path`` (.npz arrays) and its ``.json`` metadata (vocabulary, version, config)."""
+        """Write ``path`` (arrays, see ``checkpoint_format``) and its ``.json`` metadata."""
         from hoi_assist_env.predictors.checkpoint import save_checkpoint
 
-        save_checkpoint(path, self.name, self.config(), self._state())
+        save_checkpoint(path, self.name, self.config(), self._state(), self.checkpoint_format)
 
     def load(self, path: str | Path) -> None:
         """Restore the state saved by :meth:`save`; refuses another predictor or vocabulary."""
         from hoi_assist_env.predictors.checkpoint import load_checkpoint
 
-        config, arrays = load_checkpoint(path, self.name)
+        config, arrays = load_checkpoint(path, self.name, self.checkpoint_format)
         self.__init__(**config)
         self._restore(arrays)
 

@@ -1,8 +1,9 @@
-"""Checkpoints without pickle: ``<path>`` holds NumPy arrays (.npz), ``<path>.json`` metadata.
+"""Checkpoints without pickle: ``<path>`` holds the arrays, ``<path>.json`` the metadata.
 
-The metadata records the format, the predictor's name and configuration, the package version
-and the vocabulary; loading refuses a different predictor, a different vocabulary, a missing
-or corrupt file, each with a message that says which.
+Two array formats: NumPy ``.npz`` (the default) and ``.safetensors`` (the ``gcn`` predictor's
+network weights). The metadata records the format, the predictor's name and configuration, the
+package version, the vocabulary and the array names; loading refuses a different predictor, a
+different vocabulary, a missing or corrupt file, each with a message that says which.
 """
 
 from __future__ import annotations
@@ -17,28 +18,44 @@ from hoi_assist_env import __version__
 from hoi_assist_env.vocabulary import LABELS
 
 FORMAT = "hoi-assist-checkpoint"
+ARRAY_FORMATS = ("npz", "safetensors")
 
 
 class CheckpointError(ValueError):
     """A checkpoint that cannot be loaded, with the reason."""
 
 
-def _paths(path: str | Path) -> tuple[Path, Path]:
+def _paths(path: str | Path, array_format: str = "npz") -> tuple[Path, Path]:
+    if array_format not in ARRAY_FORMATS:
+        raise ValueError(f"unknown checkpoint array format {array_format!r}; valid: {list(ARRAY_FORMATS)}")
+    suffix = "." + array_format
     path = Path(path)
-    if path.suffix != ".npz":
-        path = path.with_suffix(path.suffix + ".npz") if path.suffix else path.with_suffix(".npz")
+    if path.suffix != suffix:
+        path = path.with_suffix(path.suffix + suffix) if path.suffix else path.with_suffix(suffix)
     return path, path.with_suffix(".json")
 
 
-def save_checkpoint(path: str | Path, name: str, config: dict, arrays: dict[str, np.ndarray]) -> Path:
-    """Write the arrays and the metadata; returns the .npz path."""
-    npz, meta = _paths(path)
-    npz.parent.mkdir(parents=True, exist_ok=True)
-    np.savez(npz, **{k: np.asarray(v) for k, v in arrays.items()})
+def save_checkpoint(
+    path: str | Path,
+    name: str,
+    config: dict,
+    arrays: dict[str, np.ndarray],
+    array_format: str = "npz",
+) -> Path:
+    """Write the arrays and the metadata; returns the array file's path."""
+    data, meta = _paths(path, array_format)
+    data.parent.mkdir(parents=True, exist_ok=True)
+    if array_format == "npz":
+        np.savez(data, **{k: np.asarray(v) for k, v in arrays.items()})
+    else:
+        from safetensors.numpy import save_file
+
+        save_file({k: np.ascontiguousarray(np.asarray(v)) for k, v in arrays.items()}, str(data))
     meta.write_text(
         json.dumps(
             {
                 "format": FORMAT,
+                "array_format": array_format,
                 "predictor": name,
                 "config": config,
                 "package_version": __version__,
@@ -48,14 +65,32 @@ def save_checkpoint(path: str | Path, name: str, config: dict, arrays: dict[str,
             indent=1,
         )
     )
-    return npz
+    return data
 
 
-def load_checkpoint(path: str | Path, expected_name: str) -> tuple[dict, dict[str, np.ndarray]]:
+def _read_arrays(data: Path, array_format: str) -> dict[str, np.ndarray]:
+    if array_format == "npz":
+        try:
+            with np.load(data, allow_pickle=False) as npz:
+                return {k: npz[k] for k in npz.files}
+        except (OSError, ValueError, zipfile.BadZipFile, EOFError) as err:
+            raise CheckpointError(f"corrupt checkpoint arrays {data}: {err}") from None
+    from safetensors import SafetensorError
+    from safetensors.numpy import load_file
+
+    try:
+        return load_file(str(data))
+    except (OSError, ValueError, SafetensorError) as err:
+        raise CheckpointError(f"corrupt checkpoint arrays {data}: {err}") from None
+
+
+def load_checkpoint(
+    path: str | Path, expected_name: str, array_format: str = "npz"
+) -> tuple[dict, dict[str, np.ndarray]]:
     """(config, arrays) of a checkpoint written for predictor ``expected_name``."""
-    npz, meta = _paths(path)
-    if not meta.is_file() or not npz.is_file():
-        raise CheckpointError(f"no checkpoint at {npz} (needs both {npz.name} and {meta.name})")
+    data, meta = _paths(path, array_format)
+    if not meta.is_file() or not data.is_file():
+        raise CheckpointError(f"no checkpoint at {data} (needs both {data.name} and {meta.name})")
     try:
         info = json.loads(meta.read_text())
     except (OSError, json.JSONDecodeError) as err:
@@ -63,15 +98,15 @@ def load_checkpoint(path: str | Path, expected_name: str) -> tuple[dict, dict[st
     if not isinstance(info, dict) or info.get("format") != FORMAT:
         raise CheckpointError(f"{meta} is not a hoi-assist checkpoint")
     if info.get("predictor") != expected_name:
-        raise CheckpointError(f"{npz} is a {info.get('predictor')!r} checkpoint, not {expected_name!r}")
+        raise CheckpointError(f"{data} is a {info.get('predictor')!r} checkpoint, not {expected_name!r}")
+    if info.get("array_format", "npz") != array_format:
+        raise CheckpointError(
+            f"{meta} describes {info.get('array_format')!r} arrays, but {expected_name!r} reads {array_format!r}"
+        )
     if info.get("vocabulary") != [list(label) for label in LABELS]:
-        raise CheckpointError(f"{npz} was trained with another vocabulary; retrain it with this version")
-    try:
-        with np.load(npz, allow_pickle=False) as data:
-            arrays = {k: data[k] for k in data.files}
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as err:
-        raise CheckpointError(f"corrupt checkpoint arrays {npz}: {err}") from None
+        raise CheckpointError(f"{data} was trained with another vocabulary; retrain it with this version")
+    arrays = _read_arrays(data, array_format)
     missing = set(info.get("arrays", [])) - set(arrays)
     if missing:
-        raise CheckpointError(f"{npz} lacks arrays {sorted(missing)}")
+        raise CheckpointError(f"{data} lacks arrays {sorted(missing)}")
     return dict(info.get("config", {})), arrays
