@@ -18,16 +18,25 @@ from hoi_assist_env.predictors.baselines import (
     ReactivePredictor,
 )
 from hoi_assist_env.predictors.checkpoint import CheckpointError
+from hoi_assist_env.predictors.gcn.predictor import GCNPredictor
 from hoi_assist_env.predictors.gwr.predictor import GWRPredictor
 from hoi_assist_env.predictors.registry import available_predictors, make_predictor, register
 
-for _cls in (OraclePredictor, ReactivePredictor, MarkovPredictor, RandomPredictor, GWRPredictor):
+for _cls in (
+    OraclePredictor,
+    ReactivePredictor,
+    MarkovPredictor,
+    RandomPredictor,
+    GWRPredictor,
+    GCNPredictor,
+):
     register(_cls)
 
 __all__ = [
     "NO_PREDICTION",
     "BasePredictor",
     "CheckpointError",
+    "GCNPredictor",
     "GWRPredictor",
     "MarkovPredictor",
     "OraclePredictor",

@@ -1,0 +1,80 @@
+"""gcn speed: training time per leave-one-subject-out fold and per-frame online latency (CPU).
+
+Usage: python benchmarks/gcn_speed.py --data DIR [--folds 1] [--config FILE] [--threads 1]
+
+For each of the first ``--folds`` folds of the dataset: trains a fresh ``gcn`` predictor (the
+defaults, or the options in ``--config``) on the training subjects and prints the training
+time, the epochs run and the epoch kept by early stopping; then runs it online over the test
+subject's episodes, one ``observe`` per frame (the causal variant: GRU state carried between
+frames), and prints the per-frame latency (median, p99, max) and the CPU time of the process.
+The bidirectional variant (``"temporal": "bidirectional"`` in ``--config``) is timed per whole
+sequence instead. Printed, never asserted; the machine is printed first.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+from _machine import machine_description  # noqa: E402
+
+from hoi_assist_env.data import leave_one_subject_out, load_dataset  # noqa: E402
+from hoi_assist_env.evaluation.prediction import run_episode  # noqa: E402
+from hoi_assist_env.predictors import make_predictor  # noqa: E402
+
+
+def cpu_seconds() -> float:
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", required=True, help="dataset directory written by `hoi-assist dataset`")
+    parser.add_argument("--folds", type=int, default=1, help="how many folds to time (default 1)")
+    parser.add_argument("--config", help="JSON file of gcn options")
+    parser.add_argument("--threads", type=int, default=1, help="torch intra-op threads (default 1)")
+    args = parser.parse_args()
+    config = json.loads(Path(args.config).read_text()) if args.config else {}
+    config = {"progress": False, "threads": args.threads, "device": "cpu", **config}
+    print(f"machine: {machine_description()}, torch {torch.__version__}, {args.threads} thread(s)")
+    folds = leave_one_subject_out(load_dataset(args.data).episodes)[: max(1, args.folds)]
+    latencies, train_times = [], []
+    for fold in folds:
+        predictor = make_predictor("gcn", **config)
+        wall, cpu = time.perf_counter(), cpu_seconds()
+        predictor.fit(list(fold.train))
+        train_s, train_cpu = time.perf_counter() - wall, cpu_seconds() - cpu
+        train_times.append(train_s)
+        frames = sum(e.n_frames for e in fold.train)
+        h = predictor.history
+        print(
+            f"fold test subject {fold.test_subject}: {len(fold.train)} training episodes ({frames} frames, "
+            f"validation subject {h['validation']}); training {train_s:.1f} s wall, {train_cpu:.1f} s CPU; "
+            f"{len(h['train_loss'])} epochs, kept epoch {h['best_epoch'] + 1}"
+        )
+        fold_latency = np.concatenate([run_episode(predictor, e).latency_ms for e in fold.test])
+        latencies.append(fold_latency)
+        mode = "per frame of a whole-sequence pass" if predictor.offline else "online per frame"
+        print(
+            f"  latency ({mode}, {fold_latency.size} frames): median {np.median(fold_latency):.3f} ms, "
+            f"p99 {np.percentile(fold_latency, 99):.3f} ms, max {fold_latency.max():.3f} ms"
+        )
+    latency = np.concatenate(latencies)
+    print(
+        f"overall: training {np.mean(train_times):.1f} s per fold (mean of {len(train_times)}); latency median "
+        f"{np.median(latency):.3f} ms, p99 {np.percentile(latency, 99):.3f} ms; peak RSS "
+        f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB"
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,160 @@
+"""The network: the second paper's modified 2G-GCN (Section III-B, Eqs. 1-5) in PyTorch.
+
+Shapes: B sequences, T frames, D nodes, C = 5 input channels per node.
+
+1. :class:`NodeEmbedding` (Eq. 1): ``n~ = relu(W2 relu(W1 n + b1) + b2)`` per node,
+   (B, T, D, C) -> (B, T, D, E).
+2. :class:`LearnedAdjacency` (Eq. 2): ``A_t(i, j) = theta(n~_i)^T phi(n~_j)`` with theta and phi
+   1x1 projections (linear maps shared by all nodes), then a softmax over j so that every row
+   sums to 1 (2G-GCN's normalisation; we also divide by sqrt of the projection size, the usual
+   scaled dot product), (B, T, D, E) -> (B, T, D, D).
+3. :class:`GraphConvolution` (Eq. 3): ``M = relu(A G W + G W_self)``, (B, T, D, E) ->
+   (B, T, D, G); the self term is ours (see the class); ``gcn_layers`` of them share one
+   adjacency.
+4. Per frame, M is flattened (node identity matters: which joint, which object's corner) and
+   mapped to ``frame_dim`` features with a ReLU: (B, T, D * G) -> (B, T, F).
+5. The temporal model: a GRU over frames, one direction (causal: the output at t depends on
+   frames <= t only; the online predictor keeps its hidden state between frames) or both
+   (``bidirectional``: 2G-GCN's choice, offline only), (B, T, F) -> (B, T, H) or (B, T, 2 H).
+6. Output branches (Eqs. 4-5): ``W2 relu(W1 h)`` per branch, softmax over classes, for the
+   current action, current object, next action and next object (the detection and prediction
+   heads), plus a horizon head (log1p of the seconds until the next segment starts).
+   The paper writes one more ReLU before the softmax; we leave it out (it would clip every
+   negative logit to 0 and make those classes indistinguishable).
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import nn
+
+from hoi_assist_env.predictors.gcn.targets import N_ACTIONS, N_OBJECT_CLASSES
+
+HEADS = ("current_action", "current_object", "next_action", "next_object")
+
+
+class NodeEmbedding(nn.Module):
+    """Eq. 1: two fully connected layers with ReLU, applied to every node."""
+
+    def __init__(self, in_channels: int, embed_dim: int) -> None:
+        super().__init__()
+        self.fc1 = nn.Linear(in_channels, embed_dim)
+        self.fc2 = nn.Linear(embed_dim, embed_dim)
+
+    def forward(self, nodes: torch.Tensor) -> torch.Tensor:
+        """(..., D, C) -> (..., D, E)."""
+        return torch.relu(self.fc2(torch.relu(self.fc1(nodes))))
+
+
+class LearnedAdjacency(nn.Module):
+    """Eq. 2: a data-dependent adjacency from theta/phi projections, rows softmax-normalised."""
+
+    def __init__(self, embed_dim: int, adjacency_dim: int) -> None:
+        super().__init__()
+        self.theta = nn.Linear(embed_dim, adjacency_dim)
+        self.phi = nn.Linear(embed_dim, adjacency_dim)
+        self.scale = 1.0 / math.sqrt(adjacency_dim)
+
+    def forward(self, embedded: torch.Tensor) -> torch.Tensor:
+        """(..., D, E) -> (..., D, D), every row summing to 1."""
+        scores = self.theta(embedded) @ self.phi(embedded).transpose(-1, -2)
+        return torch.softmax(scores * self.scale, dim=-1)
+
+
+class GraphConvolution(nn.Module):
+    """Eq. 3, ``A G W``, plus a self term: ``relu(A G W + G W_self)``.
+
+    The self term is our addition: at initialisation the softmax adjacency is nearly uniform,
+    so ``A G`` alone replaces every node by the mean of all nodes and erases which node is
+    which (training then stalls at the class priors); the skip keeps each node's own features,
+    as the residual connections of adaptive-graph skeleton networks do.
+    """
+
+    def __init__(self, in_dim: int, out_dim: int) -> None:
+        super().__init__()
+        self.weight = nn.Linear(in_dim, out_dim, bias=False)
+        self.self_weight = nn.Linear(in_dim, out_dim)
+
+    def forward(self, adjacency: torch.Tensor, nodes: torch.Tensor) -> torch.Tensor:
+        """(..., D, D), (..., D, E) -> (..., D, G)."""
+        return torch.relu(adjacency @ self.weight(nodes) + self.self_weight(nodes))
+
+
+class Branch(nn.Module):
+    """One output branch (Eqs. 4-5 without the last ReLU): logits ``W2 relu(W1 h)``."""
+
+    def __init__(self, in_dim: int, hidden: int, out_dim: int) -> None:
+        super().__init__()
+        self.fc1 = nn.Linear(in_dim, hidden)
+        self.fc2 = nn.Linear(hidden, out_dim)
+
+    def forward(self, h: torch.Tensor) -> torch.Tensor:
+        return self.fc2(torch.relu(self.fc1(h)))
+
+
+class GeometricGCN(nn.Module):
+    """The whole network; see the module docstring for each stage and its shapes."""
+
+    def __init__(
+        self,
+        n_nodes: int,
+        in_channels: int,
+        embed_dim: int = 16,
+        adjacency_dim: int = 8,
+        gcn_dim: int = 16,
+        gcn_layers: int = 1,
+        frame_dim: int = 128,
+        hidden: int = 64,
+        head_dim: int = 64,
+        dropout: float = 0.2,
+        bidirectional: bool = False,
+    ) -> None:
+        super().__init__()
+        if gcn_layers < 1:
+            raise ValueError(f"gcn_layers must be >= 1, got {gcn_layers}")
+        self.embedding = NodeEmbedding(in_channels, embed_dim)
+        self.adjacency = LearnedAdjacency(embed_dim, adjacency_dim)
+        dims = [embed_dim] + [gcn_dim] * gcn_layers
+        self.gcn = nn.ModuleList(GraphConvolution(a, b) for a, b in zip(dims[:-1], dims[1:]))
+        self.frame = nn.Linear(n_nodes * gcn_dim, frame_dim)
+        self.frame_norm = nn.LayerNorm(frame_dim)
+        self.dropout = nn.Dropout(dropout)
+        self.gru = nn.GRU(frame_dim, hidden, batch_first=True, bidirectional=bidirectional)
+        out = hidden * (2 if bidirectional else 1)
+        self.branches = nn.ModuleDict(
+            {
+                "current_action": Branch(out, head_dim, N_ACTIONS),
+                "current_object": Branch(out, head_dim, N_OBJECT_CLASSES),
+                "next_action": Branch(out, head_dim, N_ACTIONS),
+                "next_object": Branch(out, head_dim, N_OBJECT_CLASSES),
+                "horizon": Branch(out, head_dim, 1),
+            }
+        )
+        self.bidirectional = bidirectional
+
+    def encode_frames(self, nodes: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(B, T, D, C) node features -> ((B, T, F) frame features, (B, T, D, D) adjacency)."""
+        embedded = self.embedding(nodes)
+        adjacency = self.adjacency(embedded)
+        m = embedded
+        for layer in self.gcn:
+            m = layer(adjacency, m)
+        frames = torch.relu(self.frame_norm(self.frame(m.flatten(-2))))
+        return self.dropout(frames), adjacency
+
+    def forward(
+        self, nodes: torch.Tensor, state: torch.Tensor | None = None
+    ) -> tuple[dict[str, torch.Tensor], torch.Tensor]:
+        """(B, T, D, C) -> (outputs, final GRU state).
+
+        ``outputs`` maps each of :data:`HEADS` to (B, T, classes) logits and ``"horizon"`` to
+        (B, T) log1p-seconds; ``state`` is the GRU's (directions, B, H) initial state (zeros
+        when None), and the returned one continues the sequence (causal mode, online use).
+        """
+        frames, _ = self.encode_frames(nodes)
+        h, state = self.gru(frames, state)
+        outputs = {name: branch(h) for name, branch in self.branches.items()}
+        outputs["horizon"] = outputs["horizon"].squeeze(-1)
+        return outputs, state

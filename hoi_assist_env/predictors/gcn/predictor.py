@@ -1,0 +1,590 @@
+"""The ``gcn`` predictor: the second paper's modified 2G-GCN, trained and run like the paper.
+
+Inputs are the geometric node features of ``features.py`` (2D skeleton joints and object box
+corners from the observer camera, positions and velocities); the network is ``model.py``
+(Eqs. 1-5); the targets are ``targets.py`` (current tuple, next tuple by the label shift).
+
+Training (``fit``): one subject of the training subjects (``validation_subjects``, drawn with
+``seed``) is held out for early stopping -- never a test subject, the benchmark hands ``fit``
+the training folds only. Adam (``learning_rate``, ``weight_decay``) on random crops of
+``crop_s`` seconds (``batch_size`` per step), up to ``epochs`` passes over the training frames;
+after each epoch the loss on the held-out subject's whole episodes is computed and the weights
+with the lowest one are kept; training stops after ``patience`` epochs without improvement.
+The loss is the paper's Eq. 8 -- binary cross-entropy between the softmax outputs and the one-hot
+targets, averaged over classes and frames -- for each of the four branches (current action and
+object: detection; next action and object: prediction, the last segment masked), plus
+``horizon_weight`` times a smooth-L1 loss on log1p of the seconds until the next segment starts
+(our addition: it gives ``Prediction.horizon_s``, which the robot and the 500 ms protocol use).
+Seeded: the same ``seed`` and data give the same weights on the CPU, bit for bit.
+
+Read-out: the action and object distributions are combined into tuples, ``p(a) p(o)`` over the
+labels seen in training (so the output is always a label of the vocabulary); ``current`` is the
+best tuple, ``next`` the best tuple other than ``current`` (a segment is never followed by
+itself), its share of the remaining mass the confidence; the horizon head gives ``horizon_s``.
+``smoothing`` < 1 applies a causal exponential moving average to the four distributions first.
+
+``temporal="causal"`` (default): a one-directional GRU. ``observe`` runs one frame through the
+network and carries the GRU state to the next frame, so a prediction uses past frames only.
+``temporal="bidirectional"``: 2G-GCN's bidirectional GRU; the predictor is then ``offline`` --
+``observe`` refuses, ``predict_sequence`` takes a whole episode and the benchmark labels its
+results "offline, non-causal" (the paper's evaluation is offline).
+
+Checkpoints: ``<path>.safetensors`` (network weights, feature statistics, label mask, training
+history) and ``<path>.json`` (configuration, vocabulary, version); no pickle. Runs on CUDA when
+``device="auto"`` finds one (or ``device="cuda"``), otherwise on the CPU.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+from collections.abc import Sequence
+from contextlib import contextmanager
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from tqdm import tqdm
+
+from hoi_assist_env.data.episode import Episode
+from hoi_assist_env.perception.frame import Frame
+from hoi_assist_env.predictors.base import NO_PREDICTION, BasePredictor, Prediction
+from hoi_assist_env.predictors.gcn.features import (
+    N_CHANNELS,
+    N_NODES,
+    FeatureScaler,
+    node_features,
+    node_positions,
+)
+from hoi_assist_env.predictors.gcn.model import HEADS, GeometricGCN
+from hoi_assist_env.predictors.gcn.targets import (
+    ACTION_OF_LABEL,
+    N_ACTIONS,
+    N_OBJECT_CLASSES,
+    OBJECT_OF_LABEL,
+    Targets,
+)
+from hoi_assist_env.vocabulary import LABELS
+
+FPS = 30.0
+N_LABELS = len(LABELS)
+TEMPORAL = ("causal", "bidirectional")
+#: target key of each head
+_TARGET_OF = {
+    "current_action": "current_action",
+    "current_object": "current_object",
+    "next_action": "next_action",
+    "next_object": "next_object",
+}
+_CLASSES_OF = {
+    "current_action": N_ACTIONS,
+    "current_object": N_OBJECT_CLASSES,
+    "next_action": N_ACTIONS,
+    "next_object": N_OBJECT_CLASSES,
+}
+
+
+def resolve_device(device: str) -> torch.device:
+    """``"auto"`` -> CUDA when available, else the CPU; ``"cpu"``; ``"cuda"`` / ``"cuda:N"``."""
+    if device == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if device == "cpu":
+        return torch.device("cpu")
+    if device.startswith("cuda"):
+        if not torch.cuda.is_available():
+            raise ValueError(f"device {device!r} requested but CUDA is not available; use 'auto' or 'cpu'")
+        return torch.device(device)
+    raise ValueError(f"unknown device {device!r}; valid: 'auto', 'cpu', 'cuda', 'cuda:N'")
+
+
+@contextmanager
+def _torch_threads(n: int):
+    """Run with ``n`` intra-op threads (0: leave PyTorch's setting), restored afterwards.
+
+    The network's operations are small; on a few shared cores, more threads than one mostly
+    spin and wait (7x slower per training step measured on the project's 2-core machine).
+    """
+    before = torch.get_num_threads()
+    change = n > 0 and n != before
+    if change:
+        torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        if change:
+            torch.set_num_threads(before)
+
+
+def _episode_arrays(frames: Sequence[Frame]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return (
+        np.stack([f.skeleton_2d for f in frames]),
+        np.stack([f.object_boxes for f in frames]),
+        np.stack([f.object_visible for f in frames]),
+    )
+
+
+class GCNPredictor(BasePredictor):
+    """See the module docstring; every option is a constructor argument (JSON-ready)."""
+
+    name = "gcn"
+    learns = True
+    checkpoint_format = "safetensors"
+
+    def __init__(
+        self,
+        commit_threshold: float = 0.5,
+        temporal: str = "causal",
+        embed_dim: int = 16,
+        adjacency_dim: int = 8,
+        gcn_dim: int = 16,
+        gcn_layers: int = 1,
+        frame_dim: int = 128,
+        hidden: int = 64,
+        head_dim: int = 64,
+        dropout: float = 0.2,
+        epochs: int = 40,
+        patience: int = 10,
+        learning_rate: float = 3e-3,
+        weight_decay: float = 1e-4,
+        batch_size: int = 16,
+        crop_s: float = 4.0,
+        validation_subjects: int = 1,
+        horizon_weight: float = 0.1,
+        augment_scale: float = 0.1,
+        augment_shift: float = 0.03,
+        smoothing: float = 0.3,
+        image_size: tuple[int, int] = (640, 480),
+        seed: int = 0,
+        device: str = "auto",
+        threads: int = 1,
+        progress: bool = True,
+    ) -> None:
+        super().__init__(commit_threshold)
+        if temporal not in TEMPORAL:
+            raise ValueError(f"temporal must be one of {list(TEMPORAL)}, got {temporal!r}")
+        for key, value in (
+            ("embed_dim", embed_dim),
+            ("adjacency_dim", adjacency_dim),
+            ("gcn_dim", gcn_dim),
+            ("gcn_layers", gcn_layers),
+            ("frame_dim", frame_dim),
+            ("hidden", hidden),
+            ("head_dim", head_dim),
+            ("epochs", epochs),
+            ("patience", patience),
+            ("batch_size", batch_size),
+        ):
+            if int(value) != value or value < 1:
+                raise ValueError(f"{key} must be a positive integer, got {value!r}")
+        if not 0.0 <= dropout < 1.0:
+            raise ValueError(f"dropout must be in [0, 1), got {dropout}")
+        if not 0.0 < smoothing <= 1.0:
+            raise ValueError(f"smoothing must be in (0, 1], got {smoothing}")
+        if learning_rate <= 0 or weight_decay < 0 or horizon_weight < 0 or crop_s <= 0:
+            raise ValueError("learning_rate and crop_s must be > 0, weight_decay and horizon_weight >= 0")
+        if int(validation_subjects) != validation_subjects or validation_subjects < 0:
+            raise ValueError(
+                f"validation_subjects must be a non-negative integer, got {validation_subjects!r}"
+            )
+        if not 0.0 <= augment_scale < 1.0 or augment_shift < 0:
+            raise ValueError(
+                f"need 0 <= augment_scale < 1 and augment_shift >= 0, got {augment_scale}, {augment_shift}"
+            )
+        if int(threads) != threads or threads < 0:
+            raise ValueError(
+                f"threads must be a non-negative integer (0: PyTorch's default), got {threads!r}"
+            )
+        if len(image_size) != 2 or min(image_size) <= 0:
+            raise ValueError(f"image_size must be (width, height) in pixels, got {image_size!r}")
+        self.options = {
+            "temporal": temporal,
+            "embed_dim": int(embed_dim),
+            "adjacency_dim": int(adjacency_dim),
+            "gcn_dim": int(gcn_dim),
+            "gcn_layers": int(gcn_layers),
+            "frame_dim": int(frame_dim),
+            "hidden": int(hidden),
+            "head_dim": int(head_dim),
+            "dropout": float(dropout),
+            "epochs": int(epochs),
+            "patience": int(patience),
+            "learning_rate": float(learning_rate),
+            "weight_decay": float(weight_decay),
+            "batch_size": int(batch_size),
+            "crop_s": float(crop_s),
+            "validation_subjects": int(validation_subjects),
+            "horizon_weight": float(horizon_weight),
+            "augment_scale": float(augment_scale),
+            "augment_shift": float(augment_shift),
+            "smoothing": float(smoothing),
+            "image_size": [int(image_size[0]), int(image_size[1])],
+            "seed": int(seed),
+            "device": device,
+            "threads": int(threads),
+            "progress": bool(progress),
+        }
+        self.device = resolve_device(device)
+        self.offline = temporal == "bidirectional"
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(self.options["seed"])
+            self.model = self._build_model()
+        self.scaler = FeatureScaler()
+        self.label_mask = np.ones(N_LABELS, dtype=bool)
+        self.history: dict = {"train_loss": [], "validation_loss": [], "best_epoch": -1, "validation": []}
+        self.train_time_s = 0.0
+        self.fitted = False
+        self.reset()
+
+    def config(self) -> dict:
+        return {**super().config(), **self.options}
+
+    def _build_model(self) -> GeometricGCN:
+        o = self.options
+        return GeometricGCN(
+            N_NODES,
+            N_CHANNELS,
+            embed_dim=o["embed_dim"],
+            adjacency_dim=o["adjacency_dim"],
+            gcn_dim=o["gcn_dim"],
+            gcn_layers=o["gcn_layers"],
+            frame_dim=o["frame_dim"],
+            hidden=o["hidden"],
+            head_dim=o["head_dim"],
+            dropout=o["dropout"],
+            bidirectional=self.offline,
+        ).to(self.device)
+
+    # ------------------------------------------------------------------ features
+    def _raw_features(self, skeleton_2d, object_boxes, object_visible, previous=None) -> np.ndarray:
+        positions = node_positions(
+            skeleton_2d, object_boxes, object_visible, tuple(self.options["image_size"])
+        )
+        return node_features(positions, previous)
+
+    def episode_features(self, episode: Episode) -> np.ndarray:
+        """(T, D, C) standardised node features of a recorded episode (after ``fit``)."""
+        raw = self._raw_features(episode.skeleton_2d, episode.object_boxes, episode.object_visible)
+        return self.scaler(raw)
+
+    # ------------------------------------------------------------------ training
+    def _split(self, episodes: Sequence[Episode]) -> tuple[list[int], list[int], list[int]]:
+        subjects = sorted({e.subject_id for e in episodes})
+        n_val = min(self.options["validation_subjects"], len(subjects) - 1)
+        rng = np.random.default_rng(self.options["seed"])
+        held = sorted(int(s) for s in rng.choice(subjects, size=n_val, replace=False)) if n_val > 0 else []
+        train = [i for i, e in enumerate(episodes) if e.subject_id not in held]
+        val = [i for i, e in enumerate(episodes) if e.subject_id in held]
+        return train, val, held
+
+    @staticmethod
+    def _target_tensors(episode: Episode) -> dict[str, torch.Tensor]:
+        t = Targets.from_labels(episode.labels, FPS)
+        out = {key: torch.from_numpy(getattr(t, key).astype(np.int64)) for key in _TARGET_OF.values()}
+        out["horizon"] = torch.from_numpy(np.log1p(t.horizon_s).astype(np.float32))  # NaN: masked
+        return out
+
+    def _collate(self, items: list[tuple[torch.Tensor, dict[str, torch.Tensor]]]):
+        lengths = torch.tensor([x.shape[0] for x, _ in items])
+        longest = int(lengths.max())
+        x = torch.zeros((len(items), longest, N_NODES, N_CHANNELS))
+        y = {k: torch.full((len(items), longest), -1, dtype=torch.long) for k in _TARGET_OF.values()}
+        y["horizon"] = torch.full((len(items), longest), float("nan"))
+        for b, (xi, yi) in enumerate(items):
+            n = xi.shape[0]
+            x[b, :n] = xi
+            for k, v in yi.items():
+                y[k][b, :n] = v
+        return x.to(self.device), {k: v.to(self.device) for k, v in y.items()}, lengths
+
+    def _forward(self, x: torch.Tensor, lengths: torch.Tensor | None = None, state=None):
+        """The network on a padded batch; padding never reaches a valid frame's output."""
+        if lengths is None or bool(torch.all(lengths == x.shape[1])):
+            return self.model(x, state)
+        frames, _ = self.model.encode_frames(x)
+        packed = torch.nn.utils.rnn.pack_padded_sequence(
+            frames, lengths, batch_first=True, enforce_sorted=False
+        )
+        h, state = self.model.gru(packed, state)
+        h, _ = torch.nn.utils.rnn.pad_packed_sequence(h, batch_first=True, total_length=x.shape[1])
+        outputs = {name: branch(h) for name, branch in self.model.branches.items()}
+        outputs["horizon"] = outputs["horizon"].squeeze(-1)
+        return outputs, state
+
+    def loss(self, outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor]) -> torch.Tensor:
+        """Eq. 8 (BCE on the softmax outputs vs one-hot targets) per branch + the horizon term."""
+        total = outputs["horizon"].new_zeros(())
+        for head in HEADS:
+            y = targets[_TARGET_OF[head]]
+            mask = y >= 0
+            if not bool(mask.any()):
+                continue
+            prob = torch.softmax(outputs[head][mask], dim=-1).clamp(1e-7, 1.0 - 1e-7)
+            onehot = F.one_hot(y[mask], _CLASSES_OF[head]).to(prob.dtype)
+            total = total + F.binary_cross_entropy(prob, onehot)
+        h = targets["horizon"]
+        mask = torch.isfinite(h)
+        if self.options["horizon_weight"] > 0 and bool(mask.any()):
+            total = total + self.options["horizon_weight"] * F.smooth_l1_loss(
+                outputs["horizon"][mask], h[mask]
+            )
+        return total
+
+    def _windows(self, data, rng: np.random.Generator):
+        """Random crops of ``crop_s`` seconds, about one pass over every training frame."""
+        crop = max(2, int(round(self.options["crop_s"] * FPS)))
+        items = []
+        for x, y in data:
+            n = x.shape[0]
+            if n <= crop:
+                items.append((x, y))
+                continue
+            for start in np.sort(rng.integers(0, n - crop + 1, size=math.ceil(n / crop))):
+                items.append((x[start : start + crop], {k: v[start : start + crop] for k, v in y.items()}))
+        order = rng.permutation(len(items))
+        return [items[i] for i in order]
+
+    def _augment(self, x: torch.Tensor, rng: np.random.Generator) -> torch.Tensor:
+        """Raw (B, T, D, C) features with one random 2D scale and shift per sequence.
+
+        Our addition for cross-subject generalisation: subjects differ in size and sit at
+        slightly different places in the image, and per-node standardisation makes such
+        offsets look large. Positions scale about the image centre by U(1 - a, 1 + a) and move
+        by U(-c, c) image widths/heights (``augment_scale`` a, ``augment_shift`` c);
+        velocities scale alike; absent nodes stay zero.
+        """
+        a, c = self.options["augment_scale"], self.options["augment_shift"]
+        if a == 0.0 and c == 0.0:
+            return x
+        b = x.shape[0]
+        scale = torch.from_numpy(rng.uniform(1.0 - a, 1.0 + a, size=(b, 1, 1, 1))).to(x)
+        shift = torch.from_numpy(rng.uniform(-c, c, size=(b, 1, 1, 2))).to(x)
+        present = x[..., 4:5]
+        positions = ((x[..., :2] - 0.5) * scale + 0.5 + shift) * present
+        return torch.cat([positions, x[..., 2:4] * scale, present], dim=-1)
+
+    def _standardise(self, x: torch.Tensor) -> torch.Tensor:
+        """:class:`FeatureScaler` on a (B, T, D, C) tensor of raw features."""
+        mean = torch.from_numpy(self.scaler.mean).to(x)
+        std = torch.from_numpy(self.scaler.std).to(x)
+        present = x[..., 4:5]
+        return torch.cat([(x[..., :4] - mean) / std * present, present], dim=-1)
+
+    def _evaluation_loss(self, data) -> float:
+        self.model.eval()
+        with torch.no_grad():
+            losses, weights = [], []
+            for x, y in data:
+                x, y, lengths = self._collate([(x, y)])
+                outputs, _ = self._forward(x, lengths)
+                losses.append(float(self.loss(outputs, y)))
+                weights.append(x.shape[1])
+        return float(np.average(losses, weights=weights))
+
+    def fit(self, episodes: Sequence[Episode]) -> None:
+        """Train on ``episodes`` (see the module docstring); one subject is held out for early stopping."""
+        episodes = list(episodes)
+        if not episodes:
+            raise ValueError("gcn needs training episodes")
+        start_time = time.perf_counter()
+        train_idx, val_idx, held = self._split(episodes)
+        raws = [self._raw_features(e.skeleton_2d, e.object_boxes, e.object_visible) for e in episodes]
+        self.scaler.fit([raws[i] for i in train_idx])
+        seen = np.unique(np.concatenate([e.labels for e in episodes]))
+        self.label_mask = np.zeros(N_LABELS, dtype=bool)
+        self.label_mask[seen[seen >= 0]] = True
+        targets = [self._target_tensors(e) for e in episodes]
+        train = [(torch.from_numpy(raws[i].astype(np.float32)), targets[i]) for i in train_idx]
+        val = [(torch.from_numpy(self.scaler(raws[i])), targets[i]) for i in val_idx]
+        o = self.options
+        rng = np.random.default_rng(o["seed"])
+        history = {"train_loss": [], "validation_loss": [], "best_epoch": -1, "validation": held}
+        devices = [self.device.index or 0] if self.device.type == "cuda" else []
+        with torch.random.fork_rng(devices=devices), _torch_threads(o["threads"]):
+            torch.manual_seed(o["seed"])
+            self.model = self._build_model()
+            optimiser = torch.optim.Adam(
+                self.model.parameters(), lr=o["learning_rate"], weight_decay=o["weight_decay"]
+            )
+            best, best_state, stale = math.inf, None, 0
+            bar = tqdm(
+                range(o["epochs"]), desc="gcn epochs", unit="epoch", leave=False, disable=not o["progress"]
+            )
+            for epoch in bar:
+                self.model.train()
+                windows = self._windows(train, rng)
+                total, count = 0.0, 0
+                for b in range(0, len(windows), o["batch_size"]):
+                    x, y, lengths = self._collate(windows[b : b + o["batch_size"]])
+                    outputs, _ = self._forward(self._standardise(self._augment(x, rng)), lengths)
+                    loss = self.loss(outputs, y)
+                    optimiser.zero_grad()
+                    loss.backward()
+                    torch.nn.utils.clip_grad_norm_(self.model.parameters(), 5.0)
+                    optimiser.step()
+                    total, count = total + float(loss.detach()) * x.shape[0], count + x.shape[0]
+                history["train_loss"].append(total / max(count, 1))
+                monitored = self._evaluation_loss(val) if val else history["train_loss"][-1]
+                history["validation_loss"].append(monitored if val else float("nan"))
+                bar.set_postfix(
+                    train=f"{history['train_loss'][-1]:.4f}", val=f"{monitored:.4f}" if val else "-"
+                )
+                if not val:  # nothing held out: keep the last epoch
+                    best_state, history["best_epoch"] = copy.deepcopy(self.model.state_dict()), epoch
+                elif monitored < best - 1e-6:
+                    best, best_state, stale = monitored, copy.deepcopy(self.model.state_dict()), 0
+                    history["best_epoch"] = epoch
+                else:
+                    stale += 1
+                    if stale >= o["patience"]:
+                        break
+            bar.close()
+        self.model.load_state_dict(best_state)
+        self.model.eval()
+        self.history = history
+        self.train_time_s = time.perf_counter() - start_time
+        self.fitted = True
+        self.reset()
+
+    # ------------------------------------------------------------------ read-out
+    def _decode(self, probs: dict[str, np.ndarray], horizon: np.ndarray) -> list[Prediction]:
+        """Tuples from (T, classes) distributions of the four heads and (T,) log1p horizons."""
+        mask = self.label_mask.astype(np.float64)
+        current_scores = (
+            probs["current_action"][:, ACTION_OF_LABEL] * probs["current_object"][:, OBJECT_OF_LABEL]
+        )
+        current = np.argmax(current_scores * mask, axis=1)
+        next_scores = (
+            probs["next_action"][:, ACTION_OF_LABEL] * probs["next_object"][:, OBJECT_OF_LABEL] * mask
+        )
+        next_scores[np.arange(len(current)), current] = 0.0
+        nxt = np.argmax(next_scores, axis=1)
+        totals = next_scores.sum(axis=1)
+        chosen = next_scores[np.arange(len(nxt)), nxt]
+        seconds = np.maximum(np.expm1(horizon), 0.0)
+        out = []
+        for t in range(len(current)):
+            if totals[t] <= 0:
+                out.append(Prediction(int(current[t]), NO_PREDICTION, 0.0, math.inf))
+            else:
+                out.append(
+                    Prediction(int(current[t]), int(nxt[t]), float(chosen[t] / totals[t]), float(seconds[t]))
+                )
+        return out
+
+    def _distributions(self, outputs: dict[str, torch.Tensor]) -> dict[str, np.ndarray]:
+        """(T, classes) softmax distributions of the first sequence of a batch, as float64."""
+        return {h: torch.softmax(outputs[h][0].double(), dim=-1).cpu().numpy() for h in HEADS}
+
+    def _smooth(self, probs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """The causal EMA of the module docstring, continuing from the online state."""
+        alpha = self.options["smoothing"]
+        if alpha >= 1.0:
+            self._ema = {h: p[-1] for h, p in probs.items()}
+            return probs
+        out = {}
+        for head, p in probs.items():
+            smoothed = np.empty_like(p)
+            state = self._ema.get(head)
+            for t in range(p.shape[0]):
+                state = p[t] if state is None else (1.0 - alpha) * state + alpha * p[t]
+                smoothed[t] = state
+            self._ema[head] = state
+            out[head] = smoothed
+        return out
+
+    # ------------------------------------------------------------------ online / offline
+    def reset(self) -> None:
+        self._hidden: torch.Tensor | None = None
+        self._previous: np.ndarray | None = None
+        self._ema: dict[str, np.ndarray] = {}
+
+    def _require_fitted(self) -> None:
+        if not self.fitted:
+            raise RuntimeError("the gcn predictor is not trained: call fit() or load a checkpoint first")
+
+    def _observe(self, frame: Frame) -> Prediction:
+        self._require_fitted()
+        if self.offline:
+            raise RuntimeError(
+                "this gcn predictor is bidirectional (temporal='bidirectional'): it needs the whole "
+                "sequence, so use predict_sequence(); for online use train temporal='causal'"
+            )
+        positions = node_positions(
+            frame.skeleton_2d[None],
+            frame.object_boxes[None],
+            frame.object_visible[None],
+            tuple(self.options["image_size"]),
+        )
+        raw = node_features(positions, self._previous)
+        self._previous = positions[0]
+        x = torch.from_numpy(self.scaler(raw)).to(self.device)[None]
+        with torch.inference_mode(), _torch_threads(self.options["threads"]):
+            outputs, self._hidden = self.model(x, self._hidden)
+            probs = self._distributions(outputs)
+            horizon = outputs["horizon"][0].double().cpu().numpy()
+        return self._decode(self._smooth(probs), horizon)[0]
+
+    def predict_sequence(self, frames: Sequence[Frame]) -> list[Prediction]:
+        """Predictions for a whole episode at once (both variants; the causal one equals ``observe``)."""
+        self._require_fitted()
+        frames = list(frames)
+        if any(f.truth is not None for f in frames):
+            raise ValueError("predictors must not see ground truth: pass frame.without_truth()")
+        self.reset()
+        if not frames:
+            return []
+        raw = self._raw_features(*_episode_arrays(frames))
+        x = torch.from_numpy(self.scaler(raw)).to(self.device)[None]
+        with torch.inference_mode(), _torch_threads(self.options["threads"]):
+            outputs, _ = self.model(x)
+            probs = self._distributions(outputs)
+            horizon = outputs["horizon"][0].double().cpu().numpy()
+        return self._decode(self._smooth(probs), horizon)
+
+    def outputs(self, episode: Episode) -> dict[str, np.ndarray]:
+        """Raw per-frame network outputs for a recorded episode (logits and log1p horizon), (T, ...)."""
+        self._require_fitted()
+        x = torch.from_numpy(self.episode_features(episode)).to(self.device)[None]
+        with torch.inference_mode(), _torch_threads(self.options["threads"]):
+            outputs, _ = self.model(x)
+        return {k: v[0].cpu().numpy() for k, v in outputs.items()}
+
+    # ------------------------------------------------------------------ checkpoints
+    def _state(self) -> dict[str, np.ndarray]:
+        self._require_fitted()
+        arrays = {f"model.{k}": v.detach().cpu().numpy() for k, v in self.model.state_dict().items()}
+        arrays.update(
+            {
+                "scaler.mean": self.scaler.mean,
+                "scaler.std": self.scaler.std,
+                "label_mask": self.label_mask.astype(np.uint8),
+                "history.train_loss": np.asarray(self.history["train_loss"], dtype=np.float64),
+                "history.validation_loss": np.asarray(self.history["validation_loss"], dtype=np.float64),
+                "history.best_epoch": np.array([self.history["best_epoch"]], dtype=np.int64),
+                "history.validation": np.asarray(self.history["validation"], dtype=np.int64).reshape(-1),
+                "train_time_s": np.array([self.train_time_s]),
+            }
+        )
+        return arrays
+
+    def _restore(self, arrays: dict[str, np.ndarray]) -> None:
+        state = {
+            k[len("model.") :]: torch.from_numpy(np.array(v))
+            for k, v in arrays.items()
+            if k.startswith("model.")
+        }
+        self.model.load_state_dict(state)
+        self.model.eval()
+        self.scaler.mean = np.asarray(arrays["scaler.mean"], dtype=np.float64)
+        self.scaler.std = np.asarray(arrays["scaler.std"], dtype=np.float64)
+        self.label_mask = np.asarray(arrays["label_mask"]).astype(bool)
+        self.history = {
+            "train_loss": [float(v) for v in arrays["history.train_loss"]],
+            "validation_loss": [float(v) for v in arrays["history.validation_loss"]],
+            "best_epoch": int(arrays["history.best_epoch"][0]),
+            "validation": [int(v) for v in arrays["history.validation"]],
+        }
+        self.train_time_s = float(arrays["train_time_s"][0])
+        self.fitted = True
+        self.reset()
