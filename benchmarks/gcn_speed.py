@@ -6,7 +6,8 @@ For each of the first ``--folds`` folds of the dataset: trains a fresh ``gcn`` p
 defaults, or the options in ``--config``) on the training subjects and prints the training
 time, the epochs run and the epoch kept by early stopping; then runs it online over the test
 subject's episodes, one ``observe`` per frame (the causal variant: GRU state carried between
-frames), and prints the per-frame latency (median, p99, max) and the CPU time of the process.
+frames), and prints the per-frame latency -- wall clock (median, p99, max) and the thread's CPU
+time (median, p99), which leaves out the waits for a core on a shared machine.
 The bidirectional variant (``"temporal": "bidirectional"`` in ``--config``) is timed per whole
 sequence instead. Printed, never asserted; the machine is printed first.
 """
@@ -36,6 +37,22 @@ def cpu_seconds() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
+def online_latency(predictor, episodes) -> tuple[np.ndarray, np.ndarray]:
+    """Per-frame wall-clock and CPU (this thread) milliseconds of ``observe``, frame by frame.
+
+    The CPU time leaves out the waits for a core on a shared machine; the wall clock does not.
+    """
+    wall, cpu = [], []
+    for episode in episodes:
+        predictor.reset()
+        for frame in episode.frames():
+            w, c = time.perf_counter(), time.thread_time()
+            predictor.observe(frame)
+            wall.append(time.perf_counter() - w)
+            cpu.append(time.thread_time() - c)
+    return np.asarray(wall) * 1e3, np.asarray(cpu) * 1e3
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", required=True, help="dataset directory written by `hoi-assist dataset`")
@@ -61,12 +78,21 @@ def main() -> None:
             f"validation subject {h['validation']}); training {train_s:.1f} s wall, {train_cpu:.1f} s CPU; "
             f"{len(h['train_loss'])} epochs, kept epoch {h['best_epoch'] + 1}"
         )
-        fold_latency = np.concatenate([run_episode(predictor, e).latency_ms for e in fold.test])
+        if predictor.offline:
+            fold_latency = np.concatenate([run_episode(predictor, e).latency_ms for e in fold.test])
+            fold_cpu = None
+        else:
+            fold_latency, fold_cpu = online_latency(predictor, fold.test)
         latencies.append(fold_latency)
         mode = "per frame of a whole-sequence pass" if predictor.offline else "online per frame"
         print(
-            f"  latency ({mode}, {fold_latency.size} frames): median {np.median(fold_latency):.3f} ms, "
+            f"  latency ({mode}, {fold_latency.size} frames): wall median {np.median(fold_latency):.3f} ms, "
             f"p99 {np.percentile(fold_latency, 99):.3f} ms, max {fold_latency.max():.3f} ms"
+            + (
+                ""
+                if fold_cpu is None
+                else f"; CPU time median {np.median(fold_cpu):.3f} ms, p99 {np.percentile(fold_cpu, 99):.3f} ms"
+            )
         )
     latency = np.concatenate(latencies)
     print(

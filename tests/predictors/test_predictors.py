@@ -108,3 +108,15 @@ def test_checkpoint_errors(small_dataset, tmp_path):
 def test_untrained_recogniser_says_so(small_dataset):
     with pytest.raises(RuntimeError, match="not trained"):
         make_predictor("markov").observe(next(small_dataset.episodes[0].frames()))
+
+
+def test_default_predict_sequence_is_observe_frame_by_frame(small_dataset):
+    markov = make_predictor("markov")
+    markov.fit(small_dataset.episodes[1:])
+    episode = small_dataset.episodes[0]
+    whole = markov.predict_sequence(list(episode.frames()))
+    run = run_episode(markov, episode)
+    np.testing.assert_array_equal([p.current for p in whole], run.current)
+    np.testing.assert_array_equal([p.next for p in whole], run.next)
+    with pytest.raises(ValueError, match="ground truth"):
+        markov.predict_sequence(list(episode.frames(with_truth=True))[:3])
