@@ -469,7 +469,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--camera", default="overview", choices=("observer", "robot_head", "overview"))
     p.add_argument("--width", type=int, default=640)
     p.add_argument("--height", type=int, default=480)
-    p.add_argument("--subject", type=int, default=2, help="subject id 1..6 (default 2)")
+    p.add_argument("--subject", type=int, default=1, help="subject id 1..6 (default 1)")
     p.add_argument(
         "--seed", type=int, default=4, help="episode seed (default 4: the can starts on the counter)"
     )

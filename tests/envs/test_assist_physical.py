@@ -1,7 +1,7 @@
 """End to end with the physical fetch-and-deliver controller (slow: about a minute of simulation).
 
-Subject 2, reset seed 4: the can starts on the counter and is first needed after the mug and
-phone activities (about 20 s in); everything else is within reach.
+Subject 1, reset seed 4: the can starts on the counter and is first needed after the mug
+activity (about 8 s in); everything else is within reach.
 """
 
 import pytest
@@ -22,7 +22,7 @@ def _run(env, policy, seed):
 
 @pytest.mark.slow
 def test_oracle_fetch_shortens_the_wait_against_reactive(small_dataset):
-    env = HOIAssistEnv(subject=2, max_episode_seconds=120)
+    env = HOIAssistEnv(subject=1, max_episode_seconds=120)
     oracle = _run(env, PredictorPolicy(make_predictor("oracle")), seed=4)
     assert oracle["truth"]["away"] == ["can"]
     s = oracle["scores"]
@@ -34,7 +34,7 @@ def test_oracle_fetch_shortens_the_wait_against_reactive(small_dataset):
     reactive = _run(env, PredictorPolicy(recogniser), seed=4)["scores"]
     assert reactive["human_asks"] >= 1 and reactive["deliveries"] == 1
     # anticipation pays: the oracle's request at t = 0 saves the ask and most of the fetch
-    assert reactive["human_wait_s"] > s["human_wait_s"] + 10.0
+    assert reactive["human_wait_s"] > s["human_wait_s"] + 5.0
     assert reactive["human_contacts"] == 0
 
 
