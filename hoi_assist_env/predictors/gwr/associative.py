@@ -20,6 +20,8 @@ its self-link (the rule allows i = j), but chain following skips self-links -- i
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from hoi_assist_env.predictors.gwr.network import GWR, GWRParams
@@ -66,7 +68,7 @@ class AssociativeGWR(GWR):
         self.label_counts = np.zeros(n_labels)
         self.normalised = np.zeros((capacity, n_labels))
         self._previous: tuple[int, float] | None = None
-        self._label = -1
+        self._run_labels = self._run_starts = self._run_objects = None
 
     # -- per-neuron arrays -------------------------------------------------------------
     def _grow_extra(self, old: int, new: int) -> None:
@@ -96,16 +98,25 @@ class AssociativeGWR(GWR):
         return int(np.argmax(part)) if part.max() > 0 else -1
 
     # -- learning ----------------------------------------------------------------------
-    def _force_insert(self, b: int, x: np.ndarray) -> bool:
-        return self.n_objects > 0 and self.object_of(self.weights[b]) != self.object_of(x)
+    _hooks = True
 
-    def _after_step(self, b: int, activity: float, x: np.ndarray) -> None:
+    def _force_insert(self, b: int, i: int) -> bool:
+        if not self.n_objects:
+            return False
+        part = self.weights[b, self.n_body :]
+        j = int(part.argmax())
+        return (j if part[j] > 0 else -1) != self._run_objects[i]
+
+    def _after_step(self, b: int, activity: float, i: int) -> None:
+        if self._run_starts[i]:
+            self._previous = None
         if self._previous is not None:
-            i, a_prev = self._previous
-            if self.alive[i]:
-                self.temporal[i, b] += self.mu * activity * a_prev
-        if self._label >= 0:
-            self.label_links[b, self._label] += self.gamma * activity
+            j, a_prev = self._previous
+            if self.alive[j]:
+                self.temporal[j, b] += self.mu * activity * a_prev
+        label = self._run_labels[i]
+        if label >= 0:
+            self.label_links[b, label] += self.gamma * activity
         self.activations[b] += 1.0
         self._previous = (b, activity)
 
@@ -113,16 +124,58 @@ class AssociativeGWR(GWR):
         """Start a new sequence: no temporal link from the last sample to the next one."""
         self._previous = None
 
+    def _train(self, data: np.ndarray, labels: np.ndarray, starts: np.ndarray, epochs: int) -> int:
+        """Algorithm 1 over ``data`` (N, dim) with per-sample labels (-1: none) and sequence starts."""
+        data = np.asarray(data, dtype=np.float64)
+        labels = np.asarray(labels, dtype=np.int64)
+        if data.ndim != 2 or data.shape[1] != self.dim or labels.shape != (len(data),):
+            raise ValueError(f"need data (N, {self.dim}) and labels (N,), got {data.shape}, {labels.shape}")
+        if np.any((labels < -1) | (labels >= self.n_labels)):
+            raise ValueError(f"labels must be in [0, {self.n_labels}) (or -1 for none)")
+        if self.n_objects:
+            part = data[:, self.n_body :]
+            objects = np.where(part.max(axis=1) > 0, part.argmax(axis=1), -1)
+        else:
+            objects = np.full(len(data), -1)
+        # Python lists: the hooks index them once per sample.
+        self._run_labels, self._run_starts, self._run_objects = (
+            labels.tolist(),
+            np.asarray(starts, dtype=bool).tolist(),
+            objects.tolist(),
+        )
+        counts = np.bincount(labels[labels >= 0], minlength=self.n_labels).astype(np.float64)
+        self.label_counts += counts * epochs  # integer-valued: the same sums as one by one
+        try:
+            return self._run(data, epochs)
+        finally:
+            self._run_labels = self._run_starts = self._run_objects = None
+
+    def step(self, x: np.ndarray) -> int:
+        """One sample without a label, continuing the current sequence; returns the best unit."""
+        return self._train(np.asarray(x, dtype=np.float64)[None, :], np.array([-1]), np.array([False]), 1)
+
     def train_step(self, x: np.ndarray, label: int) -> int:
-        """One sample with its action label; returns the best unit."""
+        """One sample with its action label, continuing the current sequence; returns the best unit."""
         if not 0 <= label < self.n_labels:
             raise ValueError(f"label must be in [0, {self.n_labels}), got {label}")
-        self._label = int(label)
-        self.label_counts[label] += 1.0
-        try:
-            return self.step(x)
-        finally:
-            self._label = -1
+        return self._train(np.asarray(x, dtype=np.float64)[None, :], np.array([label]), np.array([False]), 1)
+
+    def fit_sequences(self, sequences: Sequence[tuple[np.ndarray, np.ndarray]], epochs: int = 1) -> None:
+        """``epochs`` passes over ``sequences`` of (segments (T, dim), labels (T,)), in order.
+
+        Equivalent to :meth:`reset_sequence` before each sequence and :meth:`train_step` on
+        each sample, as one loop: no temporal link crosses from one sequence to the next.
+        """
+        sequences = [(np.asarray(x, dtype=np.float64), np.asarray(y)) for x, y in sequences if len(x)]
+        if not sequences:
+            return
+        data = np.concatenate([x for x, _ in sequences])
+        labels = np.concatenate([y for _, y in sequences]).astype(np.int64)
+        if np.any(labels < 0):
+            raise ValueError(f"labels must be in [0, {self.n_labels})")
+        starts = np.zeros(len(data), dtype=bool)
+        starts[np.cumsum([0] + [len(x) for x, _ in sequences[:-1]])] = True
+        self._train(data, labels, starts, epochs)
 
     def normalise_labels(self) -> None:
         """pi_il / (frequency of class l) / (activation count of neuron i), after training."""

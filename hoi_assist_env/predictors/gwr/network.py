@@ -3,10 +3,10 @@
 State lives in preallocated arrays that double when full: ``weights`` (capacity, dim), firing
 counters ``habituation`` (capacity,), edge ages ``edge_age`` (capacity, capacity; -1 = no
 edge, symmetric) and an ``alive`` mask (removed neurons leave a hole that the next insertion
-reuses). One :meth:`GWR.step` is Algorithm 1's steps 3-10 for one input sample:
+reuses). One training step is Algorithm 1's steps 3-10 for one input sample:
 
-3. best ``b`` and second-best ``s`` by (weighted) squared distance, one array op plus
-   ``argpartition``;
+3. best ``b`` and second-best ``s`` by (weighted) squared distance, one matrix-vector product
+   plus two ``argmax``;
 4. connect ``b``-``s`` with age 0;
 5. if the activity ``a = exp(-||x - w_b||)`` is below ``a_T`` and ``h_b < f_T`` (or a subclass
    forces it), insert ``r`` at ``0.5 (x + w_b)`` with ``h_r = 1``, edges ``r-b``, ``r-s``, and
@@ -21,10 +21,22 @@ algorithm lists it unconditionally) and on the neighbours *after* step 5's edge 
 runs on every sample, and since only ``b``'s edges age, only they are checked; a newly inserted
 neuron is never removed in its own step; the two initial neurons are drawn from the first two
 samples (not random) so training is deterministic given the data order.
+
+Speed (the training loop, :meth:`GWR._run`): the weights are stored in float32 (half the
+memory traffic: GWR_a's 1000 x 339 weights then fit a core's cache) together with half their
+weighted squared norms ``half_sq`` (+inf for holes), so ``weights @ (f * x) - half_sq`` ranks
+the neurons in one BLAS call. The winner's distance -- hence the activity, the insertion test and
+every Hebbian update -- is then computed in float64 from ``x - w_b``, and the updates are
+computed in float64 and stored rounded to float32 (relative rounding 6e-8, far below any
+learning step). Only near-ties closer than float32 rounding can rank differently from an exact
+float64 search. ``b`` and its neighbours are updated together (one gather, one scatter); the
+constants, the per-sample search inputs and the arrays are bound to locals once per call, not
+looked up per sample.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -66,6 +78,9 @@ class GWR:
         max_neurons: optional cap; at the cap a sample that would insert adapts the best unit.
     """
 
+    #: Subclasses that implement :meth:`_force_insert` / :meth:`_after_step` set this.
+    _hooks = False
+
     def __init__(
         self,
         dim: int,
@@ -81,8 +96,8 @@ class GWR:
         )
         if self.feature_weights.shape != (dim,) or np.any(self.feature_weights < 0):
             raise ValueError(f"feature_weights must be ({dim},) and non-negative")
-        self.weights = np.zeros((capacity, dim))
-        self.sq_norms = np.zeros(capacity)  # weighted squared norm of each weight, kept current
+        self.weights = np.zeros((capacity, dim), dtype=np.float32)
+        self.half_sq = np.full(capacity, np.inf, dtype=np.float32)  # 0.5 ||w||^2_f; inf: no neuron
         self.habituation = np.ones(capacity)
         self.edge_age = np.full((capacity, capacity), -1, dtype=np.int32)
         self.alive = np.zeros(capacity, dtype=bool)
@@ -103,8 +118,8 @@ class GWR:
     def _grow(self) -> None:
         old = self.capacity
         new = 2 * old
-        self.weights = np.concatenate([self.weights, np.zeros((old, self.dim))])
-        self.sq_norms = np.concatenate([self.sq_norms, np.zeros(old)])
+        self.weights = np.concatenate([self.weights, np.zeros((old, self.dim), dtype=np.float32)])
+        self.half_sq = np.concatenate([self.half_sq, np.full(old, np.inf, dtype=np.float32)])
         self.habituation = np.concatenate([self.habituation, np.ones(old)])
         age = np.full((new, new), -1, dtype=np.int32)
         age[:old, :old] = self.edge_age
@@ -143,6 +158,8 @@ class GWR:
         self.alive[i] = False
         self.edge_age[i, :] = -1
         self.edge_age[:, i] = -1
+        self.weights[i] = 0.0
+        self.half_sq[i] = np.inf
         self._reset_extra(i)
         self.removed += 1
 
@@ -150,49 +167,54 @@ class GWR:
         self.edge_age[i, j] = self.edge_age[j, i] = 0
 
     def _refresh_norms(self, rows: np.ndarray) -> None:
-        w = self.weights[rows]
-        self.sq_norms[rows] = (w * w) @ self.feature_weights
+        """Recompute the half weighted squared norms of ``rows`` from the stored weights."""
+        w = self.weights[rows].astype(np.float64)
+        self.half_sq[rows] = 0.5 * ((w * w) @ self.feature_weights)
+
+    def _scores(self, x: np.ndarray) -> np.ndarray:
+        """(size,) ``w.(f x) - 0.5 ||w||^2_f``: larger is nearer (-inf for holes)."""
+        score = self.weights[: self.size] @ (self.feature_weights * x).astype(np.float32)
+        score -= self.half_sq[: self.size]
+        return score
 
     # ------------------------------------------------------------------ queries
     def squared_distances(self, x: np.ndarray) -> np.ndarray:
-        """(size,) weighted squared distances from ``x`` to every slot (inf for holes).
-
-        ``||w - x||^2 = ||w||^2 - 2 w.x + ||x||^2`` in the weighted norm, with the neurons'
-        norms kept up to date: one matrix-vector product per sample.
-        """
-        fx = self.feature_weights * x
-        d2 = self.sq_norms[: self.size] - 2.0 * (self.weights[: self.size] @ fx) + float(x @ fx)
-        np.maximum(d2, 0.0, out=d2)
+        """(size,) exact weighted squared distances from ``x`` to every slot (inf for holes)."""
+        x = np.asarray(x, dtype=np.float64)
+        diff = self.weights[: self.size] - x
+        d2 = (diff * diff) @ self.feature_weights
         d2[~self.alive[: self.size]] = np.inf
         return d2
 
+    def _distance(self, unit: int, x: np.ndarray) -> float:
+        diff = x - self.weights[unit]
+        return math.sqrt(float((diff * diff) @ self.feature_weights))
+
     def best_two(self, x: np.ndarray) -> tuple[int, int, float]:
         """(best, second-best, distance to best)."""
-        d2 = self.squared_distances(x)
-        two = np.argpartition(d2, 1)[:2]
-        b, s = (two[0], two[1]) if d2[two[0]] <= d2[two[1]] else (two[1], two[0])
-        return int(b), int(s), float(np.sqrt(d2[b]))
+        x = np.asarray(x, dtype=np.float64)
+        score = self._scores(x)
+        b = int(score.argmax())
+        score[b] = -np.inf
+        s = int(score.argmax())
+        return b, s, self._distance(b, x)
 
     def best_batch(self, data: np.ndarray, chunk: int = 4096) -> np.ndarray:
         """(N,) best-matching units of the rows of ``data`` (N, dim), by matrix products."""
         data = np.asarray(data, dtype=np.float64)
-        w = self.weights[: self.size]
         out = np.empty(len(data), dtype=np.int64)
         for start in range(0, len(data), chunk):
-            x = data[start : start + chunk]
-            fx = x * self.feature_weights
-            d2 = (
-                self.sq_norms[: self.size][None, :] - 2.0 * (fx @ w.T) + np.einsum("ij,ij->i", x, fx)[:, None]
-            )
-            d2[:, ~self.alive[: self.size]] = np.inf
-            out[start : start + chunk] = np.argmin(d2, axis=1)
+            x = (data[start : start + chunk] * self.feature_weights).astype(np.float32)
+            score = x @ self.weights[: self.size].T
+            score -= self.half_sq[: self.size]
+            out[start : start + chunk] = np.argmax(score, axis=1)
         return out
 
     def best(self, x: np.ndarray) -> tuple[int, float]:
         """Best-matching unit and its activity ``exp(-distance)``."""
-        d2 = self.squared_distances(x)
-        b = int(np.argmin(d2))
-        return b, float(np.exp(-np.sqrt(d2[b])))
+        x = np.asarray(x, dtype=np.float64)
+        b = int(self._scores(x).argmax())
+        return b, math.exp(-self._distance(b, x))
 
     def neighbours(self, i: int) -> np.ndarray:
         return np.flatnonzero(self.edge_age[i, : self.size] >= 0)
@@ -207,62 +229,148 @@ class GWR:
         return total / len(data)
 
     # ------------------------------------------------------------------ learning
-    def _force_insert(self, b: int, x: np.ndarray) -> bool:
-        """Subclass hook: insert a neuron regardless of activity (GWR_a's object mismatch)."""
+    def _force_insert(self, b: int, i: int) -> bool:
+        """Subclass hook (with ``_hooks``): insert regardless of activity for sample ``i`` of the run."""
         return False
 
-    def _after_step(self, b: int, activity: float, x: np.ndarray) -> None:
-        """Subclass hook: runs after step 6 with the best unit of this sample."""
+    def _after_step(self, b: int, activity: float, i: int) -> None:
+        """Subclass hook (with ``_hooks``): runs after step 6 with the best unit of sample ``i``."""
 
     def step(self, x: np.ndarray) -> int:
         """Train on one sample (Algorithm 1, steps 3-10); returns the best-matching unit."""
-        x = np.asarray(x, dtype=np.float64)
-        if self.size < 2 and self.n_neurons < 2:
-            self._add_neuron(x)
-            if self.n_neurons == 2:
-                self._connect(*np.flatnonzero(self.alive[: self.size])[:2])
-            return self.size - 1
-        p = self.params
-        b, s, dist = self.best_two(x)
-        self._connect(b, s)
-        activity = float(np.exp(-dist))
-        inserted = -1
-        wants = (
-            activity < p.activation_threshold and self.habituation[b] < p.firing_threshold
-        ) or self._force_insert(b, x)
-        if wants and (self.max_neurons is None or self.n_neurons < self.max_neurons):
-            inserted = self._add_neuron(0.5 * (x + self.weights[b]))
-            self._connect(inserted, b)
-            self._connect(inserted, s)
-            self.edge_age[b, s] = self.edge_age[s, b] = -1
-            nb = self.neighbours(b)
-        else:
-            nb = self.neighbours(b)
-            self.weights[b] += p.eps_b * self.habituation[b] * (x - self.weights[b])
-            self.weights[nb] += p.eps_n * self.habituation[nb, None] * (x - self.weights[nb])
-            self._refresh_norms(np.append(nb, b))
-            self.edge_age[b, nb] += 1
-            self.edge_age[nb, b] += 1
-        self._after_step(b, activity, x)
-        self.habituation[b] += p.tau_b * p.kappa * (1.0 - self.habituation[b]) - p.tau_b
-        self.habituation[nb] += p.tau_n * p.kappa * (1.0 - self.habituation[nb]) - p.tau_n
-        old = nb[self.edge_age[b, nb] > p.max_edge_age]
-        if old.size:
-            self.edge_age[b, old] = -1
-            self.edge_age[old, b] = -1
-            for i in np.concatenate([old, [b]]):
-                if i != inserted and self.alive[i] and not np.any(self.edge_age[i, : self.size] >= 0):
-                    self._remove_neuron(int(i))
-        return b
+        return self._run(np.asarray(x, dtype=np.float64)[None, :], 1)
 
     def fit(self, data: np.ndarray, epochs: int = 1) -> None:
         """``epochs`` passes over ``data`` (N, dim), in order."""
         data = np.asarray(data, dtype=np.float64)
         if data.ndim != 2 or data.shape[1] != self.dim:
             raise ValueError(f"data must be (N, {self.dim}), got {data.shape}")
+        self._run(data, epochs)
+
+    def _seed(self, x: np.ndarray) -> int:
+        """Step 1: the first two samples become the two initial, connected neurons."""
+        self._add_neuron(x)
+        if self.n_neurons == 2:
+            self._connect(*np.flatnonzero(self.alive[: self.size])[:2])
+        return self.size - 1
+
+    def _run(self, data: np.ndarray, epochs: int) -> int:
+        """Algorithm 1 over the rows of ``data`` (N, dim), ``epochs`` times; returns the last best unit.
+
+        The per-sample work in the common case (no insertion, no removal) is a fixed sequence
+        of array operations on locals; insertion and removal take the slower generic path and
+        rebind the locals (the arrays may have grown).
+        """
+        data = np.ascontiguousarray(data, dtype=np.float64)
+        queries = (data * self.feature_weights).astype(np.float32)  # search inputs: order-independent
+        p = self.params
+        a_t, f_t, eps_b, eps_n = p.activation_threshold, p.firing_threshold, p.eps_b, p.eps_n
+        tau_b, tau_n, max_age = p.tau_b, p.tau_n, p.max_edge_age
+        kb, kn = tau_b * p.kappa, tau_n * p.kappa
+        fw = self.feature_weights
+        unit_fw = bool(np.all(fw == 1.0))
+        hooks = self._hooks
+        force_insert, after_step = self._force_insert, self._after_step
+        cap = self.max_neurons
+        neg_inf = np.float32(-np.inf)
+        b = -1
+        n_alive = self.n_neurons
+        stale = True
         for _ in range(epochs):
-            for x in data:
-                self.step(x)
+            for i in range(len(data)):
+                x = data[i]
+                if self.size < 2 and n_alive < 2:
+                    b = self._seed(x)
+                    n_alive = self.n_neurons
+                    stale = True
+                    continue
+                if stale:  # (re)bind the arrays after a growth, insertion or removal
+                    n = self.size
+                    weights, search, half_sq = self.weights, self.weights[:n], self.half_sq[:n]
+                    h, age = self.habituation, self.edge_age
+                    rates = np.empty(n + 1)
+                    kk = np.full(n + 1, kn)
+                    kk[0] = kb
+                    tt = np.full(n + 1, tau_n)
+                    tt[0] = tau_b
+                    head = np.empty(1, dtype=np.int64)
+                    stale = False
+                # step 3: best and second best
+                score = search @ queries[i]
+                score -= half_sq
+                b = int(score.argmax())
+                score[b] = neg_inf
+                s = int(score.argmax())
+                # step 4
+                row = age[b]
+                row[s] = 0
+                age[s, b] = 0
+                nb = np.flatnonzero(row[:n] >= 0)
+                head[0] = b
+                rows = np.concatenate((head, nb))
+                w_rows = weights[rows]
+                diff = x - w_rows  # float64
+                d_b = diff[0]
+                d2 = float(d_b @ d_b) if unit_fw else float((d_b * d_b) @ fw)
+                activity = math.exp(-math.sqrt(d2))
+                h_b = float(h[b])
+                wants = (activity < a_t and h_b < f_t) or (hooks and force_insert(b, i))
+                if wants and (cap is None or n_alive < cap):
+                    # step 5 (rare): insertion, through the generic methods
+                    r = self._add_neuron(0.5 * (x + weights[b]))
+                    self._connect(r, b)
+                    self._connect(r, s)
+                    self.edge_age[b, s] = self.edge_age[s, b] = -1
+                    n_alive += 1
+                    nb = self.neighbours(b)
+                    if hooks:
+                        after_step(b, activity, i)
+                    hab = self.habituation
+                    hab[b] += kb * (1.0 - hab[b]) - tau_b
+                    hab[nb] += kn * (1.0 - hab[nb]) - tau_n
+                    n_alive -= self._remove_old_edges(b, nb, r)
+                    stale = True
+                    continue
+                # step 6: adapt b and its neighbours together, age b's edges
+                k = len(rows)
+                h_rows = h[rows]
+                rate = rates[:k]
+                np.multiply(h_rows, eps_n, out=rate)
+                rate[0] = eps_b * h_b
+                w_new = w_rows + rate[:, None] * diff  # float64, stored rounded to float32
+                weights[rows] = w_new
+                half_sq[rows] = 0.5 * ((w_new * w_new) @ fw)
+                ages = row[nb] + 1
+                row[nb] = ages
+                age[nb, b] = ages
+                if hooks:
+                    after_step(b, activity, i)
+                # step 9
+                h[rows] = h_rows + (kk[:k] * (1.0 - h_rows) - tt[:k])
+                # step 10 (rare)
+                if ages.max() > max_age:
+                    removed = self._remove_old_edges(b, nb, -1)
+                    if removed:
+                        n_alive -= removed
+                        stale = True
+        return b
+
+    def _remove_old_edges(self, b: int, nb: np.ndarray, inserted: int) -> int:
+        """Step 10 for ``b``'s edges: drop those past the maximum age, then isolated neurons.
+
+        Returns the number of neurons removed (never ``inserted``, the neuron of this step).
+        """
+        old = nb[self.edge_age[b, nb] > self.params.max_edge_age]
+        if not old.size:
+            return 0
+        self.edge_age[b, old] = -1
+        self.edge_age[old, b] = -1
+        removed = 0
+        for i in np.concatenate([old, [b]]):
+            if i != inserted and self.alive[i] and not np.any(self.edge_age[i, : self.size] >= 0):
+                self._remove_neuron(int(i))
+                removed += 1
+        return removed
 
     # ------------------------------------------------------------------ persistence
     def state(self, prefix: str) -> dict[str, np.ndarray]:
@@ -276,10 +384,10 @@ class GWR:
         }
 
     def restore(self, arrays: dict[str, np.ndarray], prefix: str) -> None:
-        w = np.asarray(arrays[f"{prefix}weights"], dtype=np.float64)
+        w = np.asarray(arrays[f"{prefix}weights"], dtype=np.float32)
         n = w.shape[0]
         cap = max(64, 1 << int(np.ceil(np.log2(max(n, 1)))))
-        self.weights = np.zeros((cap, self.dim))
+        self.weights = np.zeros((cap, self.dim), dtype=np.float32)
         self.weights[:n] = w
         self.habituation = np.ones(cap)
         self.habituation[:n] = arrays[f"{prefix}habituation"]
@@ -289,5 +397,5 @@ class GWR:
         self.alive[:n] = arrays[f"{prefix}alive"]
         self.feature_weights = np.asarray(arrays[f"{prefix}feature_weights"], dtype=np.float64)
         self.size = n
-        self.sq_norms = np.zeros(cap)
-        self._refresh_norms(np.arange(n))
+        self.half_sq = np.full(cap, np.inf, dtype=np.float32)
+        self._refresh_norms(np.flatnonzero(self.alive[:n]))

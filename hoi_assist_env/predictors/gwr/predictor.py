@@ -252,11 +252,14 @@ class GWRPredictor(BasePredictor):
             self.object_of_unit = np.where(votes.sum(axis=1) > 0, votes.argmax(axis=1), -1)
 
         sequences = [(list(self._segments(e)), e.labels) for e in episodes]
-        for _ in range(epochs):
-            for segs, labels in sequences:
-                self.gwr_a.reset_sequence()
-                for t, phi in segs[::stride]:
-                    self.gwr_a.train_step(phi, int(labels[t]))
+        self.gwr_a.fit_sequences(
+            [
+                (np.stack([phi for _, phi in segs[::stride]]), labels[[t for t, _ in segs[::stride]]])
+                for segs, labels in sequences
+                if segs
+            ],
+            epochs,
+        )
         self.gwr_a.normalise_labels()
         runs = []
         for segs, _ in sequences:

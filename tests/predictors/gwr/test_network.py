@@ -184,3 +184,152 @@ def test_batch_best_units_match_one_by_one():
     net.fit(rng.normal(size=(300, 4)), epochs=1)
     data = rng.normal(size=(50, 4))
     assert net.best_batch(data).tolist() == [net.best(x)[0] for x in data]
+
+
+class PlainAlgorithm1:
+    """Algorithm 1 written plainly in float64, one sample at a time (Python lists of edges).
+
+    The reference the fused training loop must reproduce: same insertions, removals and edges,
+    weights and links equal up to float32 rounding.
+    """
+
+    def __init__(self, dim, params, fw, max_neurons=None, n_objects=0, mu=0.3, gamma=0.5):
+        self.p, self.fw, self.cap, self.n_objects = params, fw, max_neurons, n_objects
+        self.mu, self.gamma = mu, gamma
+        self.w, self.h, self.alive = [], [], []
+        self.edges = {}  # (i, j), i < j -> age
+        self.temporal, self.labels = {}, {}
+        self.previous = None
+
+    def _neighbours(self, b):
+        return [j if i == b else i for (i, j) in self.edges if b in (i, j)]
+
+    def _object(self, v):
+        if not self.n_objects:
+            return -1
+        part = v[len(v) - self.n_objects :]
+        return int(np.argmax(part)) if part.max() > 0 else -1
+
+    def _add(self, w):
+        holes = [i for i, a in enumerate(self.alive) if not a]
+        r = holes[0] if holes else len(self.w)
+        if holes:
+            self.w[r], self.h[r], self.alive[r] = w.copy(), 1.0, True
+        else:
+            self.w.append(w.copy())
+            self.h.append(1.0)
+            self.alive.append(True)
+        for key in [k for k in self.temporal if r in k]:
+            del self.temporal[key]
+        for key in [k for k in self.labels if k[0] == r]:
+            del self.labels[key]
+        if self.previous is not None and self.previous[0] == r:
+            self.previous = None
+        return r
+
+    def step(self, x, label=-1, start=False):
+        p = self.p
+        if start:
+            self.previous = None
+        if len(self.w) < 2 and sum(self.alive) < 2:
+            self._add(x)
+            if len(self.w) == 2:
+                self.edges[(0, 1)] = 0
+            return
+        d = [np.sqrt(((x - w) ** 2) @ self.fw) if a else np.inf for w, a in zip(self.w, self.alive)]
+        b, s = (int(i) for i in np.argsort(d, kind="stable")[:2])
+        self.edges[(min(b, s), max(b, s))] = 0
+        activity = np.exp(-d[b])
+        wants = (activity < p.activation_threshold and self.h[b] < p.firing_threshold) or (
+            self.n_objects > 0 and self._object(self.w[b]) != self._object(x)
+        )
+        inserted = -1
+        if wants and (self.cap is None or sum(self.alive) < self.cap):
+            inserted = self._add(0.5 * (x + self.w[b]))
+            self.edges[(min(inserted, b), max(inserted, b))] = 0
+            self.edges[(min(inserted, s), max(inserted, s))] = 0
+            del self.edges[(min(b, s), max(b, s))]
+            nb = self._neighbours(b)
+        else:
+            nb = self._neighbours(b)
+            self.w[b] = self.w[b] + p.eps_b * self.h[b] * (x - self.w[b])
+            for i in nb:
+                self.w[i] = self.w[i] + p.eps_n * self.h[i] * (x - self.w[i])
+                key = (min(b, i), max(b, i))
+                self.edges[key] += 1
+        if self.previous is not None:
+            i, a_prev = self.previous
+            self.temporal[(i, b)] = self.temporal.get((i, b), 0.0) + self.mu * activity * a_prev
+        if label >= 0:
+            self.labels[(b, label)] = self.labels.get((b, label), 0.0) + self.gamma * activity
+        self.previous = (b, activity)
+        self.h[b] += p.tau_b * p.kappa * (1 - self.h[b]) - p.tau_b
+        for i in nb:
+            self.h[i] += p.tau_n * p.kappa * (1 - self.h[i]) - p.tau_n
+        for i in nb:
+            key = (min(b, i), max(b, i))
+            if self.edges[key] > p.max_edge_age:
+                del self.edges[key]
+                for j in (i, b):
+                    if j != inserted and self.alive[j] and not self._neighbours(j):
+                        self.alive[j] = False
+                        for k in [k for k in self.edges if j in k]:
+                            del self.edges[k]
+
+
+def assert_same_network(ref, net):
+    n = len(ref.w)
+    assert net.size == n and net.alive[:n].tolist() == ref.alive
+    live = np.flatnonzero(ref.alive)
+    np.testing.assert_allclose(net.weights[live], np.array(ref.w)[live], atol=2e-5)
+    np.testing.assert_allclose(net.habituation[live], np.array(ref.h)[live], atol=1e-6)
+    ages = np.full((n, n), -1)
+    for (i, j), a in ref.edges.items():
+        ages[i, j] = ages[j, i] = a
+    np.testing.assert_array_equal(net.edge_age[:n, :n], ages)
+
+
+@pytest.mark.parametrize("max_edge_age", [2, 30])
+def test_training_loop_matches_plain_algorithm_1(max_edge_age):
+    rng = np.random.default_rng(7)
+    data = rng.normal(size=(300, 3))
+    fw = np.array([1.0, 0.5, 2.0])
+    params = GWRParams(activation_threshold=0.6, max_edge_age=max_edge_age)
+    ref = PlainAlgorithm1(3, params, fw)
+    for _ in range(3):
+        for x in data:
+            ref.step(x)
+    net = GWR(3, params, fw)
+    net.fit(data, epochs=3)
+    assert net.inserted > 100 and (max_edge_age > 2 or net.removed > 20)  # both paths exercised
+    assert_same_network(ref, net)
+
+
+def test_associative_loop_matches_plain_algorithm_1():
+    rng = np.random.default_rng(8)
+    n_obj, n_labels = 3, 4
+    body = rng.normal(0, 0.3, (300, 4))
+    objects = rng.integers(0, n_obj, 300)
+    data = np.concatenate([body, np.eye(n_obj)[objects]], axis=1)
+    labels = rng.integers(0, n_labels, 300)
+    sequences = [(data[i : i + 60], labels[i : i + 60]) for i in range(0, 300, 60)]
+    params = GWRParams(activation_threshold=0.7, max_edge_age=20)
+    net = AssociativeGWR(7, n_labels, n_obj, params, max_neurons=80)
+    ref = PlainAlgorithm1(7, params, net.feature_weights, max_neurons=80, n_objects=n_obj)
+    for _ in range(2):
+        for x, y in sequences:
+            for t, (xi, yi) in enumerate(zip(x, y)):
+                ref.step(xi, int(yi), start=t == 0)
+    net.fit_sequences(sequences, epochs=2)
+    assert net.inserted > 20 and net.removed >= 1
+    assert_same_network(ref, net)
+    n = net.size
+    temporal = np.zeros((n, n))
+    for (i, j), v in ref.temporal.items():
+        temporal[i, j] = v
+    label_links = np.zeros((n, n_labels))
+    for (i, lab), v in ref.labels.items():
+        label_links[i, lab] = v
+    np.testing.assert_allclose(net.temporal[:n, :n], temporal, atol=1e-5)
+    np.testing.assert_allclose(net.label_links[:n], label_links, atol=1e-5)
+    assert net.label_counts.tolist() == (2 * np.bincount(labels, minlength=n_labels)).tolist()
