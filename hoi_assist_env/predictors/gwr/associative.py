@@ -120,6 +120,15 @@ class AssociativeGWR(GWR):
         self.activations[b] += 1.0
         self._previous = (b, activity)
 
+    def reset_links(self) -> None:
+        """Forget the temporal and label links and the counts (the neurons and edges stay)."""
+        self.temporal[:] = 0.0
+        self.label_links[:] = 0.0
+        self.normalised[:] = 0.0
+        self.activations[:] = 0.0
+        self.label_counts[:] = 0.0
+        self._previous = None
+
     def reset_sequence(self) -> None:
         """Start a new sequence: no temporal link from the last sample to the next one."""
         self._previous = None

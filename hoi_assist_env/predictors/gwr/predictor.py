@@ -43,6 +43,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from hoi_assist_env.data.episode import Episode
+from hoi_assist_env.metrics import next_segment_labels, segments_of
 from hoi_assist_env.perception.appearance import N_APPEARANCE
 from hoi_assist_env.perception.frame import Frame
 from hoi_assist_env.predictors.base import NO_PREDICTION, BasePredictor, Prediction
@@ -53,6 +54,35 @@ from hoi_assist_env.vocabulary import LABELS
 
 N_LABELS = len(LABELS)
 NEAR_HAND_M = 0.35
+READOUTS = ("strongest", "beam", "next_links")
+
+
+def frames_to_boundary(labels: np.ndarray) -> np.ndarray:
+    """(T,) frames from each frame to the end of its segment (1 on a segment's last frame)."""
+    out = np.zeros(len(labels))
+    for _, start, end in segments_of(np.asarray(labels)):
+        out[start:end] = np.arange(end - start, 0, -1)
+    return out
+
+
+def label_every_unit(net: GWR, votes: np.ndarray) -> np.ndarray:
+    """(size,) class of each unit of ``net``: its majority vote, else its nearest voted unit's.
+
+    A unit that won no training sample would otherwise classify a novel appearance as nothing
+    (-1) -- for an unseen subject's can, the whole episode loses its object context. Holes: -1.
+    """
+    n = net.size
+    voted = votes.sum(axis=1) > 0
+    out = np.where(voted, votes.argmax(axis=1), -1)
+    alive = net.alive[:n]
+    if voted.any():
+        w = net.weights[:n].astype(np.float64)
+        anchors = np.flatnonzero(voted & alive)
+        for u in np.flatnonzero(~voted & alive):
+            d2 = ((w[anchors] - w[u]) ** 2) @ net.feature_weights
+            out[u] = out[anchors[int(np.argmin(d2))]]
+    out[~alive] = -1
+    return out
 
 
 def involved_object(frame: Frame) -> int:
@@ -98,6 +128,8 @@ class GWRPredictor(BasePredictor):
         smoothing: float = 0.4,
         next_window: int = 15,
         readout: str = "beam",
+        object_weight: float = 1.0,
+        link_epochs: int = 0,
     ) -> None:
         super().__init__(commit_threshold)
         if window < lag or lag < 1:
@@ -124,9 +156,17 @@ class GWRPredictor(BasePredictor):
             "smoothing": float(smoothing),
             "next_window": int(next_window),
             "readout": readout,
+            "object_weight": float(object_weight),
+            "link_epochs": int(link_epochs),
         }
-        if readout not in ("strongest", "beam"):
-            raise ValueError(f"readout must be 'strongest' or 'beam', got {readout!r}")
+        if readout not in READOUTS:
+            raise ValueError(f"readout must be one of {list(READOUTS)}, got {readout!r}")
+        if not 0 <= link_epochs <= epochs:
+            raise ValueError(f"link_epochs must be in [0, epochs={epochs}], got {link_epochs}")
+        if horizon_s <= 0:
+            raise ValueError(f"horizon_s must be > 0, got {horizon_s}")
+        if object_weight <= 0:
+            raise ValueError(f"object_weight must be > 0, got {object_weight}")
         if not 0.0 < smoothing <= 1.0:
             raise ValueError(f"smoothing must be in (0, 1], got {smoothing}")
         self.components = int(math.ceil(window / lag))
@@ -149,7 +189,7 @@ class GWRPredictor(BasePredictor):
         # Body part: the mean squared distance between the 2 x components embedded pose/motion
         # vectors; object part: a mismatch (two one-hot entries) weighs like a body difference
         # of one typical spread -- the two halves of a segment count equally.
-        part_weights = (1.0 / (2 * self.components), 0.5 * input_scale**2)
+        part_weights = (1.0 / (2 * self.components), object_weight * 0.5 * input_scale**2)
         self.gwr_a = AssociativeGWR(
             dim_a,
             N_LABELS,
@@ -247,27 +287,52 @@ class GWRPredictor(BasePredictor):
             z = (samples - self.appearance_mean) / self.appearance_std
             self.gwr_o.fit(z, epochs)
             votes = np.zeros((self.gwr_o.size, N_OBJECTS))
-            for x, c in zip(z, classes):
-                votes[self.gwr_o.best(x)[0], c] += 1.0
-            self.object_of_unit = np.where(votes.sum(axis=1) > 0, votes.argmax(axis=1), -1)
+            np.add.at(votes, (self.gwr_o.best_batch(z), classes), 1.0)
+            self.object_of_unit = label_every_unit(self.gwr_o, votes)
 
         sequences = [(list(self._segments(e)), e.labels) for e in episodes]
-        self.gwr_a.fit_sequences(
-            [
-                (np.stack([phi for _, phi in segs[::stride]]), labels[[t for t, _ in segs[::stride]]])
-                for segs, labels in sequences
-                if segs
-            ],
-            epochs,
-        )
+        training = [
+            (np.stack([phi for _, phi in segs[::stride]]), labels[[t for t, _ in segs[::stride]]])
+            for segs, labels in sequences
+            if segs
+        ]
+        link_epochs = self.options["link_epochs"]
+        if 0 < link_epochs < epochs:  # the links of the first epochs would describe moved units
+            self.gwr_a.fit_sequences(training, epochs - link_epochs)
+            self.gwr_a.reset_links()
+            self.gwr_a.fit_sequences(training, link_epochs)
+        else:
+            self.gwr_a.fit_sequences(training, epochs)
         self.gwr_a.normalise_labels()
         runs = []
-        for segs, _ in sequences:
-            units = self.gwr_a.best_batch(np.stack([phi for _, phi in segs])) if segs else []
-            if len(units):
-                changes = np.flatnonzero(np.diff(units)) + 1
-                runs.append(np.diff(np.concatenate([[0], changes, [len(units)]])))
+        n = self.gwr_a.size
+        next_links, next_counts = np.zeros((n, N_LABELS)), np.zeros(N_LABELS)
+        to_boundary, wins = np.zeros(n), np.zeros(n)
+        for segs, labels in sequences:
+            if not segs:
+                continue
+            data = np.stack([phi for _, phi in segs])
+            frames = np.array([t for t, _ in segs])
+            units = self.gwr_a.best_batch(data)
+            changes = np.flatnonzero(np.diff(units)) + 1
+            runs.append(np.diff(np.concatenate([[0], changes, [len(units)]])))
+            diff = data - self.gwr_a.weights[units]
+            activity = np.exp(-np.sqrt((diff * diff) @ self.gwr_a.feature_weights))
+            nxt, remaining = next_segment_labels(labels)[frames], frames_to_boundary(labels)[frames]
+            has = nxt >= 0
+            np.add.at(next_links, (units[has], nxt[has]), self.gwr_a.gamma * activity[has])
+            np.add.at(next_counts, nxt[has], 1.0)
+            np.add.at(to_boundary, units, remaining)
+            np.add.at(wins, units, 1.0)
         self.dwell = float(np.mean(np.concatenate(runs))) if runs else 1.0
+        # Eq. 5's label links for the label of the *next* segment, normalised as Eq. 6's are: by
+        # the inverse frequency of that label and the inverse activation count of the unit.
+        self.next_links = (
+            next_links
+            / np.where(next_counts > 0, next_counts, 1.0)[None, :]
+            / np.where(wins > 0, wins, 1.0)[:, None]
+        )
+        self.frames_to_next = to_boundary / np.where(wins > 0, wins, 1.0)
         self._precompute_next()
         self.fitted = True
 
@@ -321,6 +386,7 @@ class GWRPredictor(BasePredictor):
         self._filtered: np.ndarray | None = None
         window = self.options["window"] if hasattr(self, "options") else 15
         self._votes: deque = deque(maxlen=window)
+        self._unit = -1  # GWR_a's best unit for the last frame (-1 before the window is full)
         self._next_votes: deque = deque(
             maxlen=self.options["next_window"] if hasattr(self, "options") else window
         )
@@ -348,11 +414,15 @@ class GWRPredictor(BasePredictor):
             [np.ravel([wp[r] for r in rows]), np.ravel([wm[r] for r in rows]), self._object_onehot(frame)]
         )
         label, unit, _ = self.gwr_a.recognise(phi)
+        self._unit = unit
         self._votes.append(label)
         votes = [v for v in self._votes if v >= 0]
         current = int(np.bincount(votes).argmax()) if votes else NO_PREDICTION
-        if self.options["readout"] == "beam":
+        readout = self.options["readout"]
+        if readout == "beam":
             nxt, steps, confidence = self._next_from_table(unit, current)
+        elif readout == "next_links":
+            nxt, steps, confidence = self._next_from_links(unit, current)
         else:
             nxt, steps, confidence = self._next_segment(unit, current)
         # The same causal majority vote over the window smooths the predicted next tuple.
@@ -376,6 +446,17 @@ class GWRPredictor(BasePredictor):
         label = int(np.argmax(mass))
         return label, int(round(self.next_steps[unit, label] / mass[label])), float(mass[label] / total)
 
+    def _next_from_links(self, unit: int, current: int) -> tuple[int, int, float]:
+        """(label, steps, confidence) from the next-segment label links of ``unit``."""
+        row = self.next_links[unit].copy()
+        if current >= 0:
+            row[current] = 0.0
+        total = row.sum()
+        if total <= 0:
+            return NO_PREDICTION, 0, 0.0
+        label = int(np.argmax(row))
+        return label, int(round(self.frames_to_next[unit] / self.dwell)), float(row[label] / total)
+
     def _next_segment(self, unit: int, current: int) -> tuple[int, int, float]:
         """(label, steps, confidence) of the first unit along the chain with another label."""
         confidence, visited = 1.0, {unit}
@@ -393,6 +474,25 @@ class GWRPredictor(BasePredictor):
             visited.add(nxt)
             unit = nxt
         return NO_PREDICTION, 0, 0.0
+
+    def steps_for(self, seconds: float) -> int:
+        """Chain steps that span ``seconds``: ``ceil(seconds * 30 / dwell)`` (at least 1)."""
+        if seconds <= 0:
+            raise ValueError(f"the horizon must be > 0 s, got {seconds}")
+        return max(1, math.ceil(seconds * 30.0 / self.dwell))
+
+    def label_ahead(self, seconds: float | None = None) -> int:
+        """The paper's multi-step prediction from the last observed frame.
+
+        Follows the strongest outgoing temporal link (self-links skipped) from GWR_a's best unit
+        for :meth:`steps_for` ``(seconds)`` steps (default: the ``horizon_s`` option, 0.5 s) and
+        returns the Eq. 6 label of the unit reached (the chain's last unit where it ends
+        earlier); -1 before the first full window.
+        """
+        if self._unit < 0:
+            return NO_PREDICTION
+        steps = self.steps_for(self.options["horizon_s"] if seconds is None else seconds)
+        return self.gwr_a.label_of(self.gwr_a.follow(self._unit, steps)[-1])
 
     # ------------------------------------------------------------------ generation
     def start_unit(self, label: int) -> int:
@@ -445,6 +545,8 @@ class GWRPredictor(BasePredictor):
             "dwell": np.array(self.dwell),
             "next_mass": self.next_mass,
             "next_steps": self.next_steps,
+            "next_links": self.next_links,
+            "frames_to_next": self.frames_to_next,
         }
 
     def _restore(self, arrays: dict[str, np.ndarray]) -> None:
@@ -458,4 +560,6 @@ class GWRPredictor(BasePredictor):
         self.dwell = float(arrays["dwell"])
         self.next_mass = np.asarray(arrays["next_mass"], dtype=np.float64)
         self.next_steps = np.asarray(arrays["next_steps"], dtype=np.float64)
+        self.next_links = np.asarray(arrays["next_links"], dtype=np.float64)
+        self.frames_to_next = np.asarray(arrays["frames_to_next"], dtype=np.float64)
         self.fitted = True

@@ -5,7 +5,8 @@ import pytest
 
 from hoi_assist_env.evaluation.prediction import run_episode
 from hoi_assist_env.predictors import make_predictor
-from hoi_assist_env.predictors.gwr.predictor import involved_object
+from hoi_assist_env.predictors.gwr import GWR
+from hoi_assist_env.predictors.gwr.predictor import frames_to_boundary, involved_object, label_every_unit
 from hoi_assist_env.vocabulary import LABELS
 
 
@@ -54,6 +55,12 @@ def test_involved_object_prefers_the_held_one(small_dataset):
 def test_bad_options_are_refused():
     with pytest.raises(ValueError, match="window"):
         make_predictor("gwr", window=2, lag=3)
+    with pytest.raises(ValueError, match="object_weight"):
+        make_predictor("gwr", object_weight=0.0)
+    with pytest.raises(ValueError, match="link_epochs"):
+        make_predictor("gwr", epochs=3, link_epochs=4)
+    with pytest.raises(ValueError, match="horizon_s"):
+        make_predictor("gwr", horizon_s=0.0)
     with pytest.raises(RuntimeError, match="not trained"):
         make_predictor("gwr").observe(_any_frame())
 
@@ -116,7 +123,7 @@ def test_beam_readout_table_is_a_distribution(trained):
 def test_both_readouts_predict_valid_tuples(small_dataset):
     train = [e for e in small_dataset.episodes if e.subject_id != 1]
     episode = [e for e in small_dataset.episodes if e.subject_id == 1][0]
-    for readout in ("strongest", "beam"):
+    for readout in ("strongest", "beam", "next_links"):
         predictor = make_predictor("gwr", epochs=1, stride=3, readout=readout)
         predictor.fit(train)
         run = run_episode(predictor, episode)
@@ -124,3 +131,48 @@ def test_both_readouts_predict_valid_tuples(small_dataset):
         assert np.all(run.next[run.next >= 0] != run.current[run.next >= 0])
     with pytest.raises(ValueError, match="readout"):
         make_predictor("gwr", readout="psychic")
+
+
+def test_next_links_are_normalised_label_links_of_the_next_segment(trained):
+    links = trained.next_links
+    assert links.shape == (trained.gwr_a.size, len(LABELS)) and np.all(links >= 0)
+    assert links.sum() > 0
+    assert np.all(trained.frames_to_next >= 0)
+
+
+def test_frames_to_boundary_counts_down_within_each_segment():
+    assert frames_to_boundary(np.array([0, 0, 0, 4, 4, 2])).tolist() == [3, 2, 1, 2, 1, 1]
+
+
+def test_units_without_votes_take_their_nearest_voted_units_class():
+    net = GWR(1)
+    for x in (0.0, 1.0, 10.0, 11.0):
+        net._add_neuron(np.array([x]))
+    votes = np.zeros((4, 3))
+    votes[0, 2] = 3.0  # unit at 0 -> class 2
+    votes[3, 1] = 1.0  # unit at 11 -> class 1
+    assert label_every_unit(net, votes).tolist() == [2, 2, 1, 1]
+
+
+def test_label_ahead_follows_the_strongest_links(trained, small_dataset):
+    trained.reset()
+    assert trained.label_ahead() == -1  # nothing observed yet
+    episode = [e for e in small_dataset.episodes if e.subject_id == 1][0]
+    for frame in list(episode.frames())[:40]:
+        trained.observe(frame)
+    steps = trained.steps_for(0.5)
+    assert steps == int(np.ceil(15 / trained.dwell))
+    end = trained.gwr_a.follow(trained._unit, steps)[-1]
+    assert trained.label_ahead(0.5) == trained.gwr_a.label_of(end)
+    with pytest.raises(ValueError, match="horizon"):
+        trained.steps_for(0.0)
+
+
+def test_link_epochs_keep_only_the_last_epochs_links(small_dataset):
+    train = [e for e in small_dataset.episodes if e.subject_id != 1]
+    one = make_predictor("gwr", epochs=2, stride=3, link_epochs=1)
+    one.fit(train)
+    both = make_predictor("gwr", epochs=2, stride=3)
+    both.fit(train)
+    assert np.array_equal(one.gwr_a.weights, both.gwr_a.weights)  # same training of the neurons
+    np.testing.assert_allclose(2 * one.gwr_a.label_counts, both.gwr_a.label_counts)
