@@ -49,7 +49,7 @@ from hoi_assist_env.perception.frame import Frame
 from hoi_assist_env.predictors.base import NO_PREDICTION, BasePredictor, Prediction
 from hoi_assist_env.predictors.features import HAND_L, HAND_R, N_OBJECTS
 from hoi_assist_env.predictors.gwr.associative import AssociativeGWR
-from hoi_assist_env.predictors.gwr.network import GWR, GWRParams
+from hoi_assist_env.predictors.gwr.network import GWR, GWRParams, fit_together
 from hoi_assist_env.vocabulary import LABELS
 
 N_LABELS = len(LABELS)
@@ -271,8 +271,7 @@ class GWRPredictor(BasePredictor):
         self.scales[1] = (float(np.linalg.norm(motions, axis=1).mean()) or 1.0) / spread
         poses = centred / self.scales[0]
         motions = motions / self.scales[1]
-        self.gwr_p.fit(poses[::stride], epochs)
-        self.gwr_m.fit(motions[::stride], epochs)
+        fit_together([self.gwr_p, self.gwr_m], [poses[::stride], motions[::stride]], epochs)
 
         samples, classes = [], []
         for e in episodes:
