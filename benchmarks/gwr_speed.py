@@ -1,26 +1,33 @@
 """GWR speed: the vectorised network against a per-neuron Python loop, and the gwr predictor.
 
-Usage: python benchmarks/gwr_speed.py [--neurons 500] [--dim 339] [--data DIR --epochs 1]
+Usage: python benchmarks/gwr_speed.py [--neurons 500] [--dim 339] [--data DIR --epochs 1 [--loso]]
 
 1. Per-sample training time of :class:`GWR` against ``ReferenceLoopGWR`` below -- Algorithm 1
    written as the paper describes it, one Python loop over neurons for the distances, the
    neighbours and the edges -- on networks pre-grown to ``--neurons`` units of ``--dim``
    inputs (339 = GWR_a's input size).
 2. With ``--data``, the ``gwr`` predictor on the first leave-one-subject-out fold of that
-   dataset: training time, network sizes, per-frame online latency (median, p99) and peak
-   resident memory.
+   dataset (every fold with ``--loso``): training time split into its stages (GWR_p + GWR_m in
+   lockstep, GWR_o, building the GWR_a segments, GWR_a, read-out tables) with the time per
+   training sample of each network, network sizes, per-frame online latency (median, p99) and
+   peak resident memory. Timings are process CPU time (less sensitive to other jobs on a
+   shared machine) and wall time.
 
-Printed, never asserted.
+Printed, never asserted. Single-threaded BLAS is forced (one core).
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
 import resource
 import sys
 import time
 from pathlib import Path
+
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")  # one core: before numpy is imported
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -106,26 +113,75 @@ def time_networks(neurons: int, dim: int, samples: int) -> None:
     )
 
 
-def time_predictor(data: str, epochs: int, stride: int) -> None:
+class StageTimer:
+    """Wraps functions to add up their CPU and wall time per stage name."""
+
+    def __init__(self) -> None:
+        self.cpu: dict[str, float] = {}
+        self.wall: dict[str, float] = {}
+
+    def wrap(self, owner, attribute: str, stage: str) -> None:
+        function = getattr(owner, attribute)
+
+        def timed(*args, **kwargs):
+            c, w = time.process_time(), time.perf_counter()
+            try:
+                return function(*args, **kwargs)
+            finally:
+                self.cpu[stage] = self.cpu.get(stage, 0.0) + time.process_time() - c
+                self.wall[stage] = self.wall.get(stage, 0.0) + time.perf_counter() - w
+
+        setattr(owner, attribute, timed)
+
+
+def time_predictor(data: str, epochs: int, stride: int, loso: bool) -> None:
     from hoi_assist_env.data import leave_one_subject_out, load_dataset
     from hoi_assist_env.evaluation.prediction import run_episode
     from hoi_assist_env.predictors import make_predictor
+    from hoi_assist_env.predictors.gwr import predictor as gwr_module
+    from hoi_assist_env.predictors.gwr.associative import AssociativeGWR
 
-    fold = leave_one_subject_out(load_dataset(data).episodes)[0]
-    predictor = make_predictor("gwr", epochs=epochs, stride=stride)
-    start = time.perf_counter()
-    predictor.fit(list(fold.train))
-    train_s = time.perf_counter() - start
-    latencies = np.concatenate([run_episode(predictor, e).latency_ms for e in fold.test])
+    timer = StageTimer()
+    timer.wrap(gwr_module, "fit_together", "GWR_p + GWR_m (lockstep)")
+    timer.wrap(gwr_module.GWR, "fit", "GWR_o")
+    timer.wrap(gwr_module.GWRPredictor, "_segments", "GWR_a segments")
+    timer.wrap(AssociativeGWR, "fit_sequences", "GWR_a")
+    timer.wrap(gwr_module.GWRPredictor, "_precompute_next", "read-out tables")
+    folds = leave_one_subject_out(load_dataset(data).episodes)
+    total_cpu, total_wall, latencies = 0.0, 0.0, []
+    for fold in folds if loso else folds[:1]:
+        timer.cpu.clear()
+        timer.wall.clear()
+        predictor = make_predictor("gwr", epochs=epochs, stride=stride)
+        c, w = time.process_time(), time.perf_counter()
+        predictor.fit(list(fold.train))
+        train_cpu, train_wall = time.process_time() - c, time.perf_counter() - w
+        c, w = time.process_time(), time.perf_counter()
+        fold_latency = np.concatenate([run_episode(predictor, e).latency_ms for e in fold.test])
+        test_cpu, test_wall = time.process_time() - c, time.perf_counter() - w
+        latencies.append(fold_latency)
+        total_cpu += train_cpu + test_cpu
+        total_wall += train_wall + test_wall
+        frames = sum(e.n_frames for e in fold.train)
+        sizes = [n.n_neurons for n in (predictor.gwr_p, predictor.gwr_m, predictor.gwr_o, predictor.gwr_a)]
+        print(
+            f"fold {fold.test_subject} ({len(fold.train)} training episodes, {frames} frames, {epochs} epochs, "
+            f"stride {stride}): training {train_cpu:.1f} s CPU / {train_wall:.1f} s wall, testing "
+            f"{test_cpu:.1f} s CPU; neurons p/m/o/a = {sizes}"
+        )
+        steps = epochs * len(range(0, frames, stride))
+        for stage, cpu in timer.cpu.items():
+            per = ""
+            if stage.startswith("GWR_p") or stage == "GWR_a":
+                per = f" ({cpu / steps * 1e6:.1f} us per training sample)"
+            print(f"  {stage:26s} {cpu:7.1f} s CPU {timer.wall[stage]:7.1f} s wall{per}")
+    latencies = np.concatenate(latencies)
     rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    sizes = [n.n_neurons for n in (predictor.gwr_p, predictor.gwr_m, predictor.gwr_o, predictor.gwr_a)]
+    if loso:
+        print(f"all {len(folds)} folds, training + testing: {total_cpu:.0f} s CPU, {total_wall:.0f} s wall")
     print(
-        f"gwr predictor, fold 1 ({len(fold.train)} training episodes, {epochs} epochs, stride {stride}): "
-        f"training {train_s:.1f} s; neurons p/m/o/a = {sizes}"
-    )
-    print(
-        f"online latency per frame: median {np.median(latencies):.3f} ms, p99 {np.percentile(latencies, 99):.3f} ms; "
-        f"peak RSS {rss_mb:.0f} MB"
+        f"online latency per frame: median {np.median(latencies):.3f} ms, "
+        f"p99 {np.percentile(latencies, 99):.3f} ms; peak RSS {rss_mb:.0f} MB"
     )
 
 
@@ -137,12 +193,14 @@ def main() -> None:
     parser.add_argument("--data", help="dataset directory for the predictor timing")
     parser.add_argument("--epochs", type=int, default=1)
     parser.add_argument("--stride", type=int, default=1)
+    parser.add_argument("--loso", action="store_true", help="time every fold, not only the first")
     args = parser.parse_args()
-    print(f"machine: {machine_description()}")
+    load = ", ".join(f"{v:.2f}" for v in os.getloadavg())
+    print(f"machine: {machine_description()}; load average {load} (1, 5, 15 min)")
     for neurons in (100, args.neurons):
         time_networks(neurons, args.dim, args.samples)
     if args.data:
-        time_predictor(args.data, args.epochs, args.stride)
+        time_predictor(args.data, args.epochs, args.stride, args.loso)
 
 
 if __name__ == "__main__":

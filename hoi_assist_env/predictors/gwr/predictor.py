@@ -4,34 +4,67 @@ Streams (Section III-A): GWR_p learns body poses ``p`` (the 11 joints in the tor
 33 values), GWR_m body motion ``m`` (frame differences of ``p``), GWR_o object appearance (the
 17 colour/shape features of the object's crop in the observer image, see
 ``perception.appearance``), labelled with object classes by majority vote of the samples each
-neuron wins. Eq. 1: the best-unit weights of GWR_p and GWR_m are delay-embedded over a window of
-``window`` = 15 frames with lag ``lag`` = 3 (components at t, t-3, ..., t-12: five per stream,
-15 frames per action-object segment as the paper states). Eq. 2: the two embeddings and the
-one-hot of the GWR_o class of the *involved* object -- the object in a hand, else the visible
-object nearest to a hand within 0.35 m, else none -- form the action-object segment that GWR_a
-learns with temporal and label links (Algorithm 1, Eqs. 3, 5).
+neuron wins -- a unit that won none takes the class of its nearest voted unit, or an unseen
+subject's object could come out as no object at all. GWR_p and GWR_m are independent and train
+in lockstep (:func:`~hoi_assist_env.predictors.gwr.network.fit_together`). Eq. 1: the best-unit
+weights of GWR_p and GWR_m are delay-embedded over a window of ``window`` = 15 frames with lag
+``lag`` = 3 (components at t, t-3, ..., t-12: five per stream, 15 frames per action-object
+segment as the paper states). Eq. 2: the two embeddings and the one-hot of the GWR_o class of
+the *involved* object -- the object in a hand, else the visible object nearest to a hand within
+0.35 m, else none -- form the action-object segment that GWR_a learns with temporal and label
+links (Algorithm 1, Eqs. 3, 5).
 
 Online (Section III-C/D): the current label is Eq. 6 on GWR_a's best unit, with a majority
-vote over the last ``window`` frames (the paper's vote per sequence, made causal). Prediction
-follows the temporal links (self-links skipped). ``readout="strongest"`` is the paper's rule --
-follow the strongest outgoing link until a unit with another label; the default ``"beam"``
-spreads over the three strongest links per unit with a beam of eight paths (precomputed per
-unit after training) and predicts the next label with the most probability mass, which makes
-the read-out steadier. The predicted next tuple gets the same causal majority vote over the
-window (its share of the votes is the confidence). *Horizon to steps*:
-consecutive frames often share a best unit, so one step along the chain lasts on average
-``dwell`` frames (the mean length of best-unit runs in training); the label 500 ms ahead is the
-label after ``ceil(15 / dwell)`` steps. The *next segment* is the first unit along the chain
-(up to ``max_chain`` steps) whose label differs from the current one; ``horizon_s`` is the
-steps to reach it times ``dwell / 30``.
+vote over the last ``window`` frames (the paper's vote per sequence, made causal). Read-outs of
+the *next segment* (``readout``):
 
-Choices where the paper is silent: the skeleton is smoothed by a causal exponential filter
-(weight ``smoothing`` = 0.4 on the new frame) before poses and motions are taken -- with 1 cm
-sensor jitter a raw frame difference is mostly noise; inputs are scaled -- poses and motions by one global factor
-each so that their mean distance to the training mean is ``input_scale`` (0.05), appearance
-features so that each has standard deviation 0.05 -- so that a_T = 0.98 (insert beyond a
-distance of 0.02) means "two fifths of the typical spread" in every stream; each network is capped at ``max_neurons`` (no insertion beyond) to bound memory and
-latency; training frames may be subsampled with ``stride``.
+- ``"strongest"`` -- the paper's rule: follow the strongest outgoing temporal link
+  (self-links skipped) until a unit whose Eq. 6 label differs from the current one;
+- ``"beam"`` (ours) -- the same over the three strongest links per unit with a beam of eight
+  paths, precomputed per unit: the label with the most probability mass;
+- ``"next_links"`` (ours, the default) -- Eq. 5's label links learned for the label of the
+  *next* segment instead of the current one (one pass over the training segments after
+  training, activity-weighted, normalised like Eq. 6's by inverse label frequency and inverse
+  activation count); the time to the next segment is the unit's mean over the training frames
+  it won.
+
+Why the default is not the chain: units are shared between a pick-up and the put-down at the
+end of the use that follows it (same poses, same object in the hand) and Eq. 6's inverse class
+frequency labels those units with the rarer pick-up label, so from inside "drink mug" the chain
+reaches a "pick_up mug" unit first and predicts the segment that came *before*; a first-order
+chain over shared units cannot see which way it runs. The next-segment label links learn what
+followed each unit in training instead. The predicted next tuple gets the same causal
+majority vote over ``next_window`` frames (its share of the votes is the confidence).
+
+*Horizon to steps*: consecutive frames often share a best unit, so one step along the chain
+lasts on average ``dwell`` frames (the mean length of best-unit runs on the training segments);
+:meth:`GWRPredictor.label_ahead` is the paper's multi-step prediction -- ``ceil(horizon_s * 30 /
+dwell)`` strongest-link steps from the current best unit, Eq. 6 on the unit reached (``horizon_s``
+= 0.5 s: 15 frames, ``ceil(15 / dwell)`` steps). For the chain read-outs the next segment's
+``horizon_s`` is the steps to reach it times ``dwell / 30``.
+
+Table I values are the defaults of the learning parameters (``activation_threshold``,
+``firing_threshold``, ``eps_b``, ``eps_n``, ``tau_b``, ``tau_n``, ``kappa``, ``max_edge_age``,
+``epochs``, ``mu``, ``gamma``) and ``window`` / ``lag``. Ours, where the paper is silent:
+
+- the skeleton is smoothed by a causal exponential filter (weight ``smoothing`` = 0.2 on the new
+  frame) before poses and motions are taken -- with 1 cm sensor jitter a raw frame difference
+  is mostly noise;
+- inputs are scaled -- poses and motions by one global factor each so that their mean distance
+  to the training mean is ``input_scale`` (0.05), appearance features so that each has standard
+  deviation 0.05 -- so that a_T = 0.98 (insert beyond a distance of 0.02) means "two fifths of
+  the typical spread" in every stream;
+- GWR_a's weighted distance gives each embedded pose/motion component the weight
+  ``1 / (2 * components)`` and each object dimension ``object_weight * 0.5 * input_scale**2``,
+  so an object mismatch (two one-hot entries) weighs like one typical body spread;
+- each network is capped at ``max_neurons`` = (600, 300, 200, 1000) for (p, m, o, a): no insertion
+  beyond, which bounds memory and latency;
+- ``link_epochs`` > 0 keeps only the temporal and label links of the last epochs (0: every
+  epoch, as Algorithm 1); training frames may be subsampled with ``stride`` (1: all).
+
+``smoothing`` = 0.2, GWR_m's cap of 300 and the ``next_links`` read-out were chosen by a small
+search on validation splits of the training subjects (the README lists it); the other values of
+ours were set once and not searched.
 """
 
 from __future__ import annotations
@@ -122,12 +155,12 @@ class GWRPredictor(BasePredictor):
         lag: int = 3,
         horizon_s: float = 0.5,
         stride: int = 1,
-        max_neurons: tuple[int, int, int, int] = (600, 600, 200, 1000),
+        max_neurons: tuple[int, int, int, int] = (600, 300, 200, 1000),
         max_chain: int = 60,
         input_scale: float = 0.05,
-        smoothing: float = 0.4,
+        smoothing: float = 0.2,
         next_window: int = 15,
-        readout: str = "beam",
+        readout: str = "next_links",
         object_weight: float = 1.0,
         link_epochs: int = 0,
     ) -> None:
@@ -205,6 +238,7 @@ class GWRPredictor(BasePredictor):
         self.appearance_mean = np.zeros(N_APPEARANCE)
         self.appearance_std = np.ones(N_APPEARANCE)
         self.object_of_unit = np.zeros(0, dtype=np.int64)
+        self._object_classes: dict[bytes, int] = {}  # appearance features -> GWR_o class
         self.dwell = 1.0
         self.fitted = False
         self.reset()
@@ -227,19 +261,22 @@ class GWRPredictor(BasePredictor):
         return (np.asarray(skeleton, dtype=np.float64).reshape(-1) - self.pose_mean) / self.scales[0]
 
     def _object_onehot(self, frame: Frame) -> np.ndarray:
+        """Eq. 2's object part: the one-hot of GWR_o's class for the involved object (zeros: none)."""
         onehot = np.zeros(N_OBJECTS)
         obj = involved_object(frame)
-        if (
-            obj < 0
-            or frame.object_appearance is None
-            or not np.all(np.isfinite(frame.object_appearance[obj]))
-        ):
+        if obj < 0 or frame.object_appearance is None:
             return onehot
-        features = (
-            np.asarray(frame.object_appearance[obj], dtype=np.float64) - self.appearance_mean
-        ) / self.appearance_std
-        unit, _ = self.gwr_o.best(features)
-        cls = int(self.object_of_unit[unit]) if unit < self.object_of_unit.size else -1
+        appearance = np.asarray(frame.object_appearance[obj], dtype=np.float64)
+        key = appearance.tobytes()  # an episode's appearance features repeat on every frame
+        cls = self._object_classes.get(key)
+        if cls is None:
+            cls = -1
+            if np.all(np.isfinite(appearance)):
+                unit, _ = self.gwr_o.best((appearance - self.appearance_mean) / self.appearance_std)
+                cls = int(self.object_of_unit[unit]) if unit < self.object_of_unit.size else -1
+            if len(self._object_classes) > 4096:
+                self._object_classes.clear()
+            self._object_classes[key] = cls
         if cls >= 0:
             onehot[cls] = 1.0
         return onehot
@@ -288,6 +325,7 @@ class GWRPredictor(BasePredictor):
             votes = np.zeros((self.gwr_o.size, N_OBJECTS))
             np.add.at(votes, (self.gwr_o.best_batch(z), classes), 1.0)
             self.object_of_unit = label_every_unit(self.gwr_o, votes)
+        self._object_classes.clear()
 
         sequences = [(list(self._segments(e)), e.labels) for e in episodes]
         training = [
@@ -556,6 +594,7 @@ class GWRPredictor(BasePredictor):
         self.appearance_mean = np.asarray(arrays["appearance_mean"], dtype=np.float64)
         self.appearance_std = np.asarray(arrays["appearance_std"], dtype=np.float64)
         self.object_of_unit = np.asarray(arrays["object_of_unit"], dtype=np.int64)
+        self._object_classes.clear()
         self.dwell = float(arrays["dwell"])
         self.next_mass = np.asarray(arrays["next_mass"], dtype=np.float64)
         self.next_steps = np.asarray(arrays["next_steps"], dtype=np.float64)

@@ -120,15 +120,18 @@ def test_beam_readout_table_is_a_distribution(trained):
             assert mass[u, lab] == 0.0, "the next label differs from the unit's own"
 
 
-def test_both_readouts_predict_valid_tuples(small_dataset):
-    train = [e for e in small_dataset.episodes if e.subject_id != 1]
+def test_every_readout_predicts_valid_tuples(trained, small_dataset):
     episode = [e for e in small_dataset.episodes if e.subject_id == 1][0]
-    for readout in ("strongest", "beam", "next_links"):
-        predictor = make_predictor("gwr", epochs=1, stride=3, readout=readout)
-        predictor.fit(train)
-        run = run_episode(predictor, episode)
-        assert np.all((run.next >= -1) & (run.next < len(LABELS)))
-        assert np.all(run.next[run.next >= 0] != run.current[run.next >= 0])
+    default = trained.options["readout"]
+    try:
+        for readout in ("strongest", "beam", "next_links"):
+            trained.options["readout"] = readout  # read-outs share the trained networks
+            run = run_episode(trained, episode)
+            assert np.all((run.next >= -1) & (run.next < len(LABELS)))
+            assert np.all(run.next[run.next >= 0] != run.current[run.next >= 0])
+            assert np.any(run.next >= 0)
+    finally:
+        trained.options["readout"] = default
     with pytest.raises(ValueError, match="readout"):
         make_predictor("gwr", readout="psychic")
 
@@ -170,9 +173,9 @@ def test_label_ahead_follows_the_strongest_links(trained, small_dataset):
 
 def test_link_epochs_keep_only_the_last_epochs_links(small_dataset):
     train = [e for e in small_dataset.episodes if e.subject_id != 1]
-    one = make_predictor("gwr", epochs=2, stride=3, link_epochs=1)
+    one = make_predictor("gwr", epochs=2, stride=8, link_epochs=1)
     one.fit(train)
-    both = make_predictor("gwr", epochs=2, stride=3)
+    both = make_predictor("gwr", epochs=2, stride=8)
     both.fit(train)
     assert np.array_equal(one.gwr_a.weights, both.gwr_a.weights)  # same training of the neurons
     np.testing.assert_allclose(2 * one.gwr_a.label_counts, both.gwr_a.label_counts)
