@@ -7,9 +7,9 @@ Usage: python benchmarks/gwr_speed.py [--neurons 500] [--dim 339] [--data DIR --
    neighbours and the edges -- on networks pre-grown to ``--neurons`` units of ``--dim``
    inputs (339 = GWR_a's input size).
 2. With ``--data``, the ``gwr`` predictor on the first leave-one-subject-out fold of that
-   dataset (every fold with ``--loso``): training time split into its stages (GWR_p + GWR_m in
-   lockstep, GWR_o, building the GWR_a segments, GWR_a, read-out tables) with the time per
-   training sample of each network, network sizes, per-frame online latency (median, p99) and
+   dataset (every fold with ``--loso``): training time split into its stages (GWR_p, GWR_m and
+   GWR_o, building the GWR_a segments, GWR_a, read-out tables) with GWR_a's time per training
+   sample, network sizes, per-frame online latency (median, p99) and
    peak resident memory. Timings are process CPU time (less sensitive to other jobs on a
    shared machine) and wall time.
 
@@ -142,8 +142,7 @@ def time_predictor(data: str, epochs: int, stride: int, loso: bool) -> None:
     from hoi_assist_env.predictors.gwr.associative import AssociativeGWR
 
     timer = StageTimer()
-    timer.wrap(gwr_module, "fit_together", "GWR_p + GWR_m (lockstep)")
-    timer.wrap(gwr_module.GWR, "fit", "GWR_o")
+    timer.wrap(gwr_module.GWR, "fit", "GWR_p, GWR_m, GWR_o")
     timer.wrap(gwr_module.GWRPredictor, "_segments", "GWR_a segments")
     timer.wrap(AssociativeGWR, "fit_sequences", "GWR_a")
     timer.wrap(gwr_module.GWRPredictor, "_precompute_next", "read-out tables")
@@ -172,7 +171,7 @@ def time_predictor(data: str, epochs: int, stride: int, loso: bool) -> None:
         steps = epochs * len(range(0, frames, stride))
         for stage, cpu in timer.cpu.items():
             per = ""
-            if stage.startswith("GWR_p") or stage == "GWR_a":
+            if stage == "GWR_a":
                 per = f" ({cpu / steps * 1e6:.1f} us per training sample)"
             print(f"  {stage:26s} {cpu:7.1f} s CPU {timer.wall[stage]:7.1f} s wall{per}")
     latencies = np.concatenate(latencies)

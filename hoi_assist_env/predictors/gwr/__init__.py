@@ -7,6 +7,6 @@ links, label links with their normalisation, recognition and chain prediction), 
 """
 
 from hoi_assist_env.predictors.gwr.associative import AssociativeGWR
-from hoi_assist_env.predictors.gwr.network import GWR, GWRParams, fit_together
+from hoi_assist_env.predictors.gwr.network import GWR, GWRParams
 
-__all__ = ["GWR", "AssociativeGWR", "GWRParams", "fit_together"]
+__all__ = ["GWR", "AssociativeGWR", "GWRParams"]

@@ -258,8 +258,8 @@ class GWR:
         """Algorithm 1 over the rows of ``data`` (N, dim), ``epochs`` times; returns the last best unit.
 
         The per-sample work in the common case (no insertion, no removal) is a fixed sequence
-        of array operations on locals; insertion and removal take the slower generic path and
-        rebind the locals (the arrays may have grown).
+        of about 40 array operations on locals; insertion and removal take the slower generic
+        path and rebind the locals (the arrays may have grown).
         """
         data = np.ascontiguousarray(data, dtype=np.float64)
         queries = (data * self.feature_weights).astype(np.float32)  # search inputs: order-independent
@@ -268,6 +268,7 @@ class GWR:
         tau_b, tau_n, max_age = p.tau_b, p.tau_n, p.max_edge_age
         kb, kn = tau_b * p.kappa, tau_n * p.kappa
         fw = self.feature_weights
+        half_fw = 0.5 * fw
         unit_fw = bool(np.all(fw == 1.0))
         hooks = self._hooks
         force_insert, after_step = self._force_insert, self._after_step
@@ -288,11 +289,11 @@ class GWR:
                     n = self.size
                     weights, search, half_sq = self.weights, self.weights[:n], self.half_sq[:n]
                     h, age = self.habituation, self.edge_age
-                    rates = np.empty(n + 1)
-                    kk = np.full(n + 1, kn)
-                    kk[0] = kb
-                    tt = np.full(n + 1, tau_n)
-                    tt[0] = tau_b
+                    # step 9 as h' = h (1 - tau kappa) + (tau kappa - tau): b first, then neighbours
+                    h_scale = np.full(n + 1, 1.0 - kn)
+                    h_scale[0] = 1.0 - kb
+                    h_shift = np.full(n + 1, kn - tau_n)
+                    h_shift[0] = kb - tau_b
                     head = np.empty(1, dtype=np.int64)
                     stale = False
                 # step 3: best and second best
@@ -301,11 +302,13 @@ class GWR:
                 b = int(score.argmax())
                 score[b] = neg_inf
                 s = int(score.argmax())
-                # step 4
+                # step 4; b's edges (s included) and the rows to update, b first
                 row = age[b]
                 row[s] = 0
                 age[s, b] = 0
-                nb = np.flatnonzero(row[:n] >= 0)
+                edges = row[:n]
+                linked = edges >= 0
+                nb = linked.nonzero()[0]
                 head[0] = b
                 rows = np.concatenate((head, nb))
                 w_rows = weights[rows]
@@ -313,7 +316,8 @@ class GWR:
                 d_b = diff[0]
                 d2 = float(d_b @ d_b) if unit_fw else float((d_b * d_b) @ fw)
                 activity = math.exp(-math.sqrt(d2))
-                h_b = float(h[b])
+                h_rows = h[rows]
+                h_b = float(h_rows[0])
                 wants = (activity < a_t and h_b < f_t) or (hooks and force_insert(b, i))
                 if wants and (cap is None or n_alive < cap):
                     # step 5 (rare): insertion, through the generic methods
@@ -332,23 +336,20 @@ class GWR:
                     stale = True
                     continue
                 # step 6: adapt b and its neighbours together, age b's edges
-                k = len(rows)
-                h_rows = h[rows]
-                rate = rates[:k]
-                np.multiply(h_rows, eps_n, out=rate)
+                rate = h_rows * eps_n
                 rate[0] = eps_b * h_b
                 w_new = w_rows + rate[:, None] * diff  # float64, stored rounded to float32
                 weights[rows] = w_new
-                half_sq[rows] = 0.5 * ((w_new * w_new) @ fw)
-                ages = row[nb] + 1
-                row[nb] = ages
-                age[nb, b] = ages
+                half_sq[rows] = (w_new * w_new) @ half_fw
+                np.add(edges, linked, out=edges, casting="unsafe")  # +1 on every edge of b
+                age[nb, b] = edges[nb]
                 if hooks:
                     after_step(b, activity, i)
                 # step 9
-                h[rows] = h_rows + (kk[:k] * (1.0 - h_rows) - tt[:k])
+                k = len(rows)
+                h[rows] = h_rows * h_scale[:k] + h_shift[:k]
                 # step 10 (rare)
-                if ages.max() > max_age:
+                if edges.max() > max_age:
                     removed = self._remove_old_edges(b, nb, -1)
                     if removed:
                         n_alive -= removed
@@ -399,122 +400,3 @@ class GWR:
         self.size = n
         self.half_sq = np.full(cap, np.inf, dtype=np.float32)
         self._refresh_norms(np.flatnonzero(self.alive[:n]))
-
-
-def fit_together(nets: list[GWR], datas: list[np.ndarray], epochs: int = 1) -> None:
-    """Train independent networks in lockstep: ``nets[k].fit(datas[k], epochs)`` for every k.
-
-    Each network sees its own samples in its own order, exactly as with separate ``fit`` calls
-    (the hierarchy's GWR_p and GWR_m are independent), but one step of every network is done
-    by the same array operations on stacked storage, so the per-sample interpreter overhead is
-    paid once for all of them. The networks' arrays become views into that storage.
-
-    Lockstep needs plain :class:`GWR` networks (no subclass hooks) of one dimension with unit
-    feature weights, a neuron cap each (fixed storage, no growth) and the same parameters up
-    to the maximum edge age; anything else is trained one network after the other. Samples are
-    paired index by index within an epoch; a longer dataset's extra samples of each epoch are
-    trained on their own, after the paired ones. A step in which any network inserts a neuron
-    runs each network's own single step instead (same result, slower); so does edge removal.
-    """
-    if len(nets) != len(datas):
-        raise ValueError(f"need one dataset per network, got {len(nets)} networks and {len(datas)}")
-    datas = [np.ascontiguousarray(d, dtype=np.float64) for d in datas]
-    for net, data in zip(nets, datas):
-        if data.ndim != 2 or data.shape[1] != net.dim:
-            raise ValueError(f"data must be (N, {net.dim}), got {data.shape}")
-    base = {k: v for k, v in nets[0].params.as_dict().items() if k != "max_edge_age"}
-    lockstep = (
-        len(nets) > 1
-        and all(type(net) is GWR and net.dim == nets[0].dim for net in nets)
-        and all(np.all(net.feature_weights == 1.0) for net in nets)
-        and all(net.max_neurons is not None for net in nets)
-        and all({k: v for k, v in n.params.as_dict().items() if k != "max_edge_age"} == base for n in nets)
-        and min(len(d) for d in datas) > 0
-    )
-    if not lockstep:
-        for net, data in zip(nets, datas):
-            net.fit(data, epochs)
-        return
-    k_nets, dim = len(nets), nets[0].dim
-    cap = max(max(net.max_neurons for net in nets), max(net.capacity for net in nets), 2)
-    weights = np.zeros((k_nets, cap, dim), dtype=np.float32)
-    half_sq = np.full((k_nets, cap), np.inf, dtype=np.float32)
-    hab = np.ones((k_nets, cap))
-    age = np.full((k_nets, cap, cap), -1, dtype=np.int32)
-    alive = np.zeros((k_nets, cap), dtype=bool)
-    for k, net in enumerate(nets):
-        c = net.capacity
-        weights[k, :c], half_sq[k, :c], hab[k, :c] = net.weights, net.half_sq, net.habituation
-        age[k, :c, :c], alive[k, :c] = net.edge_age, net.alive
-        net.weights, net.half_sq, net.habituation = weights[k], half_sq[k], hab[k]
-        net.edge_age, net.alive = age[k], alive[k]
-    flat_w, flat_hs, flat_h = weights.reshape(-1, dim), half_sq.reshape(-1), hab.reshape(-1)
-    p = nets[0].params
-    a_t, f_t, eps_b, eps_n = p.activation_threshold, p.firing_threshold, p.eps_b, p.eps_n
-    max_age = np.array([net.params.max_edge_age for net in nets])
-    caps = [net.max_neurons for net in nets]
-    ones = np.ones(dim)
-    nets_ar = np.arange(k_nets)
-    offsets = nets_ar * cap
-    kk = np.full(k_nets * cap, p.tau_n * p.kappa)  # step 9's constants: heads first, then neighbours
-    kk[:k_nets] = p.tau_b * p.kappa
-    tt = np.full(k_nets * cap, p.tau_n)
-    tt[:k_nets] = p.tau_b
-    neg_inf = np.float32(-np.inf)
-    paired = min(len(d) for d in datas)
-    xs = np.ascontiguousarray(np.stack([d[:paired] for d in datas], axis=1))  # (paired, K, dim)
-    qs = xs.astype(np.float32)
-    for _ in range(epochs):
-        n_alive = [net.n_neurons for net in nets]
-        n = max(net.size for net in nets)
-        for i in range(paired):
-            if min(n_alive) < 2 or n < 2:  # seeding: each network's own step
-                for k, net in enumerate(nets):
-                    net._run(xs[i, k][None, :], 1)
-                n_alive = [net.n_neurons for net in nets]
-                n = max(net.size for net in nets)
-                continue
-            x = xs[i]
-            score = np.matmul(weights[:, :n], qs[i][:, :, None])[:, :, 0]
-            score -= half_sq[:, :n]
-            b = score.argmax(axis=1)
-            score[nets_ar, b] = neg_inf
-            s = score.argmax(axis=1)
-            mask = age[nets_ar, b, :n] >= 0
-            mask[nets_ar, s] = True  # step 4's new edge b-s
-            nk, nj = np.nonzero(mask)
-            rows = np.concatenate((offsets + b, nk * cap + nj))
-            w_rows = flat_w[rows]
-            diff = x[np.concatenate((nets_ar, nk))] - w_rows
-            d_b = diff[:k_nets]
-            activity = np.exp(-np.sqrt(np.einsum("ij,ij->i", d_b, d_b)))
-            h_rows = flat_h[rows]
-            h_b = h_rows[:k_nets]
-            wants = (activity < a_t) & (h_b < f_t)
-            if any(wants[k] and n_alive[k] < caps[k] for k in range(k_nets)):
-                for k, net in enumerate(nets):  # insertion (rare): each network's own step
-                    net._run(x[k][None, :], 1)
-                n_alive = [net.n_neurons for net in nets]
-                n = max(net.size for net in nets)
-                continue
-            age[nets_ar, b, s] = 0
-            age[nets_ar, s, b] = 0
-            rate = h_rows * eps_n
-            rate[:k_nets] = h_b * eps_b
-            w_new = w_rows + rate[:, None] * diff
-            flat_w[rows] = w_new
-            flat_hs[rows] = 0.5 * ((w_new * w_new) @ ones)
-            nb_b = b[nk]
-            ages = age[nk, nb_b, nj] + 1
-            age[nk, nb_b, nj] = ages
-            age[nk, nj, nb_b] = ages
-            m = len(rows)
-            flat_h[rows] = h_rows + (kk[:m] * (1.0 - h_rows) - tt[:m])
-            old = ages > max_age[nk]
-            if old.any():
-                for k in np.unique(nk[old]):
-                    removed = nets[k]._remove_old_edges(int(b[k]), nj[nk == k], -1)
-                    n_alive[k] -= removed
-        for net, data in zip(nets, datas):  # a longer dataset's extra samples of this epoch
-            if len(data) > paired:
-                net._run(data[paired:], 1)

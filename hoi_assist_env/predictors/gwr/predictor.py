@@ -5,8 +5,7 @@ Streams (Section III-A): GWR_p learns body poses ``p`` (the 11 joints in the tor
 17 colour/shape features of the object's crop in the observer image, see
 ``perception.appearance``), labelled with object classes by majority vote of the samples each
 neuron wins -- a unit that won none takes the class of its nearest voted unit, or an unseen
-subject's object could come out as no object at all. GWR_p and GWR_m are independent and train
-in lockstep (:func:`~hoi_assist_env.predictors.gwr.network.fit_together`). Eq. 1: the best-unit
+subject's object could come out as no object at all. Eq. 1: the best-unit
 weights of GWR_p and GWR_m are delay-embedded over a window of ``window`` = 15 frames with lag
 ``lag`` = 3 (components at t, t-3, ..., t-12: five per stream, 15 frames per action-object
 segment as the paper states). Eq. 2: the two embeddings and the one-hot of the GWR_o class of
@@ -82,7 +81,7 @@ from hoi_assist_env.perception.frame import Frame
 from hoi_assist_env.predictors.base import NO_PREDICTION, BasePredictor, Prediction
 from hoi_assist_env.predictors.features import HAND_L, HAND_R, N_OBJECTS
 from hoi_assist_env.predictors.gwr.associative import AssociativeGWR
-from hoi_assist_env.predictors.gwr.network import GWR, GWRParams, fit_together
+from hoi_assist_env.predictors.gwr.network import GWR, GWRParams
 from hoi_assist_env.vocabulary import LABELS
 
 N_LABELS = len(LABELS)
@@ -240,6 +239,7 @@ class GWRPredictor(BasePredictor):
         self.object_of_unit = np.zeros(0, dtype=np.int64)
         self._object_classes: dict[bytes, int] = {}  # appearance features -> GWR_o class
         self.dwell = 1.0
+        self._beam: tuple[np.ndarray, np.ndarray] | None = None
         self.fitted = False
         self.reset()
 
@@ -308,7 +308,8 @@ class GWRPredictor(BasePredictor):
         self.scales[1] = (float(np.linalg.norm(motions, axis=1).mean()) or 1.0) / spread
         poses = centred / self.scales[0]
         motions = motions / self.scales[1]
-        fit_together([self.gwr_p, self.gwr_m], [poses[::stride], motions[::stride]], epochs)
+        self.gwr_p.fit(poses[::stride], epochs)
+        self.gwr_m.fit(motions[::stride], epochs)
 
         samples, classes = [], []
         for e in episodes:
@@ -370,10 +371,18 @@ class GWRPredictor(BasePredictor):
             / np.where(wins > 0, wins, 1.0)[:, None]
         )
         self.frames_to_next = to_boundary / np.where(wins > 0, wins, 1.0)
-        self._precompute_next()
+        self._beam = None  # the beam read-out's table, computed on first use
         self.fitted = True
 
-    def _precompute_next(self, depth: int = 40, beam: int = 8, branches: int = 3) -> None:
+    def beam_table(self) -> tuple[np.ndarray, np.ndarray]:
+        """(size, labels) probability mass and mass-weighted steps of the beam read-out, per unit."""
+        if self._beam is None:
+            self._beam = self._precompute_next()
+        return self._beam
+
+    def _precompute_next(
+        self, depth: int = 40, beam: int = 8, branches: int = 3
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Per unit: probability mass and expected steps of each *next* label along its chains.
 
         A beam search over the temporal links (``branches`` strongest links per unit, the
@@ -388,8 +397,8 @@ class GWRPredictor(BasePredictor):
         np.fill_diagonal(temporal, 0.0)
         temporal[:, ~net.alive[:n]] = 0.0
         totals = temporal.sum(axis=1)
-        self.next_mass = np.zeros((n, N_LABELS))
-        self.next_steps = np.zeros((n, N_LABELS))
+        next_mass = np.zeros((n, N_LABELS))
+        next_steps = np.zeros((n, N_LABELS))
         for unit in np.flatnonzero(net.alive[:n]):
             start = labels[unit]
             paths = [(int(unit), 1.0)]
@@ -405,14 +414,15 @@ class GWRPredictor(BasePredictor):
                             continue
                         p = prob * row[t] / totals[node]
                         if labels[t] >= 0 and labels[t] != start:
-                            self.next_mass[unit, labels[t]] += p
-                            self.next_steps[unit, labels[t]] += p * step
+                            next_mass[unit, labels[t]] += p
+                            next_steps[unit, labels[t]] += p * step
                         else:
                             grown.append((int(t), p))
                 if not grown:
                     break
                 grown.sort(key=lambda item: -item[1])
                 paths = grown[:beam]
+        return next_mass, next_steps
 
     # ------------------------------------------------------------------ online
     def reset(self) -> None:
@@ -474,14 +484,15 @@ class GWRPredictor(BasePredictor):
 
     def _next_from_table(self, unit: int, current: int) -> tuple[int, int, float]:
         """(label, steps, confidence) from the precomputed next-label mass of ``unit``."""
-        mass = self.next_mass[unit].copy()
+        table, steps = self.beam_table()
+        mass = table[unit].copy()
         if current >= 0:
             mass[current] = 0.0
         total = mass.sum()
         if total <= 0:
             return NO_PREDICTION, 0, 0.0
         label = int(np.argmax(mass))
-        return label, int(round(self.next_steps[unit, label] / mass[label])), float(mass[label] / total)
+        return label, int(round(steps[unit, label] / mass[label])), float(mass[label] / total)
 
     def _next_from_links(self, unit: int, current: int) -> tuple[int, int, float]:
         """(label, steps, confidence) from the next-segment label links of ``unit``."""
@@ -580,8 +591,9 @@ class GWRPredictor(BasePredictor):
             "appearance_std": self.appearance_std,
             "object_of_unit": self.object_of_unit,
             "dwell": np.array(self.dwell),
-            "next_mass": self.next_mass,
-            "next_steps": self.next_steps,
+            # the beam table when it was computed (else empty: it is recomputed from the links)
+            "next_mass": self._beam[0] if self._beam is not None else np.zeros((0, N_LABELS)),
+            "next_steps": self._beam[1] if self._beam is not None else np.zeros((0, N_LABELS)),
             "next_links": self.next_links,
             "frames_to_next": self.frames_to_next,
         }
@@ -596,8 +608,9 @@ class GWRPredictor(BasePredictor):
         self.object_of_unit = np.asarray(arrays["object_of_unit"], dtype=np.int64)
         self._object_classes.clear()
         self.dwell = float(arrays["dwell"])
-        self.next_mass = np.asarray(arrays["next_mass"], dtype=np.float64)
-        self.next_steps = np.asarray(arrays["next_steps"], dtype=np.float64)
+        mass = np.asarray(arrays["next_mass"], dtype=np.float64)
+        steps = np.asarray(arrays["next_steps"], dtype=np.float64)
+        self._beam = (mass, steps) if len(mass) else None
         self.next_links = np.asarray(arrays["next_links"], dtype=np.float64)
         self.frames_to_next = np.asarray(arrays["frames_to_next"], dtype=np.float64)
         self.fitted = True

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from hoi_assist_env.predictors.gwr import GWR, AssociativeGWR, GWRParams, fit_together
+from hoi_assist_env.predictors.gwr import GWR, AssociativeGWR, GWRParams
 
 
 def two_neurons(params=None):
@@ -333,37 +333,3 @@ def test_associative_loop_matches_plain_algorithm_1():
     np.testing.assert_allclose(net.temporal[:n, :n], temporal, atol=1e-5)
     np.testing.assert_allclose(net.label_links[:n], label_links, atol=1e-5)
     assert net.label_counts.tolist() == (2 * np.bincount(labels, minlength=n_labels)).tolist()
-
-
-@pytest.mark.parametrize("ages", [(100, 100), (2, 5)])
-def test_lockstep_training_equals_separate_training(ages):
-    rng = np.random.default_rng(3)
-    datas = [rng.normal(size=(400, 6)), 0.7 * rng.normal(size=(380, 6))]  # unequal lengths
-    params = [GWRParams(activation_threshold=0.6, max_edge_age=a) for a in ages]
-    caps = (200, 30)
-    alone = [GWR(6, p, max_neurons=c) for p, c in zip(params, caps)]
-    for net, data in zip(alone, datas):
-        net.fit(data, epochs=3)
-    together = [GWR(6, p, max_neurons=c) for p, c in zip(params, caps)]
-    fit_together(together, datas, epochs=3)
-    for a, b in zip(alone, together):
-        n = a.size
-        assert b.size == n and (b.inserted, b.removed) == (a.inserted, a.removed)
-        np.testing.assert_array_equal(b.weights[:n], a.weights[:n])
-        np.testing.assert_array_equal(b.habituation[:n], a.habituation[:n])
-        np.testing.assert_array_equal(b.edge_age[:n, :n], a.edge_age[:n, :n])
-    assert sum(net.removed for net in together) > 0 or ages == (100, 100)
-    x = rng.normal(size=6)
-    assert together[0].best(x) == alone[0].best(x)  # the views keep working after training
-
-
-def test_lockstep_falls_back_for_networks_it_cannot_stack():
-    rng = np.random.default_rng(4)
-    data = rng.normal(size=(100, 2))
-    uncapped, capped = GWR(2), GWR(2, max_neurons=10)
-    fit_together([uncapped, capped], [data, data])
-    reference = GWR(2)
-    reference.fit(data)
-    np.testing.assert_array_equal(uncapped.weights[: uncapped.size], reference.weights[: reference.size])
-    with pytest.raises(ValueError, match="one dataset per network"):
-        fit_together([uncapped], [data, data])

@@ -111,7 +111,7 @@ def test_generation_follows_the_chain_and_renders(trained, tmp_path):
 
 
 def test_beam_readout_table_is_a_distribution(trained):
-    mass = trained.next_mass
+    mass, _ = trained.beam_table()
     assert mass.shape == (trained.gwr_a.size, len(LABELS))
     assert np.all(mass >= 0) and np.all(mass.sum(axis=1) <= 1.0 + 1e-9)
     labels = [trained.gwr_a.label_of(u) for u in range(trained.gwr_a.size)]
