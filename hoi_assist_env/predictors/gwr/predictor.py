@@ -117,17 +117,38 @@ def label_every_unit(net: GWR, votes: np.ndarray) -> np.ndarray:
     return out
 
 
+def involved_objects(
+    held: np.ndarray, skeleton_3d: np.ndarray, object_positions: np.ndarray, object_visible: np.ndarray
+) -> np.ndarray:
+    """(T,) vocabulary index of the object the hands deal with in each frame (-1: none).
+
+    The object in a hand (the first hand holding one), else the visible object nearest to a hand
+    within ``NEAR_HAND_M``. Inputs: ``held`` (T, 2), ``skeleton_3d`` (T, 11, 3) and
+    ``object_positions`` (T, 9, 3) in m, ``object_visible`` (T, 9).
+    """
+    held = np.asarray(held).reshape(-1, 2)
+    t = len(held)
+    hands = np.asarray(skeleton_3d).reshape(t, -1, 3)[:, [HAND_R, HAND_L]]
+    positions = np.asarray(object_positions).reshape(t, -1, 3)
+    distances = np.linalg.norm(hands[:, :, None, :] - positions[:, None, :, :], axis=3).min(axis=1)
+    visible = np.asarray(object_visible).reshape(t, -1)
+    distances = np.where(visible & np.isfinite(distances), distances, np.inf)
+    best = np.argmin(distances, axis=1)
+    near = np.where(distances[np.arange(t), best] <= NEAR_HAND_M, best, -1)
+    first_held = np.where(held[:, 0] >= 0, held[:, 0], held[:, 1])
+    return np.where(first_held >= 0, first_held, near).astype(np.int64)
+
+
 def involved_object(frame: Frame) -> int:
-    """Vocabulary index of the object the hands deal with (-1: none)."""
-    held = [int(h) for h in np.asarray(frame.held) if h >= 0]
-    if held:
-        return held[0]
-    hands = np.asarray(frame.skeleton_3d)[[HAND_R, HAND_L]]
-    positions = np.asarray(frame.object_positions)
-    distances = np.linalg.norm(hands[:, None, :] - positions[None, :, :], axis=2).min(axis=0)
-    distances = np.where(np.asarray(frame.object_visible) & np.isfinite(distances), distances, np.inf)
-    best = int(np.argmin(distances))
-    return best if distances[best] <= NEAR_HAND_M else -1
+    """Vocabulary index of the object the hands deal with in one frame (-1: none)."""
+    return int(
+        involved_objects(
+            np.asarray(frame.held)[None],
+            np.asarray(frame.skeleton_3d)[None],
+            np.asarray(frame.object_positions)[None],
+            np.asarray(frame.object_visible)[None],
+        )[0]
+    )
 
 
 class GWRPredictor(BasePredictor):
@@ -260,13 +281,9 @@ class GWRPredictor(BasePredictor):
     def _pose(self, skeleton: np.ndarray) -> np.ndarray:
         return (np.asarray(skeleton, dtype=np.float64).reshape(-1) - self.pose_mean) / self.scales[0]
 
-    def _object_onehot(self, frame: Frame) -> np.ndarray:
-        """Eq. 2's object part: the one-hot of GWR_o's class for the involved object (zeros: none)."""
-        onehot = np.zeros(N_OBJECTS)
-        obj = involved_object(frame)
-        if obj < 0 or frame.object_appearance is None:
-            return onehot
-        appearance = np.asarray(frame.object_appearance[obj], dtype=np.float64)
+    def _object_class(self, appearance: np.ndarray) -> int:
+        """GWR_o's class for one object's appearance features (-1: none or not finite)."""
+        appearance = np.asarray(appearance, dtype=np.float64)
         key = appearance.tobytes()  # an episode's appearance features repeat on every frame
         cls = self._object_classes.get(key)
         if cls is None:
@@ -277,21 +294,46 @@ class GWRPredictor(BasePredictor):
             if len(self._object_classes) > 4096:
                 self._object_classes.clear()
             self._object_classes[key] = cls
-        if cls >= 0:
-            onehot[cls] = 1.0
+        return cls
+
+    def _object_onehot(self, frame: Frame) -> np.ndarray:
+        """Eq. 2's object part: the one-hot of GWR_o's class for the involved object (zeros: none)."""
+        onehot = np.zeros(N_OBJECTS)
+        obj = involved_object(frame)
+        if obj >= 0 and frame.object_appearance is not None:
+            cls = self._object_class(frame.object_appearance[obj])
+            if cls >= 0:
+                onehot[cls] = 1.0
         return onehot
 
-    def _segments(self, episode: Episode):
-        """Yield (frame index, action-object segment) once the window is full."""
-        poses = np.stack([self._pose(s) for s in self._smoothed(episode.skeleton_3d)])
+    def _segments(self, episode: Episode) -> tuple[np.ndarray, np.ndarray]:
+        """(frames (T',), action-object segments (T', dim)) of an episode, once the window is full.
+
+        The same segments as the online path builds frame by frame, computed for the whole
+        episode at once.
+        """
+        poses = (self._smoothed(episode.skeleton_3d) - self.pose_mean) / self.scales[0]
         motion = np.diff(poses, axis=0, prepend=poses[:1]) * (self.scales[0] / self.scales[1])
         wp = self.gwr_p.weights[self.gwr_p.best_batch(poses)]
         wm = self.gwr_m.weights[self.gwr_m.best_batch(motion)]
-        frames = list(episode.frames())
-        last = self.lags[-1]
-        for t in range(last, episode.n_frames):
-            rows = t - self.lags
-            yield t, np.concatenate([wp[rows].ravel(), wm[rows].ravel(), self._object_onehot(frames[t])])
+        frames = np.arange(self.lags[-1], episode.n_frames)
+        if not len(frames):
+            return frames, np.zeros((0, self.gwr_a.dim))
+        rows = frames[:, None] - self.lags[None, :]  # t, t - lag, ..., oldest last
+        objects = involved_objects(
+            episode.held[frames],
+            episode.skeleton_3d[frames],
+            episode.object_positions[frames],
+            episode.object_visible[frames],
+        )
+        classes = np.array([self._object_class(a) for a in episode.object_appearance] + [-1])
+        cls = classes[objects]  # objects == -1 picks the trailing -1
+        onehot = np.zeros((len(frames), N_OBJECTS))
+        has = cls >= 0
+        onehot[np.flatnonzero(has), cls[has]] = 1.0
+        return frames, np.concatenate(
+            [wp[rows].reshape(len(frames), -1), wm[rows].reshape(len(frames), -1), onehot], axis=1
+        )
 
     # ------------------------------------------------------------------ training
     def fit(self, episodes: Sequence[Episode]) -> None:
@@ -328,11 +370,9 @@ class GWRPredictor(BasePredictor):
             self.object_of_unit = label_every_unit(self.gwr_o, votes)
         self._object_classes.clear()
 
-        sequences = [(list(self._segments(e)), e.labels) for e in episodes]
+        sequences = [(*self._segments(e), e.labels) for e in episodes]
         training = [
-            (np.stack([phi for _, phi in segs[::stride]]), labels[[t for t, _ in segs[::stride]]])
-            for segs, labels in sequences
-            if segs
+            (data[::stride], labels[frames[::stride]]) for frames, data, labels in sequences if len(frames)
         ]
         link_epochs = self.options["link_epochs"]
         if 0 < link_epochs < epochs:  # the links of the first epochs would describe moved units
@@ -346,11 +386,9 @@ class GWRPredictor(BasePredictor):
         n = self.gwr_a.size
         next_links, next_counts = np.zeros((n, N_LABELS)), np.zeros(N_LABELS)
         to_boundary, wins = np.zeros(n), np.zeros(n)
-        for segs, labels in sequences:
-            if not segs:
+        for frames, data, labels in sequences:
+            if not len(frames):
                 continue
-            data = np.stack([phi for _, phi in segs])
-            frames = np.array([t for t, _ in segs])
             units = self.gwr_a.best_batch(data)
             changes = np.flatnonzero(np.diff(units)) + 1
             runs.append(np.diff(np.concatenate([[0], changes, [len(units)]])))

@@ -6,7 +6,12 @@ import pytest
 from hoi_assist_env.evaluation.prediction import run_episode
 from hoi_assist_env.predictors import make_predictor
 from hoi_assist_env.predictors.gwr import GWR
-from hoi_assist_env.predictors.gwr.predictor import frames_to_boundary, involved_object, label_every_unit
+from hoi_assist_env.predictors.gwr.predictor import (
+    frames_to_boundary,
+    involved_object,
+    involved_objects,
+    label_every_unit,
+)
 from hoi_assist_env.vocabulary import LABELS
 
 
@@ -179,3 +184,22 @@ def test_link_epochs_keep_only_the_last_epochs_links(small_dataset):
     both.fit(train)
     assert np.array_equal(one.gwr_a.weights, both.gwr_a.weights)  # same training of the neurons
     np.testing.assert_allclose(2 * one.gwr_a.label_counts, both.gwr_a.label_counts)
+
+
+def test_batch_segments_are_what_the_online_path_sees(trained, small_dataset):
+    episode = [e for e in small_dataset.episodes if e.subject_id == 1][0]
+    batch = [involved_object(f) for f in episode.frames()]
+    assert (
+        batch
+        == involved_objects(
+            episode.held, episode.skeleton_3d, episode.object_positions, episode.object_visible
+        ).tolist()
+    )
+    frames, data = trained._segments(episode)
+    assert frames[0] == 12 and data.shape == (episode.n_frames - 12, trained.gwr_a.dim)
+    trained.reset()
+    online = []
+    for frame in episode.frames():
+        trained.observe(frame)
+        online.append(trained._unit)
+    assert online[12:] == trained.gwr_a.best_batch(data).tolist()
