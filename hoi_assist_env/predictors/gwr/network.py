@@ -25,13 +25,15 @@ samples (not random) so training is deterministic given the data order.
 Speed (the training loop, :meth:`GWR._run`): the weights are stored in float32 (half the
 memory traffic: GWR_a's 1000 x 339 weights then fit a core's cache) together with half their
 weighted squared norms ``half_sq`` (+inf for holes), so ``weights @ (f * x) - half_sq`` ranks
-the neurons in one BLAS call. The winner's distance -- hence the activity, the insertion test and
-every Hebbian update -- is then computed in float64 from ``x - w_b``, and the updates are
-computed in float64 and stored rounded to float32 (relative rounding 6e-8, far below any
-learning step). Only near-ties closer than float32 rounding can rank differently from an exact
-float64 search. ``b`` and its neighbours are updated together (one gather, one scatter); the
-constants, the per-sample search inputs and the arrays are bound to locals once per call, not
-looked up per sample.
+the neurons in one BLAS call, and best and second best come from two ``argmax`` (cheaper here
+than ``argpartition``). The winner's distance -- hence the activity and the insertion test --
+and the updates of ``b`` and its neighbours are computed in float32, the stored precision
+(relative rounding 6e-8, far below any learning step); the activity, the habituation and the
+Hebbian links are float64. Only near-ties closer than float32 rounding can rank differently
+from an exact float64 search. ``b`` and its neighbours are updated together (one gather, one
+scatter); the constants, the per-sample search inputs and the arrays are bound to locals once
+per call, not looked up per sample. Training GWR_p and GWR_m in lockstep on stacked storage
+(one set of array operations for both) was tried and measured slower than two loops.
 """
 
 from __future__ import annotations
@@ -263,6 +265,7 @@ class GWR:
         """
         data = np.ascontiguousarray(data, dtype=np.float64)
         queries = (data * self.feature_weights).astype(np.float32)  # search inputs: order-independent
+        inputs = data.astype(np.float32)
         p = self.params
         a_t, f_t, eps_b, eps_n = p.activation_threshold, p.firing_threshold, p.eps_b, p.eps_n
         tau_b, tau_n, max_age = p.tau_b, p.tau_n, p.max_edge_age
@@ -279,8 +282,9 @@ class GWR:
         stale = True
         for _ in range(epochs):
             for i in range(len(data)):
-                x = data[i]
+                x = inputs[i]
                 if self.size < 2 and n_alive < 2:
+                    x = data[i]
                     b = self._seed(x)
                     n_alive = self.n_neurons
                     stale = True
@@ -312,7 +316,7 @@ class GWR:
                 head[0] = b
                 rows = np.concatenate((head, nb))
                 w_rows = weights[rows]
-                diff = x - w_rows  # float64
+                diff = x - w_rows
                 d_b = diff[0]
                 d2 = float(d_b @ d_b) if unit_fw else float((d_b * d_b) @ fw)
                 activity = math.exp(-math.sqrt(d2))
@@ -321,7 +325,7 @@ class GWR:
                 wants = (activity < a_t and h_b < f_t) or (hooks and force_insert(b, i))
                 if wants and (cap is None or n_alive < cap):
                     # step 5 (rare): insertion, through the generic methods
-                    r = self._add_neuron(0.5 * (x + weights[b]))
+                    r = self._add_neuron(0.5 * (data[i] + weights[b]))
                     self._connect(r, b)
                     self._connect(r, s)
                     self.edge_age[b, s] = self.edge_age[s, b] = -1
@@ -336,11 +340,12 @@ class GWR:
                     stale = True
                     continue
                 # step 6: adapt b and its neighbours together, age b's edges
-                rate = h_rows * eps_n
+                rate = (h_rows * eps_n).astype(np.float32)
                 rate[0] = eps_b * h_b
-                w_new = w_rows + rate[:, None] * diff  # float64, stored rounded to float32
-                weights[rows] = w_new
-                half_sq[rows] = (w_new * w_new) @ half_fw
+                diff *= rate[:, None]
+                diff += w_rows
+                weights[rows] = diff
+                half_sq[rows] = (diff * diff) @ half_fw
                 np.add(edges, linked, out=edges, casting="unsafe")  # +1 on every edge of b
                 age[nb, b] = edges[nb]
                 if hooks:
