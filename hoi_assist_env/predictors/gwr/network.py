@@ -270,7 +270,7 @@ class GWR:
         a_t, f_t, eps_b, eps_n = p.activation_threshold, p.firing_threshold, p.eps_b, p.eps_n
         tau_b, tau_n, max_age = p.tau_b, p.tau_n, p.max_edge_age
         kb, kn = tau_b * p.kappa, tau_n * p.kappa
-        fw = self.feature_weights
+        fw = self.feature_weights.astype(np.float32)  # float32 like the rows they weigh
         half_fw = 0.5 * fw
         unit_fw = bool(np.all(fw == 1.0))
         hooks = self._hooks
