@@ -261,6 +261,8 @@ class GWRPredictor(BasePredictor):
         self._object_classes: dict[bytes, int] = {}  # appearance features -> GWR_o class
         self.dwell = 1.0
         self._beam: tuple[np.ndarray, np.ndarray] | None = None
+        self.next_links = np.zeros((0, N_LABELS))  # (GWR_a size, labels) after training
+        self.frames_to_next = np.zeros(0)
         self.fitted = False
         self.reset()
 
@@ -637,6 +639,14 @@ class GWRPredictor(BasePredictor):
         }
 
     def _restore(self, arrays: dict[str, np.ndarray]) -> None:
+        from hoi_assist_env.predictors.checkpoint import CheckpointError
+
+        missing = sorted(set(self._state()) - set(arrays))
+        if missing:
+            raise CheckpointError(
+                f"this gwr checkpoint lacks {missing}: it was written by an older version of the "
+                "predictor; train it again (hoi-assist benchmark prediction or fit) and save"
+            )
         for net, prefix in ((self.gwr_p, "p_"), (self.gwr_m, "m_"), (self.gwr_o, "o_"), (self.gwr_a, "a_")):
             net.restore(arrays, prefix)
         self.scales = np.asarray(arrays["scales"], dtype=np.float64)

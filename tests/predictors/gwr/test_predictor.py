@@ -51,6 +51,17 @@ def test_save_load_gives_identical_predictions(trained, small_dataset, tmp_path)
     np.testing.assert_array_equal(a.next, b.next)
 
 
+def test_a_checkpoint_without_the_newer_arrays_is_refused_clearly(trained, tmp_path):
+    from hoi_assist_env.predictors.checkpoint import CheckpointError
+
+    trained.save(tmp_path / "gwr.npz")
+    arrays = dict(np.load(tmp_path / "gwr.npz"))
+    del arrays["next_links"]
+    np.savez(tmp_path / "gwr.npz", **arrays)
+    with pytest.raises(CheckpointError, match="next_links"):
+        make_predictor("gwr").load(tmp_path / "gwr.npz")
+
+
 def test_involved_object_prefers_the_held_one(small_dataset):
     frames = list(small_dataset.episodes[0].frames())
     held = [f for f in frames if np.any(f.held >= 0)]
