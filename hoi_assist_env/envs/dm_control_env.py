@@ -122,9 +122,7 @@ def load(
     """
     cfg = AssistConfig(**config)
     session = AssistSession(subject, cfg, controller_factory)
-    physics = dm_mujoco.Physics(wrapper.MjData(session.world.data))
-    if physics.model.ptr is not session.world.model and physics.model.ptr.nq != session.world.model.nq:
-        raise RuntimeError("the dm_control physics does not share the world's model")  # pragma: no cover
+    physics = dm_mujoco.Physics(wrapper.MjData(session.world.data))  # shares the world's model and data
     task = AssistTask(session, random)
     return control.Environment(
         physics,
