@@ -149,6 +149,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         height=args.height,
         max_episode_seconds=args.max_seconds,
         perception=args.perception,
+        object_appearance=bool(getattr(policy.predictor, "uses_appearance", False)),
     )
     out = Path(args.out)
     recording = None

@@ -13,7 +13,10 @@ wrong delivery, ``-contact_penalty`` per robot-human contact onset (weights in
 what the human waits for, which objects started away), ``controller_status``,
 ``controller_target``, ``events`` (requests, human asks, deliveries, failures, contacts of this
 step), ``waiting``, ``scores`` (the episode's :class:`EpisodeScores` so far, as a dict) and, when
-truncated, ``truncation_reason``. Terminates when the script ends; truncates at
+truncated, ``truncation_reason``. The reset ``info`` adds ``episode_seed`` and
+``object_appearance``: (O, 17) appearance features of each object in one observer image of the
+first state (what the ``gwr`` predictor's object network reads), or None when the env was made
+with ``object_appearance=False`` (saves one off-screen render per reset). Terminates when the script ends; truncates at
 ``max_episode_seconds`` or on a MuJoCo physics warning.
 """
 
@@ -40,6 +43,8 @@ class HOIAssistEnv(gym.Env):
         camera: the camera :meth:`render` uses (``overview``, ``observer``, ``robot_head``).
         width, height: render size, pixels.
         controller_factory: builds the controller (tests swap in doubles; default: the product's).
+        object_appearance: render the observer image at reset for ``info["object_appearance"]``
+            (needed by predictors with ``uses_appearance``, e.g. ``gwr``); False gives None.
         **config: any other :class:`AssistConfig` field (``activity_set``, ``n_activities``,
             ``p_away``, ``perception``, ``ask_after_s``, reward weights, ``clearance_m``).
     """
@@ -56,6 +61,7 @@ class HOIAssistEnv(gym.Env):
         width: int = 640,
         height: int = 480,
         controller_factory: ControllerFactory | None = None,
+        object_appearance: bool = True,
         **config,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -76,6 +82,7 @@ class HOIAssistEnv(gym.Env):
         self.camera = camera
         self.width, self.height = int(width), int(height)
         self._factory = controller_factory
+        self.object_appearance = bool(object_appearance)
         self._sessions: dict[int, AssistSession] = {}
         self.session = self._session(subject or 1)
         self.action_space = action_space()
@@ -112,7 +119,7 @@ class HOIAssistEnv(gym.Env):
         obs = self._encoder(frame, self.session.controller, self.session.time)
         info = self._info([], waiting=False)
         info["episode_seed"] = episode_seed
-        info["object_appearance"] = observe_appearance(self.session.world)
+        info["object_appearance"] = observe_appearance(self.session.world) if self.object_appearance else None
         return obs, info
 
     def step(self, action):

@@ -122,6 +122,8 @@ def benchmark_assist(
     policy, training = make_policy(
         predictor, checkpoint, config, env_kwargs.get("activity_set", "daily"), progress=progress
     )
+    # Only a predictor that reads object appearance pays for the observer render at reset.
+    env_kwargs.setdefault("object_appearance", bool(getattr(policy.predictor, "uses_appearance", False)))
     env = HOIAssistEnv(**env_kwargs)
     runs = []
     start = time.perf_counter()

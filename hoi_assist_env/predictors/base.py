@@ -82,6 +82,9 @@ class BasePredictor(ABC):
     offline = False
     #: array format of :meth:`save` checkpoints: "npz" or "safetensors".
     checkpoint_format = "npz"
+    #: True for a predictor that reads ``Frame.object_appearance`` (the observer image's object
+    #: features): the environment then renders that image at reset (one off-screen render).
+    uses_appearance = False
 
     def __init__(self, commit_threshold: float = 0.5) -> None:
         if not 0.0 <= commit_threshold <= 1.0:

@@ -145,3 +145,15 @@ def test_request_for_an_object_within_reach_is_refused():
     )
     _, _, _, _, info = env.step(encode_request(label_id("pick_up", in_reach)))
     assert info["events"][0]["accepted"] is False and "within reach" in info["events"][0]["reason"]
+
+
+def test_object_appearance_only_when_asked():
+    from hoi_assist_env.perception.appearance import OBJECTS
+
+    _, info = _env().reset(seed=3)
+    features = info["object_appearance"]
+    assert features.shape == (len(OBJECTS), 17)
+    assert np.isfinite(features).any(axis=1).sum() >= 3  # several objects seen by the observer
+    _, info = _env(object_appearance=False).reset(seed=3)
+    assert info["object_appearance"] is None
+    assert make_predictor("gwr").uses_appearance and not make_predictor("markov").uses_appearance

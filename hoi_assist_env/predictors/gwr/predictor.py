@@ -155,6 +155,7 @@ class GWRPredictor(BasePredictor):
     """See the module docstring. Defaults are the paper's Table I."""
 
     name = "gwr"
+    uses_appearance = True
     learns = True
 
     def __init__(
