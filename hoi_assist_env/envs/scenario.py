@@ -14,6 +14,7 @@ the back of the counter, so the table keeps room for deliveries.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,8 +49,26 @@ OFF_TABLE: dict[str, dict[str, Placement]] = {
     },
 }
 
-#: Smallest distance between two objects' origins on one surface, metres.
-MIN_SPACING_M = 0.15
+#: Smallest gap (m) between two objects' footprints (radii about their origins) on one surface.
+MIN_GAP_M = 0.03
+
+
+@functools.lru_cache(maxsize=1)
+def footprint_radii() -> dict[str, float]:
+    """Horizontal radius (m) of each object's footprint about its origin, from its geoms.
+
+    Away objects keep the two radii plus :data:`MIN_GAP_M` from every other object on their
+    surface (a fixed 15 cm between origins let a biscuit box start inside the laptop).
+    """
+    from hoi_assist_env.world import build_world
+    from hoi_assist_env.world.geometry import geom_corners_in_body
+
+    world = build_world(1)
+    out = {}
+    for name in world.index.object_names:
+        corners = geom_corners_in_body(world.model, world.index.object_geoms(name))
+        out[name] = float(np.max(np.linalg.norm(corners[:, :2], axis=1))) if len(corners) else 0.0
+    return out
 
 
 @dataclass(frozen=True)
@@ -91,14 +110,17 @@ def _first_activity(script: list[int] | tuple[int, ...]) -> dict[str, int]:
     return first
 
 
-def _away_placement(rng: np.random.Generator, taken: dict[str, list[np.ndarray]], name: str) -> Placement:
+def _away_placement(
+    rng: np.random.Generator, taken: dict[str, list[tuple[np.ndarray, float]]], name: str
+) -> Placement:
     surfaces = list(AWAY_REGIONS) if name in SHELF_OBJECTS else ["counter"]
+    radius = footprint_radii()[name]
     for _ in range(200):
         surface = surfaces[int(rng.integers(len(surfaces)))]
         (x0, x1), (y0, y1) = AWAY_REGIONS[surface]
         offset = np.array([rng.uniform(x0, x1), rng.uniform(y0, y1)])
-        if all(np.linalg.norm(offset - o) >= MIN_SPACING_M for o in taken[surface]):
-            taken[surface].append(offset)
+        if all(np.linalg.norm(offset - o) >= radius + r + MIN_GAP_M for o, r in taken[surface]):
+            taken[surface].append((offset, radius))
             return Placement(
                 surface, dx=float(offset[0]), dy=float(offset[1]), yaw=float(rng.uniform(-0.4, 0.4))
             )
@@ -131,10 +153,11 @@ def sample_scenario(
 
     placements = dict(table_layout(activity_set).jittered(rng).placements)
     placements.update(OFF_TABLE.get(activity_set, {}))
-    taken: dict[str, list[np.ndarray]] = {s: [] for s in AWAY_REGIONS}
+    taken: dict[str, list[tuple[np.ndarray, float]]] = {s: [] for s in AWAY_REGIONS}
+    radii = footprint_radii()
     for name, p in placements.items():
         if p.surface in taken and name not in away_bodies:
-            taken[p.surface].append(np.array([p.dx, p.dy]))
+            taken[p.surface].append((np.array([p.dx, p.dy]), radii[name]))
     for name in away_bodies:
         placements[name] = _away_placement(rng, taken, name)
     return Scenario(

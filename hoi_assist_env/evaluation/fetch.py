@@ -7,11 +7,15 @@ random start pose (its heading is uniform, so the object often starts outside th
 The rest of the default layout stays where it is, except that the laptop and the notebook stand
 at the back of the counter as in the environment's daily scenario
 (:data:`hoi_assist_env.envs.scenario.OFF_TABLE`), so the table holds only the mug when it is not
-the target; the target is placed at least 12 cm from the objects on its surface.
+the target; the target keeps its own and each neighbour's footprint radius plus 3 cm from every
+other object on its surface (:func:`trial_layout`).
 
 A trial succeeds when the controller reports DONE and the object rests upright (tilt under 10
-degrees) on the table inside the reach zone. Its time is the simulated time from the request to
-DONE (the robot has delivered and moved clear). Failures are counted by the controller's cause
+degrees) on the table inside the reach zone. Its time per fetch is, as ``design/metrics.md``
+defines it, the simulated time from the request to the delivery (the controller's ``delivered``
+event: the object set down in the zone and released, the hand lifted clear of it); the time to
+DONE (the robot has also retreated from the table) is recorded too (``time_to_done_s``).
+Failures are counted by the controller's cause
 (``not_found``, ``unreachable``, ``slipped``, ``dropped``, ``timeout``) or ``misplaced`` (DONE, but
 the object is not upright in the zone).
 """
@@ -26,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hoi_assist_env.envs.scenario import OFF_TABLE
+from hoi_assist_env.envs.scenario import OFF_TABLE, footprint_radii
 from hoi_assist_env.world import build_world
 from hoi_assist_env.world.layout import ObjectLayout, Placement, default_layout
 
@@ -45,13 +49,44 @@ REQUEST_LABELS: dict[str, tuple[str, str]] = {
 }
 
 
+#: Gap (m) kept between the target's footprint and any other object's on its surface.
+PLACEMENT_GAP_M = 0.03
+
+
+#: Placements the benchmark changes besides :data:`OFF_TABLE`: the default layout's phone stand
+#: stands at the counter's front right, where the laptop moved off the table would overlap it (an
+#: earlier version flung the stand and the phone onto the floor at the first step of every trial);
+#: it goes to the back of the counter between the laptop and the notebook.
+BENCH_FIXED: dict[str, Placement] = {"phone_stand": Placement("counter", dx=0.12, dy=-0.08, yaw=3.1416)}
+
+
+def check_no_overlap(placements: dict[str, Placement]) -> None:
+    """Raise ValueError if two objects on one surface are closer than their footprint radii."""
+    radii = footprint_radii()
+    items = [
+        (n, p) for n, p in placements.items() if p.surface in ("counter", "table", "shelf_low", "shelf_high")
+    ]
+    for i, (a, pa) in enumerate(items):
+        for b, pb in items[i + 1 :]:
+            if pa.surface == pb.surface and np.hypot(pa.dx - pb.dx, pa.dy - pb.dy) < radii[a] + radii[b]:
+                raise ValueError(f"{a} and {b} overlap on the {pa.surface}: {pa} / {pb}")
+
+
 def trial_layout(rng: np.random.Generator, obj: str) -> tuple[ObjectLayout, str]:
-    """The default layout with ``obj`` moved to a random spot; returns (layout, surface)."""
+    """The default layout with ``obj`` moved to a random spot; returns (layout, surface).
+
+    The spot keeps the two objects' footprint radii plus :data:`PLACEMENT_GAP_M` between the
+    target's origin and every other object's on the same surface (an earlier version kept only
+    12 cm between origins, and a biscuit box could start inside the laptop or the phone stand:
+    the solver flung it out at the first step).
+    """
+    radii = footprint_radii()
     base = dict(default_layout().placements)
     base.update(OFF_TABLE["daily"])
+    base.update(BENCH_FIXED)
     surface = "shelf_low" if obj in SHELF_OBJECTS and rng.random() < 0.5 else "counter"
     others = [
-        (p.dx, p.dy)
+        (p.dx, p.dy, radii[obj] + radii[n] + PLACEMENT_GAP_M)
         for n, p in base.items()
         if p.surface == surface and n != obj and base.get(n) is not None and n not in ("phone", "test_tube")
     ]
@@ -60,13 +95,16 @@ def trial_layout(rng: np.random.Generator, obj: str) -> tuple[ObjectLayout, str]
             dx, dy = rng.uniform(-0.20, -0.08), rng.uniform(-0.55, 0.55)
         else:
             dx, dy = rng.uniform(-0.38, 0.38), rng.uniform(-0.10, -0.03)
-        if all(np.hypot(dx - ox, dy - oy) >= 0.12 for ox, oy in others):
+        if all(np.hypot(dx - ox, dy - oy) >= gap for ox, oy, gap in others):
             break
+    else:
+        raise RuntimeError(f"no free spot for {obj} on the {surface} in 200 draws")
     base[obj] = replace(
         base[obj], surface=surface, dx=float(dx), dy=float(dy), yaw=float(rng.uniform(-0.3, 0.3))
     )
     if obj == "tube_rack":
         base["test_tube"] = Placement("tube_rack", slot=1)
+    check_no_overlap(base)
     return ObjectLayout(base), surface
 
 
@@ -98,6 +136,7 @@ def run_trial(seed: int, perception: str = "camera", timeout_s: float = 90.0, su
     success = bool(done and upright and resting and in_zone)
     cause = None if success else ("misplaced" if done else (controller.reason or "unknown"))
     solve = controller.ik_solve_times()
+    delivered = next((e.time_s for e in controller.events if e.kind == "delivered" and e.object == obj), None)
     return {
         "seed": int(seed),
         "object": obj,
@@ -107,7 +146,8 @@ def run_trial(seed: int, perception: str = "camera", timeout_s: float = 90.0, su
         "accepted": bool(result.accepted),
         "success": success,
         "failure": cause,
-        "time_s": float(world.data.time) - t0,
+        "time_s": delivered - t0 if delivered is not None else float(world.data.time) - t0,
+        "time_to_done_s": float(world.data.time) - t0,
         "final_position": [round(float(v), 4) for v in pos],
         "upright": upright,
         "in_zone": bool(in_zone),
@@ -164,7 +204,7 @@ def summarise(records: list[dict], perception: str, seed: int, timeout_s: float)
         for k, v in r["recoveries"].items():
             recoveries[k] = recoveries.get(k, 0) + v
     solve = np.concatenate([np.asarray(r["ik_solve_ms"]) for r in records]) if records else np.zeros(0)
-    sim = float(sum(r["time_s"] for r in records))
+    sim = float(sum(r.get("time_to_done_s", r["time_s"]) for r in records))
     wall = float(sum(r["wall_s"] for r in records))
     per_object = {}
     for r in records:
@@ -182,8 +222,11 @@ def summarise(records: list[dict], perception: str, seed: int, timeout_s: float)
             "median": float(np.median(times)) if len(times) else None,
             "mean": float(np.mean(times)) if len(times) else None,
             "std": float(np.std(times)) if len(times) else None,
+            "to_done_median": float(np.median([r.get("time_to_done_s", r["time_s"]) for r in ok]))
+            if ok
+            else None,
             "paper_real_robot": {"mean": 76.0, "std": 16.2},
-            "note": "successful trials, simulated seconds from the request to DONE",
+            "note": "successful trials, simulated seconds from the request to the delivery",
         },
         "failures": failures,
         "recoveries": recoveries,
@@ -216,7 +259,8 @@ def format_summary(r: dict) -> str:
         f"fetch benchmark: {r['trials']} trials, seed {r['seed']}, perception {r['perception']}",
         f"  success rate        {100 * r['success_rate']:.0f}%",
         f"  time per fetch (s)  median {fmt(t['median'])}, mean {fmt(t['mean'])}, std {fmt(t['std'])}"
-        f"  (paper's real robot: mean 76, std 16.2)",
+        f"  (request to delivery; paper's real robot: mean 76, std 16.2); to DONE median "
+        f"{fmt(t.get('to_done_median'))}",
         "  failures            " + ", ".join(f"{k} {v}" for k, v in r["failures"].items()),
         "  recoveries          " + ", ".join(f"{k} {v}" for k, v in r["recoveries"].items()),
         f"  robot-human contacts {r['human_contacts']} (peak {r['human_contact_peak_n']:.1f} N)",

@@ -9,9 +9,14 @@ FetchAndDeliver            Sequence
       LocaliseFine         Selector: Localise (fine) | SpinSearch
     GraspObject            Selector: Grasp(first arm) | Grasp(other arm) (recovery "other_arm")
   DeliverObject            Sequence
-    LocateHuman            turn toward the table / spin until the human is seen
-    DriveToHuman           plan and drive to the delivery pose at the table
-    PlaceObject            free spot in the reach zone, place upright, release, lift away
+    LocateHuman            one look for the human (and more while driving)
+    DeliverAtTable         Selector: FromTheSide | FromTheEnd (recovery "other_pose")
+      FromTheSide          Sequence
+        DriveToHuman       plan and drive to the delivery pose at the table's side
+        LocateHumanAtTable not seen yet: turn toward the table / spin until the human is seen
+        PlaceObject        free spot in the reach zone (the base slides along the table edge to
+                           face it) that the IK dry runs reach; place upright, release, lift up
+      FromTheEnd           the same from the table's far end, facing the human
     Retreat                arms home, drive to the parking spot out of the human's way
 ```
 
@@ -36,6 +41,7 @@ from py_trees.common import Status
 
 from hoi_assist_env.robot.grasp import (
     GraspPlan,
+    delivery_pose,
     grasp_plan,
     object_height,
     park_pose,
@@ -53,6 +59,18 @@ TUCK_TCP = {"r": np.array([0.40, -0.22, 1.05]), "l": np.array([0.40, 0.22, 1.05]
 BASE_COST = 10.0
 #: Height (m) of a carried object's bottom above the table top: clears a laptop's open lid.
 CARRY_CLEARANCE_M = 0.30
+#: Sideways base shifts at the table before placing (m): below the first the arm reaches
+#: sideways, the second caps one shift; the base origin stays this far from the human's torso.
+SHIFT_MIN_M = 0.06
+SHIFT_MAX_M = 0.30
+SHIFT_HUMAN_M = 1.1
+#: Posture weight factors of the placing arm (see ``WholeBodyIK.solve``), tried in this order:
+#: from the carrying pose the default weight can hold the wrist at its pitch limit (every spot a
+#: "joint_limit"); a tenth of it frees the wrist but lets the forearm come down over a long
+#: held object (a biscuit box pivoted out of the pinch), so it is only the fallback.
+PLACE_POSTURE_SCALES = (1.0, 0.1)
+#: Posture weight factor while the arms return from the table after a delivery.
+RETREAT_POSTURE_SCALE = 0.1
 
 
 @dataclass
@@ -63,7 +81,10 @@ class Motion:
         arm_targets: per side, the TCP target (position (3,), rotation (3, 3)) in the world;
             arms without one return to their home pose.
         base_velocity: (3,) world-frame base command, or None to let the IK move the base
-            (whole-body reaching) with posture weight ``base_cost``.
+            (whole-body reaching) with posture weight ``base_cost``, pulled back toward
+            ``base_anchor`` (x, y, yaw) when given.
+        posture_scale: factor on the posture weight of the arms with a target (see
+            :meth:`~hoi_assist_env.robot.ik.WholeBodyIK.solve`).
         gripper: per side, finger opening target (m).
         ignore_objects: objects the grippers may touch this step.
     """
@@ -72,6 +93,7 @@ class Motion:
     base_velocity: np.ndarray | None = field(default_factory=lambda: np.zeros(3))
     base_cost: float = 100.0
     base_anchor: np.ndarray | None = None
+    posture_scale: float = 1.0
     gripper: dict[str, float] = field(default_factory=dict)
     ignore_objects: tuple[str, ...] = ()
 
@@ -139,8 +161,11 @@ class FetchContext:
         return float(np.linalg.norm(self.base_pose[:2] - torso[:2]))
 
     def speed_scale(self) -> float:
-        """Base speed factor: 1 beyond 2.3 m from the human's torso, down to 0.3 within 1.2 m."""
-        return float(np.clip((self.human_distance() - 1.2) / 1.57 + 0.3, 0.3, 1.0))
+        """Base speed factor: 1 beyond 2.0 m from the human's torso, down to 0.3 within 1.0 m.
+
+        (Base origin to torso; the chassis reaches 0.48 m ahead of its origin.)
+        """
+        return float(np.clip((self.human_distance() - 1.0) / 1.43 + 0.3, 0.3, 1.0))
 
     def event(self, kind: str, detail: str) -> None:
         self.c._event(kind, self.target, detail)
@@ -156,8 +181,17 @@ class FetchContext:
                 self.hold, self.base_pose, self.base_cmd, BASE_VELOCITY_LIMITS * 0.3, self.world.control_dt
             )
 
-    def tuck(self, sides=SIDES) -> None:
-        """TCP targets for driving: ahead of the chassis front, high; a held object higher."""
+    def tuck(
+        self, sides=SIDES, world_fixed: bool = False, speed: float = 0.6, keep_rotation: bool = False
+    ) -> float:
+        """TCP targets for driving: ahead of the chassis front, high; a held object higher.
+
+        ``world_fixed=True`` (only while the base stands still) moves the TCPs there along a
+        straight line at ``speed`` instead of handing the IK the end pose; ``keep_rotation``
+        keeps each TCP's current rotation (the hand turns once clear of the table). Returns the
+        largest TCP distance to its tuck position (m).
+        """
+        worst = 0.0
         for s in sides:
             local = TUCK_TCP[s].copy()
             rot = self.base_rot() @ _DOWN
@@ -168,7 +202,12 @@ class FetchContext:
                 local[0] = 0.48 + max(0.0, float(self.grasp_offset[0]))
                 local[2] = max(local[2], 0.74 + h + CARRY_CLEARANCE_M)
                 rot = self.base_rot() @ self.carry_rot
-            self.move(s, self.base_to_world(local), rot, speed=0.6, world_fixed=False)
+            if keep_rotation:
+                rot = self.cart[s][1] if s in self.cart else self.tcp(s)[1]
+            worst = max(
+                worst, self.move(s, self.base_to_world(local), rot, speed=speed, world_fixed=world_fixed)
+            )
+        return worst
 
     def move(
         self, side: str, goal: np.ndarray, rot: np.ndarray, speed: float = 0.3, world_fixed: bool = True
@@ -361,7 +400,16 @@ class DriveToTarget(Leaf):
 
 
 class Grasp(Leaf):
-    """Pre-grasp, approach, close, lift with one arm; fails with the cause of the failure."""
+    """Pre-grasp, approach, close, lift with one arm; fails with the cause of the failure.
+
+    A miss with the fingers at the object -- the fingers stall on its top on the way in, or close
+    on nothing -- first backs the open hand straight up (going home from there swung it through
+    the object and knocked it off the counter), looks again at full resolution and tries once
+    more with the same arm (:data:`GRASP_RETRIES`); only then does the leaf fail.
+    """
+
+    #: Retries of one arm after a miss at the object (re-localised each time).
+    GRASP_RETRIES = 1
 
     def __init__(self, name: str, ctx: FetchContext, which: str) -> None:
         super().__init__(name, ctx)
@@ -373,9 +421,18 @@ class Grasp(Leaf):
         self.stage_k = 0
         self.side = None
         self.bias = np.zeros(3)  # lateral correction added to the hover and grasp targets (m)
+        self.retries = 0
+        self.insert_track: list[float] = []
 
     def _next(self, stage: str) -> None:
         self.stage, self.stage_k = stage, 0
+
+    def _miss(self, cause: str, detail: str) -> Status:
+        """Back the open hand up out of the object, then retry or fail (see the class docstring)."""
+        self.miss = (cause, detail)
+        self.retract_to = self.ctx.tcp(self.side)[0] + np.array([0.0, 0.0, 0.10])
+        self._next("retract")
+        return Status.RUNNING
 
     def run(self) -> Status:
         ctx = self.ctx
@@ -491,14 +548,37 @@ class Grasp(Leaf):
                 ctx.event("failed", f"{side} arm: hover pose not reached ({err * 1e3:.0f} mm off)")
                 return self.fail("unreachable")
             return Status.RUNNING
+        if self.stage == "retract":
+            ctx.motion.gripper[side] = GRIPPER_OPEN_M
+            err = ctx.move(side, self.retract_to, p.rotation, speed=0.15)
+            if err > 0.01 and self.stage_k <= 45:
+                return Status.RUNNING
+            cause, detail = self.miss
+            pose = c.perception.locate(ctx.target, fine=True) if self.retries < self.GRASP_RETRIES else None
+            if pose is None or surface_of(ctx.world, pose.position) is None:
+                ctx.event("failed", detail)
+                return self.fail(cause)
+            self.retries += 1
+            ctx.event("retry", f"{side} arm: {detail}; looked again, trying once more")
+            ctx.pose = pose
+            self.bias = np.zeros(3)
+            ctx.cart.clear()
+            self._next("plan")
+            return Status.RUNNING
         if self.stage == "insert":
             ctx.move(side, p.grasp + self.bias, p.rotation, speed=0.05)
-            err = float(np.linalg.norm(p.grasp - ctx.tcp(side)[0]))
+            tcp = ctx.tcp(side)[0]
+            err = float(np.linalg.norm(p.grasp - tcp))
+            # Stalled: the fingers rest on the object's top (less than 2 mm of progress in 0.5 s).
+            self.insert_track.append(float(tcp @ p.rotation[:, 2]))
+            progress = self.insert_track[-1] - self.insert_track[-16] if len(self.insert_track) > 15 else 1.0
             if err < 0.004:
                 self._next("close")
-            elif self.stage_k > 150:
-                ctx.event("failed", f"{side} arm: grasp pose not reached ({err * 1e3:.0f} mm off)")
-                return self.fail("unreachable")
+            elif (self.stage_k > 30 and progress < 0.002 and err > 0.008) or self.stage_k > 150:
+                self.insert_track = []
+                return self._miss(
+                    "unreachable", f"{side} arm: grasp pose not reached ({err * 1e3:.0f} mm off)"
+                )
             return Status.RUNNING
         if self.stage == "close":
             ctx.move(side, p.grasp, p.rotation, speed=0.05)
@@ -507,8 +587,7 @@ class Grasp(Leaf):
             if self.stage_k > 15 and (self.stage_k > 50 or ctx.opening(side) < 0.5 * width + 0.0005):
                 if ctx.opening(side) < 0.5 * width - 0.004:
                     ctx.motion.gripper[side] = GRIPPER_OPEN_M
-                    ctx.event("failed", f"{side} arm: fingers closed on nothing (missed the grasp)")
-                    return self.fail("slipped")
+                    return self._miss("slipped", f"{side} arm: fingers closed on nothing (missed the grasp)")
                 if self.stage_k > 60:
                     self._next("lift")
             return Status.RUNNING
@@ -543,7 +622,17 @@ class Grasp(Leaf):
 
 
 class LocateHuman(Leaf):
-    """Turn toward the table and find the human (spinning if they are not in view)."""
+    """Find the human with the head camera.
+
+    ``glance=True`` (before driving): one look; the leaf succeeds whether or not the human is
+    in view, and :class:`DriveToHuman` keeps looking while it drives toward the table (turning
+    on the spot first to look cost ~4 s of every delivery). Otherwise (at the table): succeed at
+    once if the human has been seen, else turn toward the table and spin until they are.
+    """
+
+    def __init__(self, name: str, ctx: FetchContext, glance: bool = False) -> None:
+        super().__init__(name, ctx)
+        self.glance = glance
 
     def initialise(self) -> None:
         super().initialise()
@@ -556,8 +645,12 @@ class LocateHuman(Leaf):
         if not ctx.c.holding_ok():
             ctx.event("dropped", "object lost while carrying")
             return self.fail("dropped")
-        if ctx.c.perception.mode == "oracle":
+        if ctx.c.perception.mode == "oracle" or self.glance:
+            if self.glance:
+                ctx.human = None
             ctx.human = ctx.c.perception.locate_human()
+            return Status.SUCCESS
+        if getattr(ctx, "human", None) is not None:
             return Status.SUCCESS
         ctx.hold = None
         pose = ctx.base_pose
@@ -592,11 +685,23 @@ class LocateHuman(Leaf):
 
 
 class DriveToHuman(Leaf):
-    """Plan and drive to the delivery pose at the table's far side, carrying the object high."""
+    """Plan and drive to a delivery pose at the table, carrying the object high.
+
+    ``where``: ``"side"`` (the table's side, :func:`~hoi_assist_env.robot.grasp.delivery_pose`)
+    or ``"end"`` (the table's far end, facing the human: the fallback when no free spot was in
+    reach from the side).
+    """
+
+    def __init__(self, name: str, ctx: FetchContext, where: str = "side") -> None:
+        super().__init__(name, ctx)
+        self.where = where
 
     def initialise(self) -> None:
         super().initialise()
         self.follower = None
+        if self.where == "end":
+            self.ctx.c.recoveries["other_pose"] = self.ctx.c.recoveries.get("other_pose", 0) + 1
+            self.ctx.event("recovery", "other_pose")
 
     def run(self) -> Status:
         ctx = self.ctx
@@ -605,7 +710,10 @@ class DriveToHuman(Leaf):
             ctx.event("dropped", "object lost while carrying")
             return self.fail("dropped")
         if self.follower is None:
-            goal = park_pose(ctx.world, "table", ctx.world.reach_zone.centre[:2], ctx.held)
+            if self.where == "side":
+                goal = delivery_pose(ctx.world, ctx.held)
+            else:
+                goal = park_pose(ctx.world, "table", ctx.world.reach_zone.centre[:2], ctx.held)
             route = plan(ctx.c.grid, ctx.base_pose, goal)
             if route is None:
                 return self.fail("unreachable")
@@ -615,6 +723,8 @@ class DriveToHuman(Leaf):
         ctx.motion.base_velocity = self.follower.command(
             pose, ctx.base_cmd, ctx.world.control_dt, ctx.speed_scale()
         )
+        if getattr(ctx, "human", None) is None and self.k % 10 == 0:
+            ctx.human = ctx.c.perception.locate_human()  # looking while driving
         if self.follower.arrived(pose, vel):
             ctx.hold = self.follower.goal
             return Status.SUCCESS
@@ -622,17 +732,52 @@ class DriveToHuman(Leaf):
 
 
 class PlaceObject(Leaf):
-    """Find a free spot in the reach zone, lower the object upright onto it, open, lift away."""
+    """Find a free spot in the reach zone, lower the object upright onto it, open, lift away.
+
+    ``vetted_only``: fail at once (arm still tucked) when no free spot passes the IK dry runs,
+    so that the tree can try another delivery pose; otherwise the best-ranked spot is tried.
+    """
+
+    def __init__(self, name: str, ctx: FetchContext, vetted_only: bool = False) -> None:
+        super().__init__(name, ctx)
+        self.vetted_only = vetted_only
 
     def initialise(self) -> None:
         super().initialise()
         self.stage = "look"
+        self.shifted = False
+        self.posture_scale = PLACE_POSTURE_SCALES[0]
         self.anchor = None
         self.stage_k = 0
         self.clutter_top: float | None = None
 
     def _next(self, stage: str) -> None:
         self.stage, self.stage_k = stage, 0
+        self.errs: list[float] = []  # TCP distance to the stage's goal, per step
+        self.direct = False
+
+    def _shift_goal(self, side: str) -> np.ndarray | None:
+        """A base pose moved sideways in front of the best free spot, or None (no need / no room).
+
+        The arm reaches far ahead poorly but the base can slide along the table edge: the target
+        spot minimises forward distance + 0.25 x sideways distance from the arm's working point;
+        the base moves by its sideways offset (at most :data:`SHIFT_MAX_M`) when that exceeds
+        :data:`SHIFT_MIN_M`, keeping :data:`SHIFT_HUMAN_M` between its origin and the torso.
+        """
+        ctx = self.ctx
+        spots = ctx.c.free_spots(side, ctx.base_rot() @ ctx.grasp_offset)
+        if not len(spots):
+            return None
+        best = spots[int(np.argmin(spots[:, 2] + 0.25 * np.abs(spots[:, 3])))]
+        lateral = float(np.clip(best[3], -SHIFT_MAX_M, SHIFT_MAX_M))
+        if abs(lateral) < SHIFT_MIN_M:
+            return None
+        pose = ctx.base_pose
+        goal = pose.copy()
+        goal[:2] += lateral * np.array([-np.sin(pose[2]), np.cos(pose[2])])
+        if np.linalg.norm(goal[:2] - ctx.c.human_position()[:2]) < SHIFT_HUMAN_M:
+            return None
+        return goal
 
     def _over_point(self, start: np.ndarray, spot: np.ndarray, offset: np.ndarray) -> np.ndarray:
         """The TCP waypoint (3,) out over the table on the way from ``start`` to ``spot``.
@@ -657,32 +802,97 @@ class PlaceObject(Leaf):
         other = "l" if side == "r" else "r"
         ctx.tuck([other])
         rot = ctx.base_rot() @ ctx.carry_rot
+        if self.stage == "shift":
+            # Sideways along the table edge, arms tucked, slowly (the human is near).
+            ctx.tuck([side])
+            ctx.hold = None
+            pose = ctx.base_pose
+            ctx.motion.base_velocity = approach(
+                self.shift_goal, pose, ctx.base_cmd, BASE_VELOCITY_LIMITS * 0.3, ctx.world.control_dt
+            )
+            there = (
+                np.linalg.norm(self.shift_goal[:2] - pose[:2]) < 0.01 and np.linalg.norm(ctx.base_vel) < 0.02
+            )
+            if there or self.stage_k > 150:
+                ctx.hold = ctx.base_pose
+                self._next("look")
+            return Status.RUNNING
         if self.stage == "look":
             ctx.tuck([side])
             if self.stage_k < 10:
                 return Status.RUNNING
+            if not self.shifted:
+                self.shifted = True
+                goal = self._shift_goal(side)
+                if goal is not None:
+                    self.shift_goal = goal
+                    ctx.event(
+                        "shift",
+                        f"base {np.linalg.norm(goal[:2] - ctx.base_pose[:2]) * 100:.0f} cm along the table",
+                    )
+                    self._next("shift")
+                    return Status.RUNNING
 
             start = ctx.tcp(side)[0]
+            # The object's turn about the vertical on the table is free: when the wrist would
+            # run into a joint limit, an object held at its centre is set down turned. One held
+            # off its centre (a mug by its handle, the rack by an end post) is not turned: it
+            # swings in the pinch when the hand turns.
+            # Nor is one held from the side (a round object taken from a shelf): turned, the
+            # hand would have to reach around it.
+            off_centre = np.linalg.norm(ctx.grasp_offset[:2]) > 0.02
+            side_grasp = ctx.plan is not None and ctx.plan.kind == "side"
+            turns = (0.0,) if off_centre or side_grasp else (0.0, np.pi, np.pi / 2, -np.pi / 2)
+            chosen: dict[tuple[float, float], float] = {}
 
             def reachable(p: np.ndarray) -> bool:
                 anchor = ctx.hold if ctx.hold is not None else ctx.base_pose
-                kw = {"ignore_objects": (ctx.target,), "base_cost": BASE_COST, "base_anchor": anchor}
-                offset = ctx.base_rot() @ ctx.grasp_offset
-                for goal, tol in (
-                    (self._over_point(start, p, offset), 0.02),
-                    (p + offset + [0.0, 0.0, 0.05], 0.01),
-                    (p + offset + [0.0, 0.0, 0.003], 0.006),
-                ):
-                    c.ik.sync(c.arm_setpoints())
-                    if not c.ik.reachable({side: (goal, rot)}, tolerance_m=tol, **kw)[0]:
-                        return False
-                return True
+                kw = {
+                    "ignore_objects": (ctx.target,),
+                    "base_cost": BASE_COST,
+                    "base_anchor": anchor,
+                    "posture_scale": self.posture_scale,
+                }
+                for turn in turns:
+                    spin = _rot_about_z(turn)
+                    offset = ctx.base_rot() @ spin @ ctx.grasp_offset
+                    goal_rot = ctx.base_rot() @ spin @ ctx.carry_rot
+                    cause = "reached"
+                    for goal, tol in (
+                        (self._over_point(start, p, offset), 0.02),
+                        (p + offset + [0.0, 0.0, 0.05], 0.01),
+                        (p + offset + [0.0, 0.0, 0.003], 0.006),
+                    ):
+                        c.ik.sync(c.arm_setpoints())
+                        ok, cause = c.ik.reachable({side: (goal, goal_rot)}, tolerance_m=tol, **kw)
+                        if not ok:
+                            break
+                    if cause == "reached":
+                        chosen[(round(p[0], 4), round(p[1], 4))] = turn
+                        return True
+                    if cause != "joint_limit":
+                        return False  # out of reach whatever the turn
+                return False
 
-            spot = c.free_spot(side, reachable, tries=10, tcp_offset=ctx.base_rot() @ ctx.grasp_offset)
+            for scale in PLACE_POSTURE_SCALES:  # the dry runs read self.posture_scale
+                self.posture_scale = scale
+                spot = c.free_spot(side, reachable, tries=10, tcp_offset=ctx.base_rot() @ ctx.grasp_offset)
+                if chosen or spot is None:
+                    break
             if spot is None:
                 ctx.event("failed", f"{side} arm: no free spot seen in the reach zone")
                 return self.fail("unreachable")
+            if self.vetted_only and not chosen:
+                ctx.event("failed", f"{side} arm: no free spot in the reach zone is within reach from here")
+                return self.fail("unreachable")
             self.spot = spot
+            turn = chosen.get((round(spot[0], 4), round(spot[1], 4)), 0.0)
+            if turn != 0.0:
+                spin = _rot_about_z(turn)
+                ctx.carry_rot = spin @ ctx.carry_rot
+                ctx.grasp_offset = spin @ ctx.grasp_offset
+                rot = ctx.base_rot() @ ctx.carry_rot
+                ctx.event("turned", f"placing turned by {np.degrees(turn):.0f} deg (wrist joint limit)")
             # First out over the table at the carrying height (a held object clears a laptop's
             # lid), then down toward the spot.
             start = ctx.tcp(side)[0]
@@ -699,10 +909,22 @@ class PlaceObject(Leaf):
             ctx.motion.base_velocity = None
             ctx.motion.base_cost = BASE_COST
             ctx.motion.base_anchor = self.anchor
+            if np.linalg.norm(ctx.base_pose[:2] - self.anchor[:2]) > 0.08:
+                # Pushed back (the base backed away from a human reaching in while it yielded):
+                # drive back to the anchor, the hand holding where it is, then go on.
+                ctx.motion.base_velocity = approach(
+                    self.anchor, ctx.base_pose, ctx.base_cmd, BASE_VELOCITY_LIMITS * 0.3, ctx.world.control_dt
+                )
+                if side in ctx.cart:
+                    ctx.motion.arm_targets[side] = ctx.cart[side]
+                self.stage_k, self.errs = 0, []
+                return Status.RUNNING
         elif ctx.hold is None:
             ctx.hold = ctx.base_pose
             ctx.reset_motion()
             ctx.tuck([other])
+        if self.stage != "look":
+            ctx.motion.posture_scale = self.posture_scale
         if self.stage in ("over", "above"):
             if not c.holding_ok():
                 ctx.event("dropped", "object lost while placing")
@@ -711,7 +933,24 @@ class PlaceObject(Leaf):
             # An object held off its centre (a mug by its handle) turns in the pinch when the
             # hand accelerates: move it slowly.
             slow = 0.4 if np.linalg.norm(ctx.grasp_offset[:2]) > 0.02 else 1.0
-            err = ctx.move(side, goal, rot, speed=slow * (0.25 if self.stage == "over" else 0.15))
+            # Stuck on the straight line (the IK settles with the TCP short of it, a collision
+            # limit in the way): hand the IK the end pose, as the dry run that vetted the spot did.
+            err = ctx.move(
+                side,
+                goal,
+                rot,
+                speed=slow * (0.25 if self.stage == "over" else 0.15),
+                world_fixed=not self.direct,
+            )
+            self.errs.append(err)
+            stalled = len(self.errs) > 30 and self.errs[-31] - err < 0.005
+            if stalled and not self.direct:
+                self.direct, self.errs = True, []
+                ctx.event("direct", f"{side} arm: {self.stage} pose: the straight line stalled, going direct")
+            elif stalled and self.posture_scale != PLACE_POSTURE_SCALES[-1]:
+                self.posture_scale, self.errs = PLACE_POSTURE_SCALES[-1], []
+                ctx.motion.posture_scale = self.posture_scale
+                ctx.event("direct", f"{side} arm: {self.stage} pose: still stalled, posture weight lowered")
             if err < (0.02 if self.stage == "over" else 0.01):
                 self._next("above" if self.stage == "over" else "down")
             elif self.stage_k > 180:
@@ -724,8 +963,19 @@ class PlaceObject(Leaf):
             return Status.RUNNING
         if self.stage == "down":
             # Lower until the object's bottom is 3 mm above the table (the grasp height is known).
+            # Done when the object stands on the table: the TCP stops sinking (less than 1 mm in
+            # 0.2 s) -- an object that sagged in the pinch touches down above the nominal height.
             err = ctx.move(side, self.down, rot, speed=0.05)
-            if err < 0.003 or self.stage_k > 120:
+            z = float(ctx.tcp(side)[0][2])
+            self.down_track = [*getattr(self, "down_track", [])[-5:], z] if self.stage_k > 1 else [z]
+            # (Only near the nominal height: after a yield the hand comes back from above.)
+            resting = (
+                self.stage_k > 15
+                and len(self.down_track) == 6
+                and self.down_track[0] - z < 0.001
+                and err < 0.02
+            )
+            if err < 0.003 or resting or self.stage_k > 120:
                 ctx.cart[side] = (ctx.tcp(side)[0], rot)
                 self.release_at = ctx.tcp(side)[0]
                 self._next("release")
@@ -739,9 +989,12 @@ class PlaceObject(Leaf):
                 self._next("away")
             return Status.RUNNING
         if self.stage == "away":
+            # Straight up out of the grasp first (open fingers around a mug's handle dragged
+            # it along when they backed away diagonally), then the arm may tuck.
             ctx.motion.ignore_objects = (ctx.target,)
-            err = ctx.move(side, self.over, rot, speed=0.2)
-            if err < 0.02 or self.stage_k > 60:
+            up = self.release_at + np.array([0.0, 0.0, 0.12])
+            err = ctx.move(side, up, rot, speed=0.15)
+            if err < 0.02 or self.stage_k > 45:
                 ctx.event("delivered", f"at ({self.spot[0]:.2f}, {self.spot[1]:.2f})")
                 return Status.SUCCESS
             return Status.RUNNING
@@ -754,13 +1007,19 @@ class Retreat(Leaf):
     def initialise(self) -> None:
         super().initialise()
         self.follower = None
+        self.tucked = False
 
     def run(self) -> Status:
         ctx = self.ctx
-        ctx.cart.clear()
-        if self.k < 20:
-            ctx.tuck()
+        if not self.tucked:
+            # Arms back along straight lines while the base stands, hands not yet turning
+            # (handed the end pose, the IK swung the open hand down through the object just
+            # placed; a hand turning by pi next to a mug caught it).
+            err = ctx.tuck(world_fixed=True, speed=0.5, keep_rotation=True)
+            ctx.motion.posture_scale = RETREAT_POSTURE_SCALE
+            self.tucked = err < 0.03 or self.k > 60
             return Status.RUNNING
+        ctx.cart.clear()
         ctx.tuck()
         if self.follower is None:
             ctx.hold = None
@@ -856,9 +1115,31 @@ def build_tree(ctx: FetchContext, deliver_only: bool = False) -> py_trees.behavi
         memory=True,
         children=[
             SetPhase("Delivering", ctx, "deliver"),
-            LocateHuman("LocateHuman", ctx),
-            DriveToHuman("DriveToHuman", ctx),
-            PlaceObject("PlaceObject", ctx),
+            LocateHuman("LocateHuman", ctx, glance=True),
+            py_trees.composites.Selector(
+                "DeliverAtTable",
+                memory=True,
+                children=[
+                    py_trees.composites.Sequence(
+                        "FromTheSide",
+                        memory=True,
+                        children=[
+                            DriveToHuman("DriveToHuman", ctx),
+                            LocateHuman("LocateHumanAtTable", ctx),
+                            PlaceObject("PlaceObject", ctx, vetted_only=True),
+                        ],
+                    ),
+                    py_trees.composites.Sequence(
+                        "FromTheEnd",
+                        memory=True,
+                        children=[
+                            DriveToHuman("DriveToTableEnd", ctx, where="end"),
+                            LocateHuman("LocateHumanAtTableEnd", ctx),
+                            PlaceObject("PlaceObjectFromTheEnd", ctx),
+                        ],
+                    ),
+                ],
+            ),
             Retreat("Retreat", ctx),
         ],
     )

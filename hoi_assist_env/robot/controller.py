@@ -44,7 +44,7 @@ import numpy as np
 import py_trees
 from py_trees.common import Status
 
-from hoi_assist_env.robot.bt import PARK_SPOT, FetchContext, build_tree
+from hoi_assist_env.robot.bt import PARK_SPOT, FetchContext, PlaceObject, build_tree
 from hoi_assist_env.robot.grasp import ROUND, fetch_target, surface_of
 from hoi_assist_env.robot.ik import WholeBodyIK
 from hoi_assist_env.robot.navigation import OccupancyGrid, PathFollower, plan
@@ -52,12 +52,27 @@ from hoi_assist_env.robot.perception import Perception
 from hoi_assist_env.vocabulary import LABELS
 from hoi_assist_env.world.builder import World
 from hoi_assist_env.world.objects import OBJECTS
-from hoi_assist_env.world.yumi import BASE_ACCELERATION_LIMITS, GRIPPER_SPEED_MPS, SIDES
+from hoi_assist_env.world.yumi import BASE_ACCELERATION_LIMITS, GRIPPER_OPEN_M, GRIPPER_SPEED_MPS, SIDES
 
 #: Seconds after a failed fetch before the same object, unmoved, is tried again.
 RETRY_AFTER_S = 20.0
 #: Extra clearance (m) the IK keeps while a human geom within 0.5 m of the robot is moving.
 MOVING_HUMAN_MARGIN_M = 0.05
+#: Approach speed (m/s) of the nearest human geom above which the robot yields inside the
+#: band: a resting hand drifts at a few cm/s, and at 2 cm/s the robot yielded to every sway of the
+#: hand next to its delivery spot and never put the object down.
+YIELD_APPROACH_MPS = 0.3
+#: Base speed (m/s) backing away from a human who reaches in while the robot yields.
+BACK_AWAY_SPEED_MPS = 0.4
+#: Distance (m) of delivery spots from the reach zone's edges: a placed object lands up to ~3 cm
+#: from its spot (it settles, or turns in the pinch), and its origin must end inside the zone.
+SPOT_EDGE_MARGIN_M = 0.05
+#: Base yaw rate (rad/s) and yaw acceleration (rad/s^2) limits while an object is in hand: the
+#: held object is ~0.6 m from the turning axis, and turning at the base's 4 rad/s (or 25 rad/s^2)
+#: flung a tube rack out of the pinch (9.6 m/s^2 centripetal); 1.5 rad/s and 5 rad/s^2 keep it
+#: near 1.4 m/s^2 centripetal, 3 m/s^2 tangential.
+CARRY_YAW_RATE = 1.5
+CARRY_YAW_ACCEL = 5.0
 
 
 class ControllerStatus(str, enum.Enum):
@@ -151,6 +166,7 @@ class FetchDeliverController:
         self._robot_geom_ids = np.flatnonzero(m.geom_contype == 2)
         self._human_geom_ids = np.flatnonzero(m.geom_contype == 8)
         self._robot_geoms = set(self._robot_geom_ids.tolist())
+        self._hand_bodies = [m.body(f"human_hand_body_{s}").id for s in SIDES]
         self._human_geoms = set(self._human_geom_ids.tolist())
         self.reset()
 
@@ -160,7 +176,7 @@ class FetchDeliverController:
         self.grid = OccupancyGrid.from_world(self.world, human_clearance_m=self.clearance_m)
         self.rng = np.random.default_rng(self.seed)
         self.events: list[FetchEvent] = []
-        self.recoveries: dict[str, int] = {"spin_search": 0, "other_arm": 0, "regrasp": 0}
+        self.recoveries: dict[str, int] = {"spin_search": 0, "other_arm": 0, "regrasp": 0, "other_pose": 0}
         self.human_contacts = 0
         self.human_contact_peak_n = 0.0
         self._contact_pairs: set[tuple[int, int]] = set()
@@ -177,11 +193,13 @@ class FetchDeliverController:
         self.last_base_cmd = self.world.data.qvel[self.world.index.base_dof].copy()
         self.ik.solve_times.clear()
         self.clearance_now = np.inf
+        self._clear_normal = np.zeros(3)
         self.min_clearance = np.inf
         self.yielding = False
         self.yield_count = 0
         self._clear_steps = 0
         self._retreat: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        self._yield_k = 0  # control steps since the current yield began
         self._still_steps = 0
         self._human_moving = False
         self._human_prev: np.ndarray | None = None
@@ -360,6 +378,7 @@ class FetchDeliverController:
         prev, self._human_prev = self._human_prev, hpos
         dist, geom, normal = self.human_clearance(self.clearance_m + 3.0 * self.guard_m)
         self.clearance_now = dist
+        self._clear_normal = normal
         self.min_clearance = min(self.min_clearance, dist)
         approach_speed = 0.0  # how fast the nearest human geom moves toward the robot (m/s)
         self.human_speed_near = 0.0  # fastest human geom within 0.5 m of the robot (m/s)
@@ -376,7 +395,7 @@ class FetchDeliverController:
             if geom >= 0:
                 k = int(np.searchsorted(self._human_geom_ids, geom))
                 approach_speed = float((hpos[k] - prev[k]) @ normal) / self.world.control_dt
-        self._human_moving = approach_speed > 0.02
+        self._human_moving = approach_speed > YIELD_APPROACH_MPS
         # A moving human nearby widens the IK's clearance (the arm backs off to it): the human
         # moves between control steps and the arm needs room to react.
         now = float(d.time)
@@ -400,6 +419,7 @@ class FetchDeliverController:
                 self._clear_steps = 0
                 self._still_steps = 0
                 self._retreat = {}
+                self._yield_k = 0
                 self.ctx.cart.clear()
                 self._event("yield", self.target, f"human {dist:.3f} m from the robot, moving closer")
             return
@@ -411,22 +431,39 @@ class FetchDeliverController:
             self._event("resumed", self.target, f"human {dist:.3f} m from the robot")
 
     def _back_off(self) -> None:
-        """While yielding: grippers hold, base brakes, arms move back toward the base and up."""
+        """While yielding: grippers hold, arms move back toward the base and up; the base brakes,
+        or, while the human is inside the clearance plus the guard band, backs away from them
+        (along the horizontal direction from the nearest human geom, :data:`BACK_AWAY_SPEED_MPS`): a hand
+        reaching in past the backed-off arms would otherwise end up next to them."""
         ctx, motion = self.ctx, self.ctx.motion
         for s in SIDES:
             motion.gripper[s] = float(self.world.data.act[self._grip_act[s]])
+        # Caught while letting go of an object standing on the table: finish opening and go
+        # straight up (backing away with the fingers half open dragged it out of the zone).
+        tip = self._tree.tip() if self._tree is not None else None
+        letting_go = isinstance(tip, PlaceObject) and tip.stage == "release" and ctx.held is not None
+        if letting_go:
+            motion.gripper[ctx.held] = GRIPPER_OPEN_M
+            motion.ignore_objects = (ctx.target,)
         motion.base_velocity = self._brake()
+        away = np.array([*self._clear_normal[:2], 0.0])
+        if self.clearance_now < self.clearance_m + self.guard_m and np.linalg.norm(away) > 0.3:
+            motion.base_velocity = BACK_AWAY_SPEED_MPS * away / np.linalg.norm(away)
         rot_b = ctx.base_rot()
         origin = np.array([*ctx.base_pose[:2], 0.0])
         for s in SIDES:
             pos, rot = ctx.tcp(s)
             if s not in self._retreat:
                 local = rot_b.T @ (pos - origin)
-                local[0] = max(min(local[0], 0.40), local[0] - 0.20)  # not into the torso
+                if not (letting_go and s == ctx.held):
+                    local[0] = max(min(local[0], 0.40), local[0] - 0.20)  # not into the torso
                 local[2] += 0.05
                 self._retreat[s] = (origin + rot_b @ local, rot)
             goal, goal_rot = self._retreat[s]
-            ctx.move(s, goal, goal_rot, speed=0.25)
+            # Speed ramps up at 1.5 m/s^2: a held object pinched at its top tilted in the fingers
+            # when the hand jerked away at full speed.
+            ctx.move(s, goal, goal_rot, speed=min(0.2, 0.05 + 1.5 * self._yield_k * self.world.control_dt))
+        self._yield_k += 1
 
     def _finish(self, ok: bool, cause: str | None) -> None:
         self._tree.stop(Status.INVALID) if self._tree.status == Status.RUNNING else None
@@ -500,11 +537,17 @@ class FetchDeliverController:
             ignore_objects=motion.ignore_objects,
             arm_speed_scale=1.0 if self.yielding else (0.5 if near else 1.0) * self._margin_scale(),
             base_anchor=motion.base_anchor,
+            posture_scale=motion.posture_scale,
         )
         for s in SIDES:
             ctrl[idx.arm_actuators[s]] = result.arm_velocity[s]
         base = result.base_velocity if base_free else np.asarray(motion.base_velocity, dtype=float)
         step = BASE_ACCELERATION_LIMITS * world.control_dt
+        if self.ctx.held is not None:
+            step = step.copy()
+            step[2] = CARRY_YAW_ACCEL * world.control_dt
+            base = base.copy()
+            base[2] = np.clip(base[2], -CARRY_YAW_RATE, CARRY_YAW_RATE)
         base = np.clip(base, self.last_base_cmd - step, self.last_base_cmd + step)
         self.last_base_cmd = base.copy()
         ctrl[idx.base_actuators] = base
@@ -525,6 +568,10 @@ class FetchDeliverController:
         site = self.world.index.site("human_torso")
         return self.world.data.site_xpos[site].copy()
 
+    def human_hands(self) -> np.ndarray:
+        """World positions (2, 3) of the human's hands (the perception stream's wrists)."""
+        return self.world.data.xpos[self._hand_bodies].copy()
+
     def within_reach(self, position: np.ndarray) -> bool:
         """Whether an object at ``position`` is already in front of an arm (no need to drive)."""
         pose = self.ctx.base_pose
@@ -543,29 +590,37 @@ class FetchDeliverController:
         width = OBJECTS[self.ctx.target].grasp_width_m
         return self.ctx.opening(side) > 0.5 * width - 0.004
 
-    def free_spot(
-        self, side: str, reachable=None, tries: int = 6, tcp_offset: np.ndarray | None = None
-    ) -> np.ndarray | None:
-        """A free point (3,) on the reach zone's table top for an object held by ``side``.
+    def arm_point(self, side: str) -> np.ndarray:
+        """Where the ``side`` arm works best (2,), world xy: 0.485 m ahead of the base origin, 0.2 m out."""
+        pose = self.ctx.base_pose
+        fwd = np.array([np.cos(pose[2]), np.sin(pose[2])])
+        left = np.array([-fwd[1], fwd[0]])
+        return pose[:2] + (0.285 + 0.2) * fwd + (0.2 if side == "l" else -0.2) * left
 
-        Candidates on a 2 cm grid inside the zone (3 cm from its edges), where bare table top was
-        seen, at least the object's radius plus a margin from anything seen standing on the table, ranked by distance from
-        the arm's working point (favouring spots farther from the human); ``reachable(p)``, when
-        given, vets the best ``tries`` candidates in that order (if none passes, the best-ranked
-        one is returned and the arm tries it). ``tcp_offset`` (3,): where the TCP is relative to
-        the object's origin (a mug held by its handle); reach is ranked for the TCP.
+    def free_spots(self, side: str, tcp_offset: np.ndarray | None = None) -> np.ndarray:
+        """Free delivery spots (N, 4): x, y (world, m), then the TCP's forward and lateral offset
+        (m, base frame) from the ``side`` arm's working point, ranked best first.
+
+        Candidates on a 2 cm grid inside the zone (:data:`SPOT_EDGE_MARGIN_M` from its edges),
+        where bare table top was seen, at least the object's radius plus a margin from anything
+        seen standing on the table, ranked by distance from the arm's working point (favouring
+        spots farther from the human's torso and, within 0.35 m, from their hands: a spot next to
+        a resting hand makes the robot yield to every move of it). ``tcp_offset`` (3,): where the TCP is relative to the
+        object's origin (a mug held by its handle); reach is ranked for the TCP.
         """
         zone = self.world.reach_zone
         occupied, bare = self.perception.table_occupancy(exclude=self.ctx.target)
         radius = 0.06 if self.ctx.target != "biscuit_box" else 0.11
         pose = self.ctx.base_pose
-        left = np.array([-np.sin(pose[2]), np.cos(pose[2])])
-        arm_point = pose[:2] + (0.285 + 0.2) * np.array([np.cos(pose[2]), np.sin(pose[2])])
-        arm_point += (0.2 if side == "l" else -0.2) * left
+        fwd = np.array([np.cos(pose[2]), np.sin(pose[2])])
+        left = np.array([-fwd[1], fwd[0]])
+        arm_point = self.arm_point(side)
         ranked = []
-        lo = zone.centre[:2] - zone.half_extents + 0.03
-        hi = zone.centre[:2] + zone.half_extents - 0.03
+        lo = zone.centre[:2] - zone.half_extents + SPOT_EDGE_MARGIN_M
+        hi = zone.centre[:2] + zone.half_extents - SPOT_EDGE_MARGIN_M
         torso = self.human_position()
+        hands = self.human_hands()[:, :2]
+        offset = np.zeros(2) if tcp_offset is None else np.asarray(tcp_offset[:2])
         for x in np.arange(hi[0], lo[0] - 1e-9, -0.02):
             for y in np.arange(lo[1], hi[1] + 1e-9, 0.02):
                 p = np.array([x, y])
@@ -574,17 +629,36 @@ class FetchDeliverController:
                 # Only where bare table was actually seen (what the arm hides is not free).
                 if np.count_nonzero(np.linalg.norm(bare - p, axis=1) < 0.5 * radius) < 8:
                     continue
-                reach = np.linalg.norm(p + (0.0 if tcp_offset is None else tcp_offset[:2]) - arm_point)
+                rel = p + offset - arm_point
                 human = np.linalg.norm(p - torso[:2])
-                key = reach - 0.2 * min(human, 0.8) + 1e-6 * self.rng.random()
-                ranked.append((key, x, y))
+                hand = float(np.min(np.linalg.norm(hands - p, axis=1)))
+                key = (
+                    np.linalg.norm(rel)
+                    - 0.2 * min(human, 0.8)
+                    - 0.5 * min(hand, 0.35)
+                    + 1e-6 * self.rng.random()
+                )
+                ranked.append((key, x, y, rel @ fwd, rel @ left))
         ranked.sort()
-        for _, x, y in ranked[:tries]:
-            spot = np.array([x, y, zone.centre[2]])
+        return np.array([r[1:] for r in ranked]).reshape(-1, 4)
+
+    def free_spot(
+        self, side: str, reachable=None, tries: int = 6, tcp_offset: np.ndarray | None = None
+    ) -> np.ndarray | None:
+        """The best free point (3,) on the reach zone's table top for an object held by ``side``.
+
+        Ranked as :meth:`free_spots`; ``reachable(p)``, when given, vets the best ``tries``
+        candidates in that order (if none passes, the best-ranked one is returned and the arm
+        tries it). None when no free spot is seen.
+        """
+        spots = self.free_spots(side, tcp_offset)
+        z = self.world.reach_zone.centre[2]
+        for x, y, _, _ in spots[:tries]:
+            spot = np.array([x, y, z])
             if reachable is None or reachable(spot):
                 return spot
         # No dry run converged (they are strict): try the best-ranked spot for real.
-        return np.array([ranked[0][1], ranked[0][2], zone.centre[2]]) if ranked else None
+        return np.array([spots[0, 0], spots[0, 1], z]) if len(spots) else None
 
     def _count_contacts(self) -> None:
         m, d = self.world.model, self.world.data

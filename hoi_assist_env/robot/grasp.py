@@ -12,8 +12,9 @@ grasp site's height. Other objects on a shelf have no grasp the gripper can reac
 reported unreachable.
 
 Parking: the base faces the surface's open side (``SURFACE_HEADINGS``), as close as its
-chassis and torso allow (3 cm from the furniture), shifted sideways so that the object lies in
-front of the arm that will grasp it.
+chassis and torso allow (:data:`PARK_GAP_M` from the furniture), shifted sideways so that the
+object lies in front of the arm that will grasp it. Deliveries are made from the table's side
+(:func:`delivery_pose`).
 """
 
 from __future__ import annotations
@@ -133,6 +134,36 @@ def park_pose(world: World, surface: str, target_xy: np.ndarray, side: str) -> n
     if surface == "table":
         line = np.array([line[0], 0.0])
     # Start far behind and advance as far as the furniture allows.
+    start = line - 1.5 * fwd
+    advance = park_distance(world, heading, start, line)
+    xy = start + min(advance, 1.5) * fwd
+    return np.array([xy[0], xy[1], heading])
+
+
+#: Where along the zone's x the holding arm's working point is put when delivering (m from the
+#: zone's centre, + away from the human).
+DELIVERY_ARM_X_M = 0.03
+
+
+def delivery_pose(world: World, side: str) -> np.ndarray:
+    """Base pose (x, y, yaw) for placing an object held by ``side`` into the human's reach zone.
+
+    The robot delivers from the table's **side**, not from the far end: seen from the far end the
+    zone's near edge is 0.8 m ahead of the base origin (the torso stops the base at the table
+    top's edge), the limit of YuMi's reach, and most spots in the zone were out of reach; from
+    the side its nearest row is 0.64 m ahead. The right arm delivers from the +y side (facing
+    -y, the arm toward the human), the left arm from the -y side, so the chassis always stands
+    on the table's far half, away from the human's chair. The holding arm's working point is
+    lined up with the zone's centre (:data:`DELIVERY_ARM_X_M` farther from the human), and the
+    base advances until its chassis is :data:`PARK_GAP_M` from the table.
+    """
+    zone = world.reach_zone
+    heading = -np.pi / 2 if side == "r" else np.pi / 2
+    fwd = np.array([np.cos(heading), np.sin(heading)])
+    left = np.array([-fwd[1], fwd[0]])
+    lateral = -ARM_LATERAL_M if side == "r" else ARM_LATERAL_M
+    target = np.array([zone.centre[0] + DELIVERY_ARM_X_M, zone.centre[1]])
+    line = target - lateral * left
     start = line - 1.5 * fwd
     advance = park_distance(world, heading, start, line)
     xy = start + min(advance, 1.5) * fwd

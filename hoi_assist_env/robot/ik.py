@@ -387,6 +387,7 @@ class WholeBodyIK:
         arm_speed_scale: float = 1.0,
         furniture: bool = True,
         base_anchor: np.ndarray | None = None,
+        posture_scale: float = 1.0,
     ) -> IKResult:
         """One differential IK step toward ``targets`` from the last :meth:`sync`.
 
@@ -403,6 +404,10 @@ class WholeBodyIK:
             base_anchor: (3,) base pose (x, y, yaw) the posture task pulls the base back to
                 (default: where it is, i.e. only its velocity is penalised). The yaw costs ten
                 times more than the translation: turning the chassis near furniture sweeps far.
+            posture_scale: factor on the posture weight of the arms that have a target. The home
+                pose bends the wrist close to its pitch limit, so a firm pull toward it holds a
+                far-reaching arm against that limit (placing from the carrying pose stalled
+                there); 0.1 lets the frame task unbend it.
         """
         start = time.perf_counter()
         cfg = self.configuration
@@ -427,6 +432,8 @@ class WholeBodyIK:
         for s in SIDES:
             if s not in targets:
                 cost[self._arm_dof[s]] = 1.0  # idle arm: back home firmly
+            elif posture_scale != 1.0:
+                cost[self._arm_dof[s]] *= posture_scale
         self.posture.cost[:] = cost
         target_q = cfg.q.copy()
         target_q[self._ik_qpos[3:]] = self._home[self._ik_qpos[3:]]
@@ -490,10 +497,12 @@ class WholeBodyIK:
         ignore_objects: tuple[str, ...] = (),
         base_cost: float = np.inf,
         base_anchor: np.ndarray | None = None,
+        posture_scale: float = 1.0,
     ) -> tuple[bool, str]:
         """Dry run from the last :meth:`sync`: can the arms reach ``targets``?
 
-        ``base_cost`` as in :meth:`solve` (default: the base stays where it is).
+        ``base_cost``, ``base_anchor``, ``posture_scale`` as in :meth:`solve` (default: the base
+        stays where it is).
 
         Integrates the IK for up to ``iterations`` steps on the IK model only (the world is not
         touched) and restores the configuration. Returns (ok, cause): cause is ``"reached"``,
@@ -506,7 +515,11 @@ class WholeBodyIK:
         try:
             for _ in range(iterations):
                 r = self.solve(
-                    targets, base_cost=base_cost, ignore_objects=ignore_objects, base_anchor=base_anchor
+                    targets,
+                    base_cost=base_cost,
+                    ignore_objects=ignore_objects,
+                    base_anchor=base_anchor,
+                    posture_scale=posture_scale,
                 )
                 if r.position_error_m < tolerance_m and r.rotation_error_rad < tolerance_rad:
                     ok, cause = True, "reached"

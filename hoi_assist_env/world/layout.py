@@ -126,8 +126,10 @@ def table_layout(activity_set: str = "daily") -> ObjectLayout:
             {
                 "mug": Placement("table", dx=-0.20, dy=-0.10, yaw=-1.2),
                 "can": Placement("table", dx=-0.22, dy=0.12),
-                "biscuit_box": Placement("table", dx=-0.12, dy=0.32),
-                "phone_stand": Placement("table", dx=-0.12, dy=-0.32, yaw=3.1416),
+                # The zone's side rows (|dy| > 0.3) stay free: the robot delivers from the
+                # table's sides (robot/grasp.py delivery_pose) and reaches only the nearest rows.
+                "biscuit_box": Placement("table", dx=-0.12, dy=0.20),
+                "phone_stand": Placement("table", dx=-0.12, dy=-0.22, yaw=3.1416),
                 "laptop": Placement("table", dx=0.14, dy=0.25),
                 "notebook": Placement("table", dx=0.16, dy=-0.22),
             }
@@ -140,7 +142,9 @@ def table_layout(activity_set: str = "daily") -> ObjectLayout:
                 "tube_rack": Placement("table", dx=-0.12, dy=-0.35),
                 "laptop": Placement("table", dx=-0.13, dy=0.24),
                 "notebook": Placement("table", dx=-0.26, dy=-0.18, yaw=1.5708),
-                "mug": Placement("counter", dx=-0.05, dy=0.05),
+                # (dy 0.05 put the mug's handle inside the biscuit box standing across the
+                # counter beside it; the solver pushed them 10-20 cm apart at the first step.)
+                "mug": Placement("counter", dx=-0.05, dy=0.17),
             }
         )
     else:

@@ -41,7 +41,7 @@ class TeleportController:
         self.reason = None
         self.target = None
         self.events: list[_Event] = []
-        self.recoveries = {"spin_search": 0, "other_arm": 0, "regrasp": 0}
+        self.recoveries = {"spin_search": 0, "other_arm": 0, "regrasp": 0, "other_pose": 0}
         self._due = None
 
     @property

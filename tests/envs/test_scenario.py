@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from hoi_assist_env.envs.scenario import FETCH_CANDIDATES, needed_objects, sample_scenario
 from hoi_assist_env.human.subjects import subject_profile
@@ -51,3 +52,17 @@ def test_away_objects_are_not_needed_by_the_first_activity_when_avoidable():
         later = [o for o in scenario.needed if o in FETCH_CANDIDATES["daily"] and first[o] >= 1]
         if later:
             assert all(first[o] >= 1 for o in scenario.away), (seed, scenario.away, first)
+
+
+@pytest.mark.parametrize(
+    ("subject", "seed", "activity_set"), [(1, 0, "daily"), (3, 7, "daily"), (2, 5, "lab")]
+)
+def test_scenario_worlds_start_at_rest(subject, seed, activity_set):
+    """Away objects keep footprint radii apart: nothing starts inside anything else."""
+    scenario = sample_scenario(np.random.default_rng(seed), subject_profile(subject), activity_set)
+    world = build_world(subject, layout=scenario.layout, seed=seed)
+    start = {n: world.object_position(n).copy() for n in world.index.object_names}
+    for _ in range(30):
+        world.step(np.zeros(world.model.nu))
+    moved = {n: float(np.linalg.norm(world.object_position(n) - start[n])) for n in start}
+    assert max(moved.values()) < 0.005, moved

@@ -4,22 +4,57 @@ import numpy as np
 import pytest
 
 from hoi_assist_env.cli import main
-from hoi_assist_env.evaluation.fetch import SHELF_OBJECTS, summarise, trial_layout
+from hoi_assist_env.envs.scenario import footprint_radii
+from hoi_assist_env.evaluation.fetch import (
+    BENCH_OBJECTS,
+    SHELF_OBJECTS,
+    check_no_overlap,
+    summarise,
+    trial_layout,
+)
+from hoi_assist_env.world import build_world
 
 
 def test_trial_layouts_are_seeded_and_keep_the_target_clear():
     a, sa = trial_layout(np.random.default_rng(5), "can")
     b, sb = trial_layout(np.random.default_rng(5), "can")
     assert a.placements == b.placements and sa == sb
+    radii = footprint_radii()
     for seed in range(20):
         layout, surface = trial_layout(np.random.default_rng(seed), "cup")
         p = layout.placements["cup"]
         assert p.surface == surface and surface in ("counter", "shelf_low")
         for name, q in layout.placements.items():
-            if name != "cup" and q.surface == surface:
-                assert np.hypot(p.dx - q.dx, p.dy - q.dy) >= 0.12 - 1e-9
+            if name != "cup" and q.surface == surface and name not in ("phone", "test_tube"):
+                assert np.hypot(p.dx - q.dx, p.dy - q.dy) >= radii["cup"] + radii[name] + 0.03 - 1e-9
     assert all(trial_layout(np.random.default_rng(s), "mug")[1] == "counter" for s in range(10))
     assert "mug" not in SHELF_OBJECTS
+
+
+@pytest.mark.parametrize("seed", [3, 10, 21])
+def test_trial_worlds_start_at_rest(seed):
+    """No object starts inside another (the solver would fling it out at the first step)."""
+    rng = np.random.default_rng(seed)
+    obj = BENCH_OBJECTS[int(rng.integers(len(BENCH_OBJECTS)))]
+    layout, _ = trial_layout(rng, obj)
+    world = build_world(1, layout=layout, seed=seed)
+    start = {n: world.object_position(n).copy() for n in world.index.object_names}
+    for _ in range(30):
+        world.step(np.zeros(world.model.nu))
+    moved = {n: float(np.linalg.norm(world.object_position(n) - start[n])) for n in start}
+    assert max(moved.values()) < 0.005, moved
+
+
+def test_overlapping_layout_is_refused():
+    from hoi_assist_env.world.layout import Placement
+
+    with pytest.raises(ValueError, match="overlap"):
+        check_no_overlap(
+            {
+                "laptop": Placement("counter", dx=0.1, dy=0.38),
+                "phone_stand": Placement("counter", dx=-0.05, dy=0.35),
+            }
+        )
 
 
 def _record(success, failure=None, t=30.0, obj="can"):
