@@ -275,9 +275,15 @@ class AssistSession:
         return self.stream.observe(self.time, Truth(label, driver.waiting_for), held)
 
     def _available(self, obj: str) -> bool:
-        """The human takes an object only once the robot has let go of it and withdrawn its arm."""
+        """The human takes an object only once the robot has let go of it and lifted its hand away
+        (the controller's ``delivered`` event for it), not while it is still being fetched."""
         controller = self.controller
-        return not (controller.busy and controller.target == FETCHED_FOR.get(obj, obj))
+        fetch = FETCHED_FOR.get(obj, obj)
+        ctx = getattr(controller, "ctx", None)
+        if controller.target == fetch and getattr(ctx, "held", None) is not None:
+            return False  # still in the robot's hand (a delivery that failed keeps it there)
+        busy_with_it = controller.busy and controller.target == fetch
+        return not busy_with_it or bool(getattr(controller, "released", False))
 
     # ------------------------------------------------------------------ stepping
     def before_physics(self, request: int | None) -> tuple[np.ndarray, list[dict]]:

@@ -909,16 +909,23 @@ class PlaceObject(Leaf):
             ctx.motion.base_velocity = None
             ctx.motion.base_cost = BASE_COST
             ctx.motion.base_anchor = self.anchor
-            if np.linalg.norm(ctx.base_pose[:2] - self.anchor[:2]) > 0.08:
-                # Pushed back (the base backed away from a human reaching in while it yielded):
-                # drive back to the anchor, the hand holding where it is, then go on.
-                ctx.motion.base_velocity = approach(
-                    self.anchor, ctx.base_pose, ctx.base_cmd, BASE_VELOCITY_LIMITS * 0.3, ctx.world.control_dt
-                )
-                if side in ctx.cart:
-                    ctx.motion.arm_targets[side] = ctx.cart[side]
-                self.stage_k, self.errs = 0, []
-                return Status.RUNNING
+            if ctx.c.backed_away:
+                # The base backed away from a human reaching in while it yielded: drive back to
+                # the anchor, the hand holding where it is, then go on.
+                if np.linalg.norm(ctx.base_pose[:2] - self.anchor[:2]) < 0.02 or self.stage_k > 150:
+                    ctx.c.backed_away = False
+                else:
+                    ctx.motion.base_velocity = approach(
+                        self.anchor,
+                        ctx.base_pose,
+                        ctx.base_cmd,
+                        BASE_VELOCITY_LIMITS * 0.3,
+                        ctx.world.control_dt,
+                    )
+                    if side in ctx.cart:
+                        ctx.motion.arm_targets[side] = ctx.cart[side]
+                    self.errs = []
+                    return Status.RUNNING
         elif ctx.hold is None:
             ctx.hold = ctx.base_pose
             ctx.reset_motion()
@@ -975,6 +982,15 @@ class PlaceObject(Leaf):
                 and self.down_track[0] - z < 0.001
                 and err < 0.02
             )
+            if self.stage_k > 120 and err > 0.03:
+                # Never let go away from the spot (a stuck arm let a can go 15 cm off, outside the
+                # zone): keep it and fail, so that another delivery pose can be tried.
+                ctx.event(
+                    "failed",
+                    f"{side} arm: placing at ({self.spot[0]:.2f}, {self.spot[1]:.2f}), down pose not reached "
+                    f"({err * 1e3:.0f} mm off)",
+                )
+                return self.fail("unreachable")
             if err < 0.003 or resting or self.stage_k > 120:
                 ctx.cart[side] = (ctx.tcp(side)[0], rot)
                 self.release_at = ctx.tcp(side)[0]

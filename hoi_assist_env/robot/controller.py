@@ -196,6 +196,7 @@ class FetchDeliverController:
         self._clear_normal = np.zeros(3)
         self.min_clearance = np.inf
         self.yielding = False
+        self.backed_away = False  # the base backed away while yielding (placing drives back)
         self.yield_count = 0
         self._clear_steps = 0
         self._retreat: dict[str, tuple[np.ndarray, np.ndarray]] = {}
@@ -210,6 +211,15 @@ class FetchDeliverController:
     @property
     def status(self) -> ControllerStatus:
         return self._status
+
+    @property
+    def released(self) -> bool:
+        """Whether the current target has been set down in the reach zone and let go (the robot
+        may still be retreating: the human may take it)."""
+        return self.target is not None and any(
+            e.kind == "delivered" and e.object == self.target and e.time_s >= self._started
+            for e in self.events[-40:]
+        )
 
     @property
     def busy(self) -> bool:
@@ -449,6 +459,7 @@ class FetchDeliverController:
         away = np.array([*self._clear_normal[:2], 0.0])
         if self.clearance_now < self.clearance_m + self.guard_m and np.linalg.norm(away) > 0.3:
             motion.base_velocity = BACK_AWAY_SPEED_MPS * away / np.linalg.norm(away)
+            self.backed_away = True
         rot_b = ctx.base_rot()
         origin = np.array([*ctx.base_pose[:2], 0.0])
         for s in SIDES:
@@ -473,6 +484,8 @@ class FetchDeliverController:
             self._status = ControllerStatus.FAILED
             self.reason = cause
             self._event("failed", self.target, cause)
+            if cause in ("dropped", "slipped") or (self.ctx.held is not None and not self.holding_ok()):
+                self.ctx.held = None  # not in hand any more: a later request fetches it afresh
             if self.ctx.held is None and self.target is not None:
                 self._failed[self.target] = (
                     self.world.object_position(self.target),
