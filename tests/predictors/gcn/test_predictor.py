@@ -106,7 +106,9 @@ def test_online_prediction_does_not_depend_on_future_frames(trained, test_episod
         (p.current, p.next, p.confidence) for p in b[:cut]
     ]
     # ...and what comes after the cut does reach the outputs (the confidences at least).
-    assert [(p.next, round(p.confidence, 6)) for p in a[cut:]] != [(p.next, round(p.confidence, 6)) for p in b[cut:]]
+    assert [(p.next, round(p.confidence, 6)) for p in a[cut:]] != [
+        (p.next, round(p.confidence, 6)) for p in b[cut:]
+    ]
 
 
 def test_save_load_gives_identical_outputs(trained, test_episode, tmp_path):
