@@ -184,6 +184,7 @@ class FetchDeliverController:
         self.reason: str | None = None
         self.target: str | None = None
         self._queued: str | None = None
+        self._released: str | None = None  # the target last set down and let go of
         self._failed: dict[str, tuple[np.ndarray, str, float]] = {}
         self._tree: py_trees.behaviour.Behaviour | None = None
         self.ctx = FetchContext(self)
@@ -216,10 +217,7 @@ class FetchDeliverController:
     def released(self) -> bool:
         """Whether the current target has been set down in the reach zone and let go (the robot
         may still be retreating: the human may take it)."""
-        return self.target is not None and any(
-            e.kind == "delivered" and e.object == self.target and e.time_s >= self._started
-            for e in self.events[-40:]
-        )
+        return self.target is not None and self._released == self.target
 
     @property
     def busy(self) -> bool:
@@ -317,6 +315,7 @@ class FetchDeliverController:
         self.ctx = FetchContext(self)
         self.ctx.target = obj
         self.target = obj
+        self._released = None
         self.reason = None
         deliver_only = old.held is not None and old.target == obj
         if deliver_only:  # still in hand from a failed delivery: deliver it again
@@ -330,6 +329,8 @@ class FetchDeliverController:
 
     def _event(self, kind: str, obj: str | None, detail: str) -> None:
         self.events.append(FetchEvent(float(self.world.data.time), kind, obj, detail))
+        if kind == "delivered":
+            self._released = obj
 
     # ------------------------------------------------------------------ step
     def step(self, frame=None) -> np.ndarray:
