@@ -126,6 +126,7 @@ class FetchContext:
         self.tried: list[str] = []
         self.phase = "approach"
         self.hold: np.ndarray | None = None  # base pose held while manipulating
+        self.human: np.ndarray | None = None  # the human's torso (3,) once the head camera saw it
 
     # ----------------------------------------------------------------- state
     @property
@@ -646,11 +647,9 @@ class LocateHuman(Leaf):
             ctx.event("dropped", "object lost while carrying")
             return self.fail("dropped")
         if ctx.c.perception.mode == "oracle" or self.glance:
-            if self.glance:
-                ctx.human = None
             ctx.human = ctx.c.perception.locate_human()
             return Status.SUCCESS
-        if getattr(ctx, "human", None) is not None:
+        if ctx.human is not None:
             return Status.SUCCESS
         ctx.hold = None
         pose = ctx.base_pose
@@ -723,7 +722,7 @@ class DriveToHuman(Leaf):
         ctx.motion.base_velocity = self.follower.command(
             pose, ctx.base_cmd, ctx.world.control_dt, ctx.speed_scale()
         )
-        if getattr(ctx, "human", None) is None and self.k % 10 == 0:
+        if ctx.human is None and self.k % 10 == 0:
             ctx.human = ctx.c.perception.locate_human()  # looking while driving
         if self.follower.arrived(pose, vel):
             ctx.hold = self.follower.goal
