@@ -269,6 +269,13 @@ class Leaf(py_trees.behaviour.Behaviour):
         self.ctx.cause = cause
         return Status.FAILURE
 
+    def lost_object(self, doing: str) -> Status | None:
+        """FAILURE ("dropped", logged) when the fingers no longer hold the object, else None."""
+        if self.ctx.c.holding_ok():
+            return None
+        self.ctx.event("dropped", f"object lost while {doing}")
+        return self.fail("dropped")
+
 
 class SetPhase(Leaf):
     def __init__(self, name: str, ctx: FetchContext, phase: str) -> None:
@@ -431,6 +438,7 @@ class Grasp(Leaf):
     def _miss(self, cause: str, detail: str) -> Status:
         """Back the open hand up out of the object, then retry or fail (see the class docstring)."""
         self.miss = (cause, detail)
+        self.insert_track = []
         self.retract_to = self.ctx.tcp(self.side)[0] + np.array([0.0, 0.0, 0.10])
         self._next("retract")
         return Status.RUNNING
@@ -560,7 +568,7 @@ class Grasp(Leaf):
                 ctx.event("failed", detail)
                 return self.fail(cause)
             self.retries += 1
-            ctx.event("retry", f"{side} arm: {detail}; looked again, trying once more")
+            ctx.event("retry", f"{detail}; looked again, trying once more")
             ctx.pose = pose
             self.bias = np.zeros(3)
             ctx.cart.clear()
@@ -576,7 +584,6 @@ class Grasp(Leaf):
             if err < 0.004:
                 self._next("close")
             elif (self.stage_k > 30 and progress < 0.002 and err > 0.008) or self.stage_k > 150:
-                self.insert_track = []
                 return self._miss(
                     "unreachable", f"{side} arm: grasp pose not reached ({err * 1e3:.0f} mm off)"
                 )
@@ -643,9 +650,8 @@ class LocateHuman(Leaf):
     def run(self) -> Status:
         ctx = self.ctx
         ctx.tuck()
-        if not ctx.c.holding_ok():
-            ctx.event("dropped", "object lost while carrying")
-            return self.fail("dropped")
+        if (lost := self.lost_object("carrying")) is not None:
+            return lost
         if ctx.c.perception.mode == "oracle" or self.glance:
             ctx.human = ctx.c.perception.locate_human()
             return Status.SUCCESS
@@ -699,15 +705,14 @@ class DriveToHuman(Leaf):
         super().initialise()
         self.follower = None
         if self.where == "end":
-            self.ctx.c.recoveries["other_pose"] = self.ctx.c.recoveries.get("other_pose", 0) + 1
+            self.ctx.c.recoveries["other_pose"] += 1
             self.ctx.event("recovery", "other_pose")
 
     def run(self) -> Status:
         ctx = self.ctx
         ctx.tuck()
-        if not ctx.c.holding_ok():
-            ctx.event("dropped", "object lost while carrying")
-            return self.fail("dropped")
+        if (lost := self.lost_object("carrying")) is not None:
+            return lost
         if self.follower is None:
             if self.where == "side":
                 goal = delivery_pose(ctx.world, ctx.held)
@@ -753,10 +758,12 @@ class PlaceObject(Leaf):
     def _next(self, stage: str) -> None:
         self.stage, self.stage_k = stage, 0
         self.errs: list[float] = []  # TCP distance to the stage's goal, per step
+        self.heights: list[float] = []  # TCP height per step, the last 6 (the descent)
         self.direct = False
 
-    def _shift_goal(self, side: str) -> np.ndarray | None:
-        """A base pose moved sideways in front of the best free spot, or None (no need / no room).
+    def _shift_goal(self, spots: np.ndarray) -> np.ndarray | None:
+        """A base pose moved sideways in front of the best of ``spots`` (``free_spots`` of the
+        current view), or None (no need / no room).
 
         The arm reaches far ahead poorly but the base can slide along the table edge: the target
         spot minimises forward distance + 0.25 x sideways distance from the arm's working point;
@@ -764,7 +771,6 @@ class PlaceObject(Leaf):
         :data:`SHIFT_MIN_M`, keeping :data:`SHIFT_HUMAN_M` between its origin and the torso.
         """
         ctx = self.ctx
-        spots = ctx.c.free_spots(side, ctx.base_rot() @ ctx.grasp_offset)
         if not len(spots):
             return None
         best = spots[int(np.argmin(spots[:, 2] + 0.25 * np.abs(spots[:, 3])))]
@@ -820,9 +826,11 @@ class PlaceObject(Leaf):
             ctx.tuck([side])
             if self.stage_k < 10:
                 return Status.RUNNING
+            # One look at the table (a head-camera render) serves the shift and the spot search.
+            spots = c.free_spots(side, ctx.base_rot() @ ctx.grasp_offset)
             if not self.shifted:
                 self.shifted = True
-                goal = self._shift_goal(side)
+                goal = self._shift_goal(spots)
                 if goal is not None:
                     self.shift_goal = goal
                     ctx.event(
@@ -875,7 +883,7 @@ class PlaceObject(Leaf):
 
             for scale in PLACE_POSTURE_SCALES:  # the dry runs read self.posture_scale
                 self.posture_scale = scale
-                spot = c.free_spot(side, reachable, tries=10, tcp_offset=ctx.base_rot() @ ctx.grasp_offset)
+                spot = c.free_spot(side, reachable, tries=10, spots=spots)
                 if chosen or spot is None:
                     break
             if spot is None:
@@ -932,9 +940,8 @@ class PlaceObject(Leaf):
         if self.stage != "look":
             ctx.motion.posture_scale = self.posture_scale
         if self.stage in ("over", "above"):
-            if not c.holding_ok():
-                ctx.event("dropped", "object lost while placing")
-                return self.fail("dropped")
+            if (lost := self.lost_object("placing")) is not None:
+                return lost
             goal = self.over if self.stage == "over" else self.above
             # An object held off its centre (a mug by its handle) turns in the pinch when the
             # hand accelerates: move it slowly.
@@ -973,13 +980,10 @@ class PlaceObject(Leaf):
             # 0.2 s) -- an object that sagged in the pinch touches down above the nominal height.
             err = ctx.move(side, self.down, rot, speed=0.05)
             z = float(ctx.tcp(side)[0][2])
-            self.down_track = [*getattr(self, "down_track", [])[-5:], z] if self.stage_k > 1 else [z]
+            self.heights = [*self.heights[-5:], z]
             # (Only near the nominal height: after a yield the hand comes back from above.)
             resting = (
-                self.stage_k > 15
-                and len(self.down_track) == 6
-                and self.down_track[0] - z < 0.001
-                and err < 0.02
+                self.stage_k > 15 and len(self.heights) == 6 and self.heights[0] - z < 0.001 and err < 0.02
             )
             if self.stage_k > 120 and err > 0.03:
                 # Never let go away from the spot (a stuck arm let a can go 15 cm off, outside the

@@ -657,15 +657,22 @@ class FetchDeliverController:
         return np.array([r[1:] for r in ranked]).reshape(-1, 4)
 
     def free_spot(
-        self, side: str, reachable=None, tries: int = 6, tcp_offset: np.ndarray | None = None
+        self,
+        side: str,
+        reachable=None,
+        tries: int = 6,
+        tcp_offset: np.ndarray | None = None,
+        spots: np.ndarray | None = None,
     ) -> np.ndarray | None:
         """The best free point (3,) on the reach zone's table top for an object held by ``side``.
 
-        Ranked as :meth:`free_spots`; ``reachable(p)``, when given, vets the best ``tries``
-        candidates in that order (if none passes, the best-ranked one is returned and the arm
-        tries it). None when no free spot is seen.
+        Ranked as :meth:`free_spots` (or ``spots``, its result for the current view: the table
+        occupancy is one head-camera render); ``reachable(p)``, when given, vets the best
+        ``tries`` candidates in that order (if none passes, the best-ranked one is returned and
+        the arm tries it). None when no free spot is seen.
         """
-        spots = self.free_spots(side, tcp_offset)
+        if spots is None:
+            spots = self.free_spots(side, tcp_offset)
         z = self.world.reach_zone.centre[2]
         for x, y, _, _ in spots[:tries]:
             spot = np.array([x, y, z])
