@@ -69,6 +69,22 @@ class SafetyMonitor:
         self.min_clearance_m = min(self.min_clearance_m, self.last_clearance_m)
         return new
 
+    def robot_distance(self, geoms: np.ndarray, limit: float) -> float:
+        """Smallest distance (m, at most ``limit``) between any robot collision geom and any of
+        ``geoms`` (ids), exact for pairs whose bounding spheres come within ``limit``."""
+        m, d = self.world.model, self.world.data
+        geoms = np.asarray(geoms, dtype=np.int64)
+        gap = (
+            np.linalg.norm(d.geom_xpos[self.robot_geoms][:, None, :] - d.geom_xpos[geoms][None, :, :], axis=2)
+            - self._rbound[self.robot_geoms][:, None]
+            - self._rbound[geoms][None, :]
+        )
+        best = float(limit)
+        for i, j in np.argwhere(gap < limit):
+            dist = mujoco.mj_geomDistance(m, d, int(self.robot_geoms[i]), int(geoms[j]), limit, self._fromto)
+            best = min(best, float(dist))
+        return max(best, 0.0)
+
     def _clearance(self) -> float:
         d = self.world.data
         rp = d.geom_xpos[self.robot_geoms]

@@ -50,7 +50,8 @@ FETCHED_FOR: dict[str, str] = {v: k for k, v in BRINGS.items()}
 
 #: Controller "failed" events that report one arm's attempt, not the request's failure.
 ARM_ATTEMPT = re.compile(r"^[rl] arm:")
-#: Distance (m) both robot hands keep from a delivered object before the human reaches for it.
+#: Distance (m) the whole robot (every collision geom) keeps from a delivered object before the
+#: human reaches for it.
 HAND_OFF_M = 0.35
 
 CONTROLLER_STATUSES: tuple[str, ...] = ("idle", "approaching", "grasping", "delivering", "done", "failed")
@@ -278,8 +279,8 @@ class AssistSession:
 
     def _available(self, obj: str) -> bool:
         """The human takes an object only once the robot has let go of it (the controller's
-        ``delivered`` event) and its hands are :data:`HAND_OFF_M` away, never while it is still
-        being fetched or held."""
+        ``delivered`` event) and all of the robot is :data:`HAND_OFF_M` away from it, never
+        while it is still being fetched or held."""
         controller = self.controller
         fetch = FETCHED_FOR.get(obj, obj)
         ctx = getattr(controller, "ctx", None)
@@ -290,11 +291,11 @@ class AssistSession:
             return True
         if not getattr(controller, "released", False):
             return False
-        # Let go of: the human reaches for it once both hands are HAND_OFF_M from it (reaching in
-        # next to the withdrawing hand brought the human to 9 cm of the robot).
-        where = self.world.object_position(fetch)
-        hands = [self.world.data.site_xpos[self.world.index.tcp_site[s]] for s in ("r", "l")]
-        return min(float(np.linalg.norm(h - where)) for h in hands) >= HAND_OFF_M
+        # Let go of: the human reaches for it once the robot is HAND_OFF_M from it (reaching in
+        # next to the withdrawing hand brought the human to 9 cm of the robot; past the hands
+        # but next to the forearm, into contact with it).
+        geoms = self.world.index.object_geoms(fetch)
+        return self.safety.robot_distance(geoms, HAND_OFF_M) >= HAND_OFF_M
 
     # ------------------------------------------------------------------ stepping
     def before_physics(self, request: int | None) -> tuple[np.ndarray, list[dict]]:

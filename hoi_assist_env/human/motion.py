@@ -27,6 +27,9 @@ from hoi_assist_env.vocabulary import label_of
 from hoi_assist_env.world.avatar import HUMAN_JOINTS, REST_POSE
 from hoi_assist_env.world.objects import object_info
 
+#: A waiting human watches an object nearer than this (m, horizontally from the head) without
+#: turning the waist (see ``SegmentPlanner._plan_wait``).
+WATCH_STILL_M = 1.5
 REST_Q = np.array([REST_POSE.get(name, 0.0) for name in HUMAN_JOINTS])
 _J = {name: i for i, name in enumerate(HUMAN_JOINTS)}
 #: Indices of each arm's seven joints in HUMAN_JOINTS.
@@ -286,13 +289,21 @@ class SegmentPlanner:
         return [Phase(max(total, 2.0 / 30.0), self._rest(q_now, rng, hands))]
 
     def _plan_wait(self, obj, q_now, scene, hands, rng) -> list[Phase]:
-        """Look toward where the object is (the counter or shelf) and back, hands at rest."""
+        """Look toward where the object is (the counter or shelf) and back, hands at rest.
+
+        The waist turns with the look only while the object is farther than
+        :data:`WATCH_STILL_M` from the head: once it is near (in the robot's hand at the
+        table), the human watches it come with the head alone, torso and hands still (turning
+        the waist toward the robot swung the near hand 10-15 cm into the spots the robot was
+        placing on).
+        """
         rest = self._rest(q_now, rng, hands)
         target = scene.objects[obj].position
         yaw = float(np.arctan2(target[1] - scene.head[1], target[0] - scene.head[0]))
         look = rest.copy()
         look[_J["human_neck_twist"]] = np.clip(0.7 * yaw, -1.2, 1.2)
-        look[_J["human_waist_twist"]] = np.clip(0.25 * yaw, -0.6, 0.6)
+        if np.linalg.norm(np.asarray(target[:2]) - np.asarray(scene.head[:2])) > WATCH_STILL_M:
+            look[_J["human_waist_twist"]] = np.clip(0.25 * yaw, -0.6, 0.6)
         look[_J["human_neck_flex"]] = 0.05
         return [
             Phase(self.duration(0.8, rng), look),

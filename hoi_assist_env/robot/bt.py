@@ -69,6 +69,21 @@ SHIFT_HUMAN_M = 1.1
 #: "joint_limit"); a tenth of it frees the wrist but lets the forearm come down over a long
 #: held object (a biscuit box pivoted out of the pinch), so it is only the fallback.
 PLACE_POSTURE_SCALES = (1.0, 0.1)
+#: When no spot passes the dry runs and a human hand is within :data:`HAND_NEAR_SPOTS_M`
+#: (horizontally) of the best-ranked free spots, the robot looks again after
+#: :data:`LOOK_AGAIN_S`, up to :data:`LOOK_AGAIN_TRIES` times, before it gives up on this
+#: delivery pose: a waiting human looks around, and the hand on the robot's side swings
+#: 10-15 cm toward the zone's side rows and back every 2-3 s.
+HAND_NEAR_SPOTS_M = 0.35
+#: Distance (m) from the over-the-table waypoint at which an arm stalled there (straight line,
+#: then direct, then the lower posture weight) goes on toward the spot.
+OVER_STALL_OK_M = 0.04
+#: Finger setpoint (m) inside the opening while holding (see ``FetchContext.squeeze``).
+GRIP_SQUEEZE_M = 0.006
+#: Finger gap (m, per finger) beyond the grasped width before the hand leaves a placed object.
+RELEASE_GAP_M = 0.0015
+LOOK_AGAIN_S = 1.0
+LOOK_AGAIN_TRIES = 6
 #: Posture weight factor while the arms return from the table after a delivery.
 RETREAT_POSTURE_SCALE = 0.1
 
@@ -149,6 +164,14 @@ class FetchContext:
     def opening(self, side: str) -> float:
         return float(np.mean(self.world.data.qpos[self.world.index.gripper_qpos[side]]))
 
+    def squeeze(self, side: str) -> float:
+        """The finger setpoint (m) that holds an object: :data:`GRIP_SQUEEZE_M` inside the
+        fingers' opening. The servo's force saturates at 2.5 mm of error (16 kN/m, 40 N), so
+        the grip is the same 40 N as a closed setpoint, but opening starts at once: from a
+        closed setpoint a 45 mm grip took 0.9 s to let go (the SmartGripper is force
+        controlled and has no such delay)."""
+        return max(self.opening(side) - GRIP_SQUEEZE_M, 0.0)
+
     def base_rot(self) -> np.ndarray:
         return _rot_about_z(float(self.base_pose[2]))
 
@@ -174,7 +197,7 @@ class FetchContext:
     # ---------------------------------------------------------------- motion
     def reset_motion(self) -> None:
         held = self.held
-        self.motion = Motion(gripper={s: (0.0 if s == held else GRIPPER_OPEN_M) for s in SIDES})
+        self.motion = Motion(gripper={s: (self.squeeze(s) if s == held else GRIPPER_OPEN_M) for s in SIDES})
         if held is not None:
             self.motion.ignore_objects = (self.target,)
         if self.hold is not None:
@@ -600,7 +623,7 @@ class Grasp(Leaf):
                     self._next("lift")
             return Status.RUNNING
         if self.stage == "lift":
-            ctx.motion.gripper[side] = 0.0
+            ctx.motion.gripper[side] = ctx.squeeze(side)
             err = ctx.move(side, p.lift, p.rotation, speed=0.15)
             width = OBJECTS[ctx.target].grasp_width_m
             if ctx.opening(side) < 0.5 * width - 0.004:
@@ -750,6 +773,9 @@ class PlaceObject(Leaf):
         super().initialise()
         self.stage = "look"
         self.shifted = False
+        self.looks_again = 0
+        self.last_tick_s: float | None = None
+        self.drive_back_k = 0
         self.posture_scale = PLACE_POSTURE_SCALES[0]
         self.anchor = None
         self.stage_k = 0
@@ -760,6 +786,15 @@ class PlaceObject(Leaf):
         self.errs: list[float] = []  # TCP distance to the stage's goal, per step
         self.heights: list[float] = []  # TCP height per step, the last 6 (the descent)
         self.direct = False
+
+    def _hand_near(self, spots: np.ndarray, first: int = 10) -> bool:
+        """Whether a human hand is within :data:`HAND_NEAR_SPOTS_M` (horizontally) of one of the
+        ``first`` best-ranked ``spots`` (``free_spots`` rows)."""
+        if not len(spots):
+            return False
+        hands = self.ctx.c.human_hands()[:, :2]
+        gaps = np.linalg.norm(spots[:first, None, :2] - hands[None, :, :], axis=-1)
+        return bool(gaps.min() < HAND_NEAR_SPOTS_M)
 
     def _shift_goal(self, spots: np.ndarray) -> np.ndarray | None:
         """A base pose moved sideways in front of the best of ``spots`` (``free_spots`` of the
@@ -802,6 +837,17 @@ class PlaceObject(Leaf):
         c = ctx.c
         if self.stage == "look":
             self.side = ctx.held
+        now = float(ctx.world.data.time)
+        if (
+            self.last_tick_s is not None
+            and now - self.last_tick_s > 1.5 * ctx.world.control_dt
+            and self.stage in ("over", "above", "down")
+        ):
+            # The tree was paused while the robot yielded to the human (the arm backed off up to
+            # 20 cm): the stage starts afresh, a descent from above again -- resumed at the
+            # descent's 5 cm/s the arm ran out of its 4 s and the placement failed.
+            self._next("above" if self.stage == "down" else self.stage)
+        self.last_tick_s = now
         side = self.side
         self.stage_k += 1
         other = "l" if side == "r" else "r"
@@ -890,6 +936,12 @@ class PlaceObject(Leaf):
                 ctx.event("failed", f"{side} arm: no free spot seen in the reach zone")
                 return self.fail("unreachable")
             if self.vetted_only and not chosen:
+                if self.looks_again < LOOK_AGAIN_TRIES and self._hand_near(spots):
+                    self.looks_again += 1
+                    ctx.event("look_again", f"{side} arm: a hand is next to the free spots; looking again")
+                    self._next("look")
+                    self.stage_k = 10 - round(LOOK_AGAIN_S / ctx.world.control_dt)
+                    return Status.RUNNING
                 ctx.event("failed", f"{side} arm: no free spot in the reach zone is within reach from here")
                 return self.fail("unreachable")
             self.spot = spot
@@ -919,9 +971,12 @@ class PlaceObject(Leaf):
             if ctx.c.backed_away:
                 # The base backed away from a human reaching in while it yielded: drive back to
                 # the anchor, the hand holding where it is, then go on.
-                if np.linalg.norm(ctx.base_pose[:2] - self.anchor[:2]) < 0.02 or self.stage_k > 150:
+                if np.linalg.norm(ctx.base_pose[:2] - self.anchor[:2]) < 0.02 or self.drive_back_k > 150:
                     ctx.c.backed_away = False
+                    self.drive_back_k = 0
                 else:
+                    self.drive_back_k += 1
+                    self.stage_k = 0  # the stage's time starts once the base is back
                     ctx.motion.base_velocity = approach(
                         self.anchor,
                         ctx.base_pose,
@@ -957,6 +1012,10 @@ class PlaceObject(Leaf):
             )
             self.errs.append(err)
             stalled = len(self.errs) > 30 and self.errs[-31] - err < 0.005
+            # The over point is only a waypoint in the air: stalled near it with every fallback
+            # tried, the arm goes on toward the spot (it had stopped 21 mm from the 20 mm goal).
+            exhausted = self.direct and self.posture_scale == PLACE_POSTURE_SCALES[-1]
+            near_enough = self.stage == "over" and stalled and exhausted and err < OVER_STALL_OK_M
             if stalled and not self.direct:
                 self.direct, self.errs = True, []
                 ctx.event("direct", f"{side} arm: {self.stage} pose: the straight line stalled, going direct")
@@ -964,7 +1023,7 @@ class PlaceObject(Leaf):
                 self.posture_scale, self.errs = PLACE_POSTURE_SCALES[-1], []
                 ctx.motion.posture_scale = self.posture_scale
                 ctx.event("direct", f"{side} arm: {self.stage} pose: still stalled, posture weight lowered")
-            if err < (0.02 if self.stage == "over" else 0.01):
+            if err < (0.02 if self.stage == "over" else 0.01) or near_enough:
                 self._next("above" if self.stage == "over" else "down")
             elif self.stage_k > 180:
                 ctx.event(
@@ -1003,7 +1062,12 @@ class PlaceObject(Leaf):
             ctx.move(side, self.release_at, rot, speed=0.05)
             ctx.motion.gripper[side] = GRIPPER_OPEN_M
             ctx.motion.ignore_objects = (ctx.target,)
-            if self.stage_k > 25:
+            # Away only once the fingers have left the object: the holding setpoint is closed
+            # (the squeeze), so at 25 mm/s the fingers of a 45 mm grip start opening only after
+            # ~0.9 s -- a fixed 25 steps lifted or dragged cans and boxes still in the pinch.
+            width = OBJECTS[ctx.target].grasp_width_m or 0.0
+            opened = ctx.opening(side) > 0.5 * width + RELEASE_GAP_M
+            if (self.stage_k > 25 and opened) or self.stage_k > 60:
                 ctx.held = None
                 self._next("away")
             return Status.RUNNING

@@ -52,7 +52,13 @@ from hoi_assist_env.robot.perception import Perception
 from hoi_assist_env.vocabulary import LABELS
 from hoi_assist_env.world.builder import World
 from hoi_assist_env.world.objects import OBJECTS
-from hoi_assist_env.world.yumi import BASE_ACCELERATION_LIMITS, GRIPPER_OPEN_M, GRIPPER_SPEED_MPS, SIDES
+from hoi_assist_env.world.yumi import (
+    BASE_ACCELERATION_LIMITS,
+    GRIPPER_OPEN_M,
+    GRIPPER_SPEED_MPS,
+    HOME_POSE,
+    SIDES,
+)
 
 #: Seconds after a failed fetch before the same object, unmoved, is tried again.
 RETRY_AFTER_S = 20.0
@@ -73,6 +79,12 @@ SPOT_EDGE_MARGIN_M = 0.05
 #: near 1.4 m/s^2 centripetal, 3 m/s^2 tangential.
 CARRY_YAW_RATE = 1.5
 CARRY_YAW_ACCEL = 5.0
+#: The IK solve is skipped while both arms' setpoints are this close to home (rad) and nothing
+#: asks them to move (see ``FetchDeliverController._arms_at_rest``).
+REST_TOLERANCE_RAD = 1e-4
+#: ... and the human is this much (m) beyond the IK's robot-human detection distance (the IK
+#: model holds the fingers closed and integrates setpoints, not measured angles).
+REST_HUMAN_MARGIN_M = 0.05
 
 
 class ControllerStatus(str, enum.Enum):
@@ -103,7 +115,10 @@ class FetchEvent:
     Attributes:
         time_s: simulated seconds (``world.data.time``).
         kind: "request", "refused", "grasped", "delivered", "failed", "dropped", "recovery",
-            "yield" (paused for a human moving close), "resumed".
+            "yield" (paused for a human moving close), "resumed"; and notes on how a fetch went:
+            "parked", "retry" (a missed grasp), "shift" (the base slid along the table),
+            "look_again" (a hand next to the free spots), "turned", "direct" (a stalled
+            straight line).
         object: the object concerned (None for a refused label without one).
         detail: failure cause ("not_found", "unreachable", "slipped", "timeout"), recovery
             name, or a short description.
@@ -194,6 +209,8 @@ class FetchDeliverController:
         self.last_base_cmd = self.world.data.qvel[self.world.index.base_dof].copy()
         self.ik.solve_times.clear()
         self.clearance_now = np.inf
+        #: Control steps on which the IK solve was skipped (arms at rest, see ``_arms_at_rest``).
+        self.ik_skipped = 0
         self._clear_normal = np.zeros(3)
         self.min_clearance = np.inf
         self.yielding = False
@@ -538,23 +555,41 @@ class FetchDeliverController:
     def arm_setpoints(self) -> dict[str, np.ndarray]:
         return {s: self.world.data.act[self._arm_act[s]].copy() for s in SIDES}
 
+    def _arms_at_rest(self, motion, setpoints: dict[str, np.ndarray]) -> bool:
+        """Whether this step's IK would only hold the arms at home: no TCP target, the base's
+        velocity given (the IK would freeze it), both arms' setpoints within
+        :data:`REST_TOLERANCE_RAD` of home and the human beyond the IK's collision detection
+        distance plus :data:`REST_HUMAN_MARGIN_M` (so no separation row could act)."""
+        if motion.arm_targets or motion.base_velocity is None:
+            return False
+        if self.clearance_now < self.ik.human_limit.collision_detection_distance + REST_HUMAN_MARGIN_M:
+            return False
+        return all(np.max(np.abs(setpoints[s] - HOME_POSE[s])) < REST_TOLERANCE_RAD for s in SIDES)
+
     def _compose(self, motion) -> np.ndarray:
         world, idx = self.world, self.world.index
         ctrl = np.zeros(world.model.nu)
-        self.ik.sync(self.arm_setpoints())
+        setpoints = self.arm_setpoints()
         base_free = motion.base_velocity is None
-        near = self.ctx.human_distance() < 1.6
-        result = self.ik.solve(
-            motion.arm_targets,
-            base_cost=motion.base_cost if base_free else np.inf,
-            base_speed_scale=0.3 if near else 1.0,
-            ignore_objects=motion.ignore_objects,
-            arm_speed_scale=1.0 if self.yielding else (0.5 if near else 1.0) * self._margin_scale(),
-            base_anchor=motion.base_anchor,
-            posture_scale=motion.posture_scale,
-        )
-        for s in SIDES:
-            ctrl[idx.arm_actuators[s]] = result.arm_velocity[s]
+        if self._arms_at_rest(motion, setpoints):
+            # Driving or standing with the arms home and nobody near: the IK's answer is
+            # zero arm velocity (posture error below tolerance, no active collision row);
+            # skipping the solve saves ~2 ms (most of the step while the robot waits).
+            self.ik_skipped += 1
+        else:
+            self.ik.sync(setpoints)
+            near = self.ctx.human_distance() < 1.6
+            result = self.ik.solve(
+                motion.arm_targets,
+                base_cost=motion.base_cost if base_free else np.inf,
+                base_speed_scale=0.3 if near else 1.0,
+                ignore_objects=motion.ignore_objects,
+                arm_speed_scale=1.0 if self.yielding else (0.5 if near else 1.0) * self._margin_scale(),
+                base_anchor=motion.base_anchor,
+                posture_scale=motion.posture_scale,
+            )
+            for s in SIDES:
+                ctrl[idx.arm_actuators[s]] = result.arm_velocity[s]
         base = result.base_velocity if base_free else np.asarray(motion.base_velocity, dtype=float)
         step = BASE_ACCELERATION_LIMITS * world.control_dt
         if self.ctx.held is not None:

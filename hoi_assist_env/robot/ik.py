@@ -130,6 +130,27 @@ class SeparatingLimit(mink.CollisionAvoidanceLimit):
         return Constraint(G=coefficients, h=upper)
 
 
+#: A dry run (:meth:`WholeBodyIK.reachable`) gives up once it has run this many iterations and
+#: the last :data:`DRY_RUN_STALL_WINDOW` bettered neither its best position error by
+#: :data:`DRY_RUN_STALL_M` nor its best rotation error by :data:`DRY_RUN_STALL_RAD`. Failing
+#: runs settle within ~25 iterations and then sit still or circle (a collision or joint limit in
+#: the way); running them to 150 iterations made a refused placement cost seconds of compute.
+DRY_RUN_MIN_ITERATIONS = 30
+DRY_RUN_STALL_WINDOW = 15
+DRY_RUN_STALL_M = 0.001
+DRY_RUN_STALL_RAD = 0.01
+
+
+def _stalled(errors: list[tuple[float, float]]) -> bool:
+    """Whether the last :data:`DRY_RUN_STALL_WINDOW` of ``errors`` ((position m, rotation rad)
+    per iteration) bettered neither best-so-far error by the stall thresholds."""
+    if len(errors) <= DRY_RUN_STALL_WINDOW:
+        return False
+    best = np.min(errors[:-DRY_RUN_STALL_WINDOW], axis=0)
+    recent = np.min(errors[-DRY_RUN_STALL_WINDOW:], axis=0)
+    return bool(best[0] - recent[0] < DRY_RUN_STALL_M and best[1] - recent[1] < DRY_RUN_STALL_RAD)
+
+
 def _robot_spec() -> mujoco.MjSpec:
     """The robot MJCF without actuators, tendons, equalities and finger joints."""
     spec = mujoco.MjSpec.from_file(str(asset_path(ROBOT_XML)))
@@ -225,10 +246,15 @@ class WholeBodyIK:
         for s in SIDES:
             home[self._ik_qpos[3 + 7 * SIDES.index(s) : 10 + 7 * SIDES.index(s)]] = HOME_POSE[s]
         self._home = home
-        self._velocity = {
-            n: float(ARM_VELOCITY_LIMITS[i]) for s in SIDES for i, n in enumerate(ARM_JOINTS[s])
-        }
         self.config_limit = mink.ConfigurationLimit(m, min_distance_from_limits=0.02)
+        # One velocity limit over the arms' dofs (right, left) and the base's, its bounds
+        # rewritten per solve (building mink's VelocityLimit every step cost ~0.3 ms of a ~2 ms
+        # solve).
+        self._arm_velocity_limits = np.concatenate(
+            [np.asarray(ARM_VELOCITY_LIMITS, dtype=float)] * len(SIDES)
+        )
+        names = [n for s in SIDES for n in ARM_JOINTS[s]] + list(BASE_JOINTS)
+        self.velocity_limit = mink.VelocityLimit(m, {n: 1.0 for n in names})
 
         def geoms_of(prefixes: tuple[str, ...], side: str | None = None) -> list[int]:
             out = []
@@ -444,14 +470,17 @@ class WholeBodyIK:
             target_q[self._ik_qpos[:3]] = anchor
         self.posture.set_target(target_q)
         tasks.append(self.posture)
-        velocity = dict(self._velocity)
+        arm_limits = self._arm_velocity_limits
         if arm_speed_scale != 1.0:
-            velocity = {k: v * arm_speed_scale for k, v in velocity.items()}
-        for name, v in zip(BASE_JOINTS, BASE_VELOCITY_LIMITS):
-            velocity[name] = 1e-6 if frozen_base else float(v) * base_speed_scale * REACH_BASE_SPEED
+            arm_limits = arm_limits * arm_speed_scale
+        base_limits = [
+            1e-6 if frozen_base else float(v) * base_speed_scale * REACH_BASE_SPEED
+            for v in BASE_VELOCITY_LIMITS
+        ]
+        self.velocity_limit.limit = np.concatenate([arm_limits, base_limits])
         limits = [
             self.config_limit,
-            mink.VelocityLimit(self.model, velocity),
+            self.velocity_limit,
             self.human_limit,
             self.self_limit,
         ]
@@ -507,13 +536,22 @@ class WholeBodyIK:
         Integrates the IK for up to ``iterations`` steps on the IK model only (the world is not
         touched) and restores the configuration. Returns (ok, cause): cause is ``"reached"``,
         ``"joint_limit"`` (stuck with a joint within 0.03 rad of its range) or ``"out_of_reach"``.
+
+        The dry run keeps the plain robot-human clearance (``clearance_m``), not a widened one
+        (:meth:`set_clearance`): the widening answers a human moving *now* (the arm waits or
+        backs off while it lasts), whereas the dry run asks whether the pose is reachable next
+        to the human where it is; vetted against the widened clearance, every spot near a human
+        who was looking around was refused.
         """
         cfg = self.configuration
         q0 = cfg.q.copy()
         saved = list(self.solve_times)
+        widened = self.human_limit.minimum_distance_from_collisions
+        self.human_limit.minimum_distance_from_collisions = self.clearance_m + HUMAN_MARGIN_M
         ok, cause = False, "out_of_reach"
+        errors: list[tuple[float, float]] = []
         try:
-            for _ in range(iterations):
+            for k in range(iterations):
                 r = self.solve(
                     targets,
                     base_cost=base_cost,
@@ -525,6 +563,9 @@ class WholeBodyIK:
                     ok, cause = True, "reached"
                     break
                 if not r.feasible:
+                    break
+                errors.append((r.position_error_m, r.rotation_error_rad))
+                if k >= DRY_RUN_MIN_ITERATIONS and _stalled(errors):
                     break
                 cfg.integrate_inplace(
                     np.concatenate([r.base_velocity, r.arm_velocity["r"], r.arm_velocity["l"]])[
@@ -539,4 +580,5 @@ class WholeBodyIK:
         finally:
             cfg.update(q0)
             self.solve_times[:] = saved
+            self.human_limit.minimum_distance_from_collisions = widened
         return ok, cause

@@ -114,27 +114,38 @@ class OccupancyGrid:
         if not ok[g]:
             return None
         nx, ny = ok.shape
+        # The search runs on flat Python lists (cell k = i * ny + j): indexing NumPy arrays
+        # element by element cost ~90 ms per plan. The arithmetic is the same as on the arrays
+        # (move lengths and the heuristic from np.hypot, float64 throughout).
+        free = ok.ravel().tolist()
+        dist = self.distance.ravel().tolist()
+        cell_cost = (1.0 + 0.5 / np.maximum(self.distance, 0.2)).ravel().tolist()
+        heuristic = np.hypot(g[0] - np.arange(nx)[:, None], g[1] - np.arange(ny)[None, :]).ravel().tolist()
         moves = [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)]
-        cost = {s: 0.0}
-        parent: dict[tuple[int, int], tuple[int, int] | None] = {s: None}
+        lengths = [float(np.hypot(dx, dy)) for dx, dy in moves]
+        start_k, goal_k = s[0] * ny + s[1], g[0] * ny + g[1]
+        cost = {start_k: 0.0}
+        parent_k: dict[int, int | None] = {start_k: None}
         heap = [(0.0, s)]
         while heap:
             _, c = heapq.heappop(heap)
-            if c == g:
+            ck = c[0] * ny + c[1]
+            if ck == goal_k:
                 break
-            for dx, dy in moves:
-                n = (c[0] + dx, c[1] + dy)
-                if not (0 <= n[0] < nx and 0 <= n[1] < ny):
+            c_free, c_dist, c_cost = free[ck], dist[ck], cost[ck]
+            for (dx, dy), length in zip(moves, lengths):
+                i, j = c[0] + dx, c[1] + dy
+                if not (0 <= i < nx and 0 <= j < ny):
                     continue
-                if not ok[n] and not (not ok[c] and self.distance[n] >= self.distance[c]):
+                k = i * ny + j
+                if not free[k] and not (not c_free and dist[k] >= c_dist):
                     continue  # leave the margin only by moving away from the obstacle
-                step = np.hypot(dx, dy) * (1.0 + 0.5 / max(self.distance[n], 0.2))
-                new = cost[c] + step
-                if new < cost.get(n, np.inf):
-                    cost[n] = new
-                    parent[n] = c
-                    h = np.hypot(g[0] - n[0], g[1] - n[1])
-                    heapq.heappush(heap, (new + h, n))
+                new = c_cost + length * cell_cost[k]
+                if new < cost.get(k, np.inf):
+                    cost[k] = new
+                    parent_k[k] = ck
+                    heapq.heappush(heap, (new + heuristic[k], (i, j)))
+        parent = {(k // ny, k % ny): (None if v is None else (v // ny, v % ny)) for k, v in parent_k.items()}
         if g not in parent:
             return None
         cells = [g]

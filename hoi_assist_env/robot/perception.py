@@ -74,7 +74,9 @@ class Perception:
         self.world = world
         self.mode = mode
         self.width, self.height = width, height
-        self._renderer: mujoco.Renderer | None = None
+        #: One off-screen renderer per resolution (coarse and ``fine`` localisation alternate;
+        #: creating a renderer costs ~20 ms, more than the render).
+        self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
         m = world.model
         self._cam = world.index.camera(CAMERA)
         self._option = mujoco.MjvOption()
@@ -93,9 +95,9 @@ class Perception:
         self.renders = 0
 
     def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        for renderer in self._renderers.values():
+            renderer.close()
+        self._renderers.clear()
 
     # ---------------------------------------------------------------- camera
     def camera_model(self, width: int | None = None, height: int | None = None) -> PinholeCamera:
@@ -104,10 +106,9 @@ class Perception:
     def render(self, width: int | None = None, height: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Depth (H, W) float32 metres (0 = no return) and geom ids (H, W) int32 (-1 = none)."""
         w, h = width or self.width, height or self.height
-        if self._renderer is None or (self._renderer.width, self._renderer.height) != (w, h):
-            self.close()
-            self._renderer = mujoco.Renderer(self.world.model, height=h, width=w)
-        r = self._renderer
+        r = self._renderers.get((w, h))
+        if r is None:
+            r = self._renderers[(w, h)] = mujoco.Renderer(self.world.model, height=h, width=w)
         r.enable_depth_rendering()
         r.update_scene(self.world.data, camera=self._cam, scene_option=self._option)
         depth = r.render().astype(np.float32)

@@ -207,3 +207,35 @@ def test_carried_objects_follow_the_hand_and_are_put_back(activity_set, obj, scr
     assert world.reach_zone.contains(world.data.xpos[body])
     assert world.data.xmat[body].reshape(3, 3)[2, 2] > 0.95, "upright again"
     assert world.physics_warnings() == {}
+
+
+@pytest.mark.parametrize("near", [False, True])
+def test_a_waiting_human_turns_the_waist_only_toward_a_far_object(near):
+    """Looking around for a far object turns the waist; watching one that is near (in the
+    robot's hand at the table) turns the head alone, so the hands stay where they rest."""
+    profile = subject_profile(1)
+    world = build_world(profile.body, layout=default_layout(), randomize=False)
+    zone = world.reach_zone
+    # Near: on the table next to the zone, not in it; far: on the floor 2.5 m to the left.
+    where = [zone.centre[0], 0.47, zone.centre[2] + 0.001] if near else [zone.centre[0] - 0.5, 2.5, 0.04]
+    adr = world.index.object_qpos["can"]
+    world.data.qpos[adr : adr + 3] = where
+    world.data.qpos[adr + 3 : adr + 7] = [1, 0, 0, 0]
+    mujoco.mj_forward(world.model, world.data)
+    assert not zone.contains(world.object_position("can"))
+    script = [label_id("idle", None), label_id("pick_up", "can")]
+    driver = HumanDriver(world, profile, script, np.random.default_rng(0))
+    waist = world.model.jnt_qposadr[world.model.joint("human_waist_twist").id]
+    neck = world.model.jnt_qposadr[world.model.joint("human_neck_twist").id]
+    turns = []
+    for _ in range(240):
+        label = driver.step()
+        world.step()
+        if label == wait_label("can"):
+            turns.append((abs(world.data.qpos[waist]), abs(world.data.qpos[neck])))
+    turns = np.array(turns)
+    assert len(turns) > 60 and turns[:, 1].max() > 0.3, "the head turns toward the can"
+    if near:
+        assert turns[:, 0].max() < 0.07, "the waist stays at rest (its noise is 0.02 rad)"
+    else:
+        assert turns[:, 0].max() > 0.25

@@ -90,3 +90,61 @@ def test_invalid_requests_are_refused_and_controller_stays_usable():
     assert ctrl.shape == (world.model.nu,) and np.all(np.isfinite(ctrl))
     result = controller.request(label_id("pick_up", "can"))
     assert result.accepted and controller.target == "can"
+
+
+def test_an_idle_robot_skips_the_ik_only_when_its_answer_is_zero_arm_velocity():
+    """Arms home, no target, nobody near: the skipped solve's answer is what the IK gives."""
+    world = build_world(1, seed=0)
+    controller = FetchDeliverController(world, perception="oracle")
+    for _ in range(90):  # settle at rest: the arms' setpoints reach home
+        world.step(controller.step())
+    skipped = controller.ik_skipped
+    ctrl = controller.step()
+    assert controller.ik_skipped == skipped + 1, "an idle robot with its arms home skips the solve"
+    # The IK's own answer for that step: zero arm velocity (to the solver's precision).
+    controller.ik.sync(controller.arm_setpoints())
+    result = controller.ik.solve({}, base_cost=np.inf)
+    for s in ("r", "l"):
+        np.testing.assert_allclose(ctrl[world.index.arm_actuators[s]], 0.0)
+        np.testing.assert_allclose(result.arm_velocity[s], 0.0, atol=1e-9)
+    # A TCP target, or a human within reach of the IK's collision rows, brings the solve back.
+    motion = controller.ctx.motion
+    motion.arm_targets["r"] = controller.ctx.tcp("r")
+    assert not controller._arms_at_rest(motion, controller.arm_setpoints())
+    motion.arm_targets.clear()
+    assert controller._arms_at_rest(motion, controller.arm_setpoints())
+    controller.clearance_now = 0.2
+    assert not controller._arms_at_rest(motion, controller.arm_setpoints())
+
+
+def test_holding_squeezes_just_inside_the_fingers_so_letting_go_starts_at_once():
+    world = build_world(1, seed=0)
+    controller = FetchDeliverController(world, perception="oracle")
+    ctx = controller.ctx
+    gap = world.index.gripper_qpos["r"]
+    world.data.qpos[gap] = 0.0225  # fingers around a 45 mm can
+    mujoco.mj_forward(world.model, world.data)
+    assert ctx.squeeze("r") == pytest.approx(0.0225 - 0.006)
+    ctx.held = "r"
+    ctx.reset_motion()
+    assert ctx.motion.gripper["r"] == pytest.approx(0.0165)
+    # 6 mm at the servo's 16 kN/m is 96 N, beyond its 40 N limit: the same grip as a closed setpoint.
+    kp = float(world.model.actuator_gainprm[world.index.gripper_actuator["r"], 0])
+    limit = float(world.model.actuator_forcerange[world.index.gripper_actuator["r"], 1])
+    assert kp * 0.006 > limit
+
+
+def test_a_hand_next_to_the_free_spots_is_noticed():
+    from hoi_assist_env.robot.bt import HAND_NEAR_SPOTS_M, PlaceObject
+
+    world = build_world(1, seed=0)
+    controller = FetchDeliverController(world, perception="oracle")
+    leaf = PlaceObject("place", controller.ctx)
+    hand = controller.human_hands()[0]
+    near = np.array([[hand[0] + 0.5 * HAND_NEAR_SPOTS_M, hand[1], 0.1, 0.0]])
+    far = np.array([[hand[0] + 3.0, hand[1] + 3.0, 0.1, 0.0]])
+    assert leaf._hand_near(near)
+    assert not leaf._hand_near(far)
+    assert not leaf._hand_near(np.zeros((0, 4)))
+    assert leaf._hand_near(np.vstack([far] * 10 + [near]), first=11)
+    assert not leaf._hand_near(np.vstack([far] * 10 + [near]), first=10)  # only the best-ranked count

@@ -61,3 +61,55 @@ def test_ik_keeps_the_clearance_to_the_human_even_when_asked_to_touch():
     assert closest >= 0.15 - 2e-3, f"robot came {closest:.3f} m from the human"
     tcp = ik.tcp_pose("l").translation()
     assert np.linalg.norm(tcp - hand) > 0.1, "the TCP stopped short of the hand"
+
+
+def test_dry_run_vets_against_the_plain_clearance_and_restores_the_widened_one():
+    world = _world_at((0.765, 0.0, np.pi))
+    ik = WholeBodyIK(world, clearance_m=0.15)
+    ik.sync()
+    ik.set_clearance(0.20)  # the controller widens it while the human moves
+    seen = []
+    solve = ik.solve
+
+    def recording(*args, **kwargs):
+        seen.append(ik.human_limit.minimum_distance_from_collisions)
+        return solve(*args, **kwargs)
+
+    ik.solve = recording
+    tcp = ik.tcp_pose("r").translation()
+    ok, cause = ik.reachable({"r": (tcp + [0.05, 0.0, 0.0], _DOWN)})
+    assert seen and all(abs(v - (0.15 + ik_margin())) < 1e-12 for v in seen)
+    assert abs(ik.human_limit.minimum_distance_from_collisions - (0.20 + ik_margin())) < 1e-12
+
+
+def ik_margin() -> float:
+    from hoi_assist_env.robot.ik import HUMAN_MARGIN_M
+
+    return HUMAN_MARGIN_M
+
+
+def test_dry_run_gives_up_once_it_stalls_and_still_reaches_what_it_can():
+    from hoi_assist_env.robot.ik import DRY_RUN_MIN_ITERATIONS, DRY_RUN_STALL_WINDOW
+
+    world = _world_at((1.8, -1.4, 0.3))
+    ik = WholeBodyIK(world)
+    ik.sync()
+    calls = []
+    solve = ik.solve
+
+    def counting(*args, **kwargs):
+        calls.append(1)
+        return solve(*args, **kwargs)
+
+    ik.solve = counting
+    base = world.data.qpos[world.index.base_qpos].copy()
+    far = np.array([base[0] + 2.0, base[1], 0.9])  # 2 m away, base frozen: out of reach
+    ok, cause = ik.reachable({"r": (far, _DOWN)}, iterations=150)
+    assert not ok and cause in ("out_of_reach", "joint_limit")
+    assert len(calls) <= DRY_RUN_MIN_ITERATIONS + DRY_RUN_STALL_WINDOW + 5, f"{len(calls)} solves"
+    q_before = ik.configuration.q.copy()
+    calls.clear()
+    near = ik.tcp_pose("r").translation() + np.array([0.03, 0.02, -0.03])
+    ok, cause = ik.reachable({"r": (near, ik.tcp_pose("r").rotation().as_matrix())})
+    assert ok and cause == "reached"
+    np.testing.assert_array_equal(ik.configuration.q, q_before)  # the dry run leaves no trace
