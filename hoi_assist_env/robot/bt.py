@@ -75,6 +75,8 @@ PLACE_POSTURE_SCALES = (1.0, 0.1)
 #: delivery pose: a waiting human looks around, and the hand on the robot's side swings
 #: 10-15 cm toward the zone's side rows and back every 2-3 s.
 HAND_NEAR_SPOTS_M = 0.35
+LOOK_AGAIN_S = 1.0
+LOOK_AGAIN_TRIES = 6
 #: Distance (m) from the over-the-table waypoint at which an arm stalled there (straight line,
 #: then direct, then the lower posture weight) goes on toward the spot.
 OVER_STALL_OK_M = 0.04
@@ -82,8 +84,6 @@ OVER_STALL_OK_M = 0.04
 GRIP_SQUEEZE_M = 0.006
 #: Finger gap (m, per finger) beyond the grasped width before the hand leaves a placed object.
 RELEASE_GAP_M = 0.0015
-LOOK_AGAIN_S = 1.0
-LOOK_AGAIN_TRIES = 6
 #: Posture weight factor while the arms return from the table after a delivery.
 RETREAT_POSTURE_SCALE = 0.1
 
@@ -164,6 +164,20 @@ class FetchContext:
     def opening(self, side: str) -> float:
         return float(np.mean(self.world.data.qpos[self.world.index.gripper_qpos[side]]))
 
+    @property
+    def target_objects(self) -> tuple[str, ...]:
+        """What the hand may touch: the target and the objects resting in it (the test tube in
+        its rack; the IK keeping the hand clear of a tube that travels with it jerked the rack
+        out of the pinch as the base drove off)."""
+        if self.target is None:
+            return ()
+        inside = (
+            n
+            for n, info in OBJECTS.items()
+            if info.holder == self.target and n in self.world.index.object_body
+        )
+        return (self.target, *inside)
+
     def squeeze(self, side: str) -> float:
         """The finger setpoint (m) that holds an object: :data:`GRIP_SQUEEZE_M` inside the
         fingers' opening. The servo's force saturates at 2.5 mm of error (16 kN/m, 40 N), so
@@ -199,7 +213,7 @@ class FetchContext:
         held = self.held
         self.motion = Motion(gripper={s: (self.squeeze(s) if s == held else GRIPPER_OPEN_M) for s in SIDES})
         if held is not None:
-            self.motion.ignore_objects = (self.target,)
+            self.motion.ignore_objects = self.target_objects
         if self.hold is not None:
             self.motion.base_velocity = approach(
                 self.hold, self.base_pose, self.base_cmd, BASE_VELOCITY_LIMITS * 0.3, self.world.control_dt
@@ -521,7 +535,7 @@ class Grasp(Leaf):
                     c.ik.sync(c.arm_setpoints())
                     ok, cause = c.ik.reachable(
                         {side: (candidate.grasp, candidate.rotation)},
-                        ignore_objects=(ctx.target,),
+                        ignore_objects=ctx.target_objects,
                         base_cost=BASE_COST,
                         base_anchor=self.anchor,
                     )
@@ -558,7 +572,7 @@ class Grasp(Leaf):
                 ctx.event("failed", f"{side} arm: pre-grasp not reached ({err * 1e3:.0f} mm off)")
                 return self.fail("unreachable")
             return Status.RUNNING
-        ctx.motion.ignore_objects = (ctx.target,)
+        ctx.motion.ignore_objects = ctx.target_objects
         if self.stage == "approach":
             # Hover with the fingertips ~1.5 cm short of the object and settle sideways to
             # 1.5 mm (the open fingers clear a 45 mm object by 2.5 mm), then go in slowly.
@@ -901,7 +915,7 @@ class PlaceObject(Leaf):
             def reachable(p: np.ndarray) -> bool:
                 anchor = ctx.hold if ctx.hold is not None else ctx.base_pose
                 kw = {
-                    "ignore_objects": (ctx.target,),
+                    "ignore_objects": ctx.target_objects,
                     "base_cost": BASE_COST,
                     "base_anchor": anchor,
                     "posture_scale": self.posture_scale,
@@ -1061,7 +1075,7 @@ class PlaceObject(Leaf):
         if self.stage == "release":
             ctx.move(side, self.release_at, rot, speed=0.05)
             ctx.motion.gripper[side] = GRIPPER_OPEN_M
-            ctx.motion.ignore_objects = (ctx.target,)
+            ctx.motion.ignore_objects = ctx.target_objects
             # Away only once the fingers have left the object: the holding setpoint is closed
             # (the squeeze), so at 25 mm/s the fingers of a 45 mm grip start opening only after
             # ~0.9 s -- a fixed 25 steps lifted or dragged cans and boxes still in the pinch.
@@ -1074,7 +1088,7 @@ class PlaceObject(Leaf):
         if self.stage == "away":
             # Straight up out of the grasp first (open fingers around a mug's handle dragged
             # it along when they backed away diagonally), then the arm may tuck.
-            ctx.motion.ignore_objects = (ctx.target,)
+            ctx.motion.ignore_objects = ctx.target_objects
             up = self.release_at + np.array([0.0, 0.0, 0.12])
             err = ctx.move(side, up, rot, speed=0.15)
             if err < 0.02 or self.stage_k > 45:

@@ -472,7 +472,7 @@ class FetchDeliverController:
         letting_go = isinstance(tip, PlaceObject) and tip.stage == "release" and ctx.held is not None
         if letting_go:
             motion.gripper[ctx.held] = GRIPPER_OPEN_M
-            motion.ignore_objects = (ctx.target,)
+            motion.ignore_objects = ctx.target_objects
         motion.base_velocity = self._brake()
         away = np.array([*self._clear_normal[:2], 0.0])
         if self.clearance_now < self.clearance_m + self.guard_m and np.linalg.norm(away) > 0.3:
@@ -566,6 +566,17 @@ class FetchDeliverController:
             return False
         return all(np.max(np.abs(setpoints[s] - HOME_POSE[s])) < REST_TOLERANCE_RAD for s in SIDES)
 
+    def _limit_base(self, base: np.ndarray) -> np.ndarray:
+        """``base`` (3,) world-frame rates within the acceleration limits from the last command
+        (and, with an object in hand, the carrying yaw limits)."""
+        step = BASE_ACCELERATION_LIMITS * self.world.control_dt
+        if self.ctx.held is not None:
+            step = step.copy()
+            step[2] = CARRY_YAW_ACCEL * self.world.control_dt
+            base = base.copy()
+            base[2] = np.clip(base[2], -CARRY_YAW_RATE, CARRY_YAW_RATE)
+        return np.clip(base, self.last_base_cmd - step, self.last_base_cmd + step)
+
     def _compose(self, motion) -> np.ndarray:
         world, idx = self.world, self.world.index
         ctrl = np.zeros(world.model.nu)
@@ -576,9 +587,11 @@ class FetchDeliverController:
             # zero arm velocity (posture error below tolerance, no active collision row);
             # skipping the solve saves ~2 ms (most of the step while the robot waits).
             self.ik_skipped += 1
+            base = self._limit_base(np.asarray(motion.base_velocity, dtype=float))
         else:
             self.ik.sync(setpoints)
             near = self.ctx.human_distance() < 1.6
+            commanded = None if base_free else self._limit_base(np.asarray(motion.base_velocity, dtype=float))
             result = self.ik.solve(
                 motion.arm_targets,
                 base_cost=motion.base_cost if base_free else np.inf,
@@ -590,14 +603,7 @@ class FetchDeliverController:
             )
             for s in SIDES:
                 ctrl[idx.arm_actuators[s]] = result.arm_velocity[s]
-        base = result.base_velocity if base_free else np.asarray(motion.base_velocity, dtype=float)
-        step = BASE_ACCELERATION_LIMITS * world.control_dt
-        if self.ctx.held is not None:
-            step = step.copy()
-            step[2] = CARRY_YAW_ACCEL * world.control_dt
-            base = base.copy()
-            base[2] = np.clip(base[2], -CARRY_YAW_RATE, CARRY_YAW_RATE)
-        base = np.clip(base, self.last_base_cmd - step, self.last_base_cmd + step)
+            base = self._limit_base(result.base_velocity) if base_free else commanded
         self.last_base_cmd = base.copy()
         ctrl[idx.base_actuators] = base
         for s in SIDES:

@@ -12,12 +12,14 @@ small IK model from ``assets/mobile_yumi.xml`` and adds what the robot must keep
 - the objects' collision geoms, also as mocap bodies, so the gripper does not sweep through the
   neighbours of its target (the target and a held object are left out of those pairs).
 
-One solve per control step (1/30 s): a frame task on the active gripper's TCP site, a posture
+One solve per control step (1/30 s; the controller skips it while the arms rest at home with
+nobody near, when its answer would be zero): a frame task on the active gripper's TCP site, a posture
 task toward the home pose (base dofs weighted so the base moves only where that helps), mink's
 configuration limits (joint ranges), velocity limits (the published arm limits, base
 ``BASE_VELOCITY_LIMITS`` scaled down near the human) and three collision-avoidance limits:
 robot-human (``clearance_m``, default 0.15 m), robot-furniture/objects (1 cm) and arm-self
-(1 cm). The solution is the velocity in the robot's tangent space, in the world frame for the base
+(1 cm), each passing the QP only the rows of pairs within its detection distance. The solution
+is the velocity in the robot's tangent space, in the world frame for the base
 (x, y, yaw rates) and rad/s per arm joint (kinematic order).
 """
 
@@ -89,7 +91,28 @@ class IKResult:
     feasible: bool
 
 
-class SeparatingLimit(mink.CollisionAvoidanceLimit):
+class _CollisionRows:
+    """What the IK's collision limits share: only rows of pairs within the detection distance
+    reach the QP. mink returns one row per geom pair (the robot-human limit alone has ~700),
+    ``h = inf`` for the far ones, which can never bind; the QP without them has the same solution
+    (bit for bit on an episode) at a fraction of the cost."""
+
+    @staticmethod
+    def _finish(constraint: Constraint) -> Constraint:
+        keep = np.isfinite(constraint.h)
+        if not keep.any():
+            return Constraint()
+        return Constraint(G=constraint.G[keep], h=constraint.h[keep])
+
+
+class ActiveRowsCollisionLimit(_CollisionRows, mink.CollisionAvoidanceLimit):
+    """mink's collision-avoidance limit passing only its active rows (see :class:`_CollisionRows`)."""
+
+    def compute_qp_inequalities(self, configuration: mink.Configuration, dt: float) -> Constraint:
+        return self._finish(super().compute_qp_inequalities(configuration, dt))
+
+
+class SeparatingLimit(_CollisionRows, mink.CollisionAvoidanceLimit):
     """mink's collision-avoidance limit that also *restores* the minimum distance.
 
     mink's limit only forbids closing in on a pair that is already nearer than
@@ -127,7 +150,7 @@ class SeparatingLimit(mink.CollisionAvoidanceLimit):
             else:
                 upper[idx] = -min(0.5 * (need - dist), self.push_speed * dt)
             coefficients[idx] = (-1.0 if dist >= 0 else 1.0) * row
-        return Constraint(G=coefficients, h=upper)
+        return self._finish(Constraint(G=coefficients, h=upper))
 
 
 #: A dry run (:meth:`WholeBodyIK.reachable`) gives up once it has run this many iterations and
@@ -313,13 +336,13 @@ class WholeBodyIK:
         #: Whether the finger pairs get the extra distance (the controller sets it while the
         #: human's arms are active near the robot; a still human is kept at the plain clearance).
         self.finger_margin = False
-        self.furniture_limit = mink.CollisionAvoidanceLimit(
+        self.furniture_limit = ActiveRowsCollisionLimit(
             m,
             [(self._arm_no_pads["r"] + self._arm_no_pads["l"] + base_geoms, furniture)],
             minimum_distance_from_collisions=0.01,
             collision_detection_distance=0.08,
         )
-        self.self_limit = mink.CollisionAvoidanceLimit(
+        self.self_limit = ActiveRowsCollisionLimit(
             m,
             [
                 (self._arm_geoms["r"], self._arm_geoms["l"]),
@@ -328,7 +351,7 @@ class WholeBodyIK:
             minimum_distance_from_collisions=0.01,
             collision_detection_distance=0.06,
         )
-        self._object_limits: dict[tuple[str, tuple[str, ...]], mink.CollisionAvoidanceLimit] = {}
+        self._object_limits: dict[tuple[str, tuple[str, ...]], ActiveRowsCollisionLimit] = {}
         self._object_ik_geoms = {
             name: [
                 self._mirror_ik_geom[int(g)]
@@ -388,13 +411,13 @@ class WholeBodyIK:
             best = min(best, mujoco.mj_geomDistance(m, d, g1, g2, 1.0, fromto))
         return float(best)
 
-    def _object_limit(self, ignore: tuple[str, ...], side: str) -> mink.CollisionAvoidanceLimit | None:
+    def _object_limit(self, ignore: tuple[str, ...], side: str) -> ActiveRowsCollisionLimit | None:
         key = (side, tuple(sorted(ignore)))
         if key not in self._object_limits:
             others = [g for n, gs in self._object_ik_geoms.items() if n not in ignore for g in gs]
             if not others:
                 return None
-            self._object_limits[key] = mink.CollisionAvoidanceLimit(
+            self._object_limits[key] = ActiveRowsCollisionLimit(
                 self.model,
                 [(self._arm_geoms[side], others)],
                 minimum_distance_from_collisions=0.01,
