@@ -51,7 +51,7 @@ def single(episodes: int, subject: int, seed: int, perception: str) -> None:
     env.session.world.step = world_step
     controller_step = _Timed(env.session.controller.step)
     env.session.controller.step = controller_step
-    steps, wall = 0, 0.0
+    steps, wall, skipped = 0, 0.0, 0
     for i in range(episodes):
         obs, info = env.reset(seed=seed + i)
         policy.reset(info)
@@ -62,6 +62,7 @@ def single(episodes: int, subject: int, seed: int, perception: str) -> None:
             if terminated or truncated:
                 break
         wall += time.perf_counter() - start
+        skipped += env.session.controller.ik_skipped  # reset with each episode
         s = info["scores"]
         print(
             f"  episode {i}: {s['duration_s']:.1f} s simulated, wait {s['human_wait_s']:.1f} s, "
@@ -76,6 +77,7 @@ def single(episodes: int, subject: int, seed: int, perception: str) -> None:
         f"controller {100 * controller_step.seconds / wall:.0f}%, "
         f"rest of our Python {100 * (wall - world_step.seconds - controller_step.seconds) / wall:.0f}%"
     )
+    print(f"  IK solves skipped (arms at rest, nobody near): {100 * skipped / steps:.0f}% of steps")
     print(f"  peak resident memory: {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
     env.close()
 
