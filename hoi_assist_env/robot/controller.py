@@ -585,7 +585,7 @@ class FetchDeliverController:
         if self._arms_at_rest(motion, setpoints):
             # Driving or standing with the arms home and nobody near: the IK's answer is
             # zero arm velocity (posture error below tolerance, no active collision row);
-            # skipping the solve saves ~2 ms (most of the step while the robot waits).
+            # skipping the solve saves ~1 ms (most of the step while the robot waits).
             self.ik_skipped += 1
             base = self._limit_base(np.asarray(motion.base_velocity, dtype=float))
         else:

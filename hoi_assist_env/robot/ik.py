@@ -93,9 +93,9 @@ class IKResult:
 
 class _CollisionRows:
     """What the IK's collision limits share: only rows of pairs within the detection distance
-    reach the QP. mink returns one row per geom pair (the robot-human limit alone has ~700),
+    reach the QP. mink returns one row per geom pair (the robot-human limit alone has 714),
     ``h = inf`` for the far ones, which can never bind; the QP without them has the same solution
-    (bit for bit on an episode) at a fraction of the cost."""
+    (bit for bit over two whole episodes) at a fraction of the cost."""
 
     @staticmethod
     def _finish(constraint: Constraint) -> Constraint:

@@ -75,7 +75,7 @@ class Perception:
         self.mode = mode
         self.width, self.height = width, height
         #: One off-screen renderer per resolution (coarse and ``fine`` localisation alternate;
-        #: creating a renderer costs ~20 ms, more than the render).
+        #: creating a renderer costs ~150 ms, fifteen renders).
         self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
         m = world.model
         self._cam = world.index.camera(CAMERA)
