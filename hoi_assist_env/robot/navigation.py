@@ -145,13 +145,12 @@ class OccupancyGrid:
                     cost[k] = new
                     parent_k[k] = ck
                     heapq.heappush(heap, (new + heuristic[k], (i, j)))
-        parent = {(k // ny, k % ny): (None if v is None else (v // ny, v % ny)) for k, v in parent_k.items()}
-        if g not in parent:
+        if goal_k not in parent_k:
             return None
-        cells = [g]
-        while parent[cells[-1]] is not None:
-            cells.append(parent[cells[-1]])
-        cells.reverse()
+        chain = [goal_k]
+        while parent_k[chain[-1]] is not None:
+            chain.append(parent_k[chain[-1]])
+        cells = [(k // ny, k % ny) for k in reversed(chain)]
         return self._shortcut(cells, ok)
 
     def _shortcut(self, cells: list[tuple[int, int]], ok: np.ndarray) -> list[np.ndarray]:
