@@ -998,8 +998,11 @@ class PlaceObject(Leaf):
                         BASE_VELOCITY_LIMITS * 0.3,
                         ctx.world.control_dt,
                     )
-                    if side in ctx.cart:
-                        ctx.motion.arm_targets[side] = ctx.cart[side]
+                    if side not in ctx.cart:
+                        # The yield's end cleared the straight-line setpoints: hold the hand
+                        # where it is (with no target the arm went home, flinging a mug).
+                        ctx.cart[side] = ctx.tcp(side)
+                    ctx.motion.arm_targets[side] = ctx.cart[side]
                     self.errs = []
                     return Status.RUNNING
         elif ctx.hold is None:

@@ -148,3 +148,28 @@ def test_a_hand_next_to_the_free_spots_is_noticed():
     assert not leaf._hand_near(np.zeros((0, 4)))
     assert leaf._hand_near(np.vstack([far] * 10 + [near]), first=11)
     assert not leaf._hand_near(np.vstack([far] * 10 + [near]), first=10)  # only the best-ranked count
+
+
+def test_driving_back_after_a_yield_holds_the_hand_where_it_is():
+    """The yield's end clears the straight-line setpoints; driving back to the placing pose, the
+    holding arm must keep its hand in place, not drop its target (it then swung home, flinging
+    a mug)."""
+    from hoi_assist_env.robot.bt import PlaceObject
+
+    world = build_world(1, seed=0)
+    controller = FetchDeliverController(world, perception="oracle")
+    ctx = controller.ctx
+    ctx.target, ctx.held, ctx.carry_rot = "can", "r", np.eye(3)
+    leaf = PlaceObject("place", ctx)
+    leaf.initialise()
+    leaf.stage, leaf.side = "above", "r"
+    leaf.anchor = ctx.base_pose + np.array([0.3, 0.0, 0.0])  # the base backed away 30 cm
+    leaf.above = ctx.tcp("r")[0] + np.array([0.0, 0.0, -0.1])
+    controller.backed_away = True
+    ctx.cart.clear()
+    ctx.reset_motion()
+    leaf.run()
+    assert ctx.motion.base_velocity is not None, "the base drives back"
+    target = ctx.motion.arm_targets["r"]
+    np.testing.assert_allclose(target[0], ctx.tcp("r")[0])
+    np.testing.assert_allclose(target[1], ctx.tcp("r")[1])
