@@ -848,13 +848,31 @@ class PlaceObject(Leaf):
 
     def run(self) -> Status:
         ctx = self.ctx
-        c = ctx.c
         if self.stage == "look":
             self.side = ctx.held
-        now = float(ctx.world.data.time)
+        self._restart_after_pause()
+        side = self.side
+        self.stage_k += 1
+        ctx.tuck(["l" if side == "r" else "r"])
+        if self.stage == "shift":
+            return self._shift(side)
+        if self.stage == "look" and (status := self._look(side)) is not None:
+            return status  # else a spot was chosen: out over the table from this step on
+        if (status := self._hold_or_drive_back(side)) is not None:
+            return status
+        ctx.motion.posture_scale = self.posture_scale
+        rot = ctx.base_rot() @ ctx.carry_rot
+        if self.stage in ("over", "above"):
+            return self._over_above(side, rot)
+        stage = {"down": self._down, "release": self._release, "away": self._away}.get(self.stage)
+        return stage(side, rot) if stage is not None else Status.RUNNING
+
+    def _restart_after_pause(self) -> None:
+        """A stage of the arm's motion starts afresh when the tree was paused for the human."""
+        now = float(self.ctx.world.data.time)
         if (
             self.last_tick_s is not None
-            and now - self.last_tick_s > 1.5 * ctx.world.control_dt
+            and now - self.last_tick_s > 1.5 * self.ctx.world.control_dt
             and self.stage in ("over", "above", "down")
         ):
             # The tree was paused while the robot yielded to the human (the arm backed off up to
@@ -862,118 +880,123 @@ class PlaceObject(Leaf):
             # descent's 5 cm/s the arm ran out of its 4 s and the placement failed.
             self._next("above" if self.stage == "down" else self.stage)
         self.last_tick_s = now
-        side = self.side
-        self.stage_k += 1
-        other = "l" if side == "r" else "r"
-        ctx.tuck([other])
-        rot = ctx.base_rot() @ ctx.carry_rot
-        if self.stage == "shift":
-            # Sideways along the table edge, arms tucked, slowly (the human is near).
-            ctx.tuck([side])
-            ctx.hold = None
-            pose = ctx.base_pose
-            ctx.motion.base_velocity = approach(
-                self.shift_goal, pose, ctx.base_cmd, BASE_VELOCITY_LIMITS * 0.3, ctx.world.control_dt
-            )
-            there = (
-                np.linalg.norm(self.shift_goal[:2] - pose[:2]) < 0.01 and np.linalg.norm(ctx.base_vel) < 0.02
-            )
-            if there or self.stage_k > 150:
-                ctx.hold = ctx.base_pose
-                self._next("look")
+
+    def _shift(self, side: str) -> Status:
+        """Slide the base along the table edge to the shift goal, then look again."""
+        ctx = self.ctx
+        # Sideways along the table edge, arms tucked, slowly (the human is near).
+        ctx.tuck([side])
+        ctx.hold = None
+        pose = ctx.base_pose
+        ctx.motion.base_velocity = approach(
+            self.shift_goal, pose, ctx.base_cmd, BASE_VELOCITY_LIMITS * 0.3, ctx.world.control_dt
+        )
+        there = np.linalg.norm(self.shift_goal[:2] - pose[:2]) < 0.01 and np.linalg.norm(ctx.base_vel) < 0.02
+        if there or self.stage_k > 150:
+            ctx.hold = ctx.base_pose
+            self._next("look")
+        return Status.RUNNING
+
+    def _look(self, side: str) -> Status | None:
+        """Look at the table, maybe shift, and choose a spot by IK dry runs; None once a spot is
+        chosen (the stage is then "over")."""
+        ctx, c = self.ctx, self.ctx.c
+        ctx.tuck([side])
+        if self.stage_k < 10:
             return Status.RUNNING
-        if self.stage == "look":
-            ctx.tuck([side])
-            if self.stage_k < 10:
+        # One look at the table (a head-camera render) serves the shift and the spot search.
+        spots = c.free_spots(side, ctx.base_rot() @ ctx.grasp_offset)
+        if not self.shifted:
+            self.shifted = True
+            goal = self._shift_goal(spots)
+            if goal is not None:
+                self.shift_goal = goal
+                ctx.event(
+                    "shift",
+                    f"base {np.linalg.norm(goal[:2] - ctx.base_pose[:2]) * 100:.0f} cm along the table",
+                )
+                self._next("shift")
                 return Status.RUNNING
-            # One look at the table (a head-camera render) serves the shift and the spot search.
-            spots = c.free_spots(side, ctx.base_rot() @ ctx.grasp_offset)
-            if not self.shifted:
-                self.shifted = True
-                goal = self._shift_goal(spots)
-                if goal is not None:
-                    self.shift_goal = goal
-                    ctx.event(
-                        "shift",
-                        f"base {np.linalg.norm(goal[:2] - ctx.base_pose[:2]) * 100:.0f} cm along the table",
-                    )
-                    self._next("shift")
-                    return Status.RUNNING
 
-            start = ctx.tcp(side)[0]
-            # The object's turn about the vertical on the table is free: when the wrist would
-            # run into a joint limit, an object held at its centre is set down turned. One held
-            # off its centre (a mug by its handle, the rack by an end post) is not turned: it
-            # swings in the pinch when the hand turns.
-            # Nor is one held from the side (a round object taken from a shelf): turned, the
-            # hand would have to reach around it.
-            off_centre = np.linalg.norm(ctx.grasp_offset[:2]) > 0.02
-            side_grasp = ctx.plan is not None and ctx.plan.kind == "side"
-            turns = (0.0,) if off_centre or side_grasp else (0.0, np.pi, np.pi / 2, -np.pi / 2)
-            chosen: dict[tuple[float, float], float] = {}
+        start = ctx.tcp(side)[0]
+        # The object's turn about the vertical on the table is free: when the wrist would
+        # run into a joint limit, an object held at its centre is set down turned. One held
+        # off its centre (a mug by its handle, the rack by an end post) is not turned: it
+        # swings in the pinch when the hand turns.
+        # Nor is one held from the side (a round object taken from a shelf): turned, the
+        # hand would have to reach around it.
+        off_centre = np.linalg.norm(ctx.grasp_offset[:2]) > 0.02
+        side_grasp = ctx.plan is not None and ctx.plan.kind == "side"
+        turns = (0.0,) if off_centre or side_grasp else (0.0, np.pi, np.pi / 2, -np.pi / 2)
+        chosen: dict[tuple[float, float], float] = {}
 
-            def reachable(p: np.ndarray) -> bool:
-                anchor = ctx.hold if ctx.hold is not None else ctx.base_pose
-                kw = {
-                    "ignore_objects": ctx.target_objects,
-                    "base_cost": BASE_COST,
-                    "base_anchor": anchor,
-                    "posture_scale": self.posture_scale,
-                }
-                for turn in turns:
-                    spin = _rot_about_z(turn)
-                    offset = ctx.base_rot() @ spin @ ctx.grasp_offset
-                    goal_rot = ctx.base_rot() @ spin @ ctx.carry_rot
-                    cause = "reached"
-                    for goal, tol in (
-                        (self._over_point(start, p, offset), 0.02),
-                        (p + offset + [0.0, 0.0, 0.05], 0.01),
-                        (p + offset + [0.0, 0.0, 0.003], 0.006),
-                    ):
-                        c.ik.sync(c.arm_setpoints())
-                        ok, cause = c.ik.reachable({side: (goal, goal_rot)}, tolerance_m=tol, **kw)
-                        if not ok:
-                            break
-                    if cause == "reached":
-                        chosen[(round(p[0], 4), round(p[1], 4))] = turn
-                        return True
-                    if cause != "joint_limit":
-                        return False  # out of reach whatever the turn
-                return False
-
-            for scale in PLACE_POSTURE_SCALES:  # the dry runs read self.posture_scale
-                self.posture_scale = scale
-                spot = c.free_spot(side, reachable, tries=10, spots=spots)
-                if chosen or spot is None:
-                    break
-            if spot is None:
-                ctx.event("failed", f"{side} arm: no free spot seen in the reach zone")
-                return self.fail("unreachable")
-            if self.vetted_only and not chosen:
-                if self.looks_again < LOOK_AGAIN_TRIES and self._hand_near(spots):
-                    self.looks_again += 1
-                    ctx.event("look_again", f"{side} arm: a hand is next to the free spots; looking again")
-                    self._next("look")
-                    self.stage_k = 10 - round(LOOK_AGAIN_S / ctx.world.control_dt)
-                    return Status.RUNNING
-                ctx.event("failed", f"{side} arm: no free spot in the reach zone is within reach from here")
-                return self.fail("unreachable")
-            self.spot = spot
-            turn = chosen.get((round(spot[0], 4), round(spot[1], 4)), 0.0)
-            if turn != 0.0:
+        def reachable(p: np.ndarray) -> bool:
+            anchor = ctx.hold if ctx.hold is not None else ctx.base_pose
+            kw = {
+                "ignore_objects": ctx.target_objects,
+                "base_cost": BASE_COST,
+                "base_anchor": anchor,
+                "posture_scale": self.posture_scale,
+            }
+            for turn in turns:
                 spin = _rot_about_z(turn)
-                ctx.carry_rot = spin @ ctx.carry_rot
-                ctx.grasp_offset = spin @ ctx.grasp_offset
-                rot = ctx.base_rot() @ ctx.carry_rot
-                ctx.event("turned", f"placing turned by {np.degrees(turn):.0f} deg (wrist joint limit)")
-            # First out over the table at the carrying height (a held object clears a laptop's
-            # lid), then down toward the spot.
-            start = ctx.tcp(side)[0]
-            offset = ctx.base_rot() @ ctx.grasp_offset  # the TCP above the spot for the object's origin
-            self.above = spot + offset + np.array([0.0, 0.0, 0.05])
-            self.down = spot + offset + np.array([0.0, 0.0, 0.003])
-            self.over = self._over_point(start, spot, offset)
-            self._next("over")
+                offset = ctx.base_rot() @ spin @ ctx.grasp_offset
+                goal_rot = ctx.base_rot() @ spin @ ctx.carry_rot
+                cause = "reached"
+                for goal, tol in (
+                    (self._over_point(start, p, offset), 0.02),
+                    (p + offset + [0.0, 0.0, 0.05], 0.01),
+                    (p + offset + [0.0, 0.0, 0.003], 0.006),
+                ):
+                    c.ik.sync(c.arm_setpoints())
+                    ok, cause = c.ik.reachable({side: (goal, goal_rot)}, tolerance_m=tol, **kw)
+                    if not ok:
+                        break
+                if cause == "reached":
+                    chosen[(round(p[0], 4), round(p[1], 4))] = turn
+                    return True
+                if cause != "joint_limit":
+                    return False  # out of reach whatever the turn
+            return False
+
+        for scale in PLACE_POSTURE_SCALES:  # the dry runs read self.posture_scale
+            self.posture_scale = scale
+            spot = c.free_spot(side, reachable, tries=10, spots=spots)
+            if chosen or spot is None:
+                break
+        if spot is None:
+            ctx.event("failed", f"{side} arm: no free spot seen in the reach zone")
+            return self.fail("unreachable")
+        if self.vetted_only and not chosen:
+            if self.looks_again < LOOK_AGAIN_TRIES and self._hand_near(spots):
+                self.looks_again += 1
+                ctx.event("look_again", f"{side} arm: a hand is next to the free spots; looking again")
+                self._next("look")
+                self.stage_k = 10 - round(LOOK_AGAIN_S / ctx.world.control_dt)
+                return Status.RUNNING
+            ctx.event("failed", f"{side} arm: no free spot in the reach zone is within reach from here")
+            return self.fail("unreachable")
+        self.spot = spot
+        turn = chosen.get((round(spot[0], 4), round(spot[1], 4)), 0.0)
+        if turn != 0.0:
+            spin = _rot_about_z(turn)
+            ctx.carry_rot = spin @ ctx.carry_rot
+            ctx.grasp_offset = spin @ ctx.grasp_offset
+            ctx.event("turned", f"placing turned by {np.degrees(turn):.0f} deg (wrist joint limit)")
+        # First out over the table at the carrying height (a held object clears a laptop's
+        # lid), then down toward the spot.
+        start = ctx.tcp(side)[0]
+        offset = ctx.base_rot() @ ctx.grasp_offset  # the TCP above the spot for the object's origin
+        self.above = spot + offset + np.array([0.0, 0.0, 0.05])
+        self.down = spot + offset + np.array([0.0, 0.0, 0.003])
+        self.over = self._over_point(start, spot, offset)
+        self._next("over")
+        return None
+
+    def _hold_or_drive_back(self, side: str) -> Status | None:
+        """The base's part: whole-body (anchored) while the arm moves over the table, driving back
+        first if it backed away from the human; held while letting go. RUNNING while driving back."""
+        ctx = self.ctx
         if self.stage in ("over", "above", "down"):
             # Whole-body placing: the base may shift (anchored) to extend the arm's reach.
             if self.anchor is None:
@@ -1008,96 +1031,104 @@ class PlaceObject(Leaf):
         elif ctx.hold is None:
             ctx.hold = ctx.base_pose
             ctx.reset_motion()
-            ctx.tuck([other])
-        if self.stage != "look":
+            ctx.tuck(["l" if side == "r" else "r"])
+        return None
+
+    def _over_above(self, side: str, rot: np.ndarray) -> Status:
+        """Out over the table, then above the spot: straight lines, with their fallbacks."""
+        ctx = self.ctx
+        if (lost := self.lost_object("placing")) is not None:
+            return lost
+        goal = self.over if self.stage == "over" else self.above
+        # An object held off its centre (a mug by its handle) turns in the pinch when the
+        # hand accelerates: move it slowly.
+        slow = 0.4 if np.linalg.norm(ctx.grasp_offset[:2]) > 0.02 else 1.0
+        # Stuck on the straight line (the IK settles with the TCP short of it, a collision
+        # limit in the way): hand the IK the end pose, as the dry run that vetted the spot did.
+        err = ctx.move(
+            side,
+            goal,
+            rot,
+            speed=slow * (0.25 if self.stage == "over" else 0.15),
+            world_fixed=not self.direct,
+        )
+        self.errs.append(err)
+        stalled = len(self.errs) > 30 and self.errs[-31] - err < 0.005
+        # The over point is only a waypoint in the air: stalled near it with every fallback
+        # tried, the arm goes on toward the spot (it had stopped 21 mm from the 20 mm goal).
+        exhausted = self.direct and self.posture_scale == PLACE_POSTURE_SCALES[-1]
+        near_enough = self.stage == "over" and stalled and exhausted and err < OVER_STALL_OK_M
+        if stalled and not self.direct:
+            self.direct, self.errs = True, []
+            ctx.event("direct", f"{side} arm: {self.stage} pose: the straight line stalled, going direct")
+        elif stalled and self.posture_scale != PLACE_POSTURE_SCALES[-1]:
+            self.posture_scale, self.errs = PLACE_POSTURE_SCALES[-1], []
             ctx.motion.posture_scale = self.posture_scale
-        if self.stage in ("over", "above"):
-            if (lost := self.lost_object("placing")) is not None:
-                return lost
-            goal = self.over if self.stage == "over" else self.above
-            # An object held off its centre (a mug by its handle) turns in the pinch when the
-            # hand accelerates: move it slowly.
-            slow = 0.4 if np.linalg.norm(ctx.grasp_offset[:2]) > 0.02 else 1.0
-            # Stuck on the straight line (the IK settles with the TCP short of it, a collision
-            # limit in the way): hand the IK the end pose, as the dry run that vetted the spot did.
-            err = ctx.move(
-                side,
-                goal,
-                rot,
-                speed=slow * (0.25 if self.stage == "over" else 0.15),
-                world_fixed=not self.direct,
+            ctx.event("direct", f"{side} arm: {self.stage} pose: still stalled, posture weight lowered")
+        if err < (0.02 if self.stage == "over" else 0.01) or near_enough:
+            self._next("above" if self.stage == "over" else "down")
+        elif self.stage_k > 180:
+            ctx.event(
+                "failed",
+                f"{side} arm: placing at ({self.spot[0]:.2f}, {self.spot[1]:.2f}), {self.stage} pose "
+                f"not reached ({err * 1e3:.0f} mm off)",
             )
-            self.errs.append(err)
-            stalled = len(self.errs) > 30 and self.errs[-31] - err < 0.005
-            # The over point is only a waypoint in the air: stalled near it with every fallback
-            # tried, the arm goes on toward the spot (it had stopped 21 mm from the 20 mm goal).
-            exhausted = self.direct and self.posture_scale == PLACE_POSTURE_SCALES[-1]
-            near_enough = self.stage == "over" and stalled and exhausted and err < OVER_STALL_OK_M
-            if stalled and not self.direct:
-                self.direct, self.errs = True, []
-                ctx.event("direct", f"{side} arm: {self.stage} pose: the straight line stalled, going direct")
-            elif stalled and self.posture_scale != PLACE_POSTURE_SCALES[-1]:
-                self.posture_scale, self.errs = PLACE_POSTURE_SCALES[-1], []
-                ctx.motion.posture_scale = self.posture_scale
-                ctx.event("direct", f"{side} arm: {self.stage} pose: still stalled, posture weight lowered")
-            if err < (0.02 if self.stage == "over" else 0.01) or near_enough:
-                self._next("above" if self.stage == "over" else "down")
-            elif self.stage_k > 180:
-                ctx.event(
-                    "failed",
-                    f"{side} arm: placing at ({self.spot[0]:.2f}, {self.spot[1]:.2f}), {self.stage} pose "
-                    f"not reached ({err * 1e3:.0f} mm off)",
-                )
-                return self.fail("unreachable")
-            return Status.RUNNING
-        if self.stage == "down":
-            # Lower until the object's bottom is 3 mm above the table (the grasp height is known).
-            # Done when the object stands on the table: the TCP stops sinking (less than 1 mm in
-            # 0.2 s) -- an object that sagged in the pinch touches down above the nominal height.
-            err = ctx.move(side, self.down, rot, speed=0.05)
-            z = float(ctx.tcp(side)[0][2])
-            self.heights = [*self.heights[-5:], z]
-            # (Only near the nominal height: after a yield the hand comes back from above.)
-            resting = (
-                self.stage_k > 15 and len(self.heights) == 6 and self.heights[0] - z < 0.001 and err < 0.02
+            return self.fail("unreachable")
+        return Status.RUNNING
+
+    def _down(self, side: str, rot: np.ndarray) -> Status:
+        """Lower the object onto the spot."""
+        ctx = self.ctx
+        # Lower until the object's bottom is 3 mm above the table (the grasp height is known).
+        # Done when the object stands on the table: the TCP stops sinking (less than 1 mm in
+        # 0.2 s) -- an object that sagged in the pinch touches down above the nominal height.
+        err = ctx.move(side, self.down, rot, speed=0.05)
+        z = float(ctx.tcp(side)[0][2])
+        self.heights = [*self.heights[-5:], z]
+        # (Only near the nominal height: after a yield the hand comes back from above.)
+        resting = self.stage_k > 15 and len(self.heights) == 6 and self.heights[0] - z < 0.001 and err < 0.02
+        if self.stage_k > 120 and err > 0.03:
+            # Never let go away from the spot (a stuck arm let a can go 15 cm off, outside the
+            # zone): keep it and fail, so that another delivery pose can be tried.
+            ctx.event(
+                "failed",
+                f"{side} arm: placing at ({self.spot[0]:.2f}, {self.spot[1]:.2f}), down pose not reached "
+                f"({err * 1e3:.0f} mm off)",
             )
-            if self.stage_k > 120 and err > 0.03:
-                # Never let go away from the spot (a stuck arm let a can go 15 cm off, outside the
-                # zone): keep it and fail, so that another delivery pose can be tried.
-                ctx.event(
-                    "failed",
-                    f"{side} arm: placing at ({self.spot[0]:.2f}, {self.spot[1]:.2f}), down pose not reached "
-                    f"({err * 1e3:.0f} mm off)",
-                )
-                return self.fail("unreachable")
-            if err < 0.003 or resting or self.stage_k > 120:
-                ctx.cart[side] = (ctx.tcp(side)[0], rot)
-                self.release_at = ctx.tcp(side)[0]
-                self._next("release")
-            return Status.RUNNING
-        if self.stage == "release":
-            ctx.move(side, self.release_at, rot, speed=0.05)
-            ctx.motion.gripper[side] = GRIPPER_OPEN_M
-            ctx.motion.ignore_objects = ctx.target_objects
-            # Away only once the fingers have left the object: the holding setpoint is closed
-            # (the squeeze), so at 25 mm/s the fingers of a 45 mm grip start opening only after
-            # ~0.9 s -- a fixed 25 steps lifted or dragged cans and boxes still in the pinch.
-            width = OBJECTS[ctx.target].grasp_width_m or 0.0
-            opened = ctx.opening(side) > 0.5 * width + RELEASE_GAP_M
-            if (self.stage_k > 25 and opened) or self.stage_k > 60:
-                ctx.held = None
-                self._next("away")
-            return Status.RUNNING
-        if self.stage == "away":
-            # Straight up out of the grasp first (open fingers around a mug's handle dragged
-            # it along when they backed away diagonally), then the arm may tuck.
-            ctx.motion.ignore_objects = ctx.target_objects
-            up = self.release_at + np.array([0.0, 0.0, 0.12])
-            err = ctx.move(side, up, rot, speed=0.15)
-            if err < 0.02 or self.stage_k > 45:
-                ctx.event("delivered", f"at ({self.spot[0]:.2f}, {self.spot[1]:.2f})")
-                return Status.SUCCESS
-            return Status.RUNNING
+            return self.fail("unreachable")
+        if err < 0.003 or resting or self.stage_k > 120:
+            ctx.cart[side] = (ctx.tcp(side)[0], rot)
+            self.release_at = ctx.tcp(side)[0]
+            self._next("release")
+        return Status.RUNNING
+
+    def _release(self, side: str, rot: np.ndarray) -> Status:
+        """Open the hand where the object stands."""
+        ctx = self.ctx
+        ctx.move(side, self.release_at, rot, speed=0.05)
+        ctx.motion.gripper[side] = GRIPPER_OPEN_M
+        ctx.motion.ignore_objects = ctx.target_objects
+        # Away only once the fingers have left the object (from a closed holding setpoint a
+        # 45 mm grip took ~0.9 s to open, and a fixed 25 steps lifted or dragged cans and boxes
+        # still in the pinch; see FetchContext.squeeze).
+        width = OBJECTS[ctx.target].grasp_width_m or 0.0
+        opened = ctx.opening(side) > 0.5 * width + RELEASE_GAP_M
+        if (self.stage_k > 25 and opened) or self.stage_k > 60:
+            ctx.held = None
+            self._next("away")
+        return Status.RUNNING
+
+    def _away(self, side: str, rot: np.ndarray) -> Status:
+        """Lift the open hand straight up; delivered."""
+        ctx = self.ctx
+        # Straight up out of the grasp first (open fingers around a mug's handle dragged
+        # it along when they backed away diagonally), then the arm may tuck.
+        ctx.motion.ignore_objects = ctx.target_objects
+        up = self.release_at + np.array([0.0, 0.0, 0.12])
+        err = ctx.move(side, up, rot, speed=0.15)
+        if err < 0.02 or self.stage_k > 45:
+            ctx.event("delivered", f"at ({self.spot[0]:.2f}, {self.spot[1]:.2f})")
+            return Status.SUCCESS
         return Status.RUNNING
 
 
