@@ -142,6 +142,9 @@ class FetchContext:
         self.phase = "approach"
         self.hold: np.ndarray | None = None  # base pose held while manipulating
         self.human: np.ndarray | None = None  # the human's torso (3,) once the head camera saw it
+        #: Whether the placing arm is opening its hand around an object standing on the table
+        #: (set by :class:`PlaceObject`; a yield then finishes opening and goes straight up).
+        self.letting_go = False
 
     # ----------------------------------------------------------------- state
     @property
@@ -786,6 +789,7 @@ class PlaceObject(Leaf):
     def initialise(self) -> None:
         super().initialise()
         self.stage = "look"
+        self.ctx.letting_go = False
         self.shifted = False
         self.looks_again = 0
         self.last_tick_s: float | None = None
@@ -797,6 +801,7 @@ class PlaceObject(Leaf):
 
     def _next(self, stage: str) -> None:
         self.stage, self.stage_k = stage, 0
+        self.ctx.letting_go = stage == "release"
         self.errs: list[float] = []  # TCP distance to the stage's goal, per step
         self.heights: list[float] = []  # TCP height per step, the last 6 (the descent)
         self.direct = False
@@ -853,12 +858,13 @@ class PlaceObject(Leaf):
         self._restart_after_pause()
         side = self.side
         self.stage_k += 1
-        ctx.tuck(["l" if side == "r" else "r"])
+        other = "l" if side == "r" else "r"
+        ctx.tuck([other])
         if self.stage == "shift":
             return self._shift(side)
         if self.stage == "look" and (status := self._look(side)) is not None:
             return status  # else a spot was chosen: out over the table from this step on
-        if (status := self._hold_or_drive_back(side)) is not None:
+        if (status := self._hold_or_drive_back(side, other)) is not None:
             return status
         ctx.motion.posture_scale = self.posture_scale
         rot = ctx.base_rot() @ ctx.carry_rot
@@ -993,7 +999,7 @@ class PlaceObject(Leaf):
         self._next("over")
         return None
 
-    def _hold_or_drive_back(self, side: str) -> Status | None:
+    def _hold_or_drive_back(self, side: str, other: str) -> Status | None:
         """The base's part: whole-body (anchored) while the arm moves over the table, driving back
         first if it backed away from the human; held while letting go. RUNNING while driving back."""
         ctx = self.ctx
@@ -1031,7 +1037,7 @@ class PlaceObject(Leaf):
         elif ctx.hold is None:
             ctx.hold = ctx.base_pose
             ctx.reset_motion()
-            ctx.tuck(["l" if side == "r" else "r"])
+            ctx.tuck([other])
         return None
 
     def _over_above(self, side: str, rot: np.ndarray) -> Status:

@@ -44,7 +44,7 @@ import numpy as np
 import py_trees
 from py_trees.common import Status
 
-from hoi_assist_env.robot.bt import PARK_SPOT, FetchContext, PlaceObject, build_tree
+from hoi_assist_env.robot.bt import PARK_SPOT, FetchContext, build_tree
 from hoi_assist_env.robot.grasp import ROUND, fetch_target, surface_of
 from hoi_assist_env.robot.ik import WholeBodyIK
 from hoi_assist_env.robot.navigation import OccupancyGrid, PathFollower, plan
@@ -468,8 +468,7 @@ class FetchDeliverController:
             motion.gripper[s] = float(self.world.data.act[self._grip_act[s]])
         # Caught while letting go of an object standing on the table: finish opening and go
         # straight up (backing away with the fingers half open dragged it out of the zone).
-        tip = self._tree.tip() if self._tree is not None else None
-        letting_go = isinstance(tip, PlaceObject) and tip.stage == "release" and ctx.held is not None
+        letting_go = ctx.letting_go and ctx.held is not None
         if letting_go:
             motion.gripper[ctx.held] = GRIPPER_OPEN_M
             motion.ignore_objects = ctx.target_objects
@@ -582,16 +581,16 @@ class FetchDeliverController:
         ctrl = np.zeros(world.model.nu)
         setpoints = self.arm_setpoints()
         base_free = motion.base_velocity is None
+        commanded = None if base_free else self._limit_base(np.asarray(motion.base_velocity, dtype=float))
         if self._arms_at_rest(motion, setpoints):
             # Driving or standing with the arms home and nobody near: the IK's answer is
             # zero arm velocity (posture error below tolerance, no active collision row);
             # skipping the solve saves ~1 ms (most of the step while the robot waits).
             self.ik_skipped += 1
-            base = self._limit_base(np.asarray(motion.base_velocity, dtype=float))
+            base = commanded
         else:
             self.ik.sync(setpoints)
             near = self.ctx.human_distance() < 1.6
-            commanded = None if base_free else self._limit_base(np.asarray(motion.base_velocity, dtype=float))
             result = self.ik.solve(
                 motion.arm_targets,
                 base_cost=motion.base_cost if base_free else np.inf,

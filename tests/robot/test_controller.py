@@ -173,3 +173,26 @@ def test_driving_back_after_a_yield_holds_the_hand_where_it_is():
     target = ctx.motion.arm_targets["r"]
     np.testing.assert_allclose(target[0], ctx.tcp("r")[0])
     np.testing.assert_allclose(target[1], ctx.tcp("r")[1])
+
+
+def test_a_yield_while_letting_go_finishes_opening_and_keeps_the_hand_over_the_object():
+    from hoi_assist_env.world.yumi import GRIPPER_OPEN_M
+
+    world = build_world(1, seed=0)
+    controller = FetchDeliverController(world, perception="oracle")
+    ctx = controller.ctx
+    ctx.target, ctx.held = "can", "r"
+    for letting_go in (False, True):
+        ctx.letting_go = letting_go
+        ctx.reset_motion()
+        controller._retreat = {}
+        controller._back_off()
+        grip = ctx.motion.gripper["r"]
+        if letting_go:
+            assert grip == GRIPPER_OPEN_M and ctx.motion.ignore_objects == ctx.target_objects
+        else:
+            assert grip == pytest.approx(float(world.data.act[controller._grip_act["r"]]))  # holds
+        # Backed off up and, unless letting go, toward the base (not sideways out of the grasp).
+        base = ctx.base_rot().T @ (controller._retreat["r"][0] - ctx.tcp("r")[0])
+        assert base[2] == pytest.approx(0.05)
+        assert (base[0] == pytest.approx(0.0)) == letting_go
