@@ -72,13 +72,22 @@ class SafetyMonitor:
     def robot_distance(self, geoms: np.ndarray, limit: float) -> float:
         """Smallest distance (m, at most ``limit``) between any robot collision geom and any of
         ``geoms`` (ids), exact for pairs whose bounding spheres come within ``limit``."""
-        m, d = self.world.model, self.world.data
         geoms = np.asarray(geoms, dtype=np.int64)
-        gap = (
+        return self._exact_min(geoms, self._sphere_gaps(geoms), limit)
+
+    def _sphere_gaps(self, geoms: np.ndarray) -> np.ndarray:
+        """(R, G) bounding-sphere gaps (m) between the robot geoms and ``geoms``: lower bounds."""
+        d = self.world.data
+        return (
             np.linalg.norm(d.geom_xpos[self.robot_geoms][:, None, :] - d.geom_xpos[geoms][None, :, :], axis=2)
             - self._rbound[self.robot_geoms][:, None]
             - self._rbound[geoms][None, :]
         )
+
+    def _exact_min(self, geoms: np.ndarray, gap: np.ndarray, limit: float) -> float:
+        """The exact smallest distance (m, capped at ``limit``, at least 0) over the pairs whose
+        sphere ``gap`` is below ``limit``."""
+        m, d = self.world.model, self.world.data
         best = float(limit)
         for i, j in np.argwhere(gap < limit):
             dist = mujoco.mj_geomDistance(m, d, int(self.robot_geoms[i]), int(geoms[j]), limit, self._fromto)
@@ -86,23 +95,7 @@ class SafetyMonitor:
         return max(best, 0.0)
 
     def _clearance(self) -> float:
-        d = self.world.data
-        rp = d.geom_xpos[self.robot_geoms]
-        hp = d.geom_xpos[self.human_geoms]
-        gap = (
-            np.linalg.norm(rp[:, None, :] - hp[None, :, :], axis=2)
-            - self._rbound[self.robot_geoms][:, None]
-            - self._rbound[self.human_geoms][None, :]
-        )
-        best = float(gap.min())
-        close = np.argwhere(gap < self.exact_within_m)
-        if close.size == 0:
-            return max(best, 0.0)
-        best = np.inf
-        m = self.world.model
-        for i, j in close:
-            dist = mujoco.mj_geomDistance(
-                m, d, int(self.robot_geoms[i]), int(self.human_geoms[j]), self.exact_within_m, self._fromto
-            )
-            best = min(best, dist)
-        return float(max(best, 0.0))
+        gap = self._sphere_gaps(self.human_geoms)
+        if not np.any(gap < self.exact_within_m):
+            return max(float(gap.min()), 0.0)
+        return self._exact_min(self.human_geoms, gap, self.exact_within_m)
