@@ -101,12 +101,24 @@ def record_episode(
     )
 
 
-def observe_appearance(world: World, width: int = 320, height: int = 240) -> np.ndarray:
-    """Appearance features of every object in one observer image of the current state."""
+def observe_appearance(world: World, width: int = 320, height: int = 240, renderer=None) -> np.ndarray:
+    """Appearance features of every object in one observer image of the current state.
+
+    ``renderer``: a :class:`~hoi_assist_env.viz.render.SceneRenderer` of ``world`` to draw with
+    (callers that observe often keep one: creating it costs ~150 ms); by default one of
+    ``width`` x ``height`` is made and closed.
+    """
     from hoi_assist_env.viz.render import SceneRenderer
 
+    if renderer is not None and renderer.world is not world:
+        raise ValueError("observe_appearance: the renderer draws another world")
     mujoco.mj_forward(world.model, world.data)
-    with SceneRenderer(world, width, height) as renderer:
+    own = renderer is None
+    renderer = SceneRenderer(world, width, height) if own else renderer
+    try:
         rgb = renderer.rgb("observer")
         mask = renderer.object_segmentation("observer")
+    finally:
+        if own:
+            renderer.close()
     return appearance_features(rgb, mask, world.index.object_names)

@@ -23,6 +23,7 @@ with ``object_appearance=False`` (saves one off-screen render per reset). Termin
 from __future__ import annotations
 
 import gymnasium as gym
+import numpy as np
 
 from hoi_assist_env.data.record import observe_appearance
 from hoi_assist_env.envs.session import AssistConfig, AssistSession, ControllerFactory
@@ -88,6 +89,8 @@ class HOIAssistEnv(gym.Env):
         self.action_space = action_space()
         self.observation_space = self._encoder.space
         self._renderer = None
+        #: the 320 x 240 observer renderer of ``object_appearance``, kept across resets
+        self._appearance_renderer = None
         self._needs_reset = True
 
     def _session(self, subject: int) -> AssistSession:
@@ -95,9 +98,11 @@ class HOIAssistEnv(gym.Env):
             self._sessions[subject] = AssistSession(subject, self.config, self._factory)
         session = self._sessions[subject]
         self._encoder = ObservationEncoder(session.world, self.config.max_episode_seconds, (640, 480))
-        if getattr(self, "_renderer", None) is not None and self._renderer.world is not session.world:
-            self._renderer.close()
-            self._renderer = None
+        for attr in ("_renderer", "_appearance_renderer"):
+            renderer = getattr(self, attr, None)
+            if renderer is not None and renderer.world is not session.world:
+                renderer.close()
+                setattr(self, attr, None)
         return session
 
     # ------------------------------------------------------------------ gym API
@@ -119,8 +124,15 @@ class HOIAssistEnv(gym.Env):
         obs = self._encoder(frame, self.session.controller, self.session.time)
         info = self._info([], waiting=False)
         info["episode_seed"] = episode_seed
-        info["object_appearance"] = observe_appearance(self.session.world) if self.object_appearance else None
+        info["object_appearance"] = self._appearance() if self.object_appearance else None
         return obs, info
+
+    def _appearance(self) -> np.ndarray:
+        if self._appearance_renderer is None:
+            from hoi_assist_env.viz.render import SceneRenderer
+
+            self._appearance_renderer = SceneRenderer(self.session.world, 320, 240)
+        return observe_appearance(self.session.world, renderer=self._appearance_renderer)
 
     def step(self, action):
         if self._needs_reset:
@@ -174,6 +186,8 @@ class HOIAssistEnv(gym.Env):
         return self._renderer.rgb(self.camera)
 
     def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        for attr in ("_renderer", "_appearance_renderer"):
+            renderer = getattr(self, attr)
+            if renderer is not None:
+                renderer.close()
+                setattr(self, attr, None)

@@ -18,9 +18,14 @@ from hoi_assist_env.predictors.baselines import (
     ReactivePredictor,
 )
 from hoi_assist_env.predictors.checkpoint import CheckpointError
-from hoi_assist_env.predictors.gcn.predictor import GCNPredictor
 from hoi_assist_env.predictors.gwr.predictor import GWRPredictor
-from hoi_assist_env.predictors.registry import available_predictors, make_predictor, register
+from hoi_assist_env.predictors.registry import (
+    available_predictors,
+    make_predictor,
+    predictor_class,
+    register,
+    register_lazy,
+)
 
 for _cls in (
     OraclePredictor,
@@ -28,9 +33,17 @@ for _cls in (
     MarkovPredictor,
     RandomPredictor,
     GWRPredictor,
-    GCNPredictor,
 ):
     register(_cls)
+# PyTorch is imported only when the gcn predictor is made or GCNPredictor is looked up
+register_lazy("gcn", "hoi_assist_env.predictors.gcn.predictor:GCNPredictor")
+
+
+def __getattr__(name: str):
+    if name == "GCNPredictor":
+        return predictor_class("gcn")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = [
     "NO_PREDICTION",
@@ -47,5 +60,7 @@ __all__ = [
     "ReactivePredictor",
     "available_predictors",
     "make_predictor",
+    "predictor_class",
     "register",
+    "register_lazy",
 ]

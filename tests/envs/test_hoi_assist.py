@@ -148,12 +148,19 @@ def test_request_for_an_object_within_reach_is_refused():
 
 
 def test_object_appearance_only_when_asked():
+    from hoi_assist_env.data.record import observe_appearance
     from hoi_assist_env.perception.appearance import OBJECTS
 
     _, info = _env().reset(seed=3)
     features = info["object_appearance"]
     assert features.shape == (len(OBJECTS), 17)
     assert np.isfinite(features).any(axis=1).sum() >= 3  # several objects seen by the observer
+    env = _env()  # the observer renderer is kept across resets: the same features as a fresh one
+    for seed in (3, 4):
+        _, info = env.reset(seed=seed)
+        fresh = observe_appearance(env.session.world)
+        np.testing.assert_array_equal(info["object_appearance"], fresh)
+    env.close()
     _, info = _env(object_appearance=False).reset(seed=3)
     assert info["object_appearance"] is None
     assert make_predictor("gwr").uses_appearance and not make_predictor("markov").uses_appearance

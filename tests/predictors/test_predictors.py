@@ -1,10 +1,13 @@
 """The predictor interface, registry, checkpoints and baselines."""
 
 import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 
+import hoi_assist_env.predictors as predictors_module
 from hoi_assist_env.evaluation.prediction import run_episode
 from hoi_assist_env.metrics import lead_times
 from hoi_assist_env.perception.frame import Truth
@@ -16,6 +19,7 @@ from hoi_assist_env.predictors import (
     Predictor,
     available_predictors,
     make_predictor,
+    register_lazy,
 )
 
 
@@ -26,6 +30,32 @@ def test_registry_lists_and_refuses_clearly():
     with pytest.raises(ValueError, match="valid options"):
         make_predictor("markov", window=3)
     assert isinstance(make_predictor("random", seed=2), Predictor)
+
+
+def test_torch_is_imported_only_for_the_gcn_predictor():
+    code = (
+        "import sys\n"
+        "import hoi_assist_env.envs, hoi_assist_env.envs.policy, hoi_assist_env.cli\n"
+        "from hoi_assist_env.predictors import available_predictors, make_predictor\n"
+        "assert 'gcn' in available_predictors()\n"
+        "make_predictor('oracle'), make_predictor('gwr'), make_predictor('markov')\n"
+        "assert 'torch' not in sys.modules, 'torch imported without gcn'\n"
+        "from hoi_assist_env.predictors import GCNPredictor\n"
+        "assert type(make_predictor('gcn')) is GCNPredictor and 'torch' in sys.modules\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+
+
+def test_lazy_registration_refuses_bad_targets_and_clashes():
+    with pytest.raises(ValueError, match="package.module:ClassName"):
+        register_lazy("nowhere", "no_colon_here")
+    with pytest.raises(ValueError, match="already registered"):
+        register_lazy("markov", "hoi_assist_env.predictors.baselines:MarkovPredictor")
+    with pytest.raises(ValueError, match="already registered"):
+        register_lazy("gcn", "somewhere.else:GCN")
+    with pytest.raises(AttributeError, match="no attribute"):
+        _ = predictors_module.NoSuchPredictor
 
 
 def test_ground_truth_cannot_reach_a_predictor(small_dataset):
