@@ -62,9 +62,17 @@ class Controller(Protocol):
 
     status: object
     reason: str | None
+    #: the object being fetched (None when idle)
     target: str | None
     busy: bool
+    #: the controller's log, objects with ``time_s``, ``kind``, ``object`` and ``detail``
     events: list
+    #: recovery name -> times used this episode
+    recoveries: dict[str, int]
+    #: whether ``target`` has been set down in the reach zone and let go of
+    released: bool
+    #: the object in the robot's hand (None: the hand is empty)
+    held_object: str | None
 
     def reset(self) -> None: ...
 
@@ -283,13 +291,12 @@ class AssistSession:
         while it is still being fetched or held."""
         controller = self.controller
         fetch = FETCHED_FOR.get(obj, obj)
-        ctx = getattr(controller, "ctx", None)
-        if controller.target == fetch and getattr(ctx, "held", None) is not None:
+        if controller.held_object == fetch:
             return False  # still in the robot's hand (a delivery that failed keeps it there)
         busy_with_it = controller.busy and controller.target == fetch
         if not busy_with_it:
             return True
-        if not getattr(controller, "released", False):
+        if not controller.released:
             return False
         # Let go of: the human reaches for it once the robot is HAND_OFF_M from it (reaching in
         # next to the withdrawing hand brought the human to 9 cm of the robot; past the hands
@@ -352,7 +359,7 @@ class AssistSession:
                 truncated,
                 truncation_reason,
             )
-            scores.recoveries = dict(getattr(self.controller, "recoveries", {}))
+            scores.recoveries = dict(self.controller.recoveries)
         return StepResult(self.frame, reward, waiting, events, terminated, truncated, truncation_reason)
 
     # ------------------------------------------------------------------ requests

@@ -53,6 +53,9 @@ from hoi_assist_env.world.yumi import BASE_VELOCITY_LIMITS, GRIPPER_OPEN_M, SIDE
 
 #: Where the base parks when idle and after delivery: the default start, clear of the human.
 PARK_SPOT = np.array([1.8, -1.4, 2.3])
+#: A parking pose stopped this far (m) short by other objects makes the other arm go first
+#: when its pose is stopped less (:meth:`DriveToTarget._park`).
+NEIGHBOUR_SHORT_M = 0.03
 #: TCP in the base frame when driving (m): just ahead of the chassis front, above furniture tops.
 TUCK_TCP = {"r": np.array([0.40, -0.22, 1.05]), "l": np.array([0.40, 0.22, 1.05])}
 #: Posture weight of the base (relative to the arms) while reaching: it moves where that helps.
@@ -415,7 +418,7 @@ class DriveToTarget(Leaf):
             if ctx.c.within_reach(ctx.pose.position):
                 ctx.hold = ctx.base_pose
                 return Status.SUCCESS  # already standing at it
-            goal = park_pose(ctx.world, surface, ctx.pose.position[:2], ctx.first_arm)
+            goal = self._park(surface)
             route = plan(ctx.c.grid, ctx.base_pose, goal)
             if route is None:
                 ctx.event("failed", "no path to the parking pose")
@@ -445,6 +448,34 @@ class DriveToTarget(Leaf):
             ctx.event("failed", f"base blocked {short * 100:.0f} cm short of the parking pose")
             return self.fail("unreachable")
         return Status.RUNNING
+
+    def _park(self, surface: str) -> np.ndarray:
+        """The parking pose, clear of other objects seen near the target (``grasp.park_pose``).
+
+        When they stop the first arm's pose more than :data:`NEIGHBOUR_SHORT_M` short of where
+        it would park without them and the other arm's pose less so, the other arm goes first
+        for this fetch (a mug beside the target in the way of one tucked elbow only).
+        """
+        ctx = self.ctx
+        target = ctx.pose.position[:2]
+        seen = ctx.c.perception.object_points(ctx.target_objects, target)
+        if not len(seen):
+            return park_pose(ctx.world, surface, target, ctx.first_arm)
+        other = "l" if ctx.first_arm == "r" else "r"
+        short = {}
+        poses = {}
+        for side in (ctx.first_arm, other):
+            free = park_pose(ctx.world, surface, target, side)
+            poses[side] = park_pose(ctx.world, surface, target, side, obstacles=seen)
+            short[side] = float(np.linalg.norm(free[:2] - poses[side][:2]))
+        if short[ctx.first_arm] > NEIGHBOUR_SHORT_M and short[other] < short[ctx.first_arm]:
+            ctx.event(
+                "parked",
+                f"{other} arm first: another object keeps the {ctx.first_arm} arm's parking pose "
+                f"{short[ctx.first_arm] * 100:.0f} cm short ({short[other] * 100:.0f} cm for the {other} arm)",
+            )
+            ctx.first_arm = other
+        return poses[ctx.first_arm]
 
 
 class Grasp(Leaf):

@@ -118,7 +118,8 @@ class FetchEvent:
             "yield" (paused for a human moving close), "resumed"; and notes on how a fetch went:
             "parked", "retry" (a missed grasp), "shift" (the base slid along the table),
             "look_again" (a hand next to the free spots), "turned", "direct" (a stalled
-            straight line).
+            straight line), "late_retreat" (the time limit ran out after the delivery: the fetch
+            is done, not failed).
         object: the object concerned (None for a refused label without one).
         detail: failure cause ("not_found", "unreachable", "slipped", "timeout"), recovery
             name, or a short description.
@@ -146,7 +147,9 @@ class FetchDeliverController:
             of objects in the camera's field of view).
         clearance_m: minimum robot-human distance enforced by the IK and the planner (m).
         seed: seeds the controller's random choices (ties between free delivery spots).
-        timeout_s: a fetch that takes longer (simulated seconds) fails with "timeout".
+        timeout_s: a fetch that takes longer (simulated seconds) fails with "timeout" -- unless
+            the object has been delivered and let go of (only the retreat ran over): then it
+            ends DONE.
         first_arm: the arm tried first ("r" or "l"); the other is the recovery.
         guard_m: band above ``clearance_m`` (m) in which the robot pauses and backs off.
     """
@@ -235,6 +238,12 @@ class FetchDeliverController:
         """Whether the current target has been set down in the reach zone and let go (the robot
         may still be retreating: the human may take it)."""
         return self.target is not None and self._released == self.target
+
+    @property
+    def held_object(self) -> str | None:
+        """The object in the robot's hand, or None (kept after a failed delivery, which the next
+        request for it delivers again)."""
+        return self.ctx.target if self.ctx.held is not None else None
 
     @property
     def busy(self) -> bool:
@@ -362,7 +371,11 @@ class FetchDeliverController:
             self._back_off()
         elif self.busy:
             if float(self.world.data.time) - self._started > self.timeout_s:
-                self._finish(False, "timeout")
+                if self.released:  # set down and let go: only the retreat ran over, the fetch is done
+                    self._event("late_retreat", self.target, "the time limit ran out while retreating")
+                    self._finish(True, None)
+                else:
+                    self._finish(False, "timeout")
             else:
                 self._tree.tick_once()
                 self._status = _PHASE_STATUS[ctx.phase]

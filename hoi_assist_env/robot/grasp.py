@@ -13,8 +13,12 @@ reported unreachable.
 
 Parking: the base faces the surface's open side (``SURFACE_HEADINGS``), as close as its
 chassis and torso allow (:data:`PARK_GAP_M` from the furniture), shifted sideways so that the
-object lies in front of the arm that will grasp it. Deliveries are made from the table's side
-(:func:`delivery_pose`).
+object lies in front of the arm that will grasp it. Other objects seen near the target are
+obstacles too: the robot's collision geoms as they stand now (the arms tucked for driving: the
+right elbow then reaches 0.60 m ahead of the base origin, 1 cm above a counter top) must stop
+:data:`OBJECT_GAP_M` short of every seen point of them (``obstacles``). While the controller drives
+the base the IK holds it, so nothing else keeps a tucked elbow off a mug standing next to the
+target. Deliveries are made from the table's side (:func:`delivery_pose`).
 """
 
 from __future__ import annotations
@@ -48,6 +52,12 @@ _LAYERS = (
 ARM_LATERAL_M = 0.20
 #: Distance (m) kept between the robot and furniture when parked.
 PARK_GAP_M = 0.05
+#: Distance (m) kept, ahead of the robot, between its geoms and seen points of other objects
+#: when parked; and the margin (m) sideways and in height within which a point is in a geom's way.
+OBJECT_GAP_M = 0.03
+OBJECT_MARGIN_M = 0.02
+#: Collision group of the robot's geoms (``contype``).
+_ROBOT_CONTYPE = 2
 
 
 @dataclass(frozen=True)
@@ -122,8 +132,59 @@ def park_distance(
     return best
 
 
-def park_pose(world: World, surface: str, target_xy: np.ndarray, side: str) -> np.ndarray:
-    """Base pose (x, y, yaw) for working on ``target_xy`` at ``surface`` with arm ``side``."""
+def robot_boxes(world: World) -> np.ndarray:
+    """Axis-aligned boxes (G, 6) of the robot's collision geoms in the base frame as they stand:
+    x0, x1 (ahead of the base origin), y0, y1 (left), z0, z1 (above the floor), metres."""
+    m, d = world.model, world.data
+    geoms = np.flatnonzero(m.geom_contype == _ROBOT_CONTYPE)
+    signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=float)
+    local = m.geom_aabb[geoms, None, :3] + signs[None] * m.geom_aabb[geoms, None, 3:]  # (G, 8, 3)
+    rot = d.geom_xmat[geoms].reshape(-1, 3, 3)
+    corners = np.einsum("gij,gkj->gki", rot, local) + d.geom_xpos[geoms, None, :]
+    base = world.index.body("mobile_base")
+    in_base = (corners - d.xpos[base]) @ d.xmat[base].reshape(3, 3)  # row-vector R^T p
+    lo, hi = in_base.min(axis=1), in_base.max(axis=1)
+    return np.stack([lo[:, 0], hi[:, 0], lo[:, 1], hi[:, 1], lo[:, 2], hi[:, 2]], axis=1)
+
+
+def obstacle_advance(
+    boxes: np.ndarray, heading: float, reference: np.ndarray, obstacles: np.ndarray
+) -> float:
+    """How far the base origin may advance from ``reference`` (xy, m) along ``heading`` before
+    one of the robot's ``boxes`` (:func:`robot_boxes`) comes within :data:`OBJECT_GAP_M` of a
+    point of ``obstacles`` (N, 3) in its way (``inf``: none in the way).
+
+    A point is in a box's way when it lies within :data:`OBJECT_MARGIN_M` of the box's lateral
+    and height ranges and is not behind ``reference``.
+    """
+    points = np.asarray(obstacles, dtype=float).reshape(-1, 3)
+    if not len(points) or not len(boxes):
+        return float("inf")
+    fwd = np.array([np.cos(heading), np.sin(heading)])
+    side = np.array([-fwd[1], fwd[0]])
+    rel = points[:, :2] - np.asarray(reference, dtype=float)[:2]
+    ahead, lateral, z = rel @ fwd, rel @ side, points[:, 2]
+    x1, y0, y1, z0, z1 = (boxes[:, k, None] for k in (1, 2, 3, 4, 5))
+    in_way = (
+        (lateral >= y0 - OBJECT_MARGIN_M)
+        & (lateral <= y1 + OBJECT_MARGIN_M)
+        & (z >= z0 - OBJECT_MARGIN_M)
+        & (z <= z1 + OBJECT_MARGIN_M)
+        & (ahead >= 0.0)
+    )  # (G, N)
+    if not in_way.any():
+        return float("inf")
+    return float(np.min(np.where(in_way, ahead - x1 - OBJECT_GAP_M, np.inf)))
+
+
+def park_pose(
+    world: World, surface: str, target_xy: np.ndarray, side: str, obstacles: np.ndarray | None = None
+) -> np.ndarray:
+    """Base pose (x, y, yaw) for working on ``target_xy`` at ``surface`` with arm ``side``.
+
+    ``obstacles``: seen points (N, 3) world metres of other objects near the target; the robot
+    as it stands now parks :data:`OBJECT_GAP_M` short of them (:func:`obstacle_advance`).
+    """
     heading = SURFACE_HEADINGS[surface]
     fwd = np.array([np.cos(heading), np.sin(heading)])
     left = np.array([-fwd[1], fwd[0]])
@@ -136,6 +197,8 @@ def park_pose(world: World, surface: str, target_xy: np.ndarray, side: str) -> n
     # Start far behind and advance as far as the furniture allows.
     start = line - 1.5 * fwd
     advance = park_distance(world, heading, start, line)
+    if obstacles is not None and len(obstacles):
+        advance = min(advance, obstacle_advance(robot_boxes(world), heading, start, obstacles))
     xy = start + min(advance, 1.5) * fwd
     return np.array([xy[0], xy[1], heading])
 

@@ -87,11 +87,14 @@ class Perception:
         self.heights: dict[str, float] = {}
         #: Half length and half width (m) of each object's top layer (geoms within 6 mm of its top).
         self.top_half: dict[str, np.ndarray] = {}
+        #: Lower and upper corners (3,) of each object's bounding box in its body frame.
+        self._box: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         for name in world.index.object_names:
             corners = geom_corners_in_body(m, world.index.object_geoms(name))
             self.heights[name] = float(corners[:, 2].max())
             top = corners[corners[:, 2] >= corners[:, 2].max() - 0.006]
             self.top_half[name] = np.abs(top[:, :2]).max(axis=0)
+            self._box[name] = (corners.min(axis=0), corners.max(axis=0))
         self.renders = 0
 
     def close(self) -> None:
@@ -239,6 +242,37 @@ class Perception:
             out = out + shift * direction
         return out
 
+    # ------------------------------------------------------------ neighbours
+    def object_points(self, exclude: tuple[str, ...], near: np.ndarray, radius_m: float = 0.8) -> np.ndarray:
+        """Seen points (N, 3), world metres, of objects other than ``exclude`` whose points lie
+        within ``radius_m`` (horizontally) of ``near`` (xy): what parking must keep clear of.
+
+        Camera: one head-camera image; the back-projected pixels of every other object's geoms
+        (what is hidden is not seen). Oracle: a 1 cm grid over the faces of each other object's
+        bounding box, for objects in the camera's view.
+        """
+        idx = self.world.index
+        near = np.asarray(near, dtype=float)[:2]
+        skip = [idx.object_names.index(n) for n in exclude]
+        if self.mode == "oracle":
+            d = self.world.data
+            chunks = []
+            for k, name in enumerate(idx.object_names):
+                body = idx.object_body[name]
+                if k in skip or not self.in_view(d.xpos[body]):
+                    continue
+                local = _box_surface_grid(self._box[name])
+                chunks.append(local @ d.xmat[body].reshape(3, 3).T + d.xpos[body])
+            points = np.concatenate(chunks) if chunks else np.zeros((0, 3))
+        else:
+            depth, geoms = self.render()
+            obj = np.full(geoms.shape, -1, dtype=np.int64)
+            seen = geoms >= 0
+            obj[seen] = idx.geom_object[geoms[seen]]
+            mask = (obj >= 0) & ~np.isin(obj, skip)
+            points = self.back_project(self.camera_model(), depth, mask)
+        return points[np.linalg.norm(points[:, :2] - near, axis=1) <= radius_m]
+
     # ----------------------------------------------------------------- human
     def locate_human(self) -> np.ndarray | None:
         """World position (3,) of the human's torso if it is in view (camera) / always (oracle)."""
@@ -334,3 +368,12 @@ class Perception:
             keep &= ~held
         bare = over & (np.abs(points[:, 2] - top) < 0.005) & ~robot
         return points[keep, :2], points[bare, :2]
+
+
+def _box_surface_grid(box: tuple[np.ndarray, np.ndarray], step_m: float = 0.01) -> np.ndarray:
+    """Points (N, 3) on the six faces of the box (lower, upper corners), about ``step_m`` apart."""
+    lo, hi = box
+    axes = [np.linspace(lo[k], hi[k], max(2, int(np.ceil((hi[k] - lo[k]) / step_m)) + 1)) for k in range(3)]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    on_face = np.any(np.isclose(grid, lo) | np.isclose(grid, hi), axis=1)
+    return grid[on_face]

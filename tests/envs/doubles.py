@@ -43,6 +43,9 @@ class TeleportController:
         self.events: list[_Event] = []
         self.recoveries = {"spin_search": 0, "other_arm": 0, "regrasp": 0, "other_pose": 0}
         self._due = None
+        # delivery is instantaneous: never holding, never busy with a let-go object
+        self.released = False
+        self.held_object = None
 
     @property
     def busy(self) -> bool:

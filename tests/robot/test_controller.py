@@ -196,3 +196,20 @@ def test_a_yield_while_letting_go_finishes_opening_and_keeps_the_hand_over_the_o
         base = ctx.base_rot().T @ (controller._retreat["r"][0] - ctx.tcp("r")[0])
         assert base[2] == pytest.approx(0.05)
         assert (base[0] == pytest.approx(0.0)) == letting_go
+
+
+def test_time_limit_running_out_after_the_delivery_is_no_failure():
+    world = build_world(1, seed=0)
+    controller = FetchDeliverController(world, perception="oracle")
+    controller.request(("pick_up", "can"))
+    for _ in range(int(60.0 / world.control_dt)):
+        world.step(controller.step())
+        if controller.released or not controller.busy:
+            break
+    assert controller.released and controller.busy, controller.events
+    # the retreat is still running: let the time limit run out now
+    controller.timeout_s = float(world.data.time) - controller._started - 0.01
+    world.step(controller.step())
+    assert controller.status == ControllerStatus.DONE and controller.reason is None
+    assert not any(e.kind == "failed" for e in controller.events)
+    assert controller.events[-1].kind == "late_retreat"
