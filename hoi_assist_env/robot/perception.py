@@ -24,6 +24,7 @@ import mujoco
 import numpy as np
 
 from hoi_assist_env.perception.camera import PinholeCamera
+from hoi_assist_env.perception.rgbd import DepthSegmentationRenderer
 from hoi_assist_env.world.builder import World
 from hoi_assist_env.world.geometry import geom_corners_in_body
 
@@ -76,7 +77,7 @@ class Perception:
         self.width, self.height = width, height
         #: One off-screen renderer per resolution (coarse and ``fine`` localisation alternate;
         #: creating a renderer costs ~150 ms, fifteen renders).
-        self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
+        self._renderers: dict[tuple[int, int], DepthSegmentationRenderer] = {}
         m = world.model
         self._cam = world.index.camera(CAMERA)
         self._option = mujoco.MjvOption()
@@ -111,18 +112,9 @@ class Perception:
         w, h = width or self.width, height or self.height
         r = self._renderers.get((w, h))
         if r is None:
-            r = self._renderers[(w, h)] = mujoco.Renderer(self.world.model, height=h, width=w)
-        r.enable_depth_rendering()
-        r.update_scene(self.world.data, camera=self._cam, scene_option=self._option)
-        depth = r.render().astype(np.float32)
-        r.disable_depth_rendering()
-        r.enable_segmentation_rendering()
-        r.update_scene(self.world.data, camera=self._cam, scene_option=self._option)
-        seg = r.render()
-        r.disable_segmentation_rendering()
+            r = self._renderers[(w, h)] = DepthSegmentationRenderer(self.world.model, w, h)
+        depth, ids = r.render(self.world.data, self._cam, self._option)  # one pass for both
         self.renders += 1
-        ids = seg[..., 0].astype(np.int32)
-        ids[seg[..., 1] != int(mujoco.mjtObj.mjOBJ_GEOM)] = -1
         model = self.world.model
         depth[depth >= 0.999 * model.vis.map.zfar * model.stat.extent] = 0.0
         return depth, ids
