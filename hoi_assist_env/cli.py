@@ -220,6 +220,7 @@ def cmd_benchmark_assist(args: argparse.Namespace) -> int:
             config,
             env_kwargs,
             on_step=on_step,
+            train_episodes_per_subject=args.train_episodes,
         )
     finally:
         if recording is not None:
@@ -419,6 +420,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--checkpoint", help="predictor checkpoint; without it a learning predictor is fitted on the fly"
     )
     p.add_argument("--config", help="JSON file of predictor options")
+    p.add_argument(
+        "--train-episodes",
+        type=int,
+        default=1,
+        help="without --checkpoint: generated training episodes per subject for a learning predictor (default 1)",
+    )
     p.add_argument("--episodes", type=int, default=12, help="episodes (subjects cycle 1..6; default 12)")
     p.add_argument("--seed", type=int, default=0, help="first episode seed (episode i uses seed + i)")
     p.add_argument("--out", required=True, help="results directory")

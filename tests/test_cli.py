@@ -115,6 +115,24 @@ def test_benchmark_assist_writes_results(tmp_path, capsys):
     assert "| oracle (privileged) |" in capsys.readouterr().out
     assert main(["benchmark", "compare", str(out)]) == 0
     assert main(["benchmark", "assist", "--predictor", "nope", "--episodes", "1", "--out", str(out)]) == 2
+    capsys.readouterr()
+    assert main([*args, "--train-episodes", "0"]) == 2
+    assert "train_episodes_per_subject must be >= 1" in capsys.readouterr().err
+
+
+def test_assist_training_size_reaches_the_fit(monkeypatch):
+    from hoi_assist_env.evaluation import assistance
+
+    seen = {}
+
+    def fake_make_policy(predictor, checkpoint, config, activity_set, train_episodes_per_subject, progress):
+        seen["n"] = train_episodes_per_subject
+        raise RuntimeError("stop here")
+
+    monkeypatch.setattr(assistance, "make_policy", fake_make_policy)
+    with pytest.raises(RuntimeError, match="stop here"):
+        assistance.benchmark_assist("markov", episodes=1, train_episodes_per_subject=3)
+    assert seen["n"] == 3
 
 
 def test_dataset_command_writes_and_refuses_to_overwrite(tmp_path, capsys):

@@ -112,15 +112,29 @@ def benchmark_assist(
     env_kwargs: dict | None = None,
     progress: bool = True,
     on_step: Callable | None = None,
+    train_episodes_per_subject: int = 1,
 ) -> tuple[dict, list[dict]]:
-    """Run the benchmark; returns ``(results, runs)`` (see the module docstring)."""
+    """Run the benchmark; returns ``(results, runs)`` (see the module docstring).
+
+    ``train_episodes_per_subject``: without ``checkpoint``, a learning predictor is fitted on
+    this many generated episodes of each subject (dataset seed 1000).
+    """
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
+    if isinstance(train_episodes_per_subject, bool) or int(train_episodes_per_subject) != train_episodes_per_subject:
+        raise ValueError(f"train_episodes_per_subject must be an integer, got {train_episodes_per_subject!r}")
+    if train_episodes_per_subject < 1:
+        raise ValueError(f"train_episodes_per_subject must be >= 1, got {train_episodes_per_subject}")
     if seed < 0:
         raise ValueError(f"seed must be a non-negative integer, got {seed}")
     env_kwargs = dict(env_kwargs or {})
     policy, training = make_policy(
-        predictor, checkpoint, config, env_kwargs.get("activity_set", "daily"), progress=progress
+        predictor,
+        checkpoint,
+        config,
+        env_kwargs.get("activity_set", "daily"),
+        train_episodes_per_subject=int(train_episodes_per_subject),
+        progress=progress,
     )
     # Only a predictor that reads object appearance pays for the observer render at reset.
     env_kwargs.setdefault("object_appearance", bool(getattr(policy.predictor, "uses_appearance", False)))
