@@ -23,7 +23,6 @@ recoveries, and safety (robot-human contacts, peak force, minimum clearance).
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -39,6 +38,7 @@ from hoi_assist_env.human.subjects import subject_profile
 from hoi_assist_env.perception.frame import Frame, Truth
 from hoi_assist_env.perception.noise import NoiseModel
 from hoi_assist_env.perception.stream import PerceptionStream
+from hoi_assist_env.robot.controller import FAILURE_CAUSES
 from hoi_assist_env.vocabulary import LABELS, label_of, wait_label
 from hoi_assist_env.world.builder import ROBOT_START_REGION, World, build_world
 from hoi_assist_env.world.objects import OBJECTS as OBJECT_CATALOGUE
@@ -48,8 +48,6 @@ BRINGS: dict[str, str] = {"tube_rack": "test_tube"}
 #: The object fetched to bring a needed object within reach.
 FETCHED_FOR: dict[str, str] = {v: k for k, v in BRINGS.items()}
 
-#: Controller "failed" events that report one arm's attempt, not the request's failure.
-ARM_ATTEMPT = re.compile(r"^[rl] arm:")
 #: Distance (m) the whole robot (every collision geom) keeps from a delivered object before the
 #: human reaches for it.
 HAND_OFF_M = 0.35
@@ -436,7 +434,19 @@ class AssistSession:
             kind, obj = event.kind, event.object
             record = {"time_s": float(event.time_s), "kind": kind, "object": obj, "detail": event.detail}
             scores = self.scores
-            if kind == "delivered" and obj is not None:
+            if kind == "delivered" and obj is not None and not self._in_zone(obj):
+                # The referee's check, not the controller's word: set down outside the reach
+                # zone (it slid off its spot), so no delivery -- a fetch that failed, as in the
+                # fetch benchmark; the human goes on waiting and may ask again.
+                scores.failed_fetches += 1
+                scores.failure_causes["misplaced"] = scores.failure_causes.get("misplaced", 0) + 1
+                self._request_times.pop(obj, None)
+                where = self.world.object_position(obj)
+                record["kind"] = "fetch_failed"
+                record["detail"] = (
+                    f"misplaced: set down outside the reach zone at ({where[0]:.2f}, {where[1]:.2f})"
+                )
+            elif kind == "delivered" and obj is not None:
                 brought = BRINGS.get(obj, obj)
                 wrong = brought not in self._still_needed() or brought in self._pending
                 delivery = Delivery(brought, float(event.time_s), wrong)
@@ -451,9 +461,10 @@ class AssistSession:
                 elif not wrong:
                     self._pending[brought] = delivery
                 record["wrong"] = wrong
-            elif kind == "failed" and not ARM_ATTEMPT.match(event.detail or ""):
-                # the request failed ("<side> arm: ..." events are one arm's attempt, which the
-                # other-arm recovery may still rescue)
+            elif kind == "failed" and event.detail in FAILURE_CAUSES:
+                # the request failed (other "failed" events describe one attempt -- an arm, a
+                # pose -- that a recovery may still rescue; counting them too counted a base
+                # blocked short of its pose twice)
                 cause = event.detail or "unknown"
                 scores.failed_fetches += 1
                 scores.failure_causes[cause] = scores.failure_causes.get(cause, 0) + 1
@@ -464,6 +475,10 @@ class AssistSession:
             out.append(record)
         self._event_cursor = len(events)
         return out
+
+    def _in_zone(self, obj: str) -> bool:
+        """Whether object ``obj`` rests inside the human's reach zone now."""
+        return bool(self.world.reach_zone.contains(self.world.object_position(obj)))
 
     def truth(self) -> dict:
         """Ground truth for ``info``: current and next planned labels, the script, waiting."""

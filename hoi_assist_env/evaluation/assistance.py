@@ -121,7 +121,10 @@ def benchmark_assist(
     """
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
-    if isinstance(train_episodes_per_subject, bool) or int(train_episodes_per_subject) != train_episodes_per_subject:
+    if (
+        isinstance(train_episodes_per_subject, bool)
+        or int(train_episodes_per_subject) != train_episodes_per_subject
+    ):
         raise ValueError(f"train_episodes_per_subject must be an integer, got {train_episodes_per_subject!r}")
     if train_episodes_per_subject < 1:
         raise ValueError(f"train_episodes_per_subject must be >= 1, got {train_episodes_per_subject}")

@@ -18,6 +18,17 @@ import mujoco
 import numpy as np
 
 
+class _OwnedGLContext(mujoco.GLContext):
+    """A GL context freed only by its renderer, after the renderer's ``MjrContext`` and with
+    the context current (``mujoco.Renderer`` does the same): a renderer dropped without
+    :meth:`DepthSegmentationRenderer.close` must not free them in the wrong order. Without the
+    renderer's ``__del__``, a test run of seven fetches in one process (each controller's
+    renderers dropped unclosed) made a later fetch's head camera see nothing."""
+
+    def __del__(self) -> None:
+        pass
+
+
 class DepthSegmentationRenderer:
     """Renders ``(depth, geom ids)`` of a model's camera at a fixed size.
 
@@ -33,7 +44,8 @@ class DepthSegmentationRenderer:
             raise ValueError(f"image size {width}x{height} must be within 1x1..{max_w}x{max_h}")
         self.model = model
         self.width, self.height = int(width), int(height)
-        self._gl = mujoco.GLContext(self.width, self.height)
+        self._context = None
+        self._gl = _OwnedGLContext(self.width, self.height)
         self._gl.make_current()
         self._scene = mujoco.MjvScene(model, maxgeom=max_geom)
         self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150.value)
@@ -46,11 +58,19 @@ class DepthSegmentationRenderer:
         self._zbuffer = np.empty((self.height, self.width), dtype=np.float32)
 
     def close(self) -> None:
+        """Free the MuJoCo render context, then the GL context (with it current)."""
+        gl = getattr(self, "_gl", None)
+        if gl is None:
+            return
         if self._context is not None:
-            self._gl.make_current()
+            gl.make_current()
             self._context.free()
             self._context = None
-            self._gl.free()
+        gl.free()
+        self._gl = None
+
+    def __del__(self) -> None:
+        self.close()
 
     def __enter__(self) -> DepthSegmentationRenderer:
         return self

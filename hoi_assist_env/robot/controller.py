@@ -108,6 +108,11 @@ class RequestResult:
     reason: str
 
 
+#: Why a request failed: the detail of the one "failed" event that ends it. Other "failed"
+#: events describe an attempt (one arm, one pose) that a recovery may still rescue.
+FAILURE_CAUSES: tuple[str, ...] = ("not_found", "unreachable", "slipped", "dropped", "timeout")
+
+
 @dataclass(frozen=True)
 class FetchEvent:
     """One entry of the controller's log.
@@ -507,6 +512,8 @@ class FetchDeliverController:
         self._yield_k += 1
 
     def _finish(self, ok: bool, cause: str | None) -> None:
+        if not ok and cause not in FAILURE_CAUSES:
+            raise ValueError(f"unknown failure cause {cause!r}; valid: {FAILURE_CAUSES}")
         self._tree.stop(Status.INVALID) if self._tree.status == Status.RUNNING else None
         if ok:
             self._status = ControllerStatus.DONE

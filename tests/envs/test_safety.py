@@ -53,3 +53,37 @@ def test_the_human_takes_a_delivered_object_only_once_all_of_the_robot_is_clear(
     assert session._available(obj)
     controller.released = False  # not let go of yet
     assert not session._available(obj)
+
+
+def test_a_failed_request_counts_once_however_many_attempts_it_logged():
+    from tests.envs.doubles import _Event
+
+    session = AssistSession(subject=1, controller_factory=teleport_factory)
+    session.start(0)
+    events = session.controller.events
+    events += [
+        _Event(1.0, "failed", "can", "r arm: hover pose not reached (17 mm off)"),
+        _Event(2.0, "failed", "can", "base blocked 123 cm short of the end delivery pose"),
+        _Event(2.0, "failed", "can", "unreachable"),
+    ]
+    records = session._controller_events(2.0)
+    assert [r["kind"] for r in records[-3:]] == ["failed", "failed", "fetch_failed"]
+    assert session.scores.failed_fetches == 1 and session.scores.failure_causes == {"unreachable": 1}
+
+
+def test_a_delivery_outside_the_reach_zone_is_a_misplaced_fetch():
+    from tests.envs.doubles import _Event
+
+    session = AssistSession(subject=1, controller_factory=teleport_factory)
+    session.start(0)
+    world = session.world
+    obj = next(n for n in ("can", "mug", "biscuit_box") if n in world.index.object_body)
+    zone = world.reach_zone
+    _put(world, obj, zone.centre + [0.0, zone.half_extents[1] + 0.05, 0.002])  # 5 cm past the edge
+    session.controller.events.append(_Event(1.0, "delivered", obj, "at the zone's edge"))
+    record = session._controller_events(1.0)[-1]
+    assert record["kind"] == "fetch_failed" and record["detail"].startswith("misplaced")
+    assert session.scores.deliveries == 0 and session.scores.failure_causes == {"misplaced": 1}
+    _put(world, obj, zone.centre + [0.0, 0.0, 0.002])
+    session.controller.events.append(_Event(2.0, "delivered", obj, "in the zone"))
+    assert session._controller_events(2.0)[-1]["kind"] == "delivered" and session.scores.deliveries == 1

@@ -213,3 +213,11 @@ def test_time_limit_running_out_after_the_delivery_is_no_failure():
     assert controller.status == ControllerStatus.DONE and controller.reason is None
     assert not any(e.kind == "failed" for e in controller.events)
     assert controller.events[-1].kind == "late_retreat"
+
+
+def test_unknown_failure_cause_is_a_programming_error():
+    world = build_world(1, seed=0)
+    controller = FetchDeliverController(world, perception="oracle")
+    controller.request(("pick_up", "can"))
+    with pytest.raises(ValueError, match="unknown failure cause"):
+        controller._finish(False, "bad_luck")
