@@ -70,7 +70,10 @@ class DepthSegmentationRenderer:
         self._gl = None
 
     def __del__(self) -> None:
-        self.close()
+        try:
+            self.close()
+        except Exception:  # noqa: BLE001 - at interpreter exit EGL's display may already be gone
+            pass
 
     def __enter__(self) -> DepthSegmentationRenderer:
         return self
