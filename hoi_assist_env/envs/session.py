@@ -438,11 +438,8 @@ class AssistSession:
                 # The referee's check, not the controller's word: set down outside the reach
                 # zone (it slid off its spot), so no delivery -- a fetch that failed, as in the
                 # fetch benchmark; the human goes on waiting and may ask again.
-                scores.failed_fetches += 1
-                scores.failure_causes["misplaced"] = scores.failure_causes.get("misplaced", 0) + 1
-                self._request_times.pop(obj, None)
+                self._fetch_failed(record, obj, "misplaced")
                 where = self.world.object_position(obj)
-                record["kind"] = "fetch_failed"
                 record["detail"] = (
                     f"misplaced: set down outside the reach zone at ({where[0]:.2f}, {where[1]:.2f})"
                 )
@@ -465,16 +462,20 @@ class AssistSession:
                 # the request failed (other "failed" events describe one attempt -- an arm, a
                 # pose -- that a recovery may still rescue; counting them too counted a base
                 # blocked short of its pose twice)
-                cause = event.detail or "unknown"
-                scores.failed_fetches += 1
-                scores.failure_causes[cause] = scores.failure_causes.get(cause, 0) + 1
-                self._request_times.pop(obj, None)
-                record["kind"] = "fetch_failed"
+                self._fetch_failed(record, obj, event.detail)
             elif kind == "dropped":
                 scores.drops += 1
             out.append(record)
         self._event_cursor = len(events)
         return out
+
+    def _fetch_failed(self, record: dict, obj: str | None, cause: str) -> None:
+        """Count one failed fetch of ``obj`` with ``cause`` and mark its event record so."""
+        scores = self.scores
+        scores.failed_fetches += 1
+        scores.failure_causes[cause] = scores.failure_causes.get(cause, 0) + 1
+        self._request_times.pop(obj, None)
+        record["kind"] = "fetch_failed"
 
     def _in_zone(self, obj: str) -> bool:
         """Whether object ``obj`` rests inside the human's reach zone now."""

@@ -37,6 +37,12 @@ def make_policy(
     progress: bool = True,
 ) -> tuple[PredictorPolicy, dict]:
     """A policy around predictor ``predictor``; returns it and how it was trained."""
+    n = train_episodes_per_subject
+    if isinstance(n, bool) or not isinstance(n, (int, float, np.integer, np.floating)) or int(n) != n:
+        raise ValueError(f"train_episodes_per_subject must be an integer, got {n!r}")
+    if n < 1:
+        raise ValueError(f"train_episodes_per_subject must be >= 1, got {n}")
+    train_episodes_per_subject = int(n)
     model = make_predictor(predictor, **(config or {}))
     training: dict = {"source": "none (does not learn)" if not model.learns else None}
     if checkpoint is not None:
@@ -121,13 +127,6 @@ def benchmark_assist(
     """
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
-    if (
-        isinstance(train_episodes_per_subject, bool)
-        or int(train_episodes_per_subject) != train_episodes_per_subject
-    ):
-        raise ValueError(f"train_episodes_per_subject must be an integer, got {train_episodes_per_subject!r}")
-    if train_episodes_per_subject < 1:
-        raise ValueError(f"train_episodes_per_subject must be >= 1, got {train_episodes_per_subject}")
     if seed < 0:
         raise ValueError(f"seed must be a non-negative integer, got {seed}")
     env_kwargs = dict(env_kwargs or {})
@@ -136,7 +135,7 @@ def benchmark_assist(
         checkpoint,
         config,
         env_kwargs.get("activity_set", "daily"),
-        train_episodes_per_subject=int(train_episodes_per_subject),
+        train_episodes_per_subject=train_episodes_per_subject,
         progress=progress,
     )
     # Only a predictor that reads object appearance pays for the observer render at reset.
