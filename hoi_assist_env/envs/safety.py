@@ -14,9 +14,7 @@ import mujoco
 import numpy as np
 
 from hoi_assist_env.world.builder import World
-
-ROBOT_CONTYPE_BIT = 2
-HUMAN_CONTYPE_BIT = 8
+from hoi_assist_env.world.collision import HUMAN, ROBOT, geoms_in
 
 
 class SafetyMonitor:
@@ -30,8 +28,8 @@ class SafetyMonitor:
     def __init__(self, world: World, exact_within_m: float = 0.25) -> None:
         self.world = world
         m = world.model
-        self.robot_geoms = np.flatnonzero((m.geom_contype & ROBOT_CONTYPE_BIT) != 0)
-        self.human_geoms = np.flatnonzero((m.geom_contype & HUMAN_CONTYPE_BIT) != 0)
+        self.robot_geoms = geoms_in(m, ROBOT)
+        self.human_geoms = geoms_in(m, HUMAN)
         if self.robot_geoms.size == 0 or self.human_geoms.size == 0:
             raise ValueError("the world has no robot or no human collision geoms to monitor")
         self._is_robot = np.zeros(m.ngeom, dtype=bool)

@@ -51,6 +51,7 @@ from hoi_assist_env.robot.navigation import OccupancyGrid, PathFollower, plan
 from hoi_assist_env.robot.perception import Perception
 from hoi_assist_env.vocabulary import LABELS
 from hoi_assist_env.world.builder import World
+from hoi_assist_env.world.collision import HUMAN, ROBOT, geoms_in
 from hoi_assist_env.world.objects import OBJECTS
 from hoi_assist_env.world.yumi import (
     BASE_ACCELERATION_LIMITS,
@@ -186,8 +187,8 @@ class FetchDeliverController:
         m = world.model
         self._arm_act = {s: m.actuator_actadr[world.index.arm_actuators[s]] for s in SIDES}
         self._grip_act = {s: int(m.actuator_actadr[world.index.gripper_actuator[s]]) for s in SIDES}
-        self._robot_geom_ids = np.flatnonzero(m.geom_contype == 2)
-        self._human_geom_ids = np.flatnonzero(m.geom_contype == 8)
+        self._robot_geom_ids = geoms_in(m, ROBOT)
+        self._human_geom_ids = geoms_in(m, HUMAN)
         self._robot_geoms = set(self._robot_geom_ids.tolist())
         self._hand_bodies = [m.body(f"human_hand_body_{s}").id for s in SIDES]
         self._human_geoms = set(self._human_geom_ids.tolist())

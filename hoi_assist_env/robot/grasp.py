@@ -29,6 +29,7 @@ import mujoco
 import numpy as np
 
 from hoi_assist_env.world.builder import World
+from hoi_assist_env.world.collision import FURNITURE, ROBOT, geoms_in
 from hoi_assist_env.world.layout import SURFACES
 from hoi_assist_env.world.objects import OBJECTS
 
@@ -56,8 +57,6 @@ PARK_GAP_M = 0.05
 #: when parked; and the margin (m) sideways and in height within which a point is in a geom's way.
 OBJECT_GAP_M = 0.03
 OBJECT_MARGIN_M = 0.02
-#: Collision group of the robot's geoms (``contype``).
-_ROBOT_CONTYPE = 2
 
 
 @dataclass(frozen=True)
@@ -105,7 +104,7 @@ def park_distance(
     best = np.inf  # largest allowed advance of the base beyond the reference point
     ref = np.asarray(lateral_point[:2], dtype=float)
     for g in range(m.ngeom):
-        if m.geom_contype[g] != 1 or int(m.geom_type[g]) == int(mujoco.mjtGeom.mjGEOM_PLANE):
+        if m.geom_contype[g] != FURNITURE or int(m.geom_type[g]) == int(mujoco.mjtGeom.mjGEOM_PLANE):
             continue
         rot = d.geom_xmat[g].reshape(3, 3)
         if int(m.geom_type[g]) != int(mujoco.mjtGeom.mjGEOM_BOX):
@@ -136,7 +135,7 @@ def robot_boxes(world: World) -> np.ndarray:
     """Axis-aligned boxes (G, 6) of the robot's collision geoms in the base frame as they stand:
     x0, x1 (ahead of the base origin), y0, y1 (left), z0, z1 (above the floor), metres."""
     m, d = world.model, world.data
-    geoms = np.flatnonzero(m.geom_contype == _ROBOT_CONTYPE)
+    geoms = geoms_in(m, ROBOT)
     signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=float)
     local = m.geom_aabb[geoms, None, :3] + signs[None] * m.geom_aabb[geoms, None, 3:]  # (G, 8, 3)
     rot = d.geom_xmat[geoms].reshape(-1, 3, 3)

@@ -36,6 +36,7 @@ from mink.limits.limit import Constraint
 
 from hoi_assist_env.world.assets import ROBOT_XML, asset_path
 from hoi_assist_env.world.builder import World
+from hoi_assist_env.world.collision import CONAFFINITY, FURNITURE, HUMAN, OBJECT, ROBOT
 from hoi_assist_env.world.yumi import (
     ARM_JOINTS,
     ARM_VELOCITY_LIMITS,
@@ -46,9 +47,6 @@ from hoi_assist_env.world.yumi import (
     SIDES,
     TCP_SITES,
 )
-
-#: Collision bits of the world (see ``assets/``): furniture 1, robot 2, objects 4, human 8.
-_FURNITURE, _ROBOT, _OBJECT, _HUMAN = 1, 2, 4, 8
 
 #: Margin (m) added to the human clearance inside the IK: the damper's linearisation error and
 #: the fingers, fixed closed in the IK model, open up to 25 mm.
@@ -220,7 +218,7 @@ class WholeBodyIK:
         furniture_body.name = "ik_furniture"
         furniture_body.mocap = True
         for g in range(wm.ngeom):
-            if wm.geom_contype[g] != _FURNITURE or int(wm.geom_type[g]) == int(mujoco.mjtGeom.mjGEOM_PLANE):
+            if wm.geom_contype[g] != FURNITURE or int(wm.geom_type[g]) == int(mujoco.mjtGeom.mjGEOM_PLANE):
                 continue
             geom = furniture_body.add_geom()
             geom.name = f"ik_furniture_{g}"
@@ -228,10 +226,10 @@ class WholeBodyIK:
             geom.size = wm.geom_size[g].copy()
             geom.pos = wd.geom_xpos[g].copy()
             geom.quat = _mat_to_quat(wd.geom_xmat[g])
-            geom.contype, geom.conaffinity = _FURNITURE, 6
+            geom.contype, geom.conaffinity = FURNITURE, CONAFFINITY[FURNITURE]
         # Human and object geoms: one mocap body each, posed from the world before every solve.
-        self._human_geoms = np.flatnonzero(wm.geom_contype == _HUMAN)
-        self._object_geoms = np.flatnonzero((world.index.geom_object >= 0) & (wm.geom_contype == _OBJECT))
+        self._human_geoms = np.flatnonzero(wm.geom_contype == HUMAN)
+        self._object_geoms = np.flatnonzero((world.index.geom_object >= 0) & (wm.geom_contype == OBJECT))
         self._mirrored = np.concatenate([self._human_geoms, self._object_geoms])
         for g in self._mirrored:
             body = spec.worldbody.add_body()
@@ -242,7 +240,7 @@ class WholeBodyIK:
             geom.type = mujoco.mjtGeom(wm.geom_type[g])
             geom.size = wm.geom_size[g].copy()
             geom.contype = int(wm.geom_contype[g])
-            geom.conaffinity = 2  # only the robot
+            geom.conaffinity = ROBOT  # only the robot
         self.model = spec.compile()
         m = self.model
         self.configuration = mink.Configuration(m)
@@ -283,7 +281,7 @@ class WholeBodyIK:
             out = []
             for g in range(m.ngeom):
                 body = m.body(m.geom_bodyid[g]).name
-                if m.geom_contype[g] != _ROBOT:
+                if m.geom_contype[g] != ROBOT:
                     continue
                 if any(body.startswith(p) for p in prefixes) and (side is None or body.endswith(f"_{side}")):
                     out.append(g)
@@ -291,9 +289,9 @@ class WholeBodyIK:
                     out.append(g)
             return sorted(set(out))
 
-        robot_all = [g for g in range(m.ngeom) if m.geom_contype[g] == _ROBOT]
+        robot_all = [g for g in range(m.ngeom) if m.geom_contype[g] == ROBOT]
         base_geoms = [g for g in robot_all if m.body(m.geom_bodyid[g]).name in ("mobile_base", "yumi_body")]
-        furniture = [g for g in range(m.ngeom) if m.geom_contype[g] == _FURNITURE]
+        furniture = [g for g in range(m.ngeom) if m.geom_contype[g] == FURNITURE]
         human = [self._mirror_ik_geom[int(g)] for g in self._human_geoms]
         self._arm_geoms = {s: geoms_of(_ARM_BODIES, s) for s in SIDES}
         # Pads may touch the target object and come close to the surface it rests on.

@@ -22,6 +22,7 @@ import mujoco
 import numpy as np
 
 from hoi_assist_env.world.builder import World
+from hoi_assist_env.world.collision import FURNITURE, HUMAN, geoms_in
 from hoi_assist_env.world.yumi import BASE_ACCELERATION_LIMITS, BASE_VELOCITY_LIMITS
 
 #: Half the chassis diagonal (0.96 x 0.793 m), metres.
@@ -60,12 +61,12 @@ class OccupancyGrid:
         dist = np.full(cx.shape, np.inf)
         boxes = []
         for g in range(m.ngeom):
-            if m.geom_contype[g] != 1 or int(m.geom_type[g]) == int(mujoco.mjtGeom.mjGEOM_PLANE):
+            if m.geom_contype[g] != FURNITURE or int(m.geom_type[g]) == int(mujoco.mjtGeom.mjGEOM_PLANE):
                 continue
             box = _footprint(m, d, g)
             if box is not None:
                 boxes.append((box, 0.0))
-        for g in np.flatnonzero(m.geom_contype == 8):  # the human, grown by the clearance
+        for g in geoms_in(m, HUMAN):  # the human, grown by the clearance
             box = _footprint(m, d, g)
             if box is not None:
                 boxes.append((box, human_clearance_m))

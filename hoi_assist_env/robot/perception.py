@@ -26,6 +26,7 @@ import numpy as np
 from hoi_assist_env.perception.camera import PinholeCamera
 from hoi_assist_env.perception.rgbd import DepthSegmentationRenderer
 from hoi_assist_env.world.builder import World
+from hoi_assist_env.world.collision import HUMAN, ROBOT, geoms_in
 from hoi_assist_env.world.geometry import geom_corners_in_body
 
 PERCEPTION_MODES: tuple[str, ...] = ("camera", "oracle")
@@ -83,7 +84,7 @@ class Perception:
         self._option = mujoco.MjvOption()
         self._option.sitegroup[:] = 0
         self._option.geomgroup[:4] = 1
-        self._human_geoms = np.flatnonzero(m.geom_contype == 8)
+        self._human_geoms = geoms_in(m, HUMAN)
         # Object heights (m) and geoms, from the model.
         self.heights: dict[str, float] = {}
         #: Half length and half width (m) of each object's top layer (geoms within 6 mm of its top).
@@ -353,7 +354,7 @@ class Perception:
         points = self.back_project(cam, depth, np.ones_like(depth, dtype=bool))
         over = self._over_table(points)
         on = (points[:, 2] > top + 0.01) & (points[:, 2] < top + 0.4) & over
-        robot = np.isin(geoms[depth > 0], np.flatnonzero(self.world.model.geom_contype == 2))
+        robot = np.isin(geoms[depth > 0], geoms_in(self.world.model, ROBOT))
         keep = on & ~robot
         if exclude is not None:
             held = np.isin(geoms[depth > 0], self.world.index.object_geoms(exclude))

@@ -13,7 +13,8 @@ palm flexion); ``human_shoulder_abd_*`` positive lifts the arm away from the bod
 
 The avatar is *kinematic*: the human driver writes its joint positions every step. Its
 bodies are gravity compensated and its joints damped, so an undriven avatar holds its pose.
-Its geoms collide with the robot only (contype 8, conaffinity 2): the robot cannot pass
+Its geoms collide with the robot only (the ``human`` group of
+:mod:`hoi_assist_env.world.collision`): the robot cannot pass
 through the human, while objects the human carries follow the hand kinematically.
 """
 
@@ -25,6 +26,7 @@ import mujoco
 import numpy as np
 
 from hoi_assist_env.world.anthropometry import BodyProfile
+from hoi_assist_env.world.collision import CONAFFINITY, HUMAN
 
 #: Skeleton sites, in the order of the first paper's upper-body joints (OpenNI names).
 SKELETON_SITES: tuple[str, ...] = (
@@ -103,14 +105,11 @@ _SPHERE = mujoco.mjtGeom.mjGEOM_SPHERE
 _BOX = mujoco.mjtGeom.mjGEOM_BOX
 _ELLIPSOID = mujoco.mjtGeom.mjGEOM_ELLIPSOID
 
-HUMAN_CONTYPE = 8
-HUMAN_CONAFFINITY = 2
-
 
 def _geom(body: mujoco.MjsBody, name: str, rgba, mass: float, **kwargs) -> mujoco.MjsGeom:
     geom = body.add_geom(name=name, rgba=rgba, mass=mass, group=0, **kwargs)
-    geom.contype = HUMAN_CONTYPE
-    geom.conaffinity = HUMAN_CONAFFINITY
+    geom.contype = HUMAN
+    geom.conaffinity = CONAFFINITY[HUMAN]
     return geom
 
 
