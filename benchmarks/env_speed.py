@@ -6,8 +6,8 @@ Prints, without rendering: env steps per second and the multiple of real time (o
 1/30 s), the share of step time spent inside ``mj_step`` (the world's physics step) against
 our Python (human, perception, controller, bookkeeping), the controller's share, peak resident
 memory of the process holding one environment, and (``--vector``) the scaling of
-``AsyncVectorEnv`` over 2 processes. Targets (issue 8): >= 20x real time on one core, < 500 MB.
-Printed, never asserted.
+``AsyncVectorEnv`` over 2 processes (the same episode in each worker, then two different ones).
+Targets (issue 8): >= 20x real time on one core, < 500 MB. Printed, never asserted.
 """
 
 from __future__ import annotations
@@ -82,25 +82,72 @@ def single(episodes: int, subject: int, seed: int, perception: str) -> None:
     env.close()
 
 
+class _StepTimedEnv(HOIAssistEnv):
+    """``HOIAssistEnv`` that sums the wall and CPU time of its own steps (read from a worker with
+    ``AsyncVectorEnv.get_attr``)."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(**kwargs)
+        self.step_wall_s, self.step_cpu_s, self.steps_taken = 0.0, 0.0, 0
+
+    def step(self, action):
+        wall, cpu = time.perf_counter(), time.process_time()
+        try:
+            return super().step(action)
+        finally:
+            self.step_wall_s += time.perf_counter() - wall
+            self.step_cpu_s += time.process_time() - cpu
+            self.steps_taken += 1
+
+
 def _make(subject: int) -> HOIAssistEnv:
-    return HOIAssistEnv(subject=subject)
+    return _StepTimedEnv(subject=subject)
 
 
-def vector(steps: int) -> None:
+def _run_vector(subjects: list[int], seeds: list[int], steps: int) -> tuple[float, list[float]]:
+    """Env steps per second in all, and each worker's CPU ms per step, of ``steps`` vector steps
+    of ``AsyncVectorEnv`` workers (one per subject, reset with ``seeds``) sending no requests
+    (the human still asks for what it waits for, so the robot works)."""
     import gymnasium as gym
 
-    for n in (1, 2):
-        envs = gym.vector.AsyncVectorEnv([partial(_make, 1 + k) for k in range(n)], context="spawn")
-        envs.reset(seed=0)
+    n = len(subjects)
+    envs = gym.vector.AsyncVectorEnv([partial(_make, s) for s in subjects], context="spawn")
+    try:
+        envs.reset(seed=seeds)
         action = np.zeros((n, 2), dtype=np.int64)
         start = time.perf_counter()
         for _ in range(steps):
             envs.step(action)
         wall = time.perf_counter() - start
+        cpu = envs.get_attr("step_cpu_s")
+        taken = envs.get_attr("steps_taken")
+    finally:
         envs.close()
+    return n * steps / wall, [1e3 * c / max(k, 1) for c, k in zip(cpu, taken)]
+
+
+def vector(steps: int, subject: int, seed: int) -> None:
+    """Scaling over 1 and 2 processes on the same episode, then 2 different episodes.
+
+    An ``AsyncVectorEnv`` steps its workers in lockstep: each vector step waits for the slowest
+    worker. Scaling is measured with the same episode in every worker (equal work); with
+    different episodes the throughput follows the busiest one (printed per worker).
+    """
+    rates = {}
+    for n in (1, 2):
+        rates[n], cpu = _run_vector([subject] * n, [seed] * n, steps)
         print(
-            f"AsyncVectorEnv x{n}: {n * steps / wall:.0f} env steps/s in all ({n * steps / wall / 30:.1f}x real time)"
+            f"AsyncVectorEnv x{n}, the same episode in each worker (subject {subject}, seed {seed}): "
+            f"{rates[n]:.0f} env steps/s in all ({rates[n] / 30:.1f}x real time); "
+            f"worker CPU per step {' / '.join(f'{c:.2f}' for c in cpu)} ms"
         )
+    print(f"  scaling 1 -> 2 processes: {rates[2] / rates[1]:.2f}x")
+    rate, cpu = _run_vector([subject, subject + 1], [seed, seed + 1], steps)
+    print(
+        f"AsyncVectorEnv x2, different episodes (subjects {subject}, {subject + 1}; seeds {seed}, {seed + 1}): "
+        f"{rate:.0f} env steps/s in all; worker CPU per step {' / '.join(f'{c:.2f}' for c in cpu)} ms "
+        "(lockstep: each vector step waits for the busier worker)"
+    )
 
 
 def main() -> None:
@@ -117,7 +164,7 @@ def main() -> None:
     print(machine_description())
     single(args.episodes, args.subject, args.seed, args.perception)
     if args.vector:
-        vector(args.vector_steps)
+        vector(args.vector_steps, args.subject, args.seed)
 
 
 if __name__ == "__main__":
