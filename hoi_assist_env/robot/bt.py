@@ -89,6 +89,16 @@ GRIP_SQUEEZE_M = 0.006
 RELEASE_GAP_M = 0.0015
 #: Posture weight factor while the arms return from the table after a delivery.
 RETREAT_POSTURE_SCALE = 0.1
+#: The straight last leg of a drive (staging point to goal) is checked, with the arms as they
+#: stand, for furniture closer than this (m) that the goal pose itself is not that close to
+#: (:meth:`FetchContext.side_step`): the grid keeps the chassis' radius clear, but tucked arms
+#: reach 0.76 m from the base origin (the observer tripod's pole beside the table's far end).
+LEG_CLEARANCE_M = 0.02
+#: Sideways offsets (m) tried for the side step, and the spacing (m) of the checked poses and
+#: of the waypoints on the slanted leg (the follower steers straight only through waypoints).
+SIDE_STEPS_M = tuple(np.round(np.arange(0.05, 0.501, 0.05), 2))
+LEG_SAMPLE_M = 0.02
+LEG_WAYPOINT_M = 0.10
 
 
 @dataclass
@@ -213,6 +223,76 @@ class FetchContext:
 
     def event(self, kind: str, detail: str) -> None:
         self.c._event(kind, self.target, detail)
+
+    # ------------------------------------------------------------- straight legs
+    def leg_clearances(self, start_xy: np.ndarray, goal_xy: np.ndarray, yaw: float) -> np.ndarray:
+        """Robot-furniture distances (m, capped at 0.08) at poses every :data:`LEG_SAMPLE_M`
+        along the straight line from ``start_xy`` to ``goal_xy`` (world, m) at heading ``yaw``,
+        the arms as they stand now (``WholeBodyIK.furniture_clearance``), first to last."""
+        start, goal = np.asarray(start_xy, dtype=float)[:2], np.asarray(goal_xy, dtype=float)[:2]
+        n = max(2, int(np.ceil(np.linalg.norm(goal - start) / LEG_SAMPLE_M)) + 1)
+        xy = np.linspace(start, goal, n)
+        ik = self.c.ik
+        ik.sync(self.c.arm_setpoints())
+        return ik.furniture_clearance(np.column_stack([xy, np.full(n, float(yaw))]))
+
+    def leg_clearance(self, start_xy: np.ndarray, goal_xy: np.ndarray, yaw: float) -> float:
+        """Smallest of :meth:`leg_clearances` (m)."""
+        return float(self.leg_clearances(start_xy, goal_xy, yaw).min())
+
+    def leg_clear(self, start_xy: np.ndarray, goal_xy: np.ndarray, yaw: float) -> bool:
+        """Whether the straight line keeps :data:`LEG_CLEARANCE_M` from furniture, or, where an
+        end pose is itself nearer (parked at a table), no less than 5 mm under that end's."""
+        clear = self.leg_clearances(start_xy, goal_xy, yaw)
+        return bool(clear.min() >= min(LEG_CLEARANCE_M, min(clear[0], clear[-1]) - 0.005))
+
+    def side_step(self, follower: PathFollower) -> PathFollower | None:
+        """A follower around furniture beside the straight last leg, or None when it is clear.
+
+        Called once the base stands on the leg at the goal's heading. When the leg from here
+        to the goal is not :meth:`leg_clear`, the base (holonomic) first steps sideways by the
+        smallest of :data:`SIDE_STEPS_M`, either way, from which the step and the slanted line
+        to the goal are both clear, then follows that line (event ``"side_step"``). None of them
+        clear: the leg is kept (event ``"side_step"`` saying so).
+        """
+        pose, goal = self.base_pose, follower.goal
+        yaw = float(goal[2])
+        if self.leg_clear(pose[:2], goal[:2], yaw):
+            return None
+        direct = self.leg_clearance(pose[:2], goal[:2], yaw)
+        lateral = np.array([-np.sin(yaw), np.cos(yaw)])
+        for step in SIDE_STEPS_M:
+            best = None
+            for sign in (1.0, -1.0):
+                side = pose[:2] + sign * step * lateral
+                if not (self.leg_clear(pose[:2], side, yaw) and self.leg_clear(side, goal[:2], yaw)):
+                    continue
+                clear = min(self.leg_clearance(pose[:2], side, yaw), self.leg_clearance(side, goal[:2], yaw))
+                if best is None or clear > best[1]:
+                    best = (side, clear)
+            if best is not None:
+                side = best[0]
+                length = float(np.linalg.norm(goal[:2] - side))
+                n = max(1, int(np.ceil(length / LEG_WAYPOINT_M)))
+                line = [side + (goal[:2] - side) * (k / n) for k in range(1, n)]
+                where = "left" if np.dot(side - pose[:2], lateral) > 0 else "right"
+                self.event(
+                    "side_step",
+                    f"the straight leg passes furniture {direct * 1000:.0f} mm away: stepping "
+                    f"{step * 100:.0f} cm to the {where} first",
+                )
+                return PathFollower(
+                    [pose[:2], side, *line, goal[:2]],
+                    yaw,
+                    tolerance_m=follower.tolerance_m,
+                    tolerance_rad=follower.tolerance_rad,
+                    grid=follower.grid,
+                )
+        self.event(
+            "side_step",
+            f"the straight leg passes furniture {direct * 1000:.0f} mm away; no side step clears it",
+        )
+        return None
 
     # ---------------------------------------------------------------- motion
     def reset_motion(self) -> None:
@@ -405,6 +485,7 @@ class DriveToTarget(Leaf):
         super().initialise()
         self.follower = None
         self.stalled = 0
+        self.leg_checked = False
 
     def run(self) -> Status:
         ctx = self.ctx
@@ -419,13 +500,16 @@ class DriveToTarget(Leaf):
                 ctx.hold = ctx.base_pose
                 return Status.SUCCESS  # already standing at it
             goal = self._park(surface)
-            route = plan(ctx.c.grid, ctx.base_pose, goal)
+            route = plan(ctx.c.grid, ctx.base_pose, goal, leg_clear=ctx.leg_clear)
             if route is None:
                 ctx.event("failed", "no path to the parking pose")
                 return self.fail("unreachable")
             self.follower = PathFollower(route[0], goal[2], grid=ctx.c.grid)
             ctx.hold = None
         pose, vel = ctx.base_pose, ctx.base_vel
+        if not self.leg_checked and self.follower.on_last_leg(pose, vel):
+            self.leg_checked = True
+            self.follower = ctx.side_step(self.follower) or self.follower
         ctx.motion.base_velocity = self.follower.command(
             pose, ctx.base_cmd, ctx.world.control_dt, ctx.speed_scale()
         )
@@ -775,6 +859,7 @@ class DriveToHuman(Leaf):
     def initialise(self) -> None:
         super().initialise()
         self.follower = None
+        self.leg_checked = False
         if self.where == "end":
             self.ctx.c.recoveries["other_pose"] += 1
             self.ctx.event("recovery", "other_pose")
@@ -789,12 +874,15 @@ class DriveToHuman(Leaf):
                 goal = delivery_pose(ctx.world, ctx.held)
             else:
                 goal = park_pose(ctx.world, "table", ctx.world.reach_zone.centre[:2], ctx.held)
-            route = plan(ctx.c.grid, ctx.base_pose, goal)
+            route = plan(ctx.c.grid, ctx.base_pose, goal, leg_clear=ctx.leg_clear)
             if route is None:
                 return self.fail("unreachable")
             self.follower = PathFollower(route[0], goal[2], tolerance_m=0.01, grid=ctx.c.grid)
             ctx.hold = None
         pose, vel = ctx.base_pose, ctx.base_vel
+        if not self.leg_checked and self.follower.on_last_leg(pose, vel):
+            self.leg_checked = True
+            self.follower = ctx.side_step(self.follower) or self.follower
         ctx.motion.base_velocity = self.follower.command(
             pose, ctx.base_cmd, ctx.world.control_dt, ctx.speed_scale()
         )
@@ -1191,7 +1279,7 @@ class Retreat(Leaf):
         ctx.tuck()
         if self.follower is None:
             ctx.hold = None
-            route = plan(ctx.c.grid, ctx.base_pose, PARK_SPOT)
+            route = plan(ctx.c.grid, ctx.base_pose, PARK_SPOT, leg_clear=ctx.leg_clear)
             if route is None:
                 return Status.SUCCESS
             self.follower = PathFollower(

@@ -547,7 +547,7 @@ class FetchDeliverController:
             self._idle_planned = True
             pose = ctx.base_pose
             if np.linalg.norm(pose[:2] - PARK_SPOT[:2]) > 0.1:
-                route = plan(self.grid, pose, PARK_SPOT)
+                route = plan(self.grid, pose, PARK_SPOT, leg_clear=ctx.leg_clear)
                 if route is not None:
                     self._idle_follower = PathFollower(route[0], PARK_SPOT[2], 0.05, 0.05, grid=self.grid)
         if self._idle_follower is not None:

@@ -34,6 +34,7 @@ import numpy as np
 from mink.limits.collision_avoidance_limit import compute_contact_normal_jacobian
 from mink.limits.limit import Constraint
 
+from hoi_assist_env.robot.navigation import GROUND_CLEARANCE_M
 from hoi_assist_env.world.assets import ROBOT_XML, asset_path
 from hoi_assist_env.world.builder import World
 from hoi_assist_env.world.collision import CONAFFINITY, FURNITURE, HUMAN, OBJECT, ROBOT
@@ -349,6 +350,11 @@ class WholeBodyIK:
             minimum_distance_from_collisions=0.01,
             collision_detection_distance=0.06,
         )
+        # Pairs of :meth:`furniture_clearance`: the furniture limit's, without furniture lying
+        # wholly below the chassis' ground clearance (the tripod's foot: the base drives over it).
+        pairs = np.asarray(self.furniture_limit.geom_id_pairs, dtype=np.int64).reshape(-1, 2)
+        furniture_of_pair = np.where(np.isin(pairs[:, 0], furniture), pairs[:, 0], pairs[:, 1])
+        self._sweep_pairs = pairs[self._geom_top(furniture_of_pair) > GROUND_CLEARANCE_M]
         self._object_limits: dict[tuple[str, tuple[str, ...]], ActiveRowsCollisionLimit] = {}
         self._object_ik_geoms = {
             name: [
@@ -408,6 +414,51 @@ class WholeBodyIK:
         for g1, g2 in self.human_limit.geom_id_pairs:
             best = min(best, mujoco.mj_geomDistance(m, d, g1, g2, 1.0, fromto))
         return float(best)
+
+    def _geom_top(self, geoms: np.ndarray) -> np.ndarray:
+        """Height (m) of the top of each of the IK model's static ``geoms`` (world z of their
+        bounding box; the furniture body stays at the origin)."""
+        m, d = self.model, self.configuration.data
+        mujoco.mj_kinematics(m, d)
+        return np.array(
+            [d.geom_xpos[g][2] + np.abs(d.geom_xmat[g].reshape(3, 3)[2]) @ m.geom_aabb[g, 3:] for g in geoms]
+        )
+
+    def furniture_clearance(self, base_poses: np.ndarray) -> np.ndarray:
+        """Per base pose, the smallest distance (m) between the robot and the furniture.
+
+        ``base_poses``: (N, 3) world x, y (m), yaw (rad). The arms stand as at the last
+        :meth:`sync`; the pairs are the furniture limit's (arms without finger pads, chassis
+        and torso against the furniture; a held object is not part of the robot here), less
+        furniture wholly below the chassis' ground clearance, which the base drives over.
+        Distances are capped at the limit's detection distance (0.08 m) and negative where
+        geoms overlap. Returns (N,); the IK configuration is restored.
+        """
+        poses = np.asarray(base_poses, dtype=float)
+        if poses.ndim != 2 or poses.shape[1] != 3 or not np.all(np.isfinite(poses)):
+            raise ValueError(
+                f"base_poses must be a finite (N, 3) array of x, y, yaw, got shape {poses.shape}"
+            )
+        limit = self.furniture_limit
+        cap = limit.collision_detection_distance
+        pairs = self._sweep_pairs
+        reach = self.model.geom_rbound[pairs[:, 0]] + self.model.geom_rbound[pairs[:, 1]] + cap
+        cfg, m = self.configuration, self.model
+        d = cfg.data
+        q0 = cfg.q.copy()
+        fromto = np.zeros(6)
+        out = np.full(len(poses), cap)
+        try:
+            for k, pose in enumerate(poses):
+                d.qpos[:] = q0
+                d.qpos[self._ik_qpos[:3]] = pose
+                mujoco.mj_kinematics(m, d)
+                gap = np.linalg.norm(d.geom_xpos[pairs[:, 0]] - d.geom_xpos[pairs[:, 1]], axis=1)
+                for g1, g2 in pairs[gap <= reach]:
+                    out[k] = min(out[k], mujoco.mj_geomDistance(m, d, int(g1), int(g2), cap, fromto))
+        finally:
+            cfg.update(q0)
+        return out
 
     def _object_limit(self, ignore: tuple[str, ...], side: str) -> ActiveRowsCollisionLimit | None:
         key = (side, tuple(sorted(ignore)))

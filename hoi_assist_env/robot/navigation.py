@@ -3,9 +3,11 @@
 The grid (5 cm cells over the room's floor) marks every furniture geom's footprint -- walls,
 table, chair, counter, shelf, tripod pole (geoms wholly below the chassis' 3 cm ground
 clearance, like the tripod's foot, do not block) -- and the seated human's footprint grown by
-the safety clearance. Cells closer to an obstacle than the robot's circumscribed radius (0.62 m,
-half the chassis diagonal) plus a margin are not traversable, so the base may turn anywhere on
-a path. Goals next to furniture (grasping at the counter, delivering at the table) lie inside
+the safety clearance, and furniture taller than the tucked arms' lowest point (walls, counter,
+shelf, tripod pole) grown by how far those arms reach beyond the chassis (:data:`ARM_REACH_M`).
+Cells closer to an obstacle than the robot's circumscribed radius (0.62 m, half the chassis
+diagonal) plus a margin are not traversable, so the base may turn anywhere on a path, its arms
+included. Goals next to furniture (grasping at the counter, delivering at the table) lie inside
 that margin: :func:`plan` ends the grid path at a *staging* pose and the last leg is a straight
 line at the goal's heading, which the caller chose collision free.
 
@@ -16,6 +18,7 @@ line at the goal's heading, which the caller chose collision free.
 from __future__ import annotations
 
 import heapq
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import mujoco
@@ -29,6 +32,13 @@ from hoi_assist_env.world.yumi import BASE_ACCELERATION_LIMITS, BASE_VELOCITY_LI
 ROBOT_RADIUS_M = 0.5 * float(np.hypot(0.96, 0.793))
 #: Chassis ground clearance: geoms entirely below it do not block the base (m).
 GROUND_CLEARANCE_M = 0.03
+#: Horizontal reach (m) from the base origin of the tucked arms and a carried object while
+#: driving (measured: at most 0.782 m in the drives of four assistance episodes), and the height
+#: (m) below which no part of them reaches beyond the chassis' radius (measured: 0.866 m).
+#: Furniture whose top is above :data:`ARM_LOW_Z_M` (walls, counter, shelf, the observer
+#: tripod's pole) is kept :data:`ARM_REACH_M` from the base origin, not only the chassis radius.
+ARM_REACH_M = 0.79
+ARM_LOW_Z_M = 0.85
 
 
 @dataclass
@@ -64,12 +74,12 @@ class OccupancyGrid:
             if m.geom_contype[g] != FURNITURE or int(m.geom_type[g]) == int(mujoco.mjtGeom.mjGEOM_PLANE):
                 continue
             box = _footprint(m, d, g)
-            if box is not None:
-                boxes.append((box, 0.0))
+            if box is not None:  # tall furniture grown by the arms' reach beyond the chassis
+                boxes.append((box[:2], ARM_REACH_M - ROBOT_RADIUS_M if box[2] > ARM_LOW_Z_M else 0.0))
         for g in geoms_in(m, HUMAN):  # the human, grown by the clearance
             box = _footprint(m, d, g)
             if box is not None:
-                boxes.append((box, human_clearance_m))
+                boxes.append((box[:2], human_clearance_m))
         for (blo, bhi), grow in boxes:
             dx = np.maximum(np.maximum(blo[0] - cx, cx - bhi[0]), 0.0)
             dy = np.maximum(np.maximum(blo[1] - cy, cy - bhi[1]), 0.0)
@@ -173,8 +183,9 @@ class OccupancyGrid:
         return bool(ok[xs[1:], ys[1:]].all()) if n > 1 else True
 
 
-def _footprint(m: mujoco.MjModel, d: mujoco.MjData, g: int) -> tuple[np.ndarray, np.ndarray] | None:
-    """World xy bounding box of geom ``g`` if any of it lies above the ground clearance."""
+def _footprint(m: mujoco.MjModel, d: mujoco.MjData, g: int) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """World xy bounding box (lo, hi) of geom ``g`` and its top's height (m), if any of it lies
+    above the ground clearance."""
     size = m.geom_size[g]
     rot = d.geom_xmat[g].reshape(3, 3)
     t = int(m.geom_type[g])
@@ -192,7 +203,7 @@ def _footprint(m: mujoco.MjModel, d: mujoco.MjData, g: int) -> tuple[np.ndarray,
     centre = d.geom_xpos[g]
     if centre[2] + half[2] <= GROUND_CLEARANCE_M:
         return None
-    return centre[:2] - half[:2], centre[:2] + half[:2]
+    return centre[:2] - half[:2], centre[:2] + half[:2], float(centre[2] + half[2])
 
 
 def approach(
@@ -290,6 +301,18 @@ class PathFollower:
             target = pose[:2]  # final leg (into the furniture margin): turn on the spot first
         return approach(np.array([*target, self.goal_yaw]), pose, velocity, v_limit, dt)
 
+    def on_last_leg(self, pose: np.ndarray, velocity: np.ndarray) -> bool:
+        """Whether the base stands at the start of the last leg: past every other waypoint,
+        turned to the goal's yaw (within 0.08 rad, where the leg's translation begins) and
+        moving slower than 0.05 m/s, more than ``tolerance_m`` from the goal."""
+        return bool(
+            len(self.waypoints) > 1
+            and self.index == len(self.waypoints) - 1
+            and abs(wrap(self.goal_yaw - pose[2])) <= 0.08
+            and np.linalg.norm(velocity[:2]) < 0.05
+            and np.linalg.norm(self.waypoints[-1] - pose[:2]) > self.tolerance_m
+        )
+
     def arrived(self, pose: np.ndarray, velocity: np.ndarray) -> bool:
         return bool(
             self.index == len(self.waypoints) - 1
@@ -299,18 +322,48 @@ class PathFollower:
         )
 
 
+#: Sideways shifts (m) of a back-out point tried when the straight line to it is not clear.
+BACK_OUT_SHIFTS_M = tuple(np.round(np.arange(0.1, 0.401, 0.05), 2))
+
+
+def _clear_back_out(
+    grid: OccupancyGrid,
+    start_xy: np.ndarray,
+    point: np.ndarray,
+    yaw: float,
+    radius: float,
+    leg_clear: Callable[[np.ndarray, np.ndarray, float], bool] | None,
+) -> np.ndarray:
+    """``point``, or the nearest sideways shift of it (free cell, clear line from ``start_xy``)
+    when the straight back-out line to it is not ``leg_clear``; ``point`` if none is."""
+    if leg_clear is None or leg_clear(start_xy, point, yaw):
+        return point
+    lateral = np.array([-np.sin(yaw), np.cos(yaw)])
+    for shift in BACK_OUT_SHIFTS_M:
+        for sign in (1.0, -1.0):
+            shifted = point + sign * shift * lateral
+            if grid.free(shifted, radius) and leg_clear(start_xy, shifted, yaw):
+                return shifted
+    return point
+
+
 def plan(
     grid: OccupancyGrid,
     start: np.ndarray,
     goal: np.ndarray,
     stage_offset_m: float = 0.5,
     margin_m: float = 0.05,
+    leg_clear: Callable[[np.ndarray, np.ndarray, float], bool] | None = None,
 ) -> tuple[list[np.ndarray], np.ndarray] | None:
     """Waypoints from ``start`` (x, y, yaw) to ``goal`` (x, y, yaw), through a staging point.
 
     The staging point lies ``stage_offset_m`` behind the goal along its heading (or the nearest
     cell that is clear for turning); the path reaches it on the grid, then runs straight to the
-    goal. Returns (waypoints, staging xy), or None if no path exists.
+    goal. A start inside the furniture margin first backs straight out along its heading to the
+    first cell clear for turning; ``leg_clear(start_xy, end_xy, yaw)``, when given, vets that
+    line with the robot as it stands (the grid knows footprints, not arms), and where it is not
+    clear the end point is moved sideways by the smallest of :data:`BACK_OUT_SHIFTS_M` that is.
+    Returns (waypoints, staging xy), or None if no path exists.
     """
     radius = ROBOT_RADIUS_M + margin_m
     heading = np.array([np.cos(goal[2]), np.sin(goal[2])])
@@ -331,10 +384,10 @@ def plan(
     if not grid.free(start_xy, radius):
         # Back straight out of the margin first (the robot faces the furniture it stands at).
         back = np.array([np.cos(start[2]), np.sin(start[2])])
-        for offset in np.arange(0.1, 1.2 + 1e-9, 0.05):
+        for offset in np.arange(0.1, 2.0 + 1e-9, 0.05):
             point = start_xy - offset * back
             if grid.free(point, radius):
-                head.append(point)
+                head.append(_clear_back_out(grid, start_xy, point, float(start[2]), radius, leg_clear))
                 break
     path = grid.astar(head[-1], stage, radius)
     if path is None:

@@ -2,8 +2,10 @@
 
 import mujoco
 import numpy as np
+import pytest
 
 from hoi_assist_env.robot.bt import _DOWN
+from hoi_assist_env.robot.grasp import robot_boxes
 from hoi_assist_env.robot.ik import WholeBodyIK
 from hoi_assist_env.world import build_world
 from hoi_assist_env.world.yumi import ARM_VELOCITY_LIMITS, BASE_VELOCITY_LIMITS, SIDES
@@ -113,3 +115,23 @@ def test_dry_run_gives_up_once_it_stalls_and_still_reaches_what_it_can():
     ok, cause = ik.reachable({"r": (near, ik.tcp_pose("r").rotation().as_matrix())})
     assert ok and cause == "reached"
     np.testing.assert_array_equal(ik.configuration.q, q_before)  # the dry run leaves no trace
+
+
+def test_furniture_clearance_sweeps_base_poses_and_restores_the_configuration():
+    world = _world_at((1.8, -1.4, 0.3))
+    ik = WholeBodyIK(world)
+    ik.sync()
+    q0 = ik.configuration.q.copy()
+    wall_x = 4.5  # the front wall's inner face (x = 1.0 clear of the counter and the shelf)
+    ahead = robot_boxes(world)[:, 1].max()  # the robot's front (arms at home), m ahead of the base
+    poses = np.array([[1.8, -1.4, 0.3], [wall_x - ahead - 0.05, 1.0, 0.0], [wall_x - ahead + 0.10, 1.0, 0.0]])
+    clear = ik.furniture_clearance(poses)
+    assert clear.shape == (3,)
+    assert clear[0] == ik.furniture_limit.collision_detection_distance  # nothing within 8 cm
+    assert 0.05 - 1e-9 <= clear[1] < 0.08  # the front box 5 cm from the wall (boxes bound the geoms)
+    assert clear[2] < 0.0  # the front box 10 cm into it
+    np.testing.assert_array_equal(ik.configuration.q, q0)
+    with pytest.raises(ValueError, match=r"\(N, 3\)"):
+        ik.furniture_clearance(np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="finite"):
+        ik.furniture_clearance(np.array([[np.nan, 0.0, 0.0]]))

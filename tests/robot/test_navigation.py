@@ -1,6 +1,7 @@
 """Grid A*: routes around obstacles, through gaps, and None when the goal cannot be reached."""
 
 import numpy as np
+import pytest
 
 from hoi_assist_env.robot.navigation import OccupancyGrid
 
@@ -53,3 +54,50 @@ def test_unreachable_goals_give_none():
     inside, outside = np.array([1.45, 1.45]), np.array([0.3, 0.3])
     assert grid.astar(outside, inside, radius=0.15) is None  # enclosed
     assert grid.astar(outside, np.array([1.0, 1.5]), radius=0.15) is None  # on the wall itself
+
+
+def test_tall_furniture_is_kept_the_arms_reach_away_and_low_furniture_the_chassis_radius():
+    from hoi_assist_env.robot.navigation import ARM_REACH_M, ROBOT_RADIUS_M
+    from hoi_assist_env.world import build_world
+
+    world = build_world(1, seed=0, randomize=False)
+    grid = OccupancyGrid.from_world(world)
+    m, d = world.model, world.data
+    pole = d.geom_xpos[m.geom("tripod_pole").id][:2]  # 1.58 m tall, 15 mm radius
+    table = d.geom_xpos[m.geom("table_top").id][:2]  # 0.74 m tall, 0.5 m half width in y
+    # 0.75 m beyond the pole's footprint on +x: clear for the chassis, not for the tucked arms.
+    beside_pole = pole + np.array([0.015 + 0.75, 0.0])
+    assert grid.clearance(beside_pole) == pytest.approx(0.75 - (ARM_REACH_M - ROBOT_RADIUS_M), abs=0.03)
+    assert not grid.free(beside_pole, ROBOT_RADIUS_M)
+    # Beside the table (lower than the arms) only the footprint distance counts.
+    beside_table = table + np.array([0.0, -0.5 - 0.70])
+    assert grid.clearance(beside_table) == pytest.approx(0.70, abs=0.03)
+
+
+def test_backing_out_shifts_sideways_only_where_the_straight_line_is_not_clear():
+    from hoi_assist_env.robot.navigation import ROBOT_RADIUS_M, plan
+
+    blocked = np.zeros((80, 60), dtype=bool)
+    blocked[10, 20:40] = True  # a wall at x = 1.0 m, y = 2.0..3.9 m
+    grid = _grid(blocked)
+    start = np.array([1.3, 3.0, np.pi])  # facing the wall, inside its margin
+    goal = np.array([6.0, 3.0, 0.0])
+    straight = plan(grid, start, goal)
+    assert straight is not None
+    back = straight[0][1]
+    assert abs(back[1] - 3.0) < 1e-9 and back[0] > 1.3  # backed straight out along +x
+    calls = []
+
+    def clear_only_below(a, b, yaw):  # e.g. something beside the straight line at +y
+        calls.append((a, b, yaw))
+        return b[1] < 2.88
+
+    shifted = plan(grid, start, goal, leg_clear=clear_only_below)
+    assert shifted is not None
+    point = shifted[0][1]
+    np.testing.assert_allclose(point, back + np.array([0.0, -0.15]))  # the smallest clear shift
+    assert grid.free(point, ROBOT_RADIUS_M + 0.05)
+    assert all(yaw == np.pi for _, _, yaw in calls) and np.allclose(calls[0][0], start[:2])
+    # Nothing clear: the straight line is kept.
+    kept = plan(grid, start, goal, leg_clear=lambda a, b, yaw: False)
+    np.testing.assert_allclose(kept[0][1], back)
