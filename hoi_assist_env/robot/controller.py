@@ -124,8 +124,9 @@ class FetchEvent:
             "yield" (paused for a human moving close), "resumed"; and notes on how a fetch went:
             "parked", "retry" (a missed grasp), "shift" (the base slid along the table),
             "look_again" (a hand next to the free spots), "turned", "direct" (a stalled
-            straight line), "late_retreat" (the time limit ran out after the delivery: the fetch
-            is done, not failed).
+            straight line), "side_step" (the last leg passed furniture too close: stepped
+            sideways first), "late_retreat" (the time limit ran out after the delivery: the
+            fetch is done, not failed).
         object: the object concerned (None for a refused label without one).
         detail: failure cause ("not_found", "unreachable", "slipped", "timeout"), recovery
             name, or a short description.
