@@ -46,14 +46,15 @@ def test_record_video_writes_a_file(tmp_path):
         height=120,
         max_episode_seconds=1.0,
     )
-    env = gym.wrappers.RecordVideo(env, str(tmp_path), episode_trigger=lambda i: True, disable_logger=True)
+    folder = tmp_path / "videos"  # a new folder: RecordVideo warns when it overwrites an existing one
+    env = gym.wrappers.RecordVideo(env, str(folder), episode_trigger=lambda i: True, disable_logger=True)
     env.reset(seed=0)
     done = False
     while not done:
         _, _, terminated, truncated, _ = env.step(NO_REQUEST)
         done = terminated or truncated
     env.close()
-    videos = list(tmp_path.glob("*.mp4"))
+    videos = list(folder.glob("*.mp4"))
     assert videos and videos[0].stat().st_size > 1000
 
 
