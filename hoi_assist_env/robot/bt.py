@@ -89,10 +89,10 @@ GRIP_SQUEEZE_M = 0.006
 RELEASE_GAP_M = 0.0015
 #: Posture weight factor while the arms return from the table after a delivery.
 RETREAT_POSTURE_SCALE = 0.1
-#: The straight last leg of a drive (staging point to goal) is checked, with the arms as they
-#: stand, for furniture closer than this (m) that the goal pose itself is not that close to
-#: (:meth:`FetchContext.side_step`): the grid keeps the chassis' radius clear, but tucked arms
-#: reach 0.76 m from the base origin (the observer tripod's pole beside the table's far end).
+#: Straight lines inside the furniture margin (backing out, the last leg) are checked with the
+#: robot as it stands for furniture closer than this (m) that neither end pose is that close to
+#: (:meth:`FetchContext.leg_clear`): tall furniture is grown in the grid by the tucked arms'
+#: reach, but a line beside it can still pass within it (the tripod's pole by the table's end).
 LEG_CLEARANCE_M = 0.02
 #: Sideways offsets (m) tried for the side step, and the spacing (m) of the checked poses and
 #: of the waypoints on the slanted leg (the follower steers straight only through waypoints).
@@ -243,8 +243,13 @@ class FetchContext:
     def leg_clear(self, start_xy: np.ndarray, goal_xy: np.ndarray, yaw: float) -> bool:
         """Whether the straight line keeps :data:`LEG_CLEARANCE_M` from furniture, or, where an
         end pose is itself nearer (parked at a table), no less than 5 mm under that end's."""
+        return self._leg(start_xy, goal_xy, yaw)[0]
+
+    def _leg(self, start_xy: np.ndarray, goal_xy: np.ndarray, yaw: float) -> tuple[bool, float]:
+        """(:meth:`leg_clear`, :meth:`leg_clearance`) from one sweep."""
         clear = self.leg_clearances(start_xy, goal_xy, yaw)
-        return bool(clear.min() >= min(LEG_CLEARANCE_M, min(clear[0], clear[-1]) - 0.005))
+        lowest = float(clear.min())
+        return lowest >= min(LEG_CLEARANCE_M, min(clear[0], clear[-1]) - 0.005), lowest
 
     def side_step(self, follower: PathFollower) -> PathFollower | None:
         """A follower around furniture beside the straight last leg, or None when it is clear.
@@ -257,19 +262,20 @@ class FetchContext:
         """
         pose, goal = self.base_pose, follower.goal
         yaw = float(goal[2])
-        if self.leg_clear(pose[:2], goal[:2], yaw):
+        ok, direct = self._leg(pose[:2], goal[:2], yaw)
+        if ok:
             return None
-        direct = self.leg_clearance(pose[:2], goal[:2], yaw)
         lateral = np.array([-np.sin(yaw), np.cos(yaw)])
         for step in SIDE_STEPS_M:
             best = None
             for sign in (1.0, -1.0):
                 side = pose[:2] + sign * step * lateral
-                if not (self.leg_clear(pose[:2], side, yaw) and self.leg_clear(side, goal[:2], yaw)):
-                    continue
-                clear = min(self.leg_clearance(pose[:2], side, yaw), self.leg_clearance(side, goal[:2], yaw))
-                if best is None or clear > best[1]:
-                    best = (side, clear)
+                (ok_step, to_side), (ok_line, to_goal) = (
+                    self._leg(pose[:2], side, yaw),
+                    self._leg(side, goal[:2], yaw),
+                )
+                if ok_step and ok_line and (best is None or min(to_side, to_goal) > best[1]):
+                    best = (side, min(to_side, to_goal))
             if best is not None:
                 side = best[0]
                 length = float(np.linalg.norm(goal[:2] - side))
