@@ -83,19 +83,18 @@ def single(episodes: int, subject: int, seed: int, perception: str) -> None:
 
 
 class _StepTimedEnv(HOIAssistEnv):
-    """``HOIAssistEnv`` that sums the wall and CPU time of its own steps (read from a worker with
+    """``HOIAssistEnv`` that sums the CPU time of its own steps (read from a worker with
     ``AsyncVectorEnv.get_attr``)."""
 
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)
-        self.step_wall_s, self.step_cpu_s, self.steps_taken = 0.0, 0.0, 0
+        self.step_cpu_s, self.steps_taken = 0.0, 0
 
     def step(self, action):
-        wall, cpu = time.perf_counter(), time.process_time()
+        cpu = time.process_time()
         try:
             return super().step(action)
         finally:
-            self.step_wall_s += time.perf_counter() - wall
             self.step_cpu_s += time.process_time() - cpu
             self.steps_taken += 1
 

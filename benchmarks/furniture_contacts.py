@@ -24,13 +24,12 @@ from _machine import machine_description  # noqa: E402
 
 from hoi_assist_env.envs import HOIAssistEnv  # noqa: E402
 from hoi_assist_env.envs.policy import PredictorPolicy  # noqa: E402
-from hoi_assist_env.evaluation.assistance import run_assist_episode  # noqa: E402
+from hoi_assist_env.evaluation.assistance import N_SUBJECTS, run_assist_episode  # noqa: E402
 from hoi_assist_env.predictors import make_predictor  # noqa: E402
 from hoi_assist_env.world.collision import FURNITURE, ROBOT  # noqa: E402
 
 #: Normal force (N) above which a contact counts.
 FORCE_N = 5.0
-N_SUBJECTS = 6
 
 
 class FurnitureContacts:

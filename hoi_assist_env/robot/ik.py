@@ -34,7 +34,7 @@ import numpy as np
 from mink.limits.collision_avoidance_limit import compute_contact_normal_jacobian
 from mink.limits.limit import Constraint
 
-from hoi_assist_env.robot.navigation import GROUND_CLEARANCE_M
+from hoi_assist_env.robot.navigation import footprint
 from hoi_assist_env.world.assets import ROBOT_XML, asset_path
 from hoi_assist_env.world.builder import World
 from hoi_assist_env.world.collision import CONAFFINITY, FURNITURE, HUMAN, OBJECT, ROBOT
@@ -218,6 +218,7 @@ class WholeBodyIK:
         furniture_body = spec.worldbody.add_body()
         furniture_body.name = "ik_furniture"
         furniture_body.mocap = True
+        low_furniture = []  # wholly below the chassis' ground clearance: the base drives over it
         for g in range(wm.ngeom):
             if wm.geom_contype[g] != FURNITURE or int(wm.geom_type[g]) == int(mujoco.mjtGeom.mjGEOM_PLANE):
                 continue
@@ -228,6 +229,8 @@ class WholeBodyIK:
             geom.pos = wd.geom_xpos[g].copy()
             geom.quat = _mat_to_quat(wd.geom_xmat[g])
             geom.contype, geom.conaffinity = FURNITURE, CONAFFINITY[FURNITURE]
+            if footprint(wm, wd, g) is None:  # the navigation grid's rule
+                low_furniture.append(geom.name)
         # Human and object geoms: one mocap body each, posed from the world before every solve.
         self._human_geoms = np.flatnonzero(wm.geom_contype == HUMAN)
         self._object_geoms = np.flatnonzero((world.index.geom_object >= 0) & (wm.geom_contype == OBJECT))
@@ -351,10 +354,14 @@ class WholeBodyIK:
             collision_detection_distance=0.06,
         )
         # Pairs of :meth:`furniture_clearance`: the furniture limit's, without furniture lying
-        # wholly below the chassis' ground clearance (the tripod's foot: the base drives over it).
+        # wholly below the chassis' ground clearance (the tripod's foot), and their broadphase
+        # reach (bounding spheres plus the detection distance).
         pairs = np.asarray(self.furniture_limit.geom_id_pairs, dtype=np.int64).reshape(-1, 2)
-        furniture_of_pair = np.where(np.isin(pairs[:, 0], furniture), pairs[:, 0], pairs[:, 1])
-        self._sweep_pairs = pairs[self._geom_top(furniture_of_pair) > GROUND_CLEARANCE_M]
+        low = [m.geom(name).id for name in low_furniture]
+        self._sweep_pairs = pairs[~np.isin(pairs, low).any(axis=1)]
+        self._sweep_reach = (
+            m.geom_rbound[self._sweep_pairs].sum(axis=1) + self.furniture_limit.collision_detection_distance
+        )
         self._object_limits: dict[tuple[str, tuple[str, ...]], ActiveRowsCollisionLimit] = {}
         self._object_ik_geoms = {
             name: [
@@ -415,15 +422,6 @@ class WholeBodyIK:
             best = min(best, mujoco.mj_geomDistance(m, d, g1, g2, 1.0, fromto))
         return float(best)
 
-    def _geom_top(self, geoms: np.ndarray) -> np.ndarray:
-        """Height (m) of the top of each of the IK model's static ``geoms`` (world z of their
-        bounding box; the furniture body stays at the origin)."""
-        m, d = self.model, self.configuration.data
-        mujoco.mj_kinematics(m, d)
-        return np.array(
-            [d.geom_xpos[g][2] + np.abs(d.geom_xmat[g].reshape(3, 3)[2]) @ m.geom_aabb[g, 3:] for g in geoms]
-        )
-
     def furniture_clearance(self, base_poses: np.ndarray) -> np.ndarray:
         """Per base pose, the smallest distance (m) between the robot and the furniture.
 
@@ -441,8 +439,7 @@ class WholeBodyIK:
             )
         limit = self.furniture_limit
         cap = limit.collision_detection_distance
-        pairs = self._sweep_pairs
-        reach = self.model.geom_rbound[pairs[:, 0]] + self.model.geom_rbound[pairs[:, 1]] + cap
+        pairs, reach = self._sweep_pairs, self._sweep_reach
         cfg, m = self.configuration, self.model
         d = cfg.data
         q0 = cfg.q.copy()

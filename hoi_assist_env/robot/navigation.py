@@ -73,11 +73,11 @@ class OccupancyGrid:
         for g in range(m.ngeom):
             if m.geom_contype[g] != FURNITURE or int(m.geom_type[g]) == int(mujoco.mjtGeom.mjGEOM_PLANE):
                 continue
-            box = _footprint(m, d, g)
+            box = footprint(m, d, g)
             if box is not None:  # tall furniture grown by the arms' reach beyond the chassis
                 boxes.append((box[:2], ARM_REACH_M - ROBOT_RADIUS_M if box[2] > ARM_LOW_Z_M else 0.0))
         for g in geoms_in(m, HUMAN):  # the human, grown by the clearance
-            box = _footprint(m, d, g)
+            box = footprint(m, d, g)
             if box is not None:
                 boxes.append((box[:2], human_clearance_m))
         for (blo, bhi), grow in boxes:
@@ -183,7 +183,7 @@ class OccupancyGrid:
         return bool(ok[xs[1:], ys[1:]].all()) if n > 1 else True
 
 
-def _footprint(m: mujoco.MjModel, d: mujoco.MjData, g: int) -> tuple[np.ndarray, np.ndarray, float] | None:
+def footprint(m: mujoco.MjModel, d: mujoco.MjData, g: int) -> tuple[np.ndarray, np.ndarray, float] | None:
     """World xy bounding box (lo, hi) of geom ``g`` and its top's height (m), if any of it lies
     above the ground clearance."""
     size = m.geom_size[g]
