@@ -1,5 +1,6 @@
 # hoi-assist-env: set up and run. `make demo` is the main job, `make test` the test suite.
-# Both create .venv, install torch (CPU build, torch==2.13.0) first, then the package.
+# Both create .venv, install torch (CPU build, torch==2.13.0) first, then the package with its
+# dev and ray extras (the test suite runs the benchmark's Ray path on a local cluster).
 
 PYTHON ?= python3
 VENV   ?= .venv
@@ -19,7 +20,7 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet torch==2.13.0
-	$(PY) -m pip install --quiet -e ".[dev]"
+	$(PY) -m pip install --quiet -e ".[dev,ray]"
 	@touch $(STAMP)
 
 demo: $(STAMP)

@@ -18,12 +18,14 @@ __version__ = "0.1.0"
 def _register_envs() -> None:
     import gymnasium as gym
 
-    if "hoi_assist_env/HOIAssist-v0" not in gym.registry:
-        gym.register(
-            id="hoi_assist_env/HOIAssist-v0",
-            entry_point="hoi_assist_env.envs.hoi_assist:HOIAssistEnv",
-            disable_env_checker=False,
-        )
+    for version in ("v0", "v1"):  # one id per scenario (envs/scenario.py SCENARIOS)
+        if f"hoi_assist_env/HOIAssist-{version}" not in gym.registry:
+            gym.register(
+                id=f"hoi_assist_env/HOIAssist-{version}",
+                entry_point="hoi_assist_env.envs.hoi_assist:HOIAssistEnv",
+                kwargs={"scenario": version},
+                disable_env_checker=False,
+            )
 
 
 _register_envs()

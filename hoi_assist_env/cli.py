@@ -1,4 +1,4 @@
-"""The ``hoi-assist`` command line: ``info``, ``render-scene``, ``dataset``, ``benchmark`` and ``demo``.
+"""The ``hoi-assist`` command line: ``info``, ``render-scene``, ``dataset``, ``benchmark``, ``scenarios`` and ``demo``.
 
 Run ``hoi-assist COMMAND --help`` for each command's options. Rendering commands select the
 headless EGL backend unless ``MUJOCO_GL`` is already set.
@@ -195,44 +195,162 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_benchmark_assist(args: argparse.Namespace) -> int:
-    from hoi_assist_env.evaluation.assistance import (
-        ASSIST_HEADER,
-        assist_markdown_row,
-        benchmark_assist,
-        write_assist_results,
-    )
+def _checkpoint_args(values: list[str], predictors: list[str]) -> dict[str, str]:
+    """``--checkpoint FILE`` (one --predictor) or ``--checkpoint NAME=FILE`` (any) -> name: file."""
+    out = {}
+    for value in values:
+        name, sep, file = value.partition("=")
+        if not sep:
+            if len(predictors) != 1:
+                raise SystemExit(
+                    "error: with several --predictor, name each checkpoint: --checkpoint NAME=FILE"
+                )
+            name, file = predictors[0], value
+        out[name] = file
+    return out
 
-    config = _read_config(args.config)
-    on_step = None
+
+def _option_args(path: str | None, predictors: list[str]) -> dict[str, dict]:
+    """``--config FILE``: one --predictor's options, or a map from row names to options."""
+    config = _read_config(path)
+    if not config:
+        return {}
+    if len(predictors) == 1 and not set(config) <= set(predictors):
+        return {predictors[0]: config}
+    bad = [k for k, v in config.items() if not isinstance(v, dict)]
+    if bad:
+        raise SystemExit(
+            f"error: --config {path}: with several rows it maps row names to option objects; {bad} are not objects"
+        )
+    return config
+
+
+def _positive(value: int | None, flag: str) -> None:
+    if value is not None and value < 1:
+        raise SystemExit(f"error: {flag} must be a positive integer, got {value}")
+
+
+def cmd_benchmark_assist(args: argparse.Namespace) -> int:
+    from hoi_assist_env.envs.scenario import SCENARIOS
+    from hoi_assist_env.envs.session import AssistConfig
+    from hoi_assist_env.evaluation.assist_results import format_errors, markdown_table, table_note
+    from hoi_assist_env.evaluation.runner import benchmark_assist
+
+    if args.scenario is not None and args.scenario not in SCENARIOS:
+        raise SystemExit(f"error: unknown scenario {args.scenario!r}; valid: {', '.join(SCENARIOS)}")
+    _positive(args.workers, "--workers")
+    _positive(args.episodes, "--episodes")
+    _positive(args.train_episodes, "--train-episodes")
+    if args.seed is not None:
+        _nonneg_seed(args.seed)
+    if args.rerun and (args.workers or 1) > 1 or args.rerun and args.ray:
+        raise SystemExit("error: --rerun records one process's episodes: use it without --workers and --ray")
+    settings = {
+        "--predictor": args.predictor,
+        "--policy": args.policy,
+        "--checkpoint": args.checkpoint,
+        "--config": args.config,
+        "--train-episodes": args.train_episodes,
+        "--episodes": args.episodes,
+        "--seed": args.seed,
+        "--scenario": args.scenario,
+        "--activities": args.activities,
+        "--perception": args.perception,
+        "--noise": args.noise,
+        "--max-seconds": args.max_seconds,
+    }
+    if args.resume:
+        given = [flag for flag, value in settings.items() if value]
+        if given:
+            raise SystemExit(
+                f"error: --resume takes every setting from {args.out}/run.json; drop {', '.join(given)}"
+            )
+        config = None
+    else:
+        config = AssistConfig(
+            scenario=args.scenario or "v1",
+            activity_set=args.activities or "daily",
+            perception=args.perception or "camera",
+            noise=args.noise or "default",
+            max_episode_seconds=args.max_seconds,
+        )
+    predictors = args.predictor or []
     recording = None
     if args.rerun:
         from hoi_assist_env.viz.rerun_log import AssistRecording
 
-        recording = on_step = AssistRecording(args.rerun, cameras=())
-    env_kwargs = {"perception": args.perception, "noise": args.noise, "max_episode_seconds": args.max_seconds}
+        recording = AssistRecording(args.rerun, cameras=())
     try:
-        results, runs = benchmark_assist(
-            args.predictor,
-            args.episodes,
-            _nonneg_seed(args.seed),
-            args.checkpoint,
+        results = benchmark_assist(
+            args.out,
+            predictors,
+            args.policy or [],
+            60 if args.episodes is None else args.episodes,
+            0 if args.seed is None else args.seed,
             config,
-            env_kwargs,
-            on_step=on_step,
-            train_episodes_per_subject=args.train_episodes,
+            _checkpoint_args(args.checkpoint or [], predictors),
+            _option_args(args.config, predictors),
+            args.train_episodes,
+            workers=args.workers or 1,
+            ray_address=args.ray,
+            resume=args.resume,
+            on_step=recording,
+            figures=not args.no_figures,
         )
+    except KeyboardInterrupt:
+        print(
+            f"\ninterrupted: the finished episodes are kept in {args.out}; "
+            f"`hoi-assist benchmark assist --out {args.out} --resume` completes the run",
+            file=sys.stderr,
+        )
+        return 130
     finally:
         if recording is not None:
             recording.close()
-    out = write_assist_results(results, runs, args.out, figures=not args.no_figures)
-    print(ASSIST_HEADER)
-    print(assist_markdown_row(results))
+    print(markdown_table(results))
+    print()
+    print(table_note(results))
     t = results["timing"]
     print(
-        f"  {t['simulated_s']:.0f} s simulated in {t['wall_s']:.0f} s wall ({t['real_time_factor']:.2f}x real time)"
+        f"  {t['episodes_run']} episodes, {t['simulated_s']:.0f} s simulated in {t['wall_s']:.0f} s wall "
+        f"({t['episodes_per_hour'] or 0:.0f} episodes per hour, {t['workers']} worker(s)"
+        + (f", Ray at {t['ray']}" if t["ray"] else "")
+        + ")"
     )
-    print(f"wrote {out.resolve()}/results.json, results.md" + ("" if args.no_figures else " and figures"))
+    stats = results.get("scenario_statistics")
+    if stats and stats["need_time_s"]["n"]:
+        n = stats["need_time_s"]
+        print(
+            f"  need time: median {n['median']:.1f} s = {stats['median_over_fetch']:.2f} x the median time per fetch "
+            f"({stats['fetch_time_s']:.1f} s); {100 * stats['share_before_one_fetch']:.0f}% of needs sooner than one fetch"
+        )
+    print(
+        f"wrote {Path(args.out).resolve()}/results.json, results.md"
+        + ("" if args.no_figures else " and figures")
+    )
+    for line in format_errors(results["errors"]):
+        print(f"error: {line}", file=sys.stderr)
+    return 1 if results["errors"] else 0
+
+
+def cmd_scenarios(args: argparse.Namespace) -> int:
+    import json
+
+    from hoi_assist_env.envs.scenario import SCENARIOS
+    from hoi_assist_env.envs.session import AssistConfig
+    from hoi_assist_env.evaluation.scenarios import format_statistics, scenario_statistics
+
+    if args.scenario not in SCENARIOS:
+        raise SystemExit(f"error: unknown scenario {args.scenario!r}; valid: {', '.join(SCENARIOS)}")
+    _positive(args.episodes, "--episodes")
+    config = AssistConfig(scenario=args.scenario, activity_set=args.activities)
+    stats = scenario_statistics(
+        config, args.episodes, _nonneg_seed(args.seed), args.fetch_time, progress=not args.quiet
+    )
+    print(format_statistics(stats))
+    if args.out:
+        Path(args.out).write_text(json.dumps(stats, indent=1))
+        print(f"wrote {Path(args.out).resolve()}")
     return 0
 
 
@@ -264,6 +382,7 @@ def cmd_dataset(args: argparse.Namespace) -> int:
         n_activities=args.activities_per_episode,
         video=args.video,
         overwrite=args.overwrite,
+        scenario=args.scenario,
     )
     wall = time.perf_counter() - start
     dataset = load_dataset(out)
@@ -390,7 +509,17 @@ def build_parser() -> argparse.ArgumentParser:
         help="daily: the first paper's activities; lab: the second paper's SPHOI set (default daily)",
     )
     p.add_argument(
-        "--activities-per-episode", type=int, default=4, help="activities in each script (default 4)"
+        "--activities-per-episode",
+        type=int,
+        default=None,
+        help="activities in each script (default 4; scenario v1: drawn from 4..8)",
+    )
+    p.add_argument(
+        "--scenario",
+        default="v0",
+        choices=("v0", "v1"),
+        help="v0: scripts from the subjects' start weights (default); v1: their routines with long "
+        "activities, as HOIAssist-v1 plays them",
     )
     p.add_argument("--video", action="store_true", help="also render each episode with the true tuple drawn")
     p.add_argument("--overwrite", action="store_true", help="replace an existing hoi-assist dataset in --out")
@@ -412,29 +541,56 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="results directory")
     p.add_argument("--no-figures", action="store_true", help="skip the matplotlib figures")
     p.set_defaults(func=cmd_benchmark_prediction)
-    p = bench_sub.add_parser("assist", help="end-to-end assistance episodes in HOIAssist-v0 with a predictor")
-    p.add_argument(
-        "--predictor", required=True, help="a registered predictor name (oracle, reactive, markov, ...)"
+    p = bench_sub.add_parser(
+        "assist",
+        help="end-to-end assistance episodes in HOIAssist-v1 (or v0): every row on the same seeds, paired",
     )
     p.add_argument(
-        "--checkpoint", help="predictor checkpoint; without it a learning predictor is fitted on the fly"
+        "--predictor",
+        action="append",
+        help="a registered predictor (repeat for several; none and no --policy: every predictor and policy); "
+        "reactive, fetch_all and prior always run too",
     )
-    p.add_argument("--config", help="JSON file of predictor options")
+    p.add_argument(
+        "--policy", action="append", help="a policy that is not a predictor: fetch_all (repeatable)"
+    )
+    p.add_argument(
+        "--checkpoint",
+        action="append",
+        help="NAME=FILE (or FILE with one --predictor): a predictor checkpoint; a learner without one "
+        "is fitted on the fly",
+    )
+    p.add_argument(
+        "--config", help="JSON file of predictor options (several rows: a map from row names to options)"
+    )
     p.add_argument(
         "--train-episodes",
         type=int,
-        default=1,
-        help="without --checkpoint: generated training episodes per subject for a learning predictor (default 1)",
+        help="without --checkpoint: generated training episodes per subject for the learners "
+        "(default 1 in scenario v0, 3 in v1)",
     )
-    p.add_argument("--episodes", type=int, default=12, help="episodes (subjects cycle 1..6; default 12)")
-    p.add_argument("--seed", type=int, default=0, help="first episode seed (episode i uses seed + i)")
-    p.add_argument("--out", required=True, help="results directory")
+    p.add_argument("--episodes", type=int, help="episodes (subjects cycle 1..6; default 60)")
+    p.add_argument("--seed", type=int, help="first episode seed (episode i uses seed + i; default 0)")
+    p.add_argument("--scenario", help="v1 (default: HOIAssist-v1) or v0 (HOIAssist-v0)")
+    p.add_argument("--activities", choices=("daily", "lab"), help="activity set (default daily)")
     p.add_argument(
-        "--perception", default="camera", choices=("camera", "oracle"), help="controller perception"
+        "--out", required=True, help="results directory (new or empty; with --resume: the run to complete)"
     )
-    p.add_argument("--noise", default="default", choices=("default", "clean"), help="perception noise")
-    p.add_argument("--max-seconds", type=float, default=300.0, help="episode time limit, simulated s")
-    p.add_argument("--rerun", help="also write a rerun recording (.rrd) of all episodes")
+    p.add_argument(
+        "--perception", choices=("camera", "oracle"), help="controller perception (default camera)"
+    )
+    p.add_argument("--noise", choices=("default", "clean"), help="perception noise (default: default)")
+    p.add_argument(
+        "--max-seconds", type=float, help="episode time limit, simulated s (default: the scenario's)"
+    )
+    p.add_argument("--workers", type=int, help="episodes in N processes (spawn; default 1)")
+    p.add_argument(
+        "--ray", metavar="ADDRESS", help="run the episodes as Ray tasks on a cluster: auto or HOST:PORT"
+    )
+    p.add_argument(
+        "--resume", action="store_true", help="complete an interrupted run in --out (its settings are kept)"
+    )
+    p.add_argument("--rerun", help="also write a rerun recording (.rrd) of all episodes (one process)")
     p.add_argument("--no-figures", action="store_true", help="skip the matplotlib figures")
     p.set_defaults(func=cmd_benchmark_assist)
     p = bench_sub.add_parser("fetch", help="seeded fetch-and-deliver trials of the robot controller")
@@ -489,6 +645,23 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser(
+        "scenarios",
+        help="scenario statistics: need times against a fetch, routine entropies (no robot, no rendering)",
+    )
+    p.add_argument("--scenario", default="v1", help="v1 (default) or v0")
+    p.add_argument(
+        "--activities", default="daily", choices=("daily", "lab"), help="activity set (default daily)"
+    )
+    p.add_argument("--episodes", type=int, default=60, help="the benchmark's first N episodes (default 60)")
+    p.add_argument("--seed", type=int, default=0, help="the benchmark's seed (default 0)")
+    p.add_argument(
+        "--fetch-time", type=float, default=30.0, help="time per fetch to compare with, s (default 30)"
+    )
+    p.add_argument("--out", help="also write the statistics as JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_scenarios)
     return parser
 
 
@@ -498,6 +671,11 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except (ValueError, KeyError, FileNotFoundError, RuntimeError) as err:
         print(f"error: {err}", file=sys.stderr)
+        return 2
+    except SystemExit as err:  # the commands' own one-line refusals ("error: ...")
+        if not isinstance(err.code, str):
+            raise
+        print(err.code, file=sys.stderr)
         return 2
     except BrokenPipeError:  # e.g. `hoi-assist info | head`
         sys.stderr.close()

@@ -51,6 +51,12 @@ ACTIONS: tuple[str, ...] = (
     "solve",
 )
 
+#: Vocabulary objects the robot can bring within reach, in vocabulary order: the row order of
+#: every per-object forecast (``Prediction.need_probs``). The test tube is brought in its rack;
+#: the phone stays in its stand (not fetchable); the laptop (1.4 kg) and the notebook (flat,
+#: 148 mm wide) cannot be grasped. Tested against the world's object catalogue.
+FETCHABLE_OBJECTS: tuple[str, ...] = ("mug", "can", "biscuit_box", "bottle", "cup", "test_tube")
+
 Label = tuple[str, "str | None"]
 
 #: Every label, in id order (append only).
@@ -120,6 +126,30 @@ def label_name(index: int) -> str:
 def wait_label(obj: str) -> int:
     """Id of ``(wait, obj)``: the human waits for ``obj`` to come within reach."""
     return label_id("wait", obj)
+
+
+#: The receiver a pouring action needs within reach.
+POUR_RECEIVERS: dict[str, str] = {
+    "pour_into_mug": "mug",
+    "pour_into_cup": "cup",
+    "pour_into_tube": "test_tube",
+}
+
+
+def required_in_reach(label: int) -> tuple[str, ...]:
+    """Objects that segment ``label`` needs within reach before it can start.
+
+    Picking up, approaching, working on the laptop and solving on the notebook need their own
+    object; pouring needs its receiver (the poured container is already in hand). The one
+    owner of this rule: the human driver waits on it, the scenario, the referee and the need
+    forecasts read it.
+    """
+    action, obj = label_of(label)
+    if action in ("pick_up", "approach", "work", "solve"):
+        return (obj,)
+    if action in POUR_RECEIVERS:
+        return (POUR_RECEIVERS[action],)
+    return ()
 
 
 @dataclass(frozen=True)

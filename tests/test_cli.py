@@ -54,12 +54,12 @@ def test_render_scene_writes_a_png(tmp_path, mode, capsys):
     assert str(out) in capsys.readouterr().out
 
 
-def test_render_scene_refuses_bad_input(tmp_path):
-    with pytest.raises(SystemExit, match="valid cameras"):
-        main(["render-scene", "--camera", "ceiling", "--out", str(tmp_path / "a.png")])
-    with pytest.raises(SystemExit, match=".png"):
-        main(["render-scene", "--camera", "observer", "--out", str(tmp_path / "a.jpg")])
-    with pytest.raises(SystemExit):
+def test_render_scene_refuses_bad_input(tmp_path, capsys):
+    assert main(["render-scene", "--camera", "ceiling", "--out", str(tmp_path / "a.png")]) == 2
+    assert "valid cameras" in capsys.readouterr().err
+    assert main(["render-scene", "--camera", "observer", "--out", str(tmp_path / "a.jpg")]) == 2
+    assert ".png" in capsys.readouterr().err
+    with pytest.raises(SystemExit):  # argparse's own choices check
         main(["render-scene", "--camera", "observer", "--out", str(tmp_path / "a.png"), "--subject", "9"])
 
 
@@ -89,7 +89,7 @@ def test_demo_writes_a_video_and_a_rerun_file(tmp_path, capsys):
 
 
 def test_benchmark_assist_writes_results(tmp_path, capsys):
-    out = tmp_path / "oracle"
+    out = tmp_path / "run"
     args = [
         "benchmark",
         "assist",
@@ -102,37 +102,59 @@ def test_benchmark_assist_writes_results(tmp_path, capsys):
         "--out",
         str(out),
     ]
-    assert main([*args, "--max-seconds", "3", "--no-figures"]) == 0
+    fast = ["--scenario", "v0", "--max-seconds", "3", "--train-episodes", "1", "--no-figures"]
+    assert main([*args, *fast]) == 0
     results = json.loads((out / "results.json").read_text())
-    assert results["benchmark"] == "assist" and results["episodes"] == 2
-    assert [e["subject_id"] for e in results["per_episode"]] == [1, 2]
-    assert set(results["overall"]) >= {
+    assert results["benchmark"] == "assist" and results["episodes"] == 2 and results["complete"]
+    assert results["row_names"] == ["oracle", "reactive", "fetch_all", "prior"]  # the baselines always run
+    oracle = results["rows"]["oracle"]
+    assert [e["subject_id"] for e in oracle["per_episode"]] == [1, 2]
+    assert set(oracle["summary"]) >= {
         "human_wait_s",
         "delivery_margin_s",
         "wrong_fetches",
         "time_per_fetch_s",
     }
-    assert "| oracle (privileged) |" in capsys.readouterr().out
+    assert set(results["paired"]["oracle"]) == {"reactive", "fetch_all", "prior"}
+    assert results["paired"]["oracle"]["reactive"]["n"] == 2
+    printed = capsys.readouterr().out
+    assert "| oracle (privileged) |" in printed and "| fetch_all (blind) |" in printed
     assert main(["benchmark", "compare", str(out)]) == 0
-    assert main(["benchmark", "assist", "--predictor", "nope", "--episodes", "1", "--out", str(out)]) == 2
-    capsys.readouterr()
-    assert main([*args, "--train-episodes", "0"]) == 2
-    assert "train_episodes_per_subject must be >= 1" in capsys.readouterr().err
+    assert "| prior (blind) |" in capsys.readouterr().out
+    # a finished run is not overwritten; a new directory for a bad request
+    assert main([*args, *fast]) == 2
+    assert "--resume to complete it" in capsys.readouterr().err
+    assert (
+        main(["benchmark", "assist", "--predictor", "nope", "--episodes", "1", "--out", str(tmp_path / "a")])
+        == 2
+    )
+    assert "unknown predictor 'nope'" in capsys.readouterr().err
+    assert main([*args[:-1], str(tmp_path / "b"), "--scenario", "v0", "--train-episodes", "0"]) == 2
+    assert "--train-episodes must be a positive integer" in capsys.readouterr().err
 
 
-def test_assist_training_size_reaches_the_fit(monkeypatch):
-    from hoi_assist_env.evaluation import assistance
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--scenario", "v9"], "error: unknown scenario 'v9'; valid: v0, v1"),
+        (["--workers", "0"], "error: --workers must be a positive integer, got 0"),
+        (["--ray", "127.0.0.1:9"], "error: cannot reach a Ray cluster at 127.0.0.1:9"),
+    ],
+)
+def test_benchmark_assist_refuses_bad_input_in_one_line(tmp_path, capsys, extra, message):
+    if extra[0] == "--ray":
+        pytest.importorskip("ray")
+    code = main(["benchmark", "assist", "--episodes", "1", "--out", str(tmp_path / "x"), *extra])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and err.startswith(message) and "\n" not in err, err
+    assert not (tmp_path / "x").exists(), "nothing is written for a refused run"
 
-    seen = {}
 
-    def fake_make_policy(predictor, checkpoint, config, activity_set, train_episodes_per_subject, progress):
-        seen["n"] = train_episodes_per_subject
-        raise RuntimeError("stop here")
-
-    monkeypatch.setattr(assistance, "make_policy", fake_make_policy)
-    with pytest.raises(RuntimeError, match="stop here"):
-        assistance.benchmark_assist("markov", episodes=1, train_episodes_per_subject=3)
-    assert seen["n"] == 3
+def test_resume_takes_the_settings_of_the_run(tmp_path, capsys):
+    assert main(["benchmark", "assist", "--out", str(tmp_path / "none"), "--resume"]) == 2
+    assert "holds no benchmark run to resume" in capsys.readouterr().err
+    assert main(["benchmark", "assist", "--out", str(tmp_path), "--resume", "--episodes", "3"]) == 2
+    assert "--resume takes every setting from" in capsys.readouterr().err
 
 
 def test_dataset_command_writes_and_refuses_to_overwrite(tmp_path, capsys):

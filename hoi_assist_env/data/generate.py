@@ -6,7 +6,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from hoi_assist_env.data.record import record_episode
+from hoi_assist_env.data.record import MAX_EPISODE_SECONDS_BY_SCENARIO, record_episode
 from hoi_assist_env.data.storage import prepare_directory, save_episode, subject_metadata, write_metadata
 from hoi_assist_env.human.grammar import ACTIVITY_SETS
 from hoi_assist_env.human.kinematics import AvatarIK
@@ -23,15 +23,18 @@ def generate_dataset(
     seed: int = 0,
     noise: str = "default",
     activity_set: str = "daily",
-    n_activities: int = 4,
+    n_activities: int | None = 4,
     video: bool = False,
     overwrite: bool = False,
     progress: bool = True,
+    scenario: str = "v0",
 ) -> Path:
     """Record ``subjects`` x ``episodes_per_subject`` episodes into ``out``; returns ``out``.
 
     Subjects are the first ``subjects`` default subjects (1..6). ``video`` also renders each
     episode off-screen (observer camera, 640 x 480) with the true tuple drawn on the frames.
+    ``scenario`` ``"v1"`` records the subjects' routines with long activities on the v1 tables
+    (``HOIAssist-v1``'s scripts, everything within reach); ``n_activities`` None draws 4..8 there.
     """
     if not 1 <= subjects <= len(DEFAULT_SUBJECTS):
         raise ValueError(f"subjects must be within 1..{len(DEFAULT_SUBJECTS)}, got {subjects}")
@@ -41,6 +44,14 @@ def generate_dataset(
         raise ValueError(f"seed must be a non-negative integer, got {seed}")
     if activity_set not in ACTIVITY_SETS:
         raise ValueError(f"unknown activity set {activity_set!r}; valid: {list(ACTIVITY_SETS)}")
+    if scenario not in MAX_EPISODE_SECONDS_BY_SCENARIO:
+        raise ValueError(f"unknown scenario {scenario!r}; valid: {list(MAX_EPISODE_SECONDS_BY_SCENARIO)}")
+    if n_activities is None and scenario == "v0":
+        n_activities = 4
+    if n_activities is not None and (
+        isinstance(n_activities, bool) or int(n_activities) != n_activities or n_activities < 1
+    ):
+        raise ValueError(f"n_activities must be a positive integer, got {n_activities!r}")
     noise_model = NoiseModel.named(noise)
     out = Path(out)
     prepare_directory(out, overwrite)
@@ -59,7 +70,7 @@ def generate_dataset(
                 )
             try:
                 episode = record_episode(
-                    profile, index, seed, activity_set, n_activities, noise_model, video_writer, ik
+                    profile, index, seed, activity_set, n_activities, noise_model, video_writer, ik, scenario
                 )
             finally:
                 if video_writer is not None:
@@ -76,6 +87,7 @@ def generate_dataset(
         {
             "seed": seed,
             "activity_set": activity_set,
+            "scenario": scenario,
             "n_activities": n_activities,
             "noise": {"name": noise, **noise_model.as_dict()},
             "camera": camera.to_dict(),

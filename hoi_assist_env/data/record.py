@@ -16,6 +16,7 @@ from hoi_assist_env.data.episode import Episode
 from hoi_assist_env.human.driver import HumanDriver
 from hoi_assist_env.human.grammar import ACTIVITY_SETS, sample_script
 from hoi_assist_env.human.kinematics import AvatarIK
+from hoi_assist_env.human.routines import V1_ACTIVITIES, routine_of, sample_routine_script
 from hoi_assist_env.human.subjects import SubjectProfile, subject_profile
 from hoi_assist_env.perception.appearance import appearance_features
 from hoi_assist_env.perception.frame import Truth
@@ -24,8 +25,10 @@ from hoi_assist_env.perception.stream import PerceptionStream
 from hoi_assist_env.world.builder import World, build_world
 from hoi_assist_env.world.layout import table_layout
 
-#: Upper bound on an episode's length; a script that has not finished by then is cut there.
+#: Upper bound on an episode's length per scenario; a script that has not finished by then is
+#: cut there (v1's routine scripts with long activities run up to ~10 minutes in the lab set).
 MAX_EPISODE_SECONDS = 300.0
+MAX_EPISODE_SECONDS_BY_SCENARIO: dict[str, float] = {"v0": MAX_EPISODE_SECONDS, "v1": 900.0}
 
 
 def episode_generators(
@@ -42,10 +45,11 @@ def record_episode(
     index: int,
     seed: int,
     activity_set: str = "daily",
-    n_activities: int = 4,
+    n_activities: int | None = None,
     noise: NoiseModel | None = None,
     on_frame: Callable[[World, int], None] | None = None,
     ik: AvatarIK | None = None,
+    scenario: str = "v0",
 ) -> Episode:
     """Simulate one episode and return its arrays.
 
@@ -54,22 +58,38 @@ def record_episode(
         index: episode number within the subject (part of the seed).
         seed: the dataset seed.
         activity_set: ``"daily"`` (first paper) or ``"lab"`` (second paper's SPHOI set).
-        n_activities: activities in the script.
+        n_activities: activities in the script; None: 4 (``v0``), drawn from 4..8 (``v1``, as the
+            environment does).
         noise: perception noise (default: ``NoiseModel.default()``).
         on_frame: called as ``on_frame(world, label)`` after every frame (e.g. to render video).
         ik: an :class:`AvatarIK` for this subject's body, to reuse across episodes.
+        scenario: ``"v0"`` (scripts from the subjects' start weights, the datasets' default) or
+            ``"v1"`` (the subjects' routines with long activities, on the v1 tables: what
+            ``HOIAssist-v1`` plays, everything within reach).
     """
     if activity_set not in ACTIVITY_SETS:
         raise ValueError(f"unknown activity set {activity_set!r}; valid: {list(ACTIVITY_SETS)}")
+    if scenario not in MAX_EPISODE_SECONDS_BY_SCENARIO:
+        raise ValueError(f"unknown scenario {scenario!r}; valid: {list(MAX_EPISODE_SECONDS_BY_SCENARIO)}")
     profile = subject_profile(subject)
     world_seed, script_rng, motion_rng, noise_rng = episode_generators(seed, profile.subject_id, index)
-    world = build_world(profile.body, layout=table_layout(activity_set), seed=world_seed % (2**31))
-    script = sample_script(script_rng, profile.habits, activity_set, n_activities)
-    driver = HumanDriver(world, profile, script, motion_rng, ik=ik)
+    world = build_world(profile.body, layout=table_layout(activity_set, scenario), seed=world_seed % (2**31))
+    hold_s = None
+    if scenario == "v1":
+        routine = routine_of(profile.subject_id, activity_set)
+        lo, hi = V1_ACTIVITIES
+        n = int(script_rng.integers(lo, hi + 1)) if n_activities is None else int(n_activities)
+        script = sample_routine_script(script_rng, profile, routine, n)
+        hold_s = dict(routine.hold_s)
+    else:
+        script = sample_script(
+            script_rng, profile.habits, activity_set, 4 if n_activities is None else n_activities
+        )
+    driver = HumanDriver(world, profile, script, motion_rng, ik=ik, hold_s=hold_s)
     stream = PerceptionStream(world, noise if noise is not None else NoiseModel.default(), noise_rng)
 
     appearance = observe_appearance(world)
-    max_frames = int(MAX_EPISODE_SECONDS * 30)
+    max_frames = int(MAX_EPISODE_SECONDS_BY_SCENARIO[scenario] * 30)
     frames = []
     labels = []
     while not driver.done and len(labels) < max_frames:

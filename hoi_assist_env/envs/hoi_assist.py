@@ -1,23 +1,35 @@
-"""``hoi_assist_env/HOIAssist-v0``: the Gymnasium environment.
+"""``hoi_assist_env/HOIAssist-v0`` and ``HOIAssist-v1``: the Gymnasium environment.
 
 A thin front end over :class:`~hoi_assist_env.envs.session.AssistSession`: the agent is the
 decision maker of the robot -- each step it may send one ``<action, object>`` request to the
 fetch-and-deliver controller (spaces in :mod:`hoi_assist_env.envs.spaces`). One step is one
-30 Hz control step (16 physics substeps).
+30 Hz control step (16 physics substeps). The two versions differ in the episode set-up
+(``scenario``, :mod:`hoi_assist_env.envs.scenario`) and nothing else.
 
 Reward per step: ``-wait_cost_per_s * dt`` while the human waits, ``-wrong_fetch_penalty`` per
 wrong delivery, ``-contact_penalty`` per robot-human contact onset (weights in
 :class:`~hoi_assist_env.envs.session.AssistConfig`; defaults 1 per second, 5, 10).
 
-``info`` (every step): ``truth`` (current label, planned and next planned labels, the script,
-what the human waits for, which objects started away), ``controller_status``,
-``controller_target``, ``events`` (requests, human asks, deliveries, failures, contacts of this
-step), ``waiting``, ``scores`` (the episode's :class:`EpisodeScores` so far, as a dict) and, when
-truncated, ``truncation_reason``. The reset ``info`` adds ``episode_seed`` and
-``object_appearance``: (O, 17) appearance features of each object in one observer image of the
-first state (what the ``gwr`` predictor's object network reads), or None when the env was made
-with ``object_appearance=False`` (saves one off-screen render per reset). Terminates when the script ends; truncates at
-``max_episode_seconds`` or on a MuJoCo physics warning.
+``info`` (every step): ``truth`` (**privileged**: current label, planned and next planned labels,
+the script, what the human waits for, which objects started away and which of them are
+distractors), ``controller_status``, ``controller_target``, ``events`` (requests, human asks,
+deliveries, failures, contacts of this step), ``waiting``, ``scores`` (the episode's
+:class:`EpisodeScores` so far, as a dict) and, when truncated, ``truncation_reason``. The reset
+``info`` adds ``episode_seed`` and ``object_appearance``: (O, 17) appearance features of each
+object in one observer image of the first state (what the ``gwr`` predictor's object network
+reads), or None when the env was made with ``object_appearance=False`` (saves one off-screen
+render per reset). Terminates when the script ends; truncates at ``max_episode_seconds`` or on a
+MuJoCo physics warning.
+
+Version history:
+
+- v1: scenario ``v1`` -- scripts of 4-8 activities that follow each subject's routine, with long
+  activities (15-90 s) that need nothing the robot fetches; the kitchen holds every fetchable
+  object of the set that is not on the table, at least two of them distractors the script never
+  needs (fetching one is a wrong fetch); ``max_episode_seconds`` 600 s (daily) or 900 s (lab)
+  by default. Same spaces and reward as v0.
+- v0: initial version (scenario ``v0``: 3 activities drawn from start weights; every away object
+  is needed).
 """
 
 from __future__ import annotations
@@ -26,11 +38,24 @@ import gymnasium as gym
 import numpy as np
 
 from hoi_assist_env.data.record import observe_appearance
+from hoi_assist_env.envs.scenario import Scenario
 from hoi_assist_env.envs.session import AssistConfig, AssistSession, ControllerFactory
 from hoi_assist_env.envs.spaces import ObservationEncoder, action_space, decode_action
 from hoi_assist_env.world.anthropometry import DEFAULT_BODIES
 
 CAMERAS = ("overview", "observer", "robot_head")
+
+
+def episode_seed(reset_seed: int) -> int:
+    """The session seed that ``reset(seed=reset_seed)`` plays when the subject is fixed (by the
+    env or the ``subject`` option): the episode's scenario, motion, noise and robot start follow
+    from it (:func:`~hoi_assist_env.envs.session.episode_generators`)."""
+    rng, _ = gym.utils.seeding.np_random(int(reset_seed))
+    return _draw_episode_seed(rng)
+
+
+def _draw_episode_seed(rng: np.random.Generator) -> int:
+    return int(rng.integers(0, 2**31 - 1))
 
 
 class HOIAssistEnv(gym.Env):
@@ -40,14 +65,20 @@ class HOIAssistEnv(gym.Env):
         render_mode: ``None`` or ``"rgb_array"``.
         subject: subject id 1..6, or None to draw one per episode from the reset seed.
         noise: perception noise, ``"default"`` or ``"clean"``.
-        max_episode_seconds: time limit, simulated seconds.
+        max_episode_seconds: time limit, simulated seconds (None: the scenario's default,
+            300 s in ``v0``; in ``v1`` 600 s daily, 900 s lab).
         camera: the camera :meth:`render` uses (``overview``, ``observer``, ``robot_head``).
         width, height: render size, pixels.
         controller_factory: builds the controller (tests swap in doubles; default: the product's).
         object_appearance: render the observer image at reset for ``info["object_appearance"]``
             (needed by predictors with ``uses_appearance``, e.g. ``gwr``); False gives None.
-        **config: any other :class:`AssistConfig` field (``activity_set``, ``n_activities``,
-            ``p_away``, ``perception``, ``ask_after_s``, reward weights, ``clearance_m``).
+        **config: any other :class:`AssistConfig` field (``scenario``, ``activity_set``,
+            ``n_activities``, ``p_away``, ``perception``, ``ask_after_s``, reward weights,
+            ``clearance_m``). ``gym.make("hoi_assist_env/HOIAssist-v1")`` sets ``scenario="v1"``.
+
+    Reset options: ``subject`` (1..6) and ``scenario`` (a
+    :class:`~hoi_assist_env.envs.scenario.Scenario` of that subject to play instead of the
+    drawn one: replaying a set-up, or a test's hand-made one).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
@@ -57,7 +88,7 @@ class HOIAssistEnv(gym.Env):
         render_mode: str | None = None,
         subject: int | None = None,
         noise: str = "default",
-        max_episode_seconds: float = 300.0,
+        max_episode_seconds: float | None = None,
         camera: str = "overview",
         width: int = 640,
         height: int = 480,
@@ -109,21 +140,24 @@ class HOIAssistEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         options = options or {}
-        unknown = sorted(set(options) - {"subject"})
+        unknown = sorted(set(options) - {"subject", "scenario"})
         if unknown:
-            raise ValueError(f"unknown reset option(s) {unknown}; valid: ['subject']")
-        subject = options.get("subject", self.fixed_subject)
+            raise ValueError(f"unknown reset option(s) {unknown}; valid: ['scenario', 'subject']")
+        scenario = options.get("scenario")
+        if scenario is not None and not isinstance(scenario, Scenario):
+            raise ValueError(f"reset option 'scenario' must be a Scenario, got {type(scenario).__name__}")
+        subject = options.get("subject", self.fixed_subject if scenario is None else scenario.subject_id)
         if subject is None:
             subject = int(self.np_random.integers(1, len(DEFAULT_BODIES) + 1))
         elif subject not in range(1, len(DEFAULT_BODIES) + 1):
             raise ValueError(f"unknown subject {subject!r}; valid: 1..{len(DEFAULT_BODIES)}")
         self.session = self._session(int(subject))
-        episode_seed = int(self.np_random.integers(0, 2**31 - 1))
-        frame = self.session.start(episode_seed)
+        session_seed = _draw_episode_seed(self.np_random)
+        frame = self.session.start(session_seed, scenario)
         self._needs_reset = False
         obs = self._encoder(frame, self.session.controller, self.session.time)
         info = self._info([], waiting=False)
-        info["episode_seed"] = episode_seed
+        info["episode_seed"] = session_seed
         info["object_appearance"] = self._appearance() if self.object_appearance else None
         return obs, info
 

@@ -1,14 +1,23 @@
-"""Turn any registered predictor into an agent for ``HOIAssist-v0``.
+"""Agents for ``HOIAssist-v0`` / ``-v1``: any registered predictor as a policy, and the blind ``fetch_all``.
 
-The commit rule: each step the predictor sees the observation as a
+:class:`PredictorPolicy` -- each step the predictor sees the observation as a
 :class:`~hoi_assist_env.perception.frame.Frame` (the env's perception stream, without truth).
-When its prediction of the next segment has ``confidence >= commit_threshold`` (the
-predictor's own threshold unless given), the policy requests the object that segment needs
-within reach (:func:`~hoi_assist_env.human.driver.required_in_reach`: for ``pick_up can`` the
-can, for ``pour_into_mug can`` the mug).
+Two commit rules (``rule``):
+
+- ``"next_segment"``: when its prediction of the next segment has ``confidence >=
+  commit_threshold`` (the predictor's own threshold unless given), request the object that
+  segment needs within reach (:func:`~hoi_assist_env.vocabulary.required_in_reach`: for
+  ``pick_up can`` the can, for ``pour_into_mug can`` the mug);
+- ``"forecast"``: when the prediction carries a need forecast (``Prediction.need_probs``), and no
+  fetch is in flight, request the object not yet requested with the largest
+  ``need_within(obj, lead_s)`` if that reaches ``commit_threshold`` (``lead_s``: the expected
+  time per fetch, :data:`DEFAULT_LEAD_S`);
+- ``"auto"`` (default): ``forecast`` for a prediction that carries a forecast, else
+  ``next_segment``.
+
 Each object is requested once, and again only ``retry_after_s`` (5 s) after a fetch of it
-failed or dropped it, so the agent does not flood the controller; objects already within reach are refused by the
-environment at no cost.
+failed or dropped it, so the agent does not flood the controller; an object the environment
+reports within reach (a refused request, at no cost) is not requested again.
 
 Privileged predictors (``oracle``) cannot be given per-frame labels ahead of time in a live
 episode, so the policy reads the script from ``info["truth"]`` instead: it requests, as early
@@ -16,18 +25,33 @@ as possible, the next object the remaining script needs that started away and ha
 delivered. That is the lower bound on human wait. The ``reactive`` predictor never predicts a
 next segment, so its policy never requests: the human asks once they have waited
 (``AssistConfig.ask_after_s``), which is what "no anticipation" costs.
+
+:class:`FetchAllPolicy` (``fetch_all``) -- **blind**: it sees no prediction and no truth, and
+requests every fetchable object in a fixed order (:data:`~hoi_assist_env.vocabulary.FETCHABLE_OBJECTS`)
+whenever the robot is free, skipping those reported within reach. In ``v1`` it fetches the
+distractors too (wrong fetches).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
-from hoi_assist_env.envs.session import BRINGS, FETCHED_FOR
+from hoi_assist_env.envs.session import CONTROLLER_STATUSES
 from hoi_assist_env.envs.spaces import NO_REQUEST, encode_request
-from hoi_assist_env.human.driver import required_in_reach
 from hoi_assist_env.perception.frame import Frame
-from hoi_assist_env.predictors.base import NO_PREDICTION, BasePredictor, Prediction
-from hoi_assist_env.vocabulary import LABELS, label_of, wait_label
+from hoi_assist_env.predictors.base import NO_PREDICTION, BasePredictor, Prediction, check_need_probs
+from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS, LABELS, label_of, required_in_reach, wait_label
+from hoi_assist_env.world.objects import BRINGS, FETCHED_FOR
+
+#: Default ``lead_s`` of the forecast rule: the expected time per fetch, seconds (the fetch
+#: benchmark's median, 28.8 s over 50 trials, rounded up).
+DEFAULT_LEAD_S = 30.0
+#: Commit rules of :class:`PredictorPolicy`.
+RULES: tuple[str, ...] = ("auto", "forecast", "next_segment")
+#: Controller statuses in which the robot is free for a new request.
+FREE_STATUSES: tuple[str, ...] = ("idle", "done", "failed")
 
 
 def frame_from_observation(obs: dict, appearance: np.ndarray | None = None, image_size=(640, 480)) -> Frame:
@@ -68,79 +92,213 @@ def request_label_for(label: int) -> tuple[int, str] | None:
     return wait_label(obj), obj
 
 
+class RequestLedger:
+    """What a policy knows of its requests, from the env's ``info["events"]``.
+
+    ``requested``: objects asked for and not failed since; ``delivered``; ``within_reach``:
+    objects the env refused as already within reach; ``retry_at``: object -> time (s) before
+    which a failed or dropped object is not asked for again.
+    """
+
+    def __init__(self, retry_after_s: float = 5.0) -> None:
+        if not retry_after_s >= 0.0:
+            raise ValueError(f"retry_after_s must be >= 0, got {retry_after_s}")
+        self.retry_after_s = float(retry_after_s)
+        self.reset()
+
+    def reset(self) -> None:
+        self.requested: set[str] = set()
+        self.delivered: set[str] = set()
+        self.within_reach: set[str] = set()
+        self.retry_at: dict[str, float] = {}
+
+    def update(self, info: dict) -> None:
+        """Read one step's events."""
+        for event in info.get("events", []):
+            obj = event.get("object")
+            if obj is None:
+                continue
+            kind = event.get("kind")
+            if kind == "delivered":
+                self.delivered.update((obj, BRINGS.get(obj, obj)))
+            elif kind in ("fetch_failed", "dropped"):
+                for name in (obj, BRINGS.get(obj, obj)):
+                    if name in self.requested:
+                        self.requested.discard(name)
+                        self.retry_at[name] = float(event.get("time_s", 0.0)) + self.retry_after_s
+            elif kind == "request" and event.get("within_reach"):
+                self.within_reach.add(obj)
+                self.requested.discard(obj)
+
+    def may_request(self, obj: str, now: float) -> bool:
+        """Not asked for (or failed long enough ago), not delivered, not within reach."""
+        return (
+            obj not in self.requested
+            and obj not in self.delivered
+            and obj not in self.within_reach
+            and now >= self.retry_at.get(obj, -np.inf)
+        )
+
+
+def robot_free(obs: dict) -> bool:
+    """Whether the controller (observation ``controller_status``) takes a new request now."""
+    return CONTROLLER_STATUSES[int(np.asarray(obs["controller_status"]).reshape(-1)[0])] in FREE_STATUSES
+
+
+def fetch_label(obj: str) -> int:
+    """The label that requests ``obj`` (``wait <obj>``)."""
+    return wait_label(obj)
+
+
 class PredictorPolicy:
     """An agent: ``act(obs, info) -> action`` around a predictor (see the module docstring).
 
     Args:
         predictor: a fitted (or non-learning) predictor.
         commit_threshold: overrides the predictor's ``commit_threshold`` when given.
+        retry_after_s: seconds before an object whose fetch failed is asked for again.
+        rule: ``"auto"``, ``"forecast"`` or ``"next_segment"`` (:data:`RULES`).
+        lead_s: the forecast rule's look-ahead, seconds (the expected time per fetch).
     """
 
     def __init__(
-        self, predictor: BasePredictor, commit_threshold: float | None = None, retry_after_s: float = 5.0
+        self,
+        predictor: BasePredictor,
+        commit_threshold: float | None = None,
+        retry_after_s: float = 5.0,
+        rule: str = "auto",
+        lead_s: float = DEFAULT_LEAD_S,
     ) -> None:
         threshold = predictor.commit_threshold if commit_threshold is None else float(commit_threshold)
         if not 0.0 <= threshold <= 1.0:
             raise ValueError(f"commit_threshold must be in [0, 1], got {threshold}")
-        if not retry_after_s >= 0.0:
-            raise ValueError(f"retry_after_s must be >= 0, got {retry_after_s}")
+        if rule not in RULES:
+            raise ValueError(f"unknown rule {rule!r}; valid: {list(RULES)}")
+        if not (np.isfinite(lead_s) and lead_s > 0):
+            raise ValueError(f"lead_s must be a positive number of seconds, got {lead_s}")
         self.predictor = predictor
+        self.name = predictor.name
         self.commit_threshold = threshold
-        self.retry_after_s = float(retry_after_s)
+        self.rule = rule
+        self.lead_s = float(lead_s)
+        self.ledger = RequestLedger(retry_after_s)
+        self.retry_after_s = self.ledger.retry_after_s
         self.privileged = bool(getattr(predictor, "privileged", False))
         self.last_prediction: Prediction | None = None
         self.reset({})
+
+    def config(self) -> dict:
+        """The policy's settings and its predictor's (JSON-ready)."""
+        return {
+            "predictor": self.predictor.config(),
+            "commit_threshold": self.commit_threshold,
+            "rule": self.rule,
+            "lead_s": self.lead_s,
+        }
 
     def reset(self, info: dict) -> None:
         """Start an episode; ``info`` is the env's reset info (carries ``object_appearance``)."""
         if not self.privileged:
             self.predictor.reset()
         self.appearance = info.get("object_appearance")
-        self.requested: set[str] = set()
-        self.delivered: set[str] = set()
-        self.retry_at: dict[str, float] = {}
+        self.ledger.reset()
         self.last_prediction = None
-
-    def _update(self, info: dict) -> None:
-        for event in info.get("events", []):
-            obj = event.get("object")
-            if event.get("kind") == "delivered" and obj is not None:
-                self.delivered.add(obj)
-            elif event.get("kind") in ("fetch_failed", "dropped") and obj is not None:
-                for name in (obj, BRINGS.get(obj, obj)):
-                    if name in self.requested:
-                        self.requested.discard(name)
-                        self.retry_at[name] = float(event.get("time_s", 0.0)) + self.retry_after_s
-
-    def _may_request(self, obj: str, now: float) -> bool:
-        return obj not in self.requested and now >= self.retry_at.get(obj, -np.inf)
 
     def act(self, obs: dict, info: dict) -> np.ndarray:
         """The action for this step: a request (2,) or :data:`NO_REQUEST`."""
-        self._update(info)
+        self.ledger.update(info)
         now = float(obs["time_s"][0])
         if self.privileged:
             return self._oracle(info["truth"], now)
         pred = self.predictor.observe(frame_from_observation(obs, self.appearance))
         self.last_prediction = pred
+        forecast = self.rule == "forecast" or (self.rule == "auto" and pred.need_probs is not None)
+        obj, label = self._forecast(pred, obs, now) if forecast else self._next_segment(pred, now)
+        if obj is None:
+            return NO_REQUEST
+        self.ledger.requested.add(obj)
+        return encode_request(label)
+
+    def _next_segment(self, pred: Prediction, now: float) -> tuple[str | None, int]:
         if pred.next == NO_PREDICTION or pred.confidence < self.commit_threshold:
-            return NO_REQUEST
+            return None, -1
         choice = request_label_for(pred.next)
-        if choice is None or not self._may_request(choice[1], now):
-            return NO_REQUEST
-        self.requested.add(choice[1])
-        return encode_request(choice[0])
+        if choice is None or not self.ledger.may_request(choice[1], now):
+            return None, -1
+        return choice[1], choice[0]
+
+    def _forecast(self, pred: Prediction, obs: dict, now: float) -> tuple[str | None, int]:
+        if pred.need_probs is None:
+            raise ValueError(
+                f"predictor {self.predictor.name!r} gives no need forecast; use rule='next_segment'"
+            )
+        check_need_probs(pred.need_probs, f"predictor {self.predictor.name!r}")
+        if not robot_free(obs):
+            return None, -1  # one fetch in flight
+        best, best_p = None, -1.0
+        for obj in FETCHABLE_OBJECTS:
+            if self.ledger.may_request(obj, now):
+                p = pred.need_within(obj, self.lead_s)
+                if p > best_p:
+                    best, best_p = obj, p
+        if best is None or best_p < self.commit_threshold:
+            return None, -1
+        return best, fetch_label(best)
 
     def _oracle(self, truth: dict, now: float) -> np.ndarray:
         script, i = truth["script"], truth["script_index"]
         away = set(truth["away"])
+        delivered = self.ledger.delivered
         for label in script[i:]:
             for obj in required_in_reach(label):
                 fetched = FETCHED_FOR.get(obj, obj)
-                if fetched in away and fetched not in self.delivered and obj not in self.delivered:
-                    if not self._may_request(obj, now):
+                if fetched in away and fetched not in delivered and obj not in delivered:
+                    if obj in self.ledger.requested or now < self.ledger.retry_at.get(obj, -np.inf):
                         return NO_REQUEST  # one fetch at a time, in the order of need
-                    self.requested.add(obj)
+                    self.ledger.requested.add(obj)
                     self.last_prediction = Prediction(int(truth["label"]), int(label), 1.0)
                     return encode_request(label if label_of(label)[1] == obj else wait_label(obj))
         return NO_REQUEST
+
+
+class FetchAllPolicy:
+    """The blind baseline ``fetch_all`` (see the module docstring).
+
+    Args:
+        order: the objects to request, in order (default :data:`FETCHABLE_OBJECTS`).
+        retry_after_s: seconds before an object whose fetch failed is asked for again.
+    """
+
+    name = "fetch_all"
+    privileged = False
+
+    def __init__(self, order: Sequence[str] = FETCHABLE_OBJECTS, retry_after_s: float = 5.0) -> None:
+        unknown = [o for o in order if o not in FETCHABLE_OBJECTS]
+        if unknown or not order:
+            raise ValueError(
+                f"order must list fetchable objects {list(FETCHABLE_OBJECTS)}, got {list(order)}"
+            )
+        self.order = tuple(order)
+        self.ledger = RequestLedger(retry_after_s)
+        self.last_prediction: Prediction | None = None
+
+    def config(self) -> dict:
+        return {"order": list(self.order), "retry_after_s": self.ledger.retry_after_s}
+
+    def reset(self, info: dict) -> None:
+        self.ledger.reset()
+
+    def act(self, obs: dict, info: dict) -> np.ndarray:
+        self.ledger.update(info)
+        if not robot_free(obs):
+            return NO_REQUEST
+        now = float(obs["time_s"][0])
+        for obj in self.order:
+            if self.ledger.may_request(obj, now):
+                self.ledger.requested.add(obj)
+                return encode_request(fetch_label(obj))
+        return NO_REQUEST
+
+
+#: Policies that are not a predictor, by name (the benchmark's ``--policy``).
+POLICIES: dict[str, type] = {"fetch_all": FetchAllPolicy}

@@ -1,15 +1,27 @@
 """One assistance episode's set-up: the human's script and where every object starts.
 
-The human sits at the table and runs a script sampled from their habits. Of the objects the
-script needs, those the robot can fetch (:data:`FETCH_CANDIDATES`) and that the first activity
-does not need each start *away* -- on the counter or the low shelf, out of reach -- with
-probability ``p_away``, and at least one always does, so every episode asks for assistance and
-anticipation has the first activity's duration to pay off (when the first activity needs every
-fetchable object, any of them may start away). Everything else starts at its
+Two scenarios exist (:data:`SCENARIOS`); ``HOIAssist-v0`` runs ``v0``, ``HOIAssist-v1`` runs ``v1``.
+
+``v0``: the human sits at the table and runs a script sampled from their habits. Of the objects
+the script needs, those the robot can fetch (:data:`FETCH_CANDIDATES`) and that the first
+activity does not need each start *away* -- on the counter or the low shelf, out of reach --
+with probability ``p_away``, and at least one always does, so every episode asks for assistance
+and anticipation has the first activity's duration to pay off (when the first activity needs
+every fetchable object, any of them may start away). Everything else starts at its
 :func:`~hoi_assist_env.world.layout.table_layout` place within reach. The phone stays in its
 stand on the table and the test tube in its rack: the rack is what the robot fetches when the
 tube is needed. In the daily set the laptop and notebook, which its scripts never use, stand at
 the back of the counter, so the table keeps room for deliveries.
+
+``v1`` (anticipation has to pay): the script follows the subject's *routine*
+(:mod:`hoi_assist_env.human.routines`): 4-8 activities, each chosen from the previous one, with
+long activities that need nothing the robot fetches (talking on the phone; working on the laptop
+and solving on the notebook) lasting 15-90 s. The kitchen -- the front of the counter and of
+the low shelf -- holds every fetchable object (:data:`KITCHEN`: all six, in both sets) that is
+not on the table: each object the script needs starts away with probability ``p_away`` (at
+least one always; the first activity's objects too), and every fetchable object the script
+never needs starts away as a *distractor* (at least three per episode: the other set's objects).
+Fetching a distractor is a wrong fetch.
 """
 
 from __future__ import annotations
@@ -19,10 +31,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hoi_assist_env.human.driver import required_in_reach
 from hoi_assist_env.human.grammar import ACTIVITY_SETS, IDLE, sample_script
+from hoi_assist_env.human.routines import V1_ACTIVITIES, routine_of, sample_routine_script
 from hoi_assist_env.human.subjects import SubjectProfile
+from hoi_assist_env.vocabulary import required_in_reach
 from hoi_assist_env.world.layout import ObjectLayout, Placement, table_layout
+from hoi_assist_env.world.objects import FETCHED_FOR
+
+#: The scenarios, oldest first: ``v0`` (HOIAssist-v0), ``v1`` (HOIAssist-v1).
+SCENARIOS: tuple[str, ...] = ("v0", "v1")
 
 #: Objects that may start away, per activity set, and the needed object each one brings.
 FETCH_CANDIDATES: dict[str, dict[str, str]] = {
@@ -37,6 +54,19 @@ AWAY_REGIONS: dict[str, tuple[tuple[float, float], tuple[float, float]]] = {
     "counter": ((-0.20, -0.08), (-0.55, 0.55)),
     "shelf_low": ((-0.38, 0.38), (-0.10, -0.03)),
 }
+
+#: v1: the fetchable objects each set's kitchen holds when they are not on the table: every
+#: vocabulary object the robot can fetch, in both sets. ``daily`` adds the bottle, the cup and the
+#: tube rack (its scripts never use them); ``lab`` adds the mug, the can and the biscuit box (a
+#: lab's coffee corner). Vocabulary objects, so requests, observations and forecasts need no new
+#: entries; a policy that fetches "everything away" meets all of them.
+KITCHEN: dict[str, tuple[str, ...]] = {
+    "daily": ("mug", "can", "biscuit_box", "bottle", "cup", "test_tube"),
+    "lab": ("bottle", "cup", "test_tube", "mug", "can", "biscuit_box"),
+}
+
+#: v1: at least this many fetchable objects the script never needs start away in every episode.
+MIN_DISTRACTORS = 2
 
 #: Objects that may stand on the low shelf (round: grasped from the side there); others use the counter.
 SHELF_OBJECTS: tuple[str, ...] = ("can", "bottle", "cup")
@@ -71,6 +101,46 @@ def footprint_radii() -> dict[str, float]:
     return out
 
 
+@functools.lru_cache(maxsize=1)
+def footprint_boxes() -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Each object's footprint as a rectangle: (xy min, xy max) of its geoms in its body frame, m.
+
+    Used in ``v1`` for the objects that stay on a kitchen surface (the laptop at the back of the
+    counter): its circle about the origin (0.26 m, the open lid included) covered most of the
+    counter's front, where the rectangle leaves it free.
+    """
+    from hoi_assist_env.world import build_world
+    from hoi_assist_env.world.geometry import geom_corners_in_body
+
+    world = build_world(1)
+    out = {}
+    for name in world.index.object_names:
+        xy = geom_corners_in_body(world.model, world.index.object_geoms(name))[:, :2]
+        out[name] = (xy.min(axis=0), xy.max(axis=0)) if len(xy) else (np.zeros(2), np.zeros(2))
+    return out
+
+
+@dataclass(frozen=True)
+class _Footprint:
+    """Where an object stands on a surface: a circle, or (``box``) its rotated rectangle."""
+
+    centre: np.ndarray  # (2,) offset from the surface centre, m
+    radius: float = 0.0
+    box: tuple[np.ndarray, np.ndarray] | None = None  # body-frame xy min, max
+    yaw: float = 0.0
+
+    def clear(self, point: np.ndarray, radius: float) -> bool:
+        """Whether a circle of ``radius`` at ``point`` keeps :data:`MIN_GAP_M` from this footprint."""
+        if self.box is None:
+            return bool(np.linalg.norm(point - self.centre) >= radius + self.radius + MIN_GAP_M)
+        c, s = np.cos(self.yaw), np.sin(self.yaw)
+        d = point - self.centre
+        local = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1]])
+        lo, hi = self.box
+        outside = np.maximum(np.maximum(lo - local, local - hi), 0.0)
+        return bool(np.linalg.norm(outside) >= radius + MIN_GAP_M)
+
+
 @dataclass(frozen=True)
 class Scenario:
     """What one episode starts from.
@@ -80,8 +150,13 @@ class Scenario:
         activity_set: ``"daily"`` or ``"lab"``.
         script: planned segment label ids.
         layout: every object's starting placement.
-        away: the objects that start out of reach (body names), sorted.
+        away: the fetchable objects that start out of reach (body names: ``tube_rack`` for the
+            tube), sorted; in ``v1`` the distractors too.
         needed: the objects the script needs within reach at some point, sorted.
+        distractors: the away objects (body names) the script never needs (``v1``), sorted.
+        hold_s: (min, max) seconds of the long actions' held part (``v1``: the subject's
+            routine; None: the datasets' defaults).
+        version: the scenario, one of :data:`SCENARIOS`.
     """
 
     subject_id: int
@@ -90,6 +165,14 @@ class Scenario:
     layout: ObjectLayout
     away: tuple[str, ...]
     needed: tuple[str, ...]
+    distractors: tuple[str, ...] = ()
+    hold_s: tuple[tuple[str, tuple[float, float]], ...] | None = None
+    version: str = "v0"
+
+    @property
+    def hold_durations(self) -> dict[str, tuple[float, float]] | None:
+        """:attr:`hold_s` as the mapping :class:`~hoi_assist_env.human.driver.HumanDriver` takes."""
+        return None if self.hold_s is None else dict(self.hold_s)
 
 
 def needed_objects(script: list[int] | tuple[int, ...]) -> tuple[str, ...]:
@@ -110,17 +193,15 @@ def _first_activity(script: list[int] | tuple[int, ...]) -> dict[str, int]:
     return first
 
 
-def _away_placement(
-    rng: np.random.Generator, taken: dict[str, list[tuple[np.ndarray, float]]], name: str
-) -> Placement:
+def _away_placement(rng: np.random.Generator, taken: dict[str, list[_Footprint]], name: str) -> Placement:
     surfaces = list(AWAY_REGIONS) if name in SHELF_OBJECTS else ["counter"]
     radius = footprint_radii()[name]
     for _ in range(200):
         surface = surfaces[int(rng.integers(len(surfaces)))]
         (x0, x1), (y0, y1) = AWAY_REGIONS[surface]
         offset = np.array([rng.uniform(x0, x1), rng.uniform(y0, y1)])
-        if all(np.linalg.norm(offset - o) >= radius + r + MIN_GAP_M for o, r in taken[surface]):
-            taken[surface].append((offset, radius))
+        if all(f.clear(offset, radius) for f in taken[surface]):
+            taken[surface].append(_Footprint(offset, radius))
             return Placement(
                 surface, dx=float(offset[0]), dy=float(offset[1]), yaw=float(rng.uniform(-0.4, 0.4))
             )
@@ -131,15 +212,30 @@ def sample_scenario(
     rng: np.random.Generator,
     subject: SubjectProfile,
     activity_set: str = "daily",
-    n_activities: int = 3,
+    n_activities: int | None = None,
     p_away: float = 0.5,
+    scenario: str = "v0",
 ) -> Scenario:
-    """Sample a script and a layout for one episode (see the module docstring)."""
+    """Sample a script and a layout for one episode (see the module docstring).
+
+    ``n_activities``: activities in the script; None is the scenario's default (``v0``: 3;
+    ``v1``: drawn uniformly from 4..8).
+    """
+    if scenario not in SCENARIOS:
+        raise ValueError(f"unknown scenario {scenario!r}; valid: {list(SCENARIOS)}")
     if activity_set not in ACTIVITY_SETS:
         raise ValueError(f"unknown activity set {activity_set!r}; valid: {list(ACTIVITY_SETS)}")
     if not 0.0 <= p_away <= 1.0:
         raise ValueError(f"p_away must be in [0, 1], got {p_away}")
-    script = sample_script(rng, subject.habits, activity_set, n_activities)
+    if n_activities is not None and (
+        isinstance(n_activities, bool) or int(n_activities) != n_activities or n_activities < 1
+    ):
+        raise ValueError(f"n_activities must be a positive integer or None, got {n_activities!r}")
+    if scenario == "v1":
+        return _sample_v1(rng, subject, activity_set, n_activities, p_away)
+    script = sample_script(
+        rng, subject.habits, activity_set, 3 if n_activities is None else int(n_activities)
+    )
     needed = needed_objects(script)
     candidates = FETCH_CANDIDATES[activity_set]
     first_activity = _first_activity(script)
@@ -151,20 +247,104 @@ def sample_scenario(
         draws[int(rng.integers(len(fetchable_needed)))] = True
     away_bodies = sorted(candidates[obj] for obj, away in zip(fetchable_needed, draws) if away)
 
-    placements = dict(table_layout(activity_set).jittered(rng).placements)
-    placements.update(OFF_TABLE.get(activity_set, {}))
-    taken: dict[str, list[tuple[np.ndarray, float]]] = {s: [] for s in AWAY_REGIONS}
-    radii = footprint_radii()
-    for name, p in placements.items():
-        if p.surface in taken and name not in away_bodies:
-            taken[p.surface].append((np.array([p.dx, p.dy]), radii[name]))
-    for name in away_bodies:
-        placements[name] = _away_placement(rng, taken, name)
     return Scenario(
         subject_id=subject.subject_id,
         activity_set=activity_set,
         script=tuple(int(s) for s in script),
-        layout=ObjectLayout(placements),
+        layout=_layout(rng, activity_set, away_bodies),
         away=tuple(away_bodies),
         needed=needed,
+    )
+
+
+def _layout(
+    rng: np.random.Generator, activity_set: str, away_bodies: list[str], version: str = "v0"
+) -> ObjectLayout:
+    """The set's table layout (jittered) with ``away_bodies`` moved to free kitchen spots.
+
+    Objects that stay on a kitchen surface keep their footprint circle (``v0``) or rectangle
+    (``v1``) clear of the away objects.
+    """
+    boxes = version == "v1"
+    placements = dict(table_layout(activity_set, version).jittered(rng).placements)
+    placements.update(OFF_TABLE.get(activity_set, {}))
+    taken: dict[str, list[_Footprint]] = {s: [] for s in AWAY_REGIONS}
+    radii, rectangles = footprint_radii(), footprint_boxes() if boxes else {}
+    for name, p in placements.items():
+        if p.surface in taken and name not in away_bodies:
+            centre = np.array([p.dx, p.dy])
+            taken[p.surface].append(
+                _Footprint(centre, box=rectangles[name], yaw=p.yaw)
+                if boxes
+                else _Footprint(centre, radii[name])
+            )
+    # v1 fills the kitchen with up to six objects: the largest first, so the small ones fill the gaps
+    order = sorted(away_bodies, key=lambda n: -radii[n]) if boxes else away_bodies
+    for name in order:
+        placements[name] = _away_placement(rng, taken, name)
+    return ObjectLayout(placements)
+
+
+def _sample_v1(
+    rng: np.random.Generator,
+    subject: SubjectProfile,
+    activity_set: str,
+    n_activities: int | None,
+    p_away: float,
+) -> Scenario:
+    routine = routine_of(subject.subject_id, activity_set)
+    lo, hi = V1_ACTIVITIES
+    n = int(rng.integers(lo, hi + 1)) if n_activities is None else int(n_activities)
+    script = sample_routine_script(rng, subject, routine, n)
+    needed = needed_objects(script)
+    kitchen = KITCHEN[activity_set]
+    fetchable_needed = [obj for obj in kitchen if obj in needed]
+    draws = rng.random(len(fetchable_needed)) < p_away
+    if fetchable_needed and not draws.any():
+        draws[int(rng.integers(len(fetchable_needed)))] = True
+    needed_away = [obj for obj, away in zip(fetchable_needed, draws) if away]
+    return v1_scenario(rng, subject, activity_set, script, needed_away)
+
+
+def v1_scenario(
+    rng: np.random.Generator,
+    subject: SubjectProfile,
+    activity_set: str,
+    script: list[int] | tuple[int, ...],
+    needed_away: list[str] | tuple[str, ...],
+) -> Scenario:
+    """A ``v1`` set-up for a given script: ``needed_away`` (vocabulary objects the script needs)
+    start in the kitchen with every object of ``KITCHEN[activity_set]`` the script never needs;
+    the rest of the set's table layout within reach; the subject's routine's long durations.
+
+    Replays or hand-made episodes use it directly (``env.reset(options={"scenario": ...})``);
+    :func:`sample_scenario` draws ``script`` and ``needed_away`` first.
+    """
+    if activity_set not in KITCHEN:
+        raise ValueError(f"unknown activity set {activity_set!r}; valid: {list(KITCHEN)}")
+    needed = needed_objects(script)
+    kitchen = KITCHEN[activity_set]
+    wrong = sorted(set(needed_away) - (set(kitchen) & set(needed)))
+    if wrong:
+        raise ValueError(
+            f"needed_away {wrong} are not objects of the {activity_set!r} kitchen the script needs; "
+            f"valid: {sorted(set(kitchen) & set(needed))}"
+        )
+    distractors = sorted(FETCHED_FOR.get(obj, obj) for obj in kitchen if obj not in needed)
+    if len(distractors) < MIN_DISTRACTORS:
+        raise ValueError(
+            f"the script needs {sorted(set(kitchen) & set(needed))}: fewer than {MIN_DISTRACTORS} "
+            f"of the kitchen's {list(kitchen)} are left as distractors"
+        )
+    away_bodies = sorted([FETCHED_FOR.get(obj, obj) for obj in needed_away] + distractors)
+    return Scenario(
+        subject_id=subject.subject_id,
+        activity_set=activity_set,
+        script=tuple(int(s) for s in script),
+        layout=_layout(rng, activity_set, away_bodies, "v1"),
+        away=tuple(away_bodies),
+        needed=needed,
+        distractors=tuple(distractors),
+        hold_s=tuple(sorted(routine_of(subject.subject_id, activity_set).hold_s.items())),
+        version="v1",
     )

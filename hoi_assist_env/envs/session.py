@@ -32,21 +32,17 @@ import numpy as np
 
 from hoi_assist_env.envs.safety import SafetyMonitor
 from hoi_assist_env.envs.scenario import Scenario, sample_scenario
-from hoi_assist_env.human.driver import HumanDriver, required_in_reach
+from hoi_assist_env.human.driver import HumanDriver
 from hoi_assist_env.human.kinematics import AvatarIK
 from hoi_assist_env.human.subjects import subject_profile
 from hoi_assist_env.perception.frame import Frame, Truth
 from hoi_assist_env.perception.noise import NoiseModel
 from hoi_assist_env.perception.stream import PerceptionStream
 from hoi_assist_env.robot.controller import FAILURE_CAUSES
-from hoi_assist_env.vocabulary import LABELS, label_of, wait_label
+from hoi_assist_env.vocabulary import LABELS, label_of, required_in_reach, wait_label
 from hoi_assist_env.world.builder import ROBOT_START_REGION, World, build_world
+from hoi_assist_env.world.objects import BRINGS, FETCHED_FOR
 from hoi_assist_env.world.objects import OBJECTS as OBJECT_CATALOGUE
-
-#: An object the robot delivers -> the object it brings within reach (the rack brings the tube).
-BRINGS: dict[str, str] = {"tube_rack": "test_tube"}
-#: The object fetched to bring a needed object within reach.
-FETCHED_FOR: dict[str, str] = {v: k for k, v in BRINGS.items()}
 
 #: Distance (m) the whole robot (every collision geom) keeps from a delivered object before the
 #: human reaches for it.
@@ -82,57 +78,99 @@ class Controller(Protocol):
 ControllerFactory = Callable[[World, "AssistConfig"], Controller]
 
 
+#: Defaults that depend on the scenario: activities per script (None: ``v1`` draws 4..8) and
+#: the time limit (simulated seconds) per activity set, scaled to the scenario's scripts (``v1``
+#: nominal script durations over the benchmark's 60 episodes: daily median 171 s, max 344 s;
+#: lab median 222 s, max 590 s; ``hoi-assist scenarios``).
+SCENARIO_DEFAULTS: dict[str, dict] = {
+    "v0": {"n_activities": 3, "max_episode_seconds": {"daily": 300.0, "lab": 300.0}},
+    "v1": {"n_activities": None, "max_episode_seconds": {"daily": 600.0, "lab": 900.0}},
+}
+
+
 @dataclass(frozen=True)
 class AssistConfig:
     """Episode and reward settings (all documented in the README's environment section).
 
     Attributes:
+        scenario: the episode set-up, ``"v0"`` or ``"v1"`` (:mod:`hoi_assist_env.envs.scenario`).
         activity_set: ``"daily"`` or ``"lab"``.
-        n_activities: activities in the human's script.
+        n_activities: activities in the human's script; None: the scenario's default
+            (:data:`SCENARIO_DEFAULTS`: 3 in ``v0``, drawn from 4..8 in ``v1``).
         p_away: chance that each fetchable object the script needs starts out of reach
             (at least one always does).
         noise: perception noise, ``"default"`` or ``"clean"``.
-        perception: how the controller localises objects, ``"camera"`` or ``"oracle"``.
+        perception: how the controller localises objects, ``"camera"`` or ``"oracle"``
+            (privileged: true poses).
         ask_after_s: seconds of waiting after which the human asks for the object
             (None: never).
-        max_episode_seconds: time limit (truncation), simulated seconds.
+        max_episode_seconds: time limit (truncation), simulated seconds; None: the scenario's
+            default (300 s in ``v0``; ``v1``: 600 s daily, 900 s lab).
         wait_cost_per_s: reward lost per second the human waits.
         wrong_fetch_penalty: reward lost per wrong fetch.
         contact_penalty: reward lost per robot-human contact onset.
         clearance_m: the controller's minimum robot-human clearance.
     """
 
+    scenario: str = "v0"
     activity_set: str = "daily"
-    n_activities: int = 3
+    n_activities: int | None = None
     p_away: float = 0.5
     noise: str = "default"
     perception: str = "camera"
     ask_after_s: float | None = 2.0
-    max_episode_seconds: float = 300.0
+    max_episode_seconds: float | None = None
     wait_cost_per_s: float = 1.0
     wrong_fetch_penalty: float = 5.0
     contact_penalty: float = 10.0
     clearance_m: float = 0.15
 
     def __post_init__(self) -> None:
+        from hoi_assist_env.envs.scenario import SCENARIOS
         from hoi_assist_env.human.grammar import ACTIVITY_SETS
 
+        if self.scenario not in SCENARIOS:
+            raise ValueError(f"unknown scenario {self.scenario!r}; valid: {list(SCENARIOS)}")
         if self.activity_set not in ACTIVITY_SETS:
             raise ValueError(f"unknown activity_set {self.activity_set!r}; valid: {list(ACTIVITY_SETS)}")
+        defaults = SCENARIO_DEFAULTS[self.scenario]
+        if self.n_activities is None:
+            object.__setattr__(self, "n_activities", defaults["n_activities"])
+        if self.max_episode_seconds is None:
+            object.__setattr__(
+                self, "max_episode_seconds", defaults["max_episode_seconds"][self.activity_set]
+            )
         NoiseModel.named(self.noise)
         if self.perception not in ("camera", "oracle"):
             raise ValueError(f"unknown perception {self.perception!r}; valid: ['camera', 'oracle']")
-        if not (isinstance(self.n_activities, int) and self.n_activities >= 1):
-            raise ValueError(f"n_activities must be a positive integer, got {self.n_activities!r}")
+        if self.n_activities is not None and not (
+            isinstance(self.n_activities, int)
+            and not isinstance(self.n_activities, bool)
+            and self.n_activities >= 1
+        ):
+            raise ValueError(f"n_activities must be a positive integer or None, got {self.n_activities!r}")
         if not 0.0 <= self.p_away <= 1.0:
             raise ValueError(f"p_away must be in [0, 1], got {self.p_away}")
         if self.ask_after_s is not None and not self.ask_after_s >= 0.0:
             raise ValueError(f"ask_after_s must be >= 0 or None, got {self.ask_after_s}")
-        if not (math.isfinite(self.max_episode_seconds) and self.max_episode_seconds > 0):
+        if not (
+            isinstance(self.max_episode_seconds, (int, float))
+            and math.isfinite(self.max_episode_seconds)
+            and self.max_episode_seconds > 0
+        ):
             raise ValueError(f"max_episode_seconds must be a positive number, got {self.max_episode_seconds}")
         for name in ("wait_cost_per_s", "wrong_fetch_penalty", "contact_penalty", "clearance_m"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+
+
+def episode_generators(
+    seed: int, subject_id: int
+) -> tuple[np.random.Generator, np.random.Generator, np.random.Generator, np.random.Generator]:
+    """(scenario, motion, perception noise, robot start) generators of the episode ``seed`` of a subject."""
+    children = np.random.SeedSequence([int(seed), int(subject_id)]).spawn(4)
+    scenario_rng, motion_rng, noise_rng, start_rng = (np.random.default_rng(c) for c in children)
+    return scenario_rng, motion_rng, noise_rng, start_rng
 
 
 def default_controller(world: World, config: AssistConfig) -> Controller:
@@ -236,16 +274,32 @@ class AssistSession:
         self.scores: EpisodeScores | None = None
 
     # ------------------------------------------------------------------ episode
-    def start(self, seed: int) -> Frame:
-        """Reset to a new episode drawn from ``seed``; return its first frame."""
+    def start(self, seed: int, scenario: Scenario | None = None) -> Frame:
+        """Reset to a new episode drawn from ``seed``; return its first frame.
+
+        ``scenario``: play this set-up (script and layout) instead of the one ``seed`` draws (its
+        subject must be the session's); the seed still draws motion, noise and the robot's start.
+        """
         if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
             raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-        children = np.random.SeedSequence([int(seed), self.profile.subject_id]).spawn(4)
-        scenario_rng, motion_rng, noise_rng, start_rng = (np.random.default_rng(c) for c in children)
+        if scenario is not None and (
+            not isinstance(scenario, Scenario) or scenario.subject_id != self.profile.subject_id
+        ):
+            raise ValueError(
+                f"scenario must be a Scenario of subject {self.profile.subject_id}, got {scenario!r:.120}"
+            )
+        scenario_rng, motion_rng, noise_rng, start_rng = episode_generators(
+            int(seed), self.profile.subject_id
+        )
         world = self.world
         world.reset()
-        self.scenario = sample_scenario(
-            scenario_rng, self.profile, self.config.activity_set, self.config.n_activities, self.config.p_away
+        cfg = self.config
+        self.scenario = (
+            scenario
+            if scenario is not None
+            else sample_scenario(
+                scenario_rng, self.profile, cfg.activity_set, cfg.n_activities, cfg.p_away, cfg.scenario
+            )
         )
         world.place_objects(self.scenario.layout)
         (x0, x1), (y0, y1) = ROBOT_START_REGION
@@ -256,7 +310,13 @@ class AssistSession:
         ]
         mujoco.mj_forward(world.model, world.data)
         self.driver = HumanDriver(
-            world, self.profile, list(self.scenario.script), motion_rng, ik=self.ik, available=self._available
+            world,
+            self.profile,
+            list(self.scenario.script),
+            motion_rng,
+            ik=self.ik,
+            available=self._available,
+            hold_s=self.scenario.hold_durations,
         )
         self.stream = PerceptionStream(world, self.noise, noise_rng)
         self.controller.reset()
@@ -376,12 +436,14 @@ class AssistSession:
         if obj in self.world.index.object_body and self.world.reach_zone.contains(
             self.world.object_position(obj)
         ):
-            event.update(accepted=False, reason=f"{obj} is already within reach")
+            event.update(accepted=False, reason=f"{obj} is already within reach", within_reach=True)
             return event
         if self.controller.target == fetch and self.controller.busy:
             event.update(accepted=True, reason="already fetching")
             return event
-        result = self.controller.request(label if fetch == obj else (label_of(label)[0], fetch))
+        # The label itself: the controller fetches a held object in its holder (the tube in its
+        # rack); a label naming the holder is no vocabulary label and was refused.
+        result = self.controller.request(label)
         event.update(accepted=bool(result.accepted), reason=str(result.reason), fetch=fetch)
         if result.accepted:
             self.scores.requests += 1
@@ -494,6 +556,7 @@ class AssistSession:
             "script_index": int(i),
             "waiting_for": driver.waiting_for,
             "away": list(self.scenario.away),
+            "distractors": list(self.scenario.distractors),
         }
 
 

@@ -31,11 +31,12 @@ from __future__ import annotations
 import numpy as np
 from gymnasium import spaces
 
-from hoi_assist_env.envs.session import BRINGS, CONTROLLER_STATUSES
+from hoi_assist_env.envs.session import CONTROLLER_STATUSES
 from hoi_assist_env.perception.frame import Frame
 from hoi_assist_env.vocabulary import ACTIONS, LABELS, OBJECTS
 from hoi_assist_env.world.avatar import SKELETON_SITES
 from hoi_assist_env.world.builder import World
+from hoi_assist_env.world.objects import BRINGS
 
 N_JOINTS = len(SKELETON_SITES)
 N_OBJECTS = len(OBJECTS)

@@ -1,85 +1,240 @@
-"""The assistance benchmark: seeded ``HOIAssist-v0`` episodes with a predictor-driven policy.
+"""The assistance benchmark's rows and episodes: which policies run, how learners are trained.
 
-``benchmark_assist("markov", episodes=12, seed=0)`` makes the predictor (loading a checkpoint,
-or fitting it on a freshly generated training set when it learns and none is given), runs the
-episodes -- episode ``i`` uses subject ``1 + i % 6`` and the reset seed ``seed + i`` -- and
-summarises them with :mod:`hoi_assist_env.metrics.assistance`. The training set is generated
-with a dataset seed different from every evaluation episode's world (``train_seed``), so the
-predictor never saw the episodes it is scored on.
+A *row* is one policy run on every episode: a registered predictor driven by
+:class:`~hoi_assist_env.envs.policy.PredictorPolicy`, or a policy that is not a predictor
+(:data:`~hoi_assist_env.envs.policy.POLICIES`: ``fetch_all``). Every run includes the blind
+baselines :data:`BASELINES` (``reactive``, ``fetch_all``, ``prior``), so that every row has its
+paired difference against them. Episode ``i`` is subject ``1 + i % 6`` reset with seed
+``seed + i`` -- the same for every row (paired).
+
+A learning predictor without a checkpoint is fitted once, on the fly, on freshly generated
+episodes of the benchmark's scenario (``train_episodes_per_subject`` per subject, dataset seed
+``train_seed``: never one of the evaluation episodes), and saved; every episode, in whichever
+process, loads that checkpoint (:class:`RowSpec` carries its bytes), so one process or many give
+the same results.
 """
 
 from __future__ import annotations
 
-import json
+import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
 from hoi_assist_env.envs.hoi_assist import HOIAssistEnv
-from hoi_assist_env.envs.policy import PredictorPolicy
-from hoi_assist_env.metrics.assistance import summarise_assistance, summarise_by_subject
-from hoi_assist_env.predictors.registry import make_predictor
+from hoi_assist_env.envs.policy import POLICIES, PredictorPolicy
+from hoi_assist_env.envs.session import AssistConfig
+from hoi_assist_env.predictors.registry import available_predictors, make_predictor, predictor_class
 from hoi_assist_env.vocabulary import label_name
 
 N_SUBJECTS = 6
+#: The blind and non-anticipating baselines every row is compared with (paired).
+BASELINES: tuple[str, ...] = ("reactive", "fetch_all", "prior")
 
 
-def make_policy(
-    predictor: str,
-    checkpoint: str | Path | None = None,
-    config: dict | None = None,
-    activity_set: str = "daily",
+@dataclass(frozen=True)
+class RowSpec:
+    """Everything a process needs to rebuild one row's policy.
+
+    Attributes:
+        name: the row's name: a predictor's or a policy's.
+        kind: ``"predictor"`` or ``"policy"``.
+        config: predictor options (``make_predictor(name, **config)``); policy options.
+        checkpoint: a saved predictor, file name -> bytes (the arrays and their ``.json``); None
+            for one that does not learn.
+        training: how it was trained (JSON-ready, for ``results.json``).
+    """
+
+    name: str
+    kind: str
+    config: dict = field(default_factory=dict)
+    checkpoint: dict[str, bytes] | None = None
+    training: dict = field(default_factory=dict)
+
+
+def episode_subject(index: int) -> int:
+    """The subject of benchmark episode ``index``."""
+    return 1 + index % N_SUBJECTS
+
+
+def row_names(predictors: Sequence[str] = (), policies: Sequence[str] = ()) -> list[str]:
+    """The rows of a run, in table order, with :data:`BASELINES` added.
+
+    No predictor and no policy: every registered predictor and policy. Unknown names raise
+    ``ValueError`` listing the valid ones.
+    """
+    known_predictors, known_policies = available_predictors(), sorted(POLICIES)
+    for name in predictors:
+        if name not in known_predictors:
+            raise ValueError(f"unknown predictor {name!r}; available predictors: {known_predictors}")
+    for name in policies:
+        if name not in known_policies:
+            raise ValueError(f"unknown policy {name!r}; available policies: {known_policies}")
+    names = [*predictors, *policies] if (predictors or policies) else [*known_predictors, *known_policies]
+    names += [b for b in BASELINES if b not in names]
+    names = list(dict.fromkeys(names))
+    order = {"oracle": 0, **{b: 2 + i for i, b in enumerate(BASELINES)}, "random": 2 + len(BASELINES)}
+    return sorted(names, key=lambda n: (order.get(n, 1), n))
+
+
+def training_episodes(
+    config: AssistConfig, episodes_per_subject: int, seed: int, progress: bool = True
+) -> list:
+    """Freshly recorded episodes of ``config``'s scenario and activity set, per subject."""
+    from hoi_assist_env.data.record import record_episode
+
+    episodes = []
+    total = N_SUBJECTS * episodes_per_subject
+    with tqdm(total=total, desc="training episodes", unit="ep", disable=not progress) as bar:
+        for subject in range(1, N_SUBJECTS + 1):
+            for index in range(episodes_per_subject):
+                episodes.append(
+                    record_episode(
+                        subject, index, seed, activity_set=config.activity_set, scenario=config.scenario
+                    )
+                )
+                bar.update()
+    return episodes
+
+
+def _checkpoint_bytes(model) -> dict[str, bytes]:
+    with tempfile.TemporaryDirectory() as tmp:
+        model.save(Path(tmp) / model.name)
+        return {p.name: p.read_bytes() for p in sorted(Path(tmp).iterdir())}
+
+
+def _validate_count(value, name: str) -> int:
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float, np.integer, np.floating))
+        or int(value) != value
+    ):
+        raise ValueError(f"{name} must be an integer, got {value!r}")
+    if value < 1:
+        raise ValueError(f"{name} must be >= 1, got {value}")
+    return int(value)
+
+
+def prepare_rows(
+    names: Sequence[str],
+    config: AssistConfig,
+    checkpoints: dict[str, str | Path] | None = None,
+    options: dict[str, dict] | None = None,
     train_episodes_per_subject: int = 1,
     train_seed: int = 1000,
     progress: bool = True,
-) -> tuple[PredictorPolicy, dict]:
-    """A policy around predictor ``predictor``; returns it and how it was trained."""
-    n = train_episodes_per_subject
-    if isinstance(n, bool) or not isinstance(n, (int, float, np.integer, np.floating)) or int(n) != n:
-        raise ValueError(f"train_episodes_per_subject must be an integer, got {n!r}")
-    if n < 1:
-        raise ValueError(f"train_episodes_per_subject must be >= 1, got {n}")
-    train_episodes_per_subject = int(n)
-    model = make_predictor(predictor, **(config or {}))
-    training: dict = {"source": "none (does not learn)" if not model.learns else None}
-    if checkpoint is not None:
-        model.load(checkpoint)
-        training = {"source": f"checkpoint {checkpoint}"}
-    elif model.learns:
-        from hoi_assist_env.data.record import record_episode
+) -> list[RowSpec]:
+    """Build each row: load checkpoints, fit the learners without one (one shared training set).
 
-        start = time.perf_counter()
-        episodes = []
-        total = N_SUBJECTS * train_episodes_per_subject
-        with tqdm(total=total, desc=f"training data for {predictor}", unit="ep", disable=not progress) as bar:
-            for subject in range(1, N_SUBJECTS + 1):
-                for index in range(train_episodes_per_subject):
-                    episodes.append(record_episode(subject, index, train_seed, activity_set=activity_set))
-                    bar.update()
-        generated = time.perf_counter() - start
-        model.fit(episodes)
-        training = {
-            "source": "fitted on the fly",
-            "episodes": len(episodes),
-            "dataset_seed": int(train_seed),
-            "frames": int(sum(e.n_frames for e in episodes)),
-            "generate_s": round(generated, 2),
-            "fit_s": round(time.perf_counter() - start - generated, 2),
-        }
-    return PredictorPolicy(model), training
+    ``checkpoints``: row name -> checkpoint file; ``options``: row name -> predictor options.
+    """
+    n_train = _validate_count(train_episodes_per_subject, "train_episodes_per_subject")
+    checkpoints, options = dict(checkpoints or {}), dict(options or {})
+    for name in [*checkpoints, *options]:
+        if name not in names:
+            raise ValueError(f"a checkpoint or options given for {name!r}, which is not a row: {list(names)}")
+    shared: list | None = None
+    generate_s = 0.0
+    rows = []
+    for name in names:
+        if name in POLICIES:
+            if name in checkpoints:
+                raise ValueError(f"{name} is a policy, not a predictor: it takes no checkpoint")
+            POLICIES[name](**options.get(name, {}))  # validates the options
+            rows.append(
+                RowSpec(name, "policy", dict(options.get(name, {})), None, {"source": "none (a policy)"})
+            )
+            continue
+        model = make_predictor(name, **options.get(name, {}))
+        if name in checkpoints:
+            model.load(checkpoints[name])
+            training = {"source": f"checkpoint {checkpoints[name]}"}
+        elif model.learns:
+            if shared is None:
+                start = time.perf_counter()
+                shared = training_episodes(config, n_train, train_seed, progress)
+                generate_s = time.perf_counter() - start
+            start = time.perf_counter()
+            model.fit(shared)
+            training = {
+                "source": "fitted on the fly",
+                "episodes": len(shared),
+                "dataset_seed": int(train_seed),
+                "scenario": config.scenario,
+                "frames": int(sum(e.n_frames for e in shared)),
+                "generate_s": round(generate_s, 2),
+                "fit_s": round(time.perf_counter() - start, 2),
+            }
+        else:
+            training = {"source": "none (does not learn)"}
+        state = _checkpoint_bytes(model) if model.learns else None
+        rows.append(RowSpec(name, "predictor", dict(options.get(name, {})), state, training))
+    return rows
+
+
+def policy_from_spec(spec: RowSpec):
+    """The policy of a row (a predictor restored from its checkpoint bytes)."""
+    if spec.kind == "policy":
+        return POLICIES[spec.name](**spec.config)
+    model = make_predictor(spec.name, **spec.config)
+    if spec.checkpoint is not None:
+        with tempfile.TemporaryDirectory() as tmp:
+            for file, data in spec.checkpoint.items():
+                (Path(tmp) / file).write_bytes(data)
+            model.load(Path(tmp) / spec.name)
+    return PredictorPolicy(model)
+
+
+def make_policy(
+    name: str,
+    checkpoint: str | Path | None = None,
+    config: dict | None = None,
+    env_config: AssistConfig | None = None,
+    train_episodes_per_subject: int = 1,
+    train_seed: int = 1000,
+    progress: bool = True,
+) -> tuple[object, dict]:
+    """One policy by name (a predictor's or :data:`POLICIES`'), trained as :func:`prepare_rows`
+    trains a row; returns it and how it was trained."""
+    if name not in POLICIES:
+        predictor_class(name)  # unknown names list the available predictors
+    spec = prepare_rows(
+        [name],
+        env_config or AssistConfig(),
+        {name: checkpoint} if checkpoint is not None else None,
+        {name: config} if config else None,
+        train_episodes_per_subject,
+        train_seed,
+        progress,
+    )[0]
+    return policy_from_spec(spec), spec.training
+
+
+def make_env(config: AssistConfig, policy, **kwargs) -> HOIAssistEnv:
+    """The benchmark's env for ``config``: the observer render at reset only for a predictor
+    that reads object appearance."""
+    predictor = getattr(policy, "predictor", None)
+    fields = {k: getattr(config, k) for k in AssistConfig.__dataclass_fields__}
+    kwargs.setdefault("object_appearance", bool(getattr(predictor, "uses_appearance", False)))
+    return HOIAssistEnv(**fields, **kwargs)
 
 
 def run_assist_episode(
     env: HOIAssistEnv,
-    policy: PredictorPolicy,
+    policy,
     seed: int,
     subject: int | None = None,
-    on_step: Callable[[HOIAssistEnv, dict, dict, PredictorPolicy], None] | None = None,
+    on_step: Callable | None = None,
 ) -> dict:
-    """One episode; returns its scores dict plus the label timeline and step timing."""
+    """One episode; returns its scores dict plus the label timeline and step timing.
+
+    ``timeline``: per step the time (s), the true label, the predicted next label (-1: none) and
+    the controller status.
+    """
     options = {"subject": subject} if subject is not None else None
     obs, info = env.reset(seed=seed, options=options)
     policy.reset(info)
@@ -104,110 +259,7 @@ def run_assist_episode(
     scores = dict(info["scores"])
     scores["script"] = [label_name(s) for s in info["truth"]["script"]]
     scores["away"] = info["truth"]["away"]
+    scores["distractors"] = info["truth"]["distractors"]
     scores["steps"] = len(step_s)
     scores["wall_s"] = float(np.sum(step_s))
     return {"scores": scores, "timeline": timeline}
-
-
-def benchmark_assist(
-    predictor: str,
-    episodes: int = 12,
-    seed: int = 0,
-    checkpoint: str | Path | None = None,
-    config: dict | None = None,
-    env_kwargs: dict | None = None,
-    progress: bool = True,
-    on_step: Callable | None = None,
-    train_episodes_per_subject: int = 1,
-) -> tuple[dict, list[dict]]:
-    """Run the benchmark; returns ``(results, runs)`` (see the module docstring).
-
-    ``train_episodes_per_subject``: without ``checkpoint``, a learning predictor is fitted on
-    this many generated episodes of each subject (dataset seed 1000).
-    """
-    if episodes < 1:
-        raise ValueError(f"episodes must be >= 1, got {episodes}")
-    if seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed}")
-    env_kwargs = dict(env_kwargs or {})
-    policy, training = make_policy(
-        predictor,
-        checkpoint,
-        config,
-        env_kwargs.get("activity_set", "daily"),
-        train_episodes_per_subject=train_episodes_per_subject,
-        progress=progress,
-    )
-    # Only a predictor that reads object appearance pays for the observer render at reset.
-    env_kwargs.setdefault("object_appearance", bool(getattr(policy.predictor, "uses_appearance", False)))
-    env = HOIAssistEnv(**env_kwargs)
-    runs = []
-    start = time.perf_counter()
-    try:
-        for i in tqdm(range(episodes), desc=f"assist {predictor}", unit="ep", disable=not progress):
-            runs.append(run_assist_episode(env, policy, seed + i, 1 + i % N_SUBJECTS, on_step))
-    finally:
-        env.close()
-    wall = time.perf_counter() - start
-    scores = [r["scores"] for r in runs]
-    sim = sum(s["duration_s"] for s in scores)
-    results = {
-        "benchmark": "assist",
-        "predictor": predictor,
-        "privileged": bool(policy.privileged),
-        "config": policy.predictor.config(),
-        "commit_threshold": policy.commit_threshold,
-        "training": training,
-        "episodes": episodes,
-        "seed": seed,
-        "env": {k: v for k, v in env.config.__dict__.items()},
-        "overall": summarise_assistance(scores),
-        "per_subject": summarise_by_subject(scores),
-        "per_episode": scores,
-        "timing": {
-            "wall_s": round(wall, 2),
-            "simulated_s": round(sim, 2),
-            "real_time_factor": round(sim / wall, 2),
-        },
-    }
-    return results, runs
-
-
-def _fmt(summary: dict, digits: int = 1) -> str:
-    if not summary["n"]:
-        return "-"
-    lo, hi = summary["ci95"]
-    return f"{summary['mean']:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
-
-
-ASSIST_HEADER = (
-    "| predictor | human wait (s) | delivery margin (s) | wrong fetches | fetch success | time per fetch (s) "
-    "| recoveries | robot-human contacts | episodes |\n|---|---|---|---|---|---|---|---|---|"
-)
-
-
-def assist_markdown_row(results: dict) -> str:
-    o = results["overall"]
-    name = results["predictor"] + (" (privileged)" if results.get("privileged") else "")
-    recov = ", ".join(f"{k} {v}" for k, v in o["recoveries"].items() if v) or "0"
-    success = (
-        "-" if o["fetch_success_rate"] != o["fetch_success_rate"] else f"{100 * o['fetch_success_rate']:.0f}%"
-    )
-    return (
-        f"| {name} | {_fmt(o['human_wait_s'])} | {_fmt(o['delivery_margin_s'])} | {o['wrong_fetches']['total']} "
-        f"| {success} | {_fmt(o['time_per_fetch_s'])} | {recov} | {o['human_contacts']} | {o['episodes']} |"
-    )
-
-
-def write_assist_results(results: dict, runs: list[dict], out: str | Path, figures: bool = True) -> Path:
-    """Write results.json (with per-episode timelines in timelines.json), results.md and figures."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "results.json").write_text(json.dumps(results, indent=1))
-    (out / "timelines.json").write_text(json.dumps([r["timeline"] for r in runs]))
-    (out / "results.md").write_text(ASSIST_HEADER + "\n" + assist_markdown_row(results) + "\n")
-    if figures:
-        from hoi_assist_env.viz.figures import assistance_figures
-
-        assistance_figures(results, out)
-    return out

@@ -313,15 +313,14 @@ def compare(directories: list[str | Path]) -> str:
         prediction.sort(key=lambda r: (not r.get("privileged"), r["predictor"]))
         tables.append(MARKDOWN_HEADER + "\n" + "\n".join(markdown_row(r) for r in prediction) + note)
     if assist:
-        from hoi_assist_env.evaluation.assistance import ASSIST_HEADER, assist_markdown_row
+        from hoi_assist_env.evaluation.assist_results import FORMAT_VERSION, markdown_table, table_note
 
-        setups = {(r["episodes"], r["seed"], json.dumps(r["env"], sort_keys=True)) for r in assist}
-        note = (
-            ""
-            if len(setups) == 1
-            else f"\n\nwarning: the results come from {len(setups)} different episode sets"
-        )
-        order = {"oracle": 0, "reactive": 2}
-        assist.sort(key=lambda r: (order.get(r["predictor"], 1), r["predictor"]))
-        tables.append(ASSIST_HEADER + "\n" + "\n".join(assist_markdown_row(r) for r in assist) + note)
+        for r in assist:
+            if r.get("format_version") != FORMAT_VERSION:
+                raise ValueError(
+                    f"an assistance results.json of format {r.get('format_version', 1)}: this version reads "
+                    f"format {FORMAT_VERSION}; rerun `hoi-assist benchmark assist` (the v0 table's command "
+                    "is in the README)"
+                )
+            tables.append(markdown_table(r) + "\n\n" + table_note(r))
     return "\n\n".join(tables)

@@ -17,7 +17,7 @@ there. Preconditions are enforced: a segment that needs an object in hand raises
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 
 import mujoco
 import numpy as np
@@ -37,24 +37,11 @@ from hoi_assist_env.human.motion import (
     min_jerk,
 )
 from hoi_assist_env.human.subjects import SubjectProfile
-from hoi_assist_env.vocabulary import label_id, label_of, wait_label
+from hoi_assist_env.vocabulary import label_id, required_in_reach, wait_label
 from hoi_assist_env.world.builder import World
 from hoi_assist_env.world.geometry import geom_corners_in_body
 
 IDLE = label_id("idle", None)
-
-#: Objects that must lie within the reach zone when a segment starts, by action.
-_RECEIVERS = {"pour_into_mug": "mug", "pour_into_cup": "cup", "pour_into_tube": "test_tube"}
-
-
-def required_in_reach(label: int) -> tuple[str, ...]:
-    """Objects that segment ``label`` needs within reach before it can start."""
-    action, obj = label_of(label)
-    if action in ("pick_up", "approach", "work", "solve"):
-        return (obj,)
-    if action in _RECEIVERS:
-        return (_RECEIVERS[action],)
-    return ()
 
 
 def object_heights(world: World) -> dict[str, float]:
@@ -83,6 +70,8 @@ class HumanDriver:
         ik: reuse an :class:`AvatarIK` built for the same body (optional).
         available: ``available(obj)`` is False while someone else still handles ``obj`` (the
             robot placing it): the human treats it as not yet within reach. Default: always True.
+        hold_s: durations of the long actions' held part (see
+            :class:`~hoi_assist_env.human.motion.SegmentPlanner`); default: the datasets' ranges.
     """
 
     def __init__(
@@ -93,6 +82,7 @@ class HumanDriver:
         rng: np.random.Generator,
         ik: AvatarIK | None = None,
         available: Callable[[str], bool] | None = None,
+        hold_s: Mapping[str, tuple[float, float]] | None = None,
     ) -> None:
         if world.subject.height_m != subject.body.height_m:
             raise ValueError("the world's avatar was built for another body than this subject's")
@@ -104,7 +94,7 @@ class HumanDriver:
         self.script = list(script)
         self.rng = rng
         self.ik = ik if ik is not None else AvatarIK(subject.body)
-        self.planner = SegmentPlanner(self.ik, subject)
+        self.planner = SegmentPlanner(self.ik, subject, hold_s)
         self.hands = HandState()
         self.heights = object_heights(world)
         self.dt = world.control_dt

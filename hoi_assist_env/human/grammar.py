@@ -26,7 +26,7 @@ IDLE = label_id("idle", None)
 _L = label_id
 
 #: The first segment of each activity, keyed by Habits.start_weights' keys, per set.
-_STARTS: dict[str, dict[str, int]] = {
+START_LABELS: dict[str, dict[str, int]] = {
     "daily": {
         "mug": _L("pick_up", "mug"),
         "phone": _L("pick_up", "phone"),
@@ -51,7 +51,7 @@ def successors(label: int, habits: Habits, activity_set: ActivitySet) -> list[tu
     """The possible next segments after ``label`` with their probabilities (summing to 1)."""
     h = habits
     if label == IDLE:
-        starts = _STARTS[activity_set]
+        starts = START_LABELS[activity_set]
         weights = np.array([h.start_weights.get(k, 0.0) for k in starts], dtype=float)
         if weights.sum() <= 0:
             raise ValueError(f"habits give no start weight to any {activity_set!r} activity: {list(starts)}")

@@ -17,6 +17,7 @@ Frames: world frame, metres, radians. The avatar faces +x.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -175,18 +176,37 @@ GRASP_HEIGHT = {"mug": 0.5, "can": 0.45, "phone": 0.55, "bottle": 0.4, "cup": 0.
 SIDE_SIGN = {"r": -1.0, "l": 1.0}
 
 
+#: Default (min, max) seconds of the held part of the long actions -- talking, typing,
+#: writing -- before the subject's speed factor (scenario ``v0`` and the datasets).
+HOLD_S: dict[str, tuple[float, float]] = {"talk": (4.0, 12.0), "work": (3.0, 8.0), "solve": (3.0, 8.0)}
+
+
 class SegmentPlanner:
     """Turns a segment label into phases for one subject.
 
     Args:
         ik: the subject's avatar IK.
         subject: speed, amplitude and noise figures, dominant hand.
+        hold_s: (min, max) seconds of the held part of ``talk``, ``work`` and ``solve``, before
+            the speed factor; actions left out keep :data:`HOLD_S` (a routine's long
+            activities, :mod:`hoi_assist_env.human.routines`, set them).
     """
 
-    def __init__(self, ik: AvatarIK, subject: SubjectProfile) -> None:
+    def __init__(
+        self, ik: AvatarIK, subject: SubjectProfile, hold_s: Mapping[str, tuple[float, float]] | None = None
+    ) -> None:
         self.ik = ik
         self.subject = subject
         self.height = subject.body.height_m
+        unknown = sorted(set(hold_s or {}) - set(HOLD_S))
+        if unknown:
+            raise ValueError(f"hold_s names actions {unknown} without a held part; valid: {list(HOLD_S)}")
+        self.hold_s = {**HOLD_S, **(hold_s or {})}
+
+    def _hold(self, action: str, rng: np.random.Generator) -> float:
+        """Seconds of ``action``'s held part: uniform in its range, times the subject's speed."""
+        lo, hi = self.hold_s[action]
+        return float(rng.uniform(lo, hi)) * self.subject.speed
 
     # -- helpers ------------------------------------------------------------------------
     def duration(self, nominal: float, rng: np.random.Generator) -> float:
@@ -404,8 +424,9 @@ class SegmentPlanner:
     def _plan_talk(self, obj, q_now, scene, hands, rng) -> list[Phase]:
         side = self._held_side(obj, hands)
         ear = self._to_head(side, q_now, self.ear_offset(side), FINGERS_UP, rng)
-        talk_s = float(rng.uniform(4.0, 12.0)) * self.subject.speed
-        talk = self._oscillate(ear, ["human_waist_twist", "human_waist_flex"], 0.03, 3.0, talk_s, rng)
+        talk = self._oscillate(
+            ear, ["human_waist_twist", "human_waist_flex"], 0.03, 3.0, self._hold("talk", rng), rng
+        )
         hold_at = HandTarget(self._jitter(self.hold_point(side, scene), rng), SIDE_GRASP)
         hold = self._solve(ear, {side: hold_at})
         return [
@@ -535,7 +556,7 @@ class SegmentPlanner:
             ["human_wrist_flex_r", "human_wrist_flex_l", "human_elbow_flex_r"],
             0.06,
             0.35,
-            float(rng.uniform(3.0, 8.0)) * self.subject.speed,
+            self._hold("work", rng),
             rng,
         )
         return [
@@ -554,7 +575,7 @@ class SegmentPlanner:
             [f"human_wrist_dev_{side}", f"human_wrist_flex_{side}", "human_neck_flex"],
             0.08,
             0.5,
-            float(rng.uniform(3.0, 8.0)) * self.subject.speed,
+            self._hold("solve", rng),
             rng,
         )
         return [

@@ -1,4 +1,4 @@
-"""Scores: segmental F1@k and edit, frame-wise classification, anticipation lead time."""
+"""Scores: segmental F1@k and edit, frame-wise classification, anticipation lead time, need targets."""
 
 from hoi_assist_env.metrics.anticipation import (
     LeadTimeSummary,
@@ -7,6 +7,7 @@ from hoi_assist_env.metrics.anticipation import (
     next_segment_labels,
     summarise_lead_times,
 )
+from hoi_assist_env.metrics.needs import first_need_times, need_targets
 from hoi_assist_env.metrics.segmental import (
     confusion_matrix,
     edit_score,
@@ -22,8 +23,10 @@ __all__ = [
     "edit_score",
     "f1_at_k",
     "false_commit_rate",
+    "first_need_times",
     "frame_accuracy",
     "lead_times",
+    "need_targets",
     "next_segment_labels",
     "per_class_scores",
     "segments_of",

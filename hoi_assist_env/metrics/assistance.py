@@ -14,14 +14,20 @@ from collections.abc import Sequence
 import numpy as np
 
 
+def bootstrap_interval(x: np.ndarray, n_boot: int, seed: int) -> tuple[float, float]:
+    """95% percentile bootstrap interval of the mean of ``x`` (N,): ``n_boot`` resamples, seeded."""
+    rng = np.random.default_rng(seed)
+    boots = x[rng.integers(0, x.size, size=(n_boot, x.size))].mean(axis=1)
+    lo, hi = np.percentile(boots, [2.5, 97.5])
+    return float(lo), float(hi)
+
+
 def mean_interval(values: Sequence[float], n_boot: int = 1000, seed: int = 0) -> dict:
     """Mean, median, std and the 95% bootstrap interval of the mean; NaNs when empty."""
     x = np.asarray([v for v in values if v is not None and math.isfinite(v)], dtype=float)
     if x.size == 0:
         return {"n": 0, "mean": math.nan, "median": math.nan, "std": math.nan, "ci95": [math.nan, math.nan]}
-    rng = np.random.default_rng(seed)
-    boots = x[rng.integers(0, x.size, size=(n_boot, x.size))].mean(axis=1)
-    lo, hi = np.percentile(boots, [2.5, 97.5])
+    lo, hi = bootstrap_interval(x, n_boot, seed)
     return {
         "n": int(x.size),
         "mean": float(x.mean()),
@@ -77,4 +83,28 @@ def summarise_by_subject(episodes: Sequence[dict], n_boot: int = 1000, seed: int
     return {
         str(s): summarise_assistance([e for e in episodes if int(e["subject_id"]) == s], n_boot, seed)
         for s in subjects
+    }
+
+
+def paired_difference(a: Sequence[float], b: Sequence[float], n_boot: int = 10_000, seed: int = 0) -> dict:
+    """The paired comparison of ``design/metrics.md``: mean over episodes of ``a - b``.
+
+    ``a`` and ``b`` are one figure (e.g. the human wait) of the same episodes, in the same
+    order. Returns ``n``, ``mean``, its 95% percentile bootstrap interval ``ci95`` over
+    episodes (``n_boot`` resamples, seeded) and ``separates`` (the interval excludes 0).
+    """
+    x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if x.shape != y.shape or x.ndim != 1:
+        raise ValueError(f"paired figures must be two equally long lists, got {x.shape} and {y.shape}")
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
+        raise ValueError("paired figures must be finite")
+    if x.size == 0:
+        return {"n": 0, "mean": math.nan, "ci95": [math.nan, math.nan], "separates": False}
+    d = x - y
+    lo, hi = bootstrap_interval(d, n_boot, seed)
+    return {
+        "n": int(d.size),
+        "mean": float(d.mean()),
+        "ci95": [float(lo), float(hi)],
+        "separates": bool(lo > 0 or hi < 0),
     }

@@ -5,15 +5,18 @@ recorded episodes; they never touch MuJoCo.
 """
 
 from hoi_assist_env.predictors.base import (
+    NEED_HORIZONS_S,
     NO_PREDICTION,
     BasePredictor,
     Prediction,
     Predictor,
     PrivilegedPredictor,
+    check_need_probs,
 )
 from hoi_assist_env.predictors.baselines import (
     MarkovPredictor,
     OraclePredictor,
+    PriorPredictor,
     RandomPredictor,
     ReactivePredictor,
 )
@@ -32,6 +35,7 @@ for _cls in (
     ReactivePredictor,
     MarkovPredictor,
     RandomPredictor,
+    PriorPredictor,
     GWRPredictor,
 ):
     register(_cls)
@@ -46,6 +50,7 @@ def __getattr__(name: str):
 
 
 __all__ = [
+    "NEED_HORIZONS_S",
     "NO_PREDICTION",
     "BasePredictor",
     "CheckpointError",
@@ -53,12 +58,14 @@ __all__ = [
     "GWRPredictor",
     "MarkovPredictor",
     "OraclePredictor",
+    "PriorPredictor",
     "Prediction",
     "Predictor",
     "PrivilegedPredictor",
     "RandomPredictor",
     "ReactivePredictor",
     "available_predictors",
+    "check_need_probs",
     "make_predictor",
     "predictor_class",
     "register",

@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol, runtime_checkable
 
@@ -22,8 +22,32 @@ import numpy as np
 
 from hoi_assist_env.data.episode import Episode
 from hoi_assist_env.perception.frame import Frame
+from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS
 
 NO_PREDICTION = -1
+
+#: Horizons (s) of the need forecast: ``Prediction.need_probs[k, j]`` is the probability that
+#: ``FETCHABLE_OBJECTS[k]`` is needed within reach within ``NEED_HORIZONS_S[j]`` seconds.
+NEED_HORIZONS_S: tuple[float, ...] = (5.0, 10.0, 20.0, 30.0, 60.0, 120.0)
+
+
+def check_need_probs(need_probs: object, who: str = "a predictor") -> np.ndarray:
+    """``need_probs`` as a float32 array, or ValueError naming ``who`` and the problem.
+
+    A forecast is (len(FETCHABLE_OBJECTS), len(NEED_HORIZONS_S)), finite, within [0, 1] and
+    non-decreasing along the horizons (needed within 10 s implies needed within 20 s).
+    """
+    arr = np.asarray(need_probs, dtype=np.float32)
+    shape = (len(FETCHABLE_OBJECTS), len(NEED_HORIZONS_S))
+    if arr.shape != shape:
+        raise ValueError(f"{who}: need_probs must have shape {shape} (objects x horizons), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{who}: need_probs holds NaN or infinite values")
+    if arr.min() < 0.0 or arr.max() > 1.0:
+        raise ValueError(f"{who}: need_probs must lie within [0, 1], got {arr.min():.3g}..{arr.max():.3g}")
+    if np.any(np.diff(arr, axis=1) < -1e-6):
+        raise ValueError(f"{who}: need_probs must not decrease along the horizons {NEED_HORIZONS_S}")
+    return arr
 
 
 @dataclass(frozen=True)
@@ -35,18 +59,49 @@ class Prediction:
         next: predicted label id of the *next segment* (-1: no prediction).
         confidence: belief in ``next``, in [0, 1].
         horizon_s: expected time until the next segment starts, seconds (inf when unknown).
+        need_probs: the need forecast, float32 (len(FETCHABLE_OBJECTS), len(NEED_HORIZONS_S)):
+            entry ``[k, j]`` is the probability that ``FETCHABLE_OBJECTS[k]`` is needed within
+            reach within ``NEED_HORIZONS_S[j]`` seconds (:func:`check_need_probs`); None from a
+            predictor that forecasts only the next segment.
     """
 
     current: int
     next: int
     confidence: float
     horizon_s: float = math.inf
+    need_probs: np.ndarray | None = field(default=None, compare=False, repr=False)
 
     def label_at(self, seconds: float) -> int:
         """The label expected ``seconds`` from now: ``next`` once its start is that close."""
         if self.next != NO_PREDICTION and self.horizon_s <= seconds:
             return self.next
         return self.current
+
+    def _row(self, obj: str) -> np.ndarray:
+        if self.need_probs is None:
+            raise ValueError("this prediction carries no need forecast (need_probs is None)")
+        if obj not in FETCHABLE_OBJECTS:
+            raise ValueError(f"unknown fetchable object {obj!r}; valid: {list(FETCHABLE_OBJECTS)}")
+        return np.asarray(self.need_probs[FETCHABLE_OBJECTS.index(obj)], dtype=np.float64)
+
+    def need_within(self, obj: str, seconds: float) -> float:
+        """P(``obj`` is needed within ``seconds``), interpolated linearly between the horizons
+        (from 0 at 0 s; beyond the last horizon its value)."""
+        if not seconds >= 0:
+            raise ValueError(f"seconds must be >= 0, got {seconds}")
+        return float(np.interp(seconds, (0.0, *NEED_HORIZONS_S), (0.0, *self._row(obj))))
+
+    def time_to_need(self, obj: str) -> float:
+        """Seconds until ``obj`` is more likely needed than not -- the median of its need time,
+        interpolated between the horizons -- or inf when that is not expected within the last
+        horizon (P(needed within 120 s) < 0.5)."""
+        cdf = np.array((0.0, *self._row(obj)))
+        if cdf[-1] < 0.5:
+            return math.inf
+        horizons = (0.0, *NEED_HORIZONS_S)
+        j = int(np.argmax(cdf >= 0.5))
+        lo, hi = cdf[j - 1], cdf[j]
+        return float(horizons[j - 1] + (0.5 - lo) / (hi - lo) * (horizons[j] - horizons[j - 1]))
 
 
 @runtime_checkable

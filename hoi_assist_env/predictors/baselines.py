@@ -9,6 +9,11 @@
   next = the most frequent successor of the recognised current label (its frequency is the
   confidence), horizon = the label's mean duration minus the time it has been recognised.
 - ``random`` -- uniform over the labels seen in training (all labels when not trained); seeded.
+- ``prior`` -- **blind**: ignores the frames but for the clock. It learns from the training
+  episodes only how often and how soon each fetchable object is first needed, and forecasts
+  ``need_probs`` as those frequencies conditioned on the time elapsed: P(first needed within
+  h s | not needed yet at t). No recognition, no next segment. A predictor earns its row by
+  beating it.
 
 ``reactive`` and ``markov`` recognise the current tuple with :class:`SoftmaxRecogniser`.
 """
@@ -21,10 +26,18 @@ from collections.abc import Sequence
 import numpy as np
 
 from hoi_assist_env.data.episode import Episode
+from hoi_assist_env.metrics.needs import first_need_times
 from hoi_assist_env.metrics.segmental import segments_of
 from hoi_assist_env.perception.frame import Frame
-from hoi_assist_env.predictors.base import NO_PREDICTION, BasePredictor, Prediction, PrivilegedPredictor
+from hoi_assist_env.predictors.base import (
+    NEED_HORIZONS_S,
+    NO_PREDICTION,
+    BasePredictor,
+    Prediction,
+    PrivilegedPredictor,
+)
 from hoi_assist_env.predictors.recogniser import N_LABELS, SoftmaxRecogniser
+from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS
 
 FPS = 30.0
 
@@ -185,3 +198,53 @@ class RandomPredictor(BasePredictor):
 
     def _restore(self, arrays: dict[str, np.ndarray]) -> None:
         self.labels = np.asarray(arrays["labels"], dtype=np.int64)
+
+
+class PriorPredictor(BasePredictor):
+    """Time-conditioned need frequencies from the training episodes; blind to the frames.
+
+    ``fit`` keeps, per training episode and fetchable object, the seconds from the episode's
+    start to the object's first need (inf: never needed), ``first_need_s`` (E, n_fetchable).
+    At time ``t`` (the frame's clock, seconds since the episode start) the forecast for object
+    ``o`` and horizon ``h`` is ``#(t < tau <= t + h) / #(tau > t)`` over the training episodes
+    (0 where no episode has ``o`` still to come): the need is assumed not to have happened yet,
+    since a predictor that sees nothing cannot tell.
+    """
+
+    name = "prior"
+    learns = True
+
+    def __init__(self, commit_threshold: float = 0.5) -> None:
+        super().__init__(commit_threshold)
+        self.first_need_s = np.zeros((0, len(FETCHABLE_OBJECTS)))
+
+    def fit(self, episodes: Sequence[Episode]) -> None:
+        if not episodes:
+            raise ValueError("prior needs at least one training episode")
+        self.first_need_s = np.stack([first_need_times(ep.labels, FPS) for ep in episodes])
+
+    def _observe(self, frame: Frame) -> Prediction:
+        return Prediction(NO_PREDICTION, NO_PREDICTION, 0.0, math.inf, self.forecast(float(frame.time)))
+
+    def forecast(self, t: float) -> np.ndarray:
+        """(n_fetchable, len(NEED_HORIZONS_S)) float32 need probabilities at ``t`` seconds."""
+        tau = self.first_need_s  # (E, K)
+        horizons = np.asarray(NEED_HORIZONS_S)
+        alive = tau > t  # (E, K)
+        within = alive[:, :, None] & (tau[:, :, None] <= t + horizons)  # (E, K, H)
+        n_alive = alive.sum(axis=0)[:, None]  # (K, 1)
+        return np.divide(
+            within.sum(axis=0), n_alive, out=np.zeros((tau.shape[1], horizons.size)), where=n_alive > 0
+        ).astype(np.float32)
+
+    def _state(self) -> dict[str, np.ndarray]:
+        return {"first_need_s": self.first_need_s}
+
+    def _restore(self, arrays: dict[str, np.ndarray]) -> None:
+        tau = np.asarray(arrays["first_need_s"], dtype=np.float64)
+        if tau.ndim != 2 or tau.shape[1] != len(FETCHABLE_OBJECTS) or np.isnan(tau).any() or (tau < 0).any():
+            raise ValueError(
+                f"prior checkpoint: first_need_s must be (episodes, {len(FETCHABLE_OBJECTS)}) "
+                f"non-negative seconds or inf, got shape {tau.shape}"
+            )
+        self.first_need_s = tau

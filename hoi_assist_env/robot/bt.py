@@ -221,8 +221,8 @@ class FetchContext:
         """
         return float(np.clip((self.human_distance() - 1.0) / 1.43 + 0.3, 0.3, 1.0))
 
-    def event(self, kind: str, detail: str) -> None:
-        self.c._event(kind, self.target, detail)
+    def event(self, kind: str, detail: str, position: np.ndarray | None = None) -> None:
+        self.c._event(kind, self.target, detail, position)
 
     # ------------------------------------------------------------- straight legs
     def leg_clearances(self, start_xy: np.ndarray, goal_xy: np.ndarray, yaw: float) -> np.ndarray:
@@ -1258,7 +1258,7 @@ class PlaceObject(Leaf):
         up = self.release_at + np.array([0.0, 0.0, 0.12])
         err = ctx.move(side, up, rot, speed=0.15)
         if err < 0.02 or self.stage_k > 45:
-            ctx.event("delivered", f"at ({self.spot[0]:.2f}, {self.spot[1]:.2f})")
+            ctx.event("delivered", f"at ({self.spot[0]:.2f}, {self.spot[1]:.2f})", self.spot[:2])
             return Status.SUCCESS
         return Status.RUNNING
 

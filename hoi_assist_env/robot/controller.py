@@ -52,6 +52,7 @@ from hoi_assist_env.robot.perception import Perception
 from hoi_assist_env.vocabulary import LABELS
 from hoi_assist_env.world.builder import World
 from hoi_assist_env.world.collision import HUMAN, ROBOT, geoms_in
+from hoi_assist_env.world.geometry import geom_corners_in_body
 from hoi_assist_env.world.objects import OBJECTS
 from hoi_assist_env.world.yumi import (
     BASE_ACCELERATION_LIMITS,
@@ -179,6 +180,17 @@ class FetchDeliverController:
             raise ValueError(f"timeout_s must be positive, got {timeout_s}")
         self.world = world
         self.perception = Perception(world, perception)
+        #: each object's footprint radius about its origin (m), from its geoms
+        self._footprint = {
+            name: float(
+                np.max(
+                    np.linalg.norm(
+                        geom_corners_in_body(world.model, world.index.object_geoms(name))[:, :2], axis=1
+                    )
+                )
+            )
+            for name in world.index.object_names
+        }
         self.clearance_m = float(clearance_m)
         self.seed = int(seed)
         self.timeout_s = float(timeout_s)
@@ -210,6 +222,9 @@ class FetchDeliverController:
         self.target: str | None = None
         self._queued: str | None = None
         self._released: str | None = None  # the target last set down and let go of
+        #: object -> where (world xy, m) this robot set it down this episode: its place on the
+        #: table while the human holds it (they put objects back where they took them)
+        self.placed: dict[str, np.ndarray] = {}
         self._failed: dict[str, tuple[np.ndarray, str, float]] = {}
         self._tree: py_trees.behaviour.Behaviour | None = None
         self.ctx = FetchContext(self)
@@ -360,10 +375,12 @@ class FetchDeliverController:
         self._status = ControllerStatus.APPROACHING
         self._started = float(self.world.data.time)
 
-    def _event(self, kind: str, obj: str | None, detail: str) -> None:
+    def _event(self, kind: str, obj: str | None, detail: str, position: np.ndarray | None = None) -> None:
         self.events.append(FetchEvent(float(self.world.data.time), kind, obj, detail))
         if kind == "delivered":
             self._released = obj
+            if position is not None and obj is not None:
+                self.placed[obj] = np.asarray(position, dtype=float)[:2].copy()
 
     # ------------------------------------------------------------------ step
     def step(self, frame=None) -> np.ndarray:
@@ -686,6 +703,7 @@ class FetchDeliverController:
         """
         zone = self.world.reach_zone
         occupied, bare = self.perception.table_occupancy(exclude=self.ctx.target)
+        occupied = np.concatenate([occupied, self._reserved(self.ctx.target)])
         radius = 0.06 if self.ctx.target != "biscuit_box" else 0.11
         pose = self.ctx.base_pose
         fwd = np.array([np.cos(pose[2]), np.sin(pose[2])])
@@ -717,6 +735,19 @@ class FetchDeliverController:
                 ranked.append((key, x, y, rel @ fwd, rel @ left))
         ranked.sort()
         return np.array([r[1:] for r in ranked]).reshape(-1, 4)
+
+    def _reserved(self, target: str | None) -> np.ndarray:
+        """(N, 2) world xy covering the footprint of every object this robot set down this
+        episode (but ``target``): where it is, or will be again once the human who took it puts
+        it back (placing there while a human held the biscuit box, the box came down on the mug)."""
+        angles = np.linspace(0.0, 2 * np.pi, 12, endpoint=False)
+        ring = np.stack([np.cos(angles), np.sin(angles)], axis=-1)
+        discs = [
+            np.vstack([xy, xy + self._footprint[name] * ring, xy + 0.5 * self._footprint[name] * ring])
+            for name, xy in self.placed.items()
+            if name != target
+        ]
+        return np.concatenate(discs) if discs else np.zeros((0, 2))
 
     def free_spot(
         self,

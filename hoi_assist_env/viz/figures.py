@@ -5,7 +5,9 @@
 - ``per_class_prf.png``: per-class precision, recall and F1 (its Fig. 4);
 - ``lead_time_hist.png``: lead times over boundaries;
 - ``timelines.png``: true vs predicted tuples for one episode per subject (the second paper's
-  Figs. 6-7).
+  Figs. 6-7);
+
+and of the assistance benchmark (:func:`assistance_figures`).
 """
 
 from __future__ import annotations
@@ -137,33 +139,49 @@ def prediction_figures(results: dict, runs, out: Path) -> list[Path]:
 
 
 def assistance_figures(results: dict, out: Path) -> list[Path]:
-    """``human_wait_by_subject.png`` (mean and 95% interval per subject) and
-    ``delivery_margins.png`` (histogram; negative = the human waited)."""
+    """Figures of an assistance benchmark run (``results.json`` format 2).
+
+    ``human_wait_by_policy.png``: each row's mean human wait per episode with its 95% interval;
+    ``paired_differences.png``: per baseline, each row's mean paired difference of the wait
+    with its 95% paired interval (left of 0: the row waits less).
+    """
+    from hoi_assist_env.evaluation.assist_results import BASELINES, row_label
+
     out = Path(out)
+    names = [n for n in results["row_names"] if results["rows"][n]["summary"] is not None]
     paths = []
-    subjects = sorted(results["per_subject"], key=int)
-    means = [results["per_subject"][s]["human_wait_s"]["mean"] for s in subjects]
-    cis = np.array([results["per_subject"][s]["human_wait_s"]["ci95"] for s in subjects])
-    fig, ax = plt.subplots(figsize=(5, 3))
-    err = np.abs(np.vstack([np.array(means) - cis[:, 0], cis[:, 1] - np.array(means)]))
-    ax.bar([f"S{s}" for s in subjects], means, yerr=err, capsize=3, color="#4c72b0")
-    ax.set_ylabel("human wait per episode (s)")
-    ax.set_title(f"{results['predictor']}: human wait by subject (95% CI)")
+    means = np.array([results["rows"][n]["summary"]["human_wait_s"]["mean"] for n in names])
+    cis = np.array([results["rows"][n]["summary"]["human_wait_s"]["ci95"] for n in names]).reshape(-1, 2)
+    fig, ax = plt.subplots(figsize=(6, 0.45 * len(names) + 1.2))
+    y = np.arange(len(names))[::-1]
+    ax.barh(
+        y, means, xerr=np.abs(np.vstack([means - cis[:, 0], cis[:, 1] - means])), capsize=3, color="#4c72b0"
+    )
+    ax.set_yticks(y, [row_label(n) for n in names], fontsize=8)
+    ax.set_xlabel("human wait per episode (s), mean and 95% interval")
+    ax.set_title(f"{results['env_id']} ({results['env']['activity_set']}), {results['episodes']} episodes")
     fig.tight_layout()
-    paths.append(out / "human_wait_by_subject.png")
+    paths.append(out / "human_wait_by_policy.png")
     fig.savefig(paths[-1], dpi=120)
     plt.close(fig)
 
-    margins = [m for e in results["per_episode"] for m in e["delivery_margins_s"]]
-    fig, ax = plt.subplots(figsize=(5, 3))
-    if margins:
-        ax.hist(margins, bins=min(30, max(5, len(margins))), color="#55a868")
-    ax.axvline(0.0, color="k", lw=0.8)
-    ax.set_xlabel("delivery margin (s): arrival to first need; < 0 = human waited")
-    ax.set_ylabel("deliveries")
-    ax.set_title(f"{results['predictor']}: delivery margins")
+    bases = [b for b in BASELINES if b in results["rows"]]
+    fig, axes = plt.subplots(1, len(bases), figsize=(3.2 * len(bases), 0.45 * len(names) + 1.2), sharey=True)
+    for ax, base in zip(np.atleast_1d(axes), bases):
+        for k, name in zip(y, names):
+            p = results["paired"].get(name, {}).get(base)
+            if not p or not p["n"]:
+                continue
+            lo, hi = p["ci95"]
+            colour = "#c44e52" if p["separates"] else "#8c8c8c"
+            ax.errorbar(
+                p["mean"], k, xerr=[[p["mean"] - lo], [hi - p["mean"]]], fmt="o", color=colour, capsize=3
+            )
+        ax.axvline(0.0, color="k", lw=0.8)
+        ax.set_title(f"wait minus {base}'s (s)", fontsize=9)
+    np.atleast_1d(axes)[0].set_yticks(y, [row_label(n) for n in names], fontsize=8)
     fig.tight_layout()
-    paths.append(out / "delivery_margins.png")
+    paths.append(out / "paired_differences.png")
     fig.savefig(paths[-1], dpi=120)
     plt.close(fig)
     return paths

@@ -111,15 +111,48 @@ def default_layout() -> ObjectLayout:
     )
 
 
-def table_layout(activity_set: str = "daily") -> ObjectLayout:
+#: Version ``v1`` of the tables (scenario ``v1``). The lab table: the laptop stands at the zone's centre,
+#: the notebook beside it, the bottle and the cup on the other side, so a human typing or
+#: writing keeps their hands well inside the zone, clear of its side rows, where the robot
+#: delivers (from the table's sides, reaching only the nearest rows). With the ``v0`` laptop on
+#: the +y side, a typing hand blocked every spot the right arm could reach, and deliveries
+#: failed or went round to the table's far end.
+TABLE_V1: dict[str, dict[str, Placement]] = {
+    # The phone stand 2.5 cm farther right: at v0's dy -0.22 the jitter put it on either side of
+    # the hand-choice line (motion.SegmentPlanner.choose_side), and left-handed subjects reached
+    # across the body for it, 1.5-3 cm off its grasp. The can 2 cm nearer the human: with v0's
+    # jitter it could start 4 mm inside the biscuit box. The laptop and the notebook, which the
+    # daily scripts never use, at the back of the counter (as the environment keeps them).
+    "daily": {
+        "phone_stand": Placement("table", dx=-0.12, dy=-0.245, yaw=3.1416),
+        "can": Placement("table", dx=-0.24, dy=0.11),
+        "laptop": Placement("counter", dx=0.10, dy=0.38),
+        "notebook": Placement("counter", dx=0.12, dy=-0.40),
+    },
+    "lab": {
+        "laptop": Placement("table", dx=-0.15, dy=-0.02),
+        "notebook": Placement("table", dx=-0.26, dy=0.255, yaw=1.5708),
+        "bottle": Placement("table", dx=-0.25, dy=-0.23),
+        "cup": Placement("table", dx=-0.11, dy=-0.24),
+    },
+}
+
+#: Table layout versions, oldest first (``table_layout``'s ``version``).
+TABLE_VERSIONS: tuple[str, ...] = ("v0", "v1")
+
+
+def table_layout(activity_set: str = "daily", version: str = "v0") -> ObjectLayout:
     """Everything an activity set needs on the table, within the reach zone.
 
     Every object a script needs sits at least 4 cm inside the zone, so seeded jitter (2 cm)
     keeps it there. ``"daily"`` (first paper): mug, can, biscuit box and phone (in its stand) within reach,
     laptop and notebook at the far side. ``"lab"`` (second paper's SPHOI): bottle, cup, tube in
     its rack, laptop and notebook within reach. Objects the set does not use stay on the
-    counter and the shelf.
+    counter and the shelf. ``version`` ``"v1"`` applies :data:`TABLE_V1` (the datasets and
+    scenario ``v0`` use ``"v0"``).
     """
+    if version not in TABLE_VERSIONS:
+        raise ValueError(f"unknown table layout version {version!r}; valid: {list(TABLE_VERSIONS)}")
     base = dict(default_layout().placements)
     if activity_set == "daily":
         base.update(
@@ -149,4 +182,6 @@ def table_layout(activity_set: str = "daily") -> ObjectLayout:
         )
     else:
         raise ValueError(f"unknown activity set {activity_set!r}; valid: ['daily', 'lab']")
+    if version == "v1":
+        base.update(TABLE_V1.get(activity_set, {}))
     return ObjectLayout(base)

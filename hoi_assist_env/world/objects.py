@@ -59,6 +59,16 @@ OBJECTS: dict[str, ObjectInfo] = {
 
 OBJECT_NAMES: tuple[str, ...] = tuple(OBJECTS)
 
+#: An object the robot delivers -> the object it brings within reach (the rack brings the tube):
+#: every object kept in a holder the robot may fetch.
+BRINGS: dict[str, str] = {
+    info.holder: name
+    for name, info in OBJECTS.items()
+    if info.holder is not None and OBJECTS[info.holder].fetchable
+}
+#: The object fetched to bring a needed object within reach (inverse of :data:`BRINGS`).
+FETCHED_FOR: dict[str, str] = {v: k for k, v in BRINGS.items()}
+
 
 def object_info(name: str) -> ObjectInfo:
     """Return the :class:`ObjectInfo` of ``name``; unknown names list the valid ones."""

@@ -94,3 +94,32 @@ def teleport_factory(world, config) -> TeleportController:
 
 
 assert LABELS  # the vocabulary import is used by label_of
+
+
+class _FailOnSubject(TeleportController):
+    """Fails (``how``) at the first step of an episode of subject 2."""
+
+    how = "raise"
+
+    def step(self, frame=None) -> np.ndarray:
+        if self.world.subject.subject_id == 2:
+            if self.how == "die":
+                import os
+
+                os._exit(3)  # the worker process dies, as after a segfault
+            raise RuntimeError("controller double failed on purpose")
+        return super().step(frame)
+
+
+class _DieOnSubject(_FailOnSubject):
+    how = "die"
+
+
+def crashing_factory(world, config) -> TeleportController:
+    """A controller that raises in every episode of subject 2 (the runner reports it)."""
+    return _FailOnSubject(world)
+
+
+def dying_factory(world, config) -> TeleportController:
+    """A controller whose process exits in every episode of subject 2 (a dead worker)."""
+    return _DieOnSubject(world)

@@ -84,10 +84,10 @@ def test_summary_counts_successes_failures_and_times():
     assert r["real_time_factor"] == pytest.approx(90.0 / 30.0)
 
 
-def test_cli_refuses_bad_fetch_arguments():
-    with pytest.raises(SystemExit):
-        main(["benchmark", "fetch", "--trials", "0"])
-    with pytest.raises(SystemExit):
+def test_cli_refuses_bad_fetch_arguments(capsys):
+    assert main(["benchmark", "fetch", "--trials", "0"]) == 2
+    assert "error:" in capsys.readouterr().err
+    with pytest.raises(SystemExit):  # argparse's choices
         main(["benchmark", "fetch", "--perception", "lidar"])
-    with pytest.raises(SystemExit):
-        main(["benchmark", "fetch", "--seed", "-1"])
+    assert main(["benchmark", "fetch", "--seed", "-1"]) == 2
+    assert "--seed must be a non-negative integer" in capsys.readouterr().err

@@ -239,3 +239,29 @@ def test_a_waiting_human_turns_the_waist_only_toward_a_far_object(near):
         assert turns[:, 0].max() < 0.07, "the waist stays at rest (its noise is 0.02 rad)"
     else:
         assert turns[:, 0].max() > 0.25
+
+
+@pytest.mark.parametrize("subject", [s.subject_id for s in DEFAULT_SUBJECTS])
+def test_hands_reach_the_objects_on_the_v1_tables(subject):
+    """Routine scripts (scenario v1) on the v1 table layouts; the long holds shortened for speed."""
+    from hoi_assist_env.human.routines import routine_of, sample_routine_script
+    from hoi_assist_env.world.layout import table_layout
+
+    profile = subject_profile(subject)
+    errors = []
+    for activity_set in ("daily", "lab"):
+        rng = np.random.default_rng([subject, 7])
+        world = build_world(profile.body, layout=table_layout(activity_set, "v1"), seed=subject)
+        script = sample_routine_script(rng, profile, routine_of(subject, activity_set), 5)
+        short = {a: (1.0, 2.0) for a in ("talk", "work", "solve")}
+        driver = HumanDriver(world, profile, script, rng, hold_s=short)
+        for _ in range(30 * 150):
+            if driver.done:
+                break
+            driver.step()
+            world.step()
+        assert driver.done, f"the {activity_set} script did not finish (waiting for {driver.waiting_for})"
+        assert not world.physics_warnings()
+        errors += driver.grasps
+    worst = max(errors, key=lambda e: e[2])
+    assert worst[2] < 0.02, f"hand {worst[2] * 100:.1f} cm from the {worst[1]} at its grasp"

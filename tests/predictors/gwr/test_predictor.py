@@ -122,8 +122,7 @@ def test_generation_follows_the_chain_and_renders(trained, tmp_path):
 
     assert generate(tmp_path / "g.png") == 0
     assert (tmp_path / "g.png").stat().st_size > 1000
-    with pytest.raises(SystemExit, match=".mp4 or .png"):
-        generate(tmp_path / "g.gif")
+    assert generate(tmp_path / "g.gif") == 2  # refused in one line: "--out must end in .mp4 or .png"
 
 
 def test_beam_readout_table_is_a_distribution(trained):

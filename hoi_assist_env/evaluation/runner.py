@@ -1,0 +1,480 @@
+"""Running the assistance benchmark: episodes in one process, in N processes, or as Ray tasks.
+
+One *task* is one row's policy on one episode (:class:`Task`). Every finished episode is
+written at once into the run's directory (:class:`RunStore`), so an interrupted run keeps what
+it finished and ``resume=True`` completes it. Each process builds a row's environment and policy
+once, from the row's :class:`~hoi_assist_env.evaluation.assistance.RowSpec` (a learner's
+checkpoint travels as bytes), and reuses them across episodes; an episode depends only on its
+row and its seed, so ``workers=1`` and ``workers=N`` give the same results (tested).
+
+- ``workers > 1``: a ``spawn`` process pool (an EGL context created before a ``fork`` hangs the
+  child), one BLAS/OpenMP thread per worker;
+- ``ray_address``: Ray tasks on an existing cluster (``"auto"``, ``"HOST:PORT"``, or a Ray client
+  address ``ray://HOST:PORT``); Ray is an optional extra (``pip install .[ray]``). A Ray
+  session already started in this process (``ray.init(...)``) is used as it is.
+
+An episode that raises is reported with its row, seed and error (``errors`` in the results and
+on the console), never dropped; a worker process that dies breaks its pool: the episodes it lost
+run again one at a time, and the one whose process dies again is reported the same way.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import time
+import traceback
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from hoi_assist_env.envs.session import AssistConfig
+from hoi_assist_env.evaluation.assistance import (
+    RowSpec,
+    episode_subject,
+    make_env,
+    policy_from_spec,
+    run_assist_episode,
+)
+
+#: Manifest of a run directory (its settings), checked by ``resume``.
+MANIFEST = "run.json"
+
+
+@dataclass(frozen=True)
+class Task:
+    """One row on one episode: benchmark episode ``index`` (subject ``subject``, reset seed ``seed``)."""
+
+    row: str
+    index: int
+    seed: int
+    subject: int
+
+
+def episode_tasks(rows: Sequence[str], episodes: int, seed: int) -> list[Task]:
+    """Every row on every episode, episode by episode (a partial run holds paired episodes)."""
+    return [Task(row, i, seed + i, episode_subject(i)) for i in range(episodes) for row in rows]
+
+
+class RunStore:
+    """A run's directory: ``run.json`` (settings), ``checkpoints/`` (fitted learners) and
+    ``episodes/<row>/e<index>.json`` (scores) with ``.npz`` (timeline) per finished episode.
+
+    Nothing a user saved is overwritten: a new run needs an empty or absent directory.
+    """
+
+    def __init__(self, out: str | Path) -> None:
+        self.out = Path(out)
+
+    # -- the manifest -----------------------------------------------------------------
+    def create(self, manifest: dict) -> None:
+        """Start a new run in ``out`` (absent or empty), or refuse naming the problem."""
+        if self.out.exists() and not self.out.is_dir():
+            raise ValueError(f"--out {self.out} exists and is not a directory")
+        if self.out.is_dir() and any(self.out.iterdir()):
+            if (self.out / MANIFEST).is_file():
+                raise ValueError(
+                    f"{self.out} holds a benchmark run ({MANIFEST}): pass --resume to complete it, "
+                    "or choose another --out"
+                )
+            raise ValueError(f"--out {self.out} is not empty; choose a new or empty directory")
+        try:
+            (self.out / "episodes").mkdir(parents=True, exist_ok=True)
+            self._write(self.out / MANIFEST, json.dumps(manifest, indent=1).encode())
+        except OSError as err:
+            raise ValueError(f"cannot write into --out {self.out}: {err}") from None
+
+    def manifest(self) -> dict:
+        """The settings of the run in ``out`` (for ``resume``)."""
+        path = self.out / MANIFEST
+        if not path.is_file():
+            raise ValueError(f"{self.out} holds no benchmark run to resume (no {MANIFEST})")
+        try:
+            return json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError) as err:
+            raise ValueError(f"cannot read {path}: {err}") from None
+
+    # -- checkpoints --------------------------------------------------------------------
+    def save_rows(self, rows: Sequence[RowSpec]) -> None:
+        """Keep each row (its options, training and checkpoint files) for ``resume``."""
+        for row in rows:
+            folder = self.out / "checkpoints" / row.name
+            folder.mkdir(parents=True, exist_ok=True)
+            for file, data in (row.checkpoint or {}).items():
+                self._write(folder / file, data)
+            meta = {"name": row.name, "kind": row.kind, "config": row.config, "training": row.training}
+            self._write(folder / "row.json", json.dumps(meta, indent=1).encode())
+
+    def load_rows(self, names: Sequence[str]) -> list[RowSpec]:
+        """The rows :meth:`save_rows` kept."""
+        rows = []
+        for name in names:
+            folder = self.out / "checkpoints" / name
+            try:
+                meta = json.loads((folder / "row.json").read_text())
+            except (OSError, json.JSONDecodeError) as err:
+                raise ValueError(f"cannot resume: row {name!r} was not saved in {folder} ({err})") from None
+            files = {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.name != "row.json"}
+            rows.append(RowSpec(meta["name"], meta["kind"], meta["config"], files or None, meta["training"]))
+        return rows
+
+    # -- episodes -----------------------------------------------------------------------
+    def _path(self, task: Task, suffix: str) -> Path:
+        return self.out / "episodes" / task.row / f"e{task.index:04d}{suffix}"
+
+    def done(self, task: Task) -> bool:
+        return self._path(task, ".json").is_file()
+
+    def write_episode(self, task: Task, result: dict) -> None:
+        """Write one finished episode: timeline first, then the scores (which mark it done)."""
+        folder = self._path(task, "").parent
+        folder.mkdir(parents=True, exist_ok=True)
+        timeline = result["timeline"]
+        codes = {s: i for i, s in enumerate(sorted(set(timeline["status"])))}
+        arrays = {
+            "time_s": np.asarray(timeline["time_s"], dtype=np.float32),
+            "true": np.asarray(timeline["true"], dtype=np.int16),
+            "predicted_next": np.asarray(timeline["predicted_next"], dtype=np.int16),
+            "status": np.asarray([codes[s] for s in timeline["status"]], dtype=np.int8),
+            "status_names": np.asarray(sorted(codes)),
+        }
+        tmp = self._path(task, ".tmp.npz")
+        np.savez_compressed(tmp, **arrays)
+        os.replace(tmp, self._path(task, ".npz"))
+        record = {"task": asdict(task), "scores": result["scores"]}
+        self._write(self._path(task, ".json"), json.dumps(record).encode())
+        self._path(task, ".error.json").unlink(missing_ok=True)
+
+    def write_error(self, task: Task, error: str) -> None:
+        folder = self._path(task, "").parent
+        folder.mkdir(parents=True, exist_ok=True)
+        self._write(
+            self._path(task, ".error.json"), json.dumps({"task": asdict(task), "error": error}).encode()
+        )
+
+    def episodes(self, rows: Sequence[str]) -> dict[str, dict[int, dict]]:
+        """row -> episode index -> scores, of the finished episodes."""
+        out: dict[str, dict[int, dict]] = {}
+        for row in rows:
+            out[row] = {}
+            for path in sorted((self.out / "episodes" / row).glob("e*.json")):
+                if path.name.endswith(".error.json"):
+                    continue
+                record = json.loads(path.read_text())
+                out[row][int(record["task"]["index"])] = record["scores"]
+        return out
+
+    def errors(self) -> list[dict]:
+        """The episodes that failed, with their row, seed and error."""
+        return [json.loads(p.read_text()) for p in sorted((self.out / "episodes").glob("*/e*.error.json"))]
+
+    @staticmethod
+    def _write(path: Path, data: bytes) -> None:
+        tmp = path.with_name(path.name + ".tmp")
+        tmp.write_bytes(data)
+        os.replace(tmp, path)
+
+
+# ---------------------------------------------------------------------------------- workers
+#: Per process: run key -> {"rows": {name: RowSpec}, "config": AssistConfig, "built": {name: (env, policy)}}
+_PROCESS: dict[str, dict] = {}
+
+
+def _install(key: str, rows: Sequence[RowSpec], config: dict, env_options: dict) -> None:
+    if key not in _PROCESS:
+        _PROCESS[key] = {
+            "rows": {r.name: r for r in rows},
+            "config": AssistConfig(**config),
+            "env_options": env_options,
+            "built": {},
+        }
+
+
+def _run_one(key: str, task: Task, on_step: Callable | None = None) -> dict:
+    """Run one task in this process; an exception becomes an ``error`` record."""
+    state = _PROCESS[key]
+    try:
+        if task.row not in state["built"]:
+            policy = policy_from_spec(state["rows"][task.row])
+            state["built"][task.row] = (make_env(state["config"], policy, **state["env_options"]), policy)
+        env, policy = state["built"][task.row]
+        result = run_assist_episode(env, policy, task.seed, task.subject, on_step)
+        return {"task": task, "result": result, "error": None}
+    except Exception as err:  # noqa: BLE001 - reported with the task, never dropped
+        detail = "".join(traceback.format_exception_only(type(err), err)).strip()
+        where = traceback.extract_tb(err.__traceback__)[-1]
+        return {
+            "task": task,
+            "result": None,
+            "error": f"{detail} (at {Path(where.filename).name}:{where.lineno})",
+        }
+
+
+def _pool_init(key: str, rows: Sequence[RowSpec], config: dict, env_options: dict) -> None:
+    _install(key, rows, config, env_options)
+
+
+def _pool_run(key: str, task: Task) -> dict:
+    return _run_one(key, task)
+
+
+def _close_all(key: str) -> None:
+    for env, _ in _PROCESS.get(key, {}).get("built", {}).values():
+        env.close()
+    _PROCESS.pop(key, None)
+
+
+def check_ray_address(address: str, timeout_s: float = 3.0) -> None:
+    """Refuse, in one line, a ``HOST:PORT`` Ray address nothing listens on (before Ray's own
+    retries, which take a minute)."""
+    target = address.removeprefix("ray://")
+    if target == "auto":
+        return
+    host, sep, port = target.rpartition(":")
+    if not sep or not port.isdigit():
+        raise ValueError(f"Ray address must be 'auto', HOST:PORT or ray://HOST:PORT, got {address!r}")
+    try:
+        with socket.create_connection((host or "127.0.0.1", int(port)), timeout=timeout_s):
+            pass
+    except OSError as err:
+        raise ValueError(f"cannot reach a Ray cluster at {address}: {err}") from None
+
+
+def _ray():
+    try:
+        import ray
+    except ImportError:
+        raise ValueError("--ray needs Ray, an optional extra: pip install 'hoi-assist-env[ray]'") from None
+    return ray
+
+
+def run_tasks(
+    rows: Sequence[RowSpec],
+    tasks: Iterable[Task],
+    config: AssistConfig,
+    on_result: Callable[[dict], None],
+    workers: int = 1,
+    ray_address: str | None = None,
+    progress: bool = True,
+    on_step: Callable | None = None,
+    env_options: dict | None = None,
+) -> None:
+    """Run ``tasks`` and hand each outcome (``{"task", "result", "error"}``) to ``on_result``.
+
+    ``env_options``: further :class:`~hoi_assist_env.envs.hoi_assist.HOIAssistEnv` arguments
+    (a ``controller_factory`` for tests; it must be importable by name for other processes).
+    """
+    env_options = dict(env_options or {})
+    tasks = list(tasks)
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    if on_step is not None and (workers > 1 or ray_address is not None):
+        raise ValueError("per-step callbacks (--rerun) need workers=1 and no Ray")
+    key = f"run-{os.getpid()}-{time.time_ns()}"
+    cfg = {k: getattr(config, k) for k in AssistConfig.__dataclass_fields__}
+    bar = tqdm(total=len(tasks), desc="episodes", unit="ep", disable=not progress)
+
+    def report(outcome: dict) -> None:
+        on_result(outcome)
+        bar.update()
+        bar.set_postfix(row=outcome["task"].row, refresh=False)
+
+    try:
+        if ray_address is not None:
+            _run_ray(key, rows, cfg, env_options, tasks, ray_address, report)
+        elif workers == 1:
+            _install(key, rows, cfg, env_options)
+            try:
+                for task in tasks:
+                    report(_run_one(key, task, on_step))
+            finally:
+                _close_all(key)
+        else:
+            _run_pool(key, rows, cfg, env_options, tasks, workers, report)
+    finally:
+        bar.close()
+
+
+def _run_pool(key, rows, cfg, env_options, tasks, workers, report) -> None:
+    """A spawn pool; when a worker dies, the episodes the broken pool lost run again one at a
+    time in single-worker pools, so the one that kills its process is found and reported."""
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")  # one thread per worker; the children inherit it
+    lost = _pool_round(key, rows, cfg, env_options, tasks, workers, report)
+    for task in lost:  # isolated: a death now is this task's own
+        if _pool_round(key, rows, cfg, env_options, [task], 1, report):
+            report({"task": task, "result": None, "error": "the worker process running it died"})
+
+
+def _pool_round(key, rows, cfg, env_options, tasks, workers, report) -> list[Task]:
+    """Run ``tasks`` in one pool; returns those lost to a broken pool (a worker that died)."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures.process import BrokenProcessPool
+
+    lost: list[Task] = []
+    with ProcessPoolExecutor(
+        max_workers=min(workers, len(tasks)),
+        mp_context=multiprocessing.get_context("spawn"),
+        initializer=_pool_init,
+        initargs=(key, rows, cfg, env_options),
+    ) as pool:
+        futures = {pool.submit(_pool_run, key, task): task for task in tasks}
+        try:
+            for future in as_completed(futures):
+                try:
+                    report(future.result())
+                except BrokenProcessPool:
+                    lost.append(futures[future])
+        except KeyboardInterrupt:
+            for future in futures:
+                future.cancel()
+            raise
+    return lost
+
+
+def _run_ray(key, rows, cfg, env_options, tasks, address, report) -> None:
+    ray = _ray()
+    if not ray.is_initialized():
+        check_ray_address(address)
+        try:
+            ray.init(address=address, log_to_driver=False)
+        except Exception as err:  # noqa: BLE001 - Ray raises ConnectionError and others
+            raise ValueError(f"cannot reach a Ray cluster at {address}: {err}") from None
+
+    @ray.remote(num_cpus=1)
+    def remote(run_key, rows_, cfg_, options_, task):
+        os.environ.setdefault("MUJOCO_GL", "egl")
+        _install(run_key, rows_, cfg_, options_)
+        return _run_one(run_key, task)
+
+    rows_ref = ray.put(list(rows))
+    refs = {remote.remote(key, rows_ref, cfg, env_options, task): task for task in tasks}
+    waiting = list(refs)
+    try:
+        while waiting:
+            ready, waiting = ray.wait(waiting, num_returns=1)
+            for ref in ready:
+                try:
+                    report(ray.get(ref))
+                except Exception as err:  # noqa: BLE001 - a worker that died, a lost node
+                    report({"task": refs[ref], "result": None, "error": f"Ray task failed: {err}"})
+    except KeyboardInterrupt:
+        for ref in waiting:
+            ray.cancel(ref, force=True)
+        raise
+
+
+# ------------------------------------------------------------------------------ the benchmark
+def benchmark_assist(
+    out: str | Path,
+    predictors: Sequence[str] = (),
+    policies: Sequence[str] = (),
+    episodes: int = 60,
+    seed: int = 0,
+    config: AssistConfig | None = None,
+    checkpoints: dict[str, str | Path] | None = None,
+    options: dict[str, dict] | None = None,
+    train_episodes_per_subject: int | None = None,
+    train_seed: int = 1000,
+    workers: int = 1,
+    ray_address: str | None = None,
+    resume: bool = False,
+    progress: bool = True,
+    on_step: Callable | None = None,
+    figures: bool = True,
+    scenario_statistics: bool = True,
+    env_options: dict | None = None,
+) -> dict:
+    """Run (or, ``resume``, complete) the assistance benchmark into ``out``; returns ``results.json``.
+
+    Rows: ``predictors`` and ``policies`` (none: every registered one) plus the baselines,
+    episode ``i`` = subject ``1 + i % 6``, reset seed ``seed + i``, for every row. A learner
+    without a checkpoint is fitted on ``train_episodes_per_subject`` generated episodes per
+    subject (default: 1 in scenario v0, 3 in v1). With ``resume``, the settings come from
+    ``out/run.json`` and only the unfinished episodes run. ``env_options``: see :func:`run_tasks`
+    (not kept for ``resume``).
+    """
+    from hoi_assist_env.evaluation.assist_results import summarise_run, write_results
+    from hoi_assist_env.evaluation.assistance import prepare_rows, row_names
+
+    store = RunStore(out)
+    if resume:
+        manifest = store.manifest()
+        config = AssistConfig(**manifest["env"])
+        names = manifest["row_names"]
+        rows = store.load_rows(names)
+    else:
+        config = config or AssistConfig(scenario="v1")
+        if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+            raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+            raise ValueError(f"workers must be a positive integer, got {workers!r}")
+        if ray_address is not None:
+            _ray()
+            check_ray_address(ray_address)
+        names = row_names(predictors, policies)
+        n_train = train_episodes_per_subject or (1 if config.scenario == "v0" else 3)
+        manifest = {
+            "benchmark": "assist",
+            "row_names": names,
+            "episodes": episodes,
+            "seed": seed,
+            "env": {k: getattr(config, k) for k in AssistConfig.__dataclass_fields__},
+            "train_episodes_per_subject": n_train,
+            "train_seed": train_seed,
+        }
+        store.create(manifest)  # before training: a bad --out fails now, not after hours
+        rows = prepare_rows(names, config, checkpoints, options, n_train, train_seed, progress)
+        store.save_rows(rows)
+    tasks = [t for t in episode_tasks(names, manifest["episodes"], manifest["seed"]) if not store.done(t)]
+
+    def on_result(outcome: dict) -> None:
+        if outcome["error"] is None:
+            store.write_episode(outcome["task"], outcome["result"])
+        else:
+            store.write_error(outcome["task"], outcome["error"])
+
+    start = time.perf_counter()
+    run_tasks(rows, tasks, config, on_result, workers, ray_address, progress, on_step, env_options)
+    wall = time.perf_counter() - start
+    specs = {r.name: {"kind": r.kind, "config": r.config, "training": r.training} for r in rows}
+    finished = store.episodes(names)
+    results = summarise_run(manifest, specs, finished, store.errors())
+    simulated = sum(finished[t.row].get(t.index, {}).get("duration_s", 0.0) for t in tasks)
+    results["timing"] = {
+        "episodes_run": len(tasks),
+        "wall_s": round(wall, 2),
+        "simulated_s": round(simulated, 2),
+        "real_time_factor": round(simulated / wall, 2) if wall > 0 else None,
+        "episodes_per_hour": round(3600 * len(tasks) / wall, 1) if wall > 0 else None,
+        "workers": 1 if ray_address else workers,
+        "ray": ray_address,
+    }
+    if scenario_statistics:
+        results["scenario_statistics"] = _scenario_statistics(results, config)
+    write_results(results, out, figures)
+    return results
+
+
+def _scenario_statistics(results: dict, config: AssistConfig) -> dict:
+    """Need times of the run's episodes against the time per fetch measured in this run."""
+    from hoi_assist_env.evaluation.scenarios import scenario_statistics
+
+    fetch_times = [
+        t for row in results["rows"].values() for e in row["per_episode"] for t in e["fetch_times_s"]
+    ]
+    fetch_s = float(np.median(fetch_times)) if fetch_times else 30.0
+    stats = scenario_statistics(config, results["episodes"], results["seed"], fetch_s, entropy_scripts=2000)
+    stats["fetch_time_source"] = (
+        f"median time per fetch of this run ({len(fetch_times)} fetches)"
+        if fetch_times
+        else "30 s (no fetch ran)"
+    )
+    return stats

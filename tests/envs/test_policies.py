@@ -1,0 +1,96 @@
+"""The blind fetch_all policy and PredictorPolicy's forecast rule, in HOIAssist-v1 with the teleport double."""
+
+import numpy as np
+import pytest
+
+from hoi_assist_env.envs import HOIAssistEnv
+from hoi_assist_env.envs.policy import FetchAllPolicy, PredictorPolicy
+from hoi_assist_env.predictors import NEED_HORIZONS_S, make_predictor
+from hoi_assist_env.predictors.base import BasePredictor, Prediction
+from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS
+from hoi_assist_env.world.objects import BRINGS
+from tests.envs.doubles import teleport_factory
+
+
+def _run(env, policy, seed):
+    obs, info = env.reset(seed=seed)
+    policy.reset(info)
+    requests, truth = [], info["truth"]
+    while True:
+        obs, _, terminated, truncated, info = env.step(policy.act(obs, info))
+        requests += [e for e in info["events"] if e["kind"] == "request" and e.get("by") == "agent"]
+        if terminated or truncated:
+            return truth, requests, info["scores"]
+
+
+def _env(**kw):
+    return HOIAssistEnv(
+        subject=kw.pop("subject", 2),
+        scenario="v1",
+        controller_factory=teleport_factory,
+        object_appearance=False,
+        max_episode_seconds=kw.pop("max_episode_seconds", 120.0),
+        **kw,
+    )
+
+
+def test_fetch_all_requests_everything_in_order_and_pays_for_the_distractors():
+    env = _env()
+    truth, requests, scores = _run(env, FetchAllPolicy(), seed=3)
+    asked = [e["object"] for e in requests]
+    assert asked == sorted(asked, key=FETCHABLE_OBJECTS.index), "one pass in the fixed order"
+    assert set(asked) == set(FETCHABLE_OBJECTS), "every fetchable object asked for once"
+    away = {BRINGS.get(b, b) for b in truth["away"]}
+    accepted = {e["object"] for e in requests if e["accepted"]}
+    assert accepted == away & set(FETCHABLE_OBJECTS)
+    refused = {e["object"] for e in requests if not e["accepted"]}
+    assert all(e.get("within_reach") for e in requests if not e["accepted"]) and refused.isdisjoint(away)
+    assert scores["wrong_fetches"] == len(truth["distractors"]) >= 2
+    env.close()
+
+
+class FixedForecast(BasePredictor):
+    """Forecasts the same need probabilities at every frame."""
+
+    name = "fixed_forecast"
+
+    def __init__(self, probs: dict[str, float], commit_threshold: float = 0.5) -> None:
+        super().__init__(commit_threshold)
+        self.probs = np.zeros((len(FETCHABLE_OBJECTS), len(NEED_HORIZONS_S)), dtype=np.float32)
+        for obj, p in probs.items():
+            self.probs[FETCHABLE_OBJECTS.index(obj)] = p
+
+    def _observe(self, frame):
+        return Prediction(-1, -1, 0.0, need_probs=self.probs)
+
+
+def test_the_forecast_rule_requests_the_likeliest_need_one_fetch_at_a_time():
+    env = _env()
+    policy = PredictorPolicy(FixedForecast({"mug": 0.9, "can": 0.7, "bottle": 0.4}))
+    truth, requests, _ = _run(env, policy, seed=3)
+    asked = [e["object"] for e in requests]
+    # the likeliest first; the bottle (0.4 < 0.5) never; within-reach refusals move it on
+    assert asked[:2] == ["mug", "can"] and "bottle" not in asked
+    times = [e["time_s"] for e in requests]
+    assert times[1] > times[0], "one fetch in flight"
+    env.close()
+
+
+def test_policy_options_and_malformed_forecasts_are_refused():
+    with pytest.raises(ValueError, match="unknown rule"):
+        PredictorPolicy(make_predictor("prior"), rule="soon")
+    with pytest.raises(ValueError, match="lead_s"):
+        PredictorPolicy(make_predictor("prior"), lead_s=0.0)
+    with pytest.raises(ValueError, match="order must list fetchable objects"):
+        FetchAllPolicy(order=["laptop"])
+    bad = FixedForecast({"mug": 0.9})
+    bad.probs[0, 3] = 0.1  # decreasing along the horizons
+    env = _env(max_episode_seconds=1.0)
+    obs, info = env.reset(seed=0)
+    policy = PredictorPolicy(bad)
+    policy.reset(info)
+    with pytest.raises(ValueError, match="predictor 'fixed_forecast': need_probs must not decrease"):
+        policy.act(obs, info)
+    with pytest.raises(ValueError, match="gives no need forecast"):
+        PredictorPolicy(make_predictor("oracle"), rule="forecast")._forecast(Prediction(1, 2, 1.0), obs, 0.0)
+    env.close()
