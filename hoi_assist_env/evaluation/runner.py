@@ -2,10 +2,11 @@
 
 One *task* is one row's policy on one episode (:class:`Task`). Every finished episode is
 written at once into the run's directory (:class:`RunStore`), so an interrupted run keeps what
-it finished and ``resume=True`` completes it. Each process builds a row's environment and policy
-once, from the row's :class:`~hoi_assist_env.evaluation.assistance.RowSpec` (a learner's
-checkpoint travels as bytes), and reuses them across episodes; an episode depends only on its
-row and its seed, so ``workers=1`` and ``workers=N`` give the same results (tested).
+it finished and ``resume=True`` completes it. Each process builds a row's environment once and
+its policy afresh for every episode, from the row's
+:class:`~hoi_assist_env.evaluation.assistance.RowSpec` (a learner's checkpoint travels as bytes);
+an episode depends only on its row and its seed, so ``workers=1`` and ``workers=N`` give the
+same results (tested).
 
 - ``workers > 1``: a ``spawn`` process pool (an EGL context created before a ``fork`` hangs the
   child), one BLAS/OpenMP thread per worker;
@@ -180,7 +181,8 @@ class RunStore:
 
 
 # ---------------------------------------------------------------------------------- workers
-#: Per process: run key -> {"rows": {name: RowSpec}, "config": AssistConfig, "built": {name: (env, policy)}}
+#: Per process: run key -> {"rows": {name: RowSpec}, "config": AssistConfig, "env_options": dict,
+#: "built": {row name: its env}}
 _PROCESS: dict[str, dict] = {}
 
 
@@ -198,10 +200,12 @@ def _run_one(key: str, task: Task, on_step: Callable | None = None) -> dict:
     """Run one task in this process; an exception becomes an ``error`` record."""
     state = _PROCESS[key]
     try:
+        # A fresh policy per episode (from the row's checkpoint: no state carried over from the
+        # episodes this process ran before); the env is reused, its reset restores everything.
+        policy = policy_from_spec(state["rows"][task.row])
         if task.row not in state["built"]:
-            policy = policy_from_spec(state["rows"][task.row])
-            state["built"][task.row] = (make_env(state["config"], policy, **state["env_options"]), policy)
-        env, policy = state["built"][task.row]
+            state["built"][task.row] = make_env(state["config"], policy, **state["env_options"])
+        env = state["built"][task.row]
         result = run_assist_episode(env, policy, task.seed, task.subject, on_step)
         return {"task": task, "result": result, "error": None}
     except Exception as err:  # noqa: BLE001 - reported with the task, never dropped
@@ -223,7 +227,7 @@ def _pool_run(key: str, task: Task) -> dict:
 
 
 def _close_all(key: str) -> None:
-    for env, _ in _PROCESS.get(key, {}).get("built", {}).values():
+    for env in _PROCESS.get(key, {}).get("built", {}).values():
         env.close()
     _PROCESS.pop(key, None)
 
