@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import hoi_assist_env.viz.gl  # noqa: F401  (must precede the first mujoco import)
+from hoi_assist_env.cli_benchmarks import add_benchmark_parsers, nonneg_seed
 
 SUBJECT_IDS = (1, 2, 3, 4, 5, 6)
 
@@ -21,19 +22,13 @@ def _world_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="non-negative seed (default 0)")
 
 
-def _nonneg_seed(seed: int) -> int:
-    if seed < 0:
-        raise SystemExit(f"error: --seed must be a non-negative integer, got {seed}")
-    return seed
-
-
 def cmd_info(args: argparse.Namespace) -> int:
     import mujoco
     import numpy as np
 
     from hoi_assist_env.world import OBJECTS, build_world
 
-    world = build_world(args.subject, seed=_nonneg_seed(args.seed))
+    world = build_world(args.subject, seed=nonneg_seed(args.seed))
     m, idx = world.model, world.index
     name = lambda kind, i: mujoco.mj_id2name(m, kind, i)  # noqa: E731
     robot_root = idx.body("mobile_base")
@@ -94,7 +89,7 @@ def cmd_render_scene(args: argparse.Namespace) -> int:
         raise SystemExit(f"error: unknown camera {args.camera!r}; valid cameras: {', '.join(CAMERAS)}")
     if Path(args.out).suffix.lower() != ".png":
         raise SystemExit(f"error: --out must name a .png file, got {args.out!r}")
-    world = build_world(args.subject, seed=_nonneg_seed(args.seed))
+    world = build_world(args.subject, seed=nonneg_seed(args.seed))
     with SceneRenderer(world, args.width, args.height) as renderer:
         if args.mode == "rgb":
             image = renderer.rgb(args.camera)
@@ -166,7 +161,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
                 recording(env, obs, info, policy)
 
         episode_start = time.perf_counter()
-        run = run_assist_episode(env, policy, _nonneg_seed(args.seed), on_step=on_step)
+        run = run_assist_episode(env, policy, nonneg_seed(args.seed), on_step=on_step)
         wall = time.perf_counter() - episode_start
     env.close()
     if recording is not None:
@@ -195,179 +190,6 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
-def _checkpoint_args(values: list[str], predictors: list[str]) -> dict[str, str]:
-    """``--checkpoint FILE`` (one --predictor) or ``--checkpoint NAME=FILE`` (any) -> name: file."""
-    out = {}
-    for value in values:
-        name, sep, file = value.partition("=")
-        if not sep:
-            if len(predictors) != 1:
-                raise SystemExit(
-                    "error: with several --predictor, name each checkpoint: --checkpoint NAME=FILE"
-                )
-            name, file = predictors[0], value
-        out[name] = file
-    return out
-
-
-def _option_args(path: str | None, predictors: list[str]) -> dict[str, dict]:
-    """``--config FILE``: one --predictor's options, or a map from row names to options."""
-    config = _read_config(path)
-    if not config:
-        return {}
-    if len(predictors) == 1 and not set(config) <= set(predictors):
-        return {predictors[0]: config}
-    bad = [k for k, v in config.items() if not isinstance(v, dict)]
-    if bad:
-        raise SystemExit(
-            f"error: --config {path}: with several rows it maps row names to option objects; {bad} are not objects"
-        )
-    return config
-
-
-def _positive(value: int | None, flag: str) -> None:
-    if value is not None and value < 1:
-        raise SystemExit(f"error: {flag} must be a positive integer, got {value}")
-
-
-def cmd_benchmark_assist(args: argparse.Namespace) -> int:
-    from hoi_assist_env.envs.scenario import SCENARIOS
-    from hoi_assist_env.envs.session import AssistConfig
-    from hoi_assist_env.evaluation.assist_results import format_errors, markdown_table, table_note
-    from hoi_assist_env.evaluation.runner import benchmark_assist
-
-    if args.scenario is not None and args.scenario not in SCENARIOS:
-        raise SystemExit(f"error: unknown scenario {args.scenario!r}; valid: {', '.join(SCENARIOS)}")
-    _positive(args.workers, "--workers")
-    _positive(args.episodes, "--episodes")
-    _positive(args.train_episodes, "--train-episodes")
-    if args.seed is not None:
-        _nonneg_seed(args.seed)
-    if args.rerun and (args.workers or 1) > 1 or args.rerun and args.ray:
-        raise SystemExit("error: --rerun records one process's episodes: use it without --workers and --ray")
-    settings = {
-        "--predictor": args.predictor,
-        "--policy": args.policy,
-        "--checkpoint": args.checkpoint,
-        "--config": args.config,
-        "--train-episodes": args.train_episodes,
-        "--episodes": args.episodes,
-        "--seed": args.seed,
-        "--scenario": args.scenario,
-        "--activities": args.activities,
-        "--perception": args.perception,
-        "--noise": args.noise,
-        "--max-seconds": args.max_seconds,
-    }
-    if args.resume:
-        given = [flag for flag, value in settings.items() if value]
-        if given:
-            raise SystemExit(
-                f"error: --resume takes every setting from {args.out}/run.json; drop {', '.join(given)}"
-            )
-        config = None
-    else:
-        config = AssistConfig(
-            scenario=args.scenario or "v1",
-            activity_set=args.activities or "daily",
-            perception=args.perception or "camera",
-            noise=args.noise or "default",
-            max_episode_seconds=args.max_seconds,
-        )
-    predictors = args.predictor or []
-    recording = None
-    if args.rerun:
-        from hoi_assist_env.viz.rerun_log import AssistRecording
-
-        recording = AssistRecording(args.rerun, cameras=())
-    try:
-        results = benchmark_assist(
-            args.out,
-            predictors,
-            args.policy or [],
-            60 if args.episodes is None else args.episodes,
-            0 if args.seed is None else args.seed,
-            config,
-            _checkpoint_args(args.checkpoint or [], predictors),
-            _option_args(args.config, predictors),
-            args.train_episodes,
-            workers=args.workers or 1,
-            ray_address=args.ray,
-            resume=args.resume,
-            on_step=recording,
-            figures=not args.no_figures,
-        )
-    except KeyboardInterrupt:
-        print(
-            f"\ninterrupted: the finished episodes are kept in {args.out}; "
-            f"`hoi-assist benchmark assist --out {args.out} --resume` completes the run",
-            file=sys.stderr,
-        )
-        return 130
-    finally:
-        if recording is not None:
-            recording.close()
-    print(markdown_table(results))
-    print()
-    print(table_note(results))
-    t = results["timing"]
-    print(
-        f"  {t['episodes_run']} episodes, {t['simulated_s']:.0f} s simulated in {t['wall_s']:.0f} s wall "
-        f"({t['episodes_per_hour'] or 0:.0f} episodes per hour, {t['workers']} worker(s)"
-        + (f", Ray at {t['ray']}" if t["ray"] else "")
-        + ")"
-    )
-    stats = results.get("scenario_statistics")
-    if stats and stats["need_time_s"]["n"]:
-        n = stats["need_time_s"]
-        print(
-            f"  need time: median {n['median']:.1f} s = {stats['median_over_fetch']:.2f} x the median time per fetch "
-            f"({stats['fetch_time_s']:.1f} s); {100 * stats['share_before_one_fetch']:.0f}% of needs sooner than one fetch"
-        )
-    print(
-        f"wrote {Path(args.out).resolve()}/results.json, results.md"
-        + ("" if args.no_figures else " and figures")
-    )
-    for line in format_errors(results["errors"]):
-        print(f"error: {line}", file=sys.stderr)
-    return 1 if results["errors"] else 0
-
-
-def cmd_scenarios(args: argparse.Namespace) -> int:
-    import json
-
-    from hoi_assist_env.envs.scenario import SCENARIOS
-    from hoi_assist_env.envs.session import AssistConfig
-    from hoi_assist_env.evaluation.scenarios import format_statistics, scenario_statistics
-
-    if args.scenario not in SCENARIOS:
-        raise SystemExit(f"error: unknown scenario {args.scenario!r}; valid: {', '.join(SCENARIOS)}")
-    _positive(args.episodes, "--episodes")
-    config = AssistConfig(scenario=args.scenario, activity_set=args.activities)
-    stats = scenario_statistics(
-        config, args.episodes, _nonneg_seed(args.seed), args.fetch_time, progress=not args.quiet
-    )
-    print(format_statistics(stats))
-    if args.out:
-        Path(args.out).write_text(json.dumps(stats, indent=1))
-        print(f"wrote {Path(args.out).resolve()}")
-    return 0
-
-
-def _read_config(path: str | None) -> dict:
-    import json
-
-    if not path:
-        return {}
-    try:
-        config = json.loads(Path(path).read_text())
-    except (OSError, json.JSONDecodeError) as err:
-        raise SystemExit(f"error: cannot read --config {path}: {err}") from None
-    if not isinstance(config, dict):
-        raise SystemExit(f"error: --config {path} must hold a JSON object of predictor options")
-    return config
-
-
 def cmd_dataset(args: argparse.Namespace) -> int:
     from hoi_assist_env.data import generate_dataset, load_dataset
 
@@ -376,7 +198,7 @@ def cmd_dataset(args: argparse.Namespace) -> int:
         args.out,
         subjects=args.subjects,
         episodes_per_subject=args.episodes_per_subject,
-        seed=_nonneg_seed(args.seed),
+        seed=nonneg_seed(args.seed),
         noise=args.noise,
         activity_set=args.activities,
         n_activities=args.activities_per_episode,
@@ -395,45 +217,6 @@ def cmd_dataset(args: argparse.Namespace) -> int:
         f"  {seconds / wall:.1f}x real time ({wall:.1f} s wall), {size / 1e6:.1f} MB of arrays "
         f"({size / 1e6 / (seconds / 3600):.0f} MB per hour)"
     )
-    return 0
-
-
-def cmd_benchmark_prediction(args: argparse.Namespace) -> int:
-
-    from hoi_assist_env.data import load_dataset
-    from hoi_assist_env.evaluation.prediction import (
-        MARKDOWN_HEADER,
-        benchmark_prediction,
-        markdown_row,
-        write_results,
-    )
-
-    config = _read_config(args.config)
-    dataset = load_dataset(args.data)
-    results, runs = benchmark_prediction(args.predictor, config, dataset, args.protocol)
-    out = write_results(results, runs, args.out, figures=not args.no_figures)
-    print(MARKDOWN_HEADER)
-    print(markdown_row(results))
-    print(f"wrote {out.resolve()}/results.json, results.md" + ("" if args.no_figures else " and figures"))
-    return 0
-
-
-def cmd_benchmark_fetch(args: argparse.Namespace) -> int:
-    from hoi_assist_env.evaluation.fetch import benchmark_fetch, format_summary, write_results
-
-    if args.trials < 1:
-        raise SystemExit(f"error: --trials must be >= 1, got {args.trials}")
-    results = benchmark_fetch(args.trials, _nonneg_seed(args.seed), args.perception)
-    out = write_results(results, args.out)
-    print(format_summary(results))
-    print(f"wrote {out.resolve()}/results.json")
-    return 0
-
-
-def cmd_benchmark_compare(args: argparse.Namespace) -> int:
-    from hoi_assist_env.evaluation.prediction import compare
-
-    print(compare(args.results))
     return 0
 
 
@@ -525,83 +308,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--overwrite", action="store_true", help="replace an existing hoi-assist dataset in --out")
     p.set_defaults(func=cmd_dataset)
 
-    bench = sub.add_parser(
-        "benchmark", help="score predictors: `benchmark prediction`, `benchmark assist`, `benchmark compare`"
-    )
-    bench_sub = bench.add_subparsers(dest="benchmark", required=True)
-    p = bench_sub.add_parser("prediction", help="train and evaluate a predictor fold by fold on a dataset")
-    p.add_argument(
-        "--predictor",
-        required=True,
-        help="a registered predictor name (oracle, reactive, markov, random, ...)",
-    )
-    p.add_argument("--config", help="JSON file of predictor options")
-    p.add_argument("--data", required=True, help="dataset directory written by `hoi-assist dataset`")
-    p.add_argument("--protocol", default="loso", choices=("loso",), help="leave-one-subject-out (default)")
-    p.add_argument("--out", required=True, help="results directory")
-    p.add_argument("--no-figures", action="store_true", help="skip the matplotlib figures")
-    p.set_defaults(func=cmd_benchmark_prediction)
-    p = bench_sub.add_parser(
-        "assist",
-        help="end-to-end assistance episodes in HOIAssist-v1 (or v0): every row on the same seeds, paired",
-    )
-    p.add_argument(
-        "--predictor",
-        action="append",
-        help="a registered predictor (repeat for several; none and no --policy: every predictor and policy); "
-        "reactive, fetch_all and prior always run too",
-    )
-    p.add_argument(
-        "--policy", action="append", help="a policy that is not a predictor: fetch_all (repeatable)"
-    )
-    p.add_argument(
-        "--checkpoint",
-        action="append",
-        help="NAME=FILE (or FILE with one --predictor): a predictor checkpoint; a learner without one "
-        "is fitted on the fly",
-    )
-    p.add_argument(
-        "--config", help="JSON file of predictor options (several rows: a map from row names to options)"
-    )
-    p.add_argument(
-        "--train-episodes",
-        type=int,
-        help="without --checkpoint: generated training episodes per subject for the learners "
-        "(default 1 in scenario v0, 3 in v1)",
-    )
-    p.add_argument("--episodes", type=int, help="episodes (subjects cycle 1..6; default 60)")
-    p.add_argument("--seed", type=int, help="first episode seed (episode i uses seed + i; default 0)")
-    p.add_argument("--scenario", help="v1 (default: HOIAssist-v1) or v0 (HOIAssist-v0)")
-    p.add_argument("--activities", choices=("daily", "lab"), help="activity set (default daily)")
-    p.add_argument(
-        "--out", required=True, help="results directory (new or empty; with --resume: the run to complete)"
-    )
-    p.add_argument(
-        "--perception", choices=("camera", "oracle"), help="controller perception (default camera)"
-    )
-    p.add_argument("--noise", choices=("default", "clean"), help="perception noise (default: default)")
-    p.add_argument(
-        "--max-seconds", type=float, help="episode time limit, simulated s (default: the scenario's)"
-    )
-    p.add_argument("--workers", type=int, help="episodes in N processes (spawn; default 1)")
-    p.add_argument(
-        "--ray", metavar="ADDRESS", help="run the episodes as Ray tasks on a cluster: auto or HOST:PORT"
-    )
-    p.add_argument(
-        "--resume", action="store_true", help="complete an interrupted run in --out (its settings are kept)"
-    )
-    p.add_argument("--rerun", help="also write a rerun recording (.rrd) of all episodes (one process)")
-    p.add_argument("--no-figures", action="store_true", help="skip the matplotlib figures")
-    p.set_defaults(func=cmd_benchmark_assist)
-    p = bench_sub.add_parser("fetch", help="seeded fetch-and-deliver trials of the robot controller")
-    p.add_argument("--trials", type=int, default=50, help="number of trials (default 50)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the first trial (trial i uses seed + i)")
-    p.add_argument("--perception", default="camera", choices=("camera", "oracle"), help="object localisation")
-    p.add_argument("--out", default="results/fetch", help="results directory (results.json)")
-    p.set_defaults(func=cmd_benchmark_fetch)
-    p = bench_sub.add_parser("compare", help="merge results directories into one Markdown table")
-    p.add_argument("results", nargs="+", help="results directories")
-    p.set_defaults(func=cmd_benchmark_compare)
+    add_benchmark_parsers(sub)
 
     gwr = sub.add_parser("gwr", help="GWR predictor tools: `gwr generate`")
     gwr_sub = gwr.add_subparsers(dest="gwr", required=True)
@@ -646,22 +353,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_demo)
 
-    p = sub.add_parser(
-        "scenarios",
-        help="scenario statistics: need times against a fetch, routine entropies (no robot, no rendering)",
-    )
-    p.add_argument("--scenario", default="v1", help="v1 (default) or v0")
-    p.add_argument(
-        "--activities", default="daily", choices=("daily", "lab"), help="activity set (default daily)"
-    )
-    p.add_argument("--episodes", type=int, default=60, help="the benchmark's first N episodes (default 60)")
-    p.add_argument("--seed", type=int, default=0, help="the benchmark's seed (default 0)")
-    p.add_argument(
-        "--fetch-time", type=float, default=30.0, help="time per fetch to compare with, s (default 30)"
-    )
-    p.add_argument("--out", help="also write the statistics as JSON")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=cmd_scenarios)
     return parser
 
 

@@ -3,9 +3,10 @@
 ``import hoi_assist_env`` registers ``hoi_assist_env/HOIAssist-v0``.
 """
 
+from hoi_assist_env.envs.config import AssistConfig
 from hoi_assist_env.envs.hoi_assist import HOIAssistEnv
 from hoi_assist_env.envs.scenario import Scenario, sample_scenario
-from hoi_assist_env.envs.session import AssistConfig, AssistSession, EpisodeScores
+from hoi_assist_env.envs.session import AssistSession, EpisodeScores
 from hoi_assist_env.envs.spaces import NO_REQUEST, decode_action, encode_request
 
 __all__ = [

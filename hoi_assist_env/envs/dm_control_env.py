@@ -24,7 +24,8 @@ from dm_control.rl import control
 from dm_env import specs
 from gymnasium import spaces as gym_spaces
 
-from hoi_assist_env.envs.session import AssistConfig, AssistSession, ControllerFactory
+from hoi_assist_env.envs.config import AssistConfig
+from hoi_assist_env.envs.session import AssistSession, ControllerFactory
 from hoi_assist_env.envs.spaces import ObservationEncoder, action_space, decode_action
 
 

@@ -38,8 +38,9 @@ import gymnasium as gym
 import numpy as np
 
 from hoi_assist_env.data.record import observe_appearance
+from hoi_assist_env.envs.config import AssistConfig
 from hoi_assist_env.envs.scenario import Scenario
-from hoi_assist_env.envs.session import AssistConfig, AssistSession, ControllerFactory
+from hoi_assist_env.envs.session import AssistSession, ControllerFactory
 from hoi_assist_env.envs.spaces import ObservationEncoder, action_space, decode_action
 from hoi_assist_env.world.anthropometry import DEFAULT_BODIES
 

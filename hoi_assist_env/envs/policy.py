@@ -145,11 +145,6 @@ def robot_free(obs: dict) -> bool:
     return CONTROLLER_STATUSES[int(np.asarray(obs["controller_status"]).reshape(-1)[0])] in FREE_STATUSES
 
 
-def fetch_label(obj: str) -> int:
-    """The label that requests ``obj`` (``wait <obj>``)."""
-    return wait_label(obj)
-
-
 class PredictorPolicy:
     """An agent: ``act(obs, info) -> action`` around a predictor (see the module docstring).
 
@@ -243,7 +238,7 @@ class PredictorPolicy:
                     best, best_p = obj, p
         if best is None or best_p < self.commit_threshold:
             return None, -1
-        return best, fetch_label(best)
+        return best, wait_label(best)  # "wait <object>" requests the object
 
     def _oracle(self, truth: dict, now: float) -> np.ndarray:
         script, i = truth["script"], truth["script_index"]
@@ -296,7 +291,7 @@ class FetchAllPolicy:
         for obj in self.order:
             if self.ledger.may_request(obj, now):
                 self.ledger.requested.add(obj)
-                return encode_request(fetch_label(obj))
+                return encode_request(wait_label(obj))
         return NO_REQUEST
 
 

@@ -65,6 +65,34 @@ KITCHEN: dict[str, tuple[str, ...]] = {
     "lab": ("bottle", "cup", "test_tube", "mug", "can", "biscuit_box"),
 }
 
+#: v1: the kitchen's slots, (surface, dx, dy) offsets in m: four along the counter's front, two
+#: along the low shelf's, one per away object. Each slot was fetched from for every object that
+#: may take it, 3 robot starts each (all delivered but for two camera misestimates, since
+#: handled); elsewhere the controller failed: a can, cup or bottle near the low shelf's centre or
+#: ends, a bottle on the counter (its cap too high for the top grasp), a biscuit box lying along
+#: the counter (set down turned, it stalled over the table). With six objects drawn anywhere in
+#: :data:`AWAY_REGIONS`, neighbours 10-20 cm apart blocked grasps too.
+KITCHEN_SLOTS: tuple[tuple[str, float, float], ...] = (
+    ("counter", -0.14, -0.36),
+    ("counter", -0.14, -0.12),
+    ("counter", -0.14, 0.12),
+    ("counter", -0.14, 0.36),
+    ("shelf_low", -0.12, -0.065),
+    ("shelf_low", 0.14, -0.065),
+)
+#: v1: which slots each object may take: round ones the shelf too (grasped from the side there),
+#: the bottle the shelf only; the others the counter.
+SLOT_SURFACES: dict[str, tuple[str, ...]] = {
+    "can": ("counter", "shelf_low"),
+    "cup": ("counter", "shelf_low"),
+    "bottle": ("shelf_low",),
+}
+#: v1: a kitchen object's yaw about the vertical is this (default 0) plus up to +-0.4 rad: the
+#: biscuit box stands across the counter, as in the default layout.
+SLOT_YAW: dict[str, float] = {"biscuit_box": 1.5708}
+#: v1: each slot's placement is jittered by up to this much (m) along the surface.
+SLOT_JITTER_M = 0.02
+
 #: v1: at least this many fetchable objects the script never needs start away in every episode.
 MIN_DISTRACTORS = 2
 
@@ -99,46 +127,6 @@ def footprint_radii() -> dict[str, float]:
         corners = geom_corners_in_body(world.model, world.index.object_geoms(name))
         out[name] = float(np.max(np.linalg.norm(corners[:, :2], axis=1))) if len(corners) else 0.0
     return out
-
-
-@functools.lru_cache(maxsize=1)
-def footprint_boxes() -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """Each object's footprint as a rectangle: (xy min, xy max) of its geoms in its body frame, m.
-
-    Used in ``v1`` for the objects that stay on a kitchen surface (the laptop at the back of the
-    counter): its circle about the origin (0.26 m, the open lid included) covered most of the
-    counter's front, where the rectangle leaves it free.
-    """
-    from hoi_assist_env.world import build_world
-    from hoi_assist_env.world.geometry import geom_corners_in_body
-
-    world = build_world(1)
-    out = {}
-    for name in world.index.object_names:
-        xy = geom_corners_in_body(world.model, world.index.object_geoms(name))[:, :2]
-        out[name] = (xy.min(axis=0), xy.max(axis=0)) if len(xy) else (np.zeros(2), np.zeros(2))
-    return out
-
-
-@dataclass(frozen=True)
-class _Footprint:
-    """Where an object stands on a surface: a circle, or (``box``) its rotated rectangle."""
-
-    centre: np.ndarray  # (2,) offset from the surface centre, m
-    radius: float = 0.0
-    box: tuple[np.ndarray, np.ndarray] | None = None  # body-frame xy min, max
-    yaw: float = 0.0
-
-    def clear(self, point: np.ndarray, radius: float) -> bool:
-        """Whether a circle of ``radius`` at ``point`` keeps :data:`MIN_GAP_M` from this footprint."""
-        if self.box is None:
-            return bool(np.linalg.norm(point - self.centre) >= radius + self.radius + MIN_GAP_M)
-        c, s = np.cos(self.yaw), np.sin(self.yaw)
-        d = point - self.centre
-        local = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1]])
-        lo, hi = self.box
-        outside = np.maximum(np.maximum(lo - local, local - hi), 0.0)
-        return bool(np.linalg.norm(outside) >= radius + MIN_GAP_M)
 
 
 @dataclass(frozen=True)
@@ -193,19 +181,49 @@ def _first_activity(script: list[int] | tuple[int, ...]) -> dict[str, int]:
     return first
 
 
-def _away_placement(rng: np.random.Generator, taken: dict[str, list[_Footprint]], name: str) -> Placement:
+def _away_placement(
+    rng: np.random.Generator, taken: dict[str, list[tuple[np.ndarray, float]]], name: str
+) -> Placement:
     surfaces = list(AWAY_REGIONS) if name in SHELF_OBJECTS else ["counter"]
     radius = footprint_radii()[name]
     for _ in range(200):
         surface = surfaces[int(rng.integers(len(surfaces)))]
         (x0, x1), (y0, y1) = AWAY_REGIONS[surface]
         offset = np.array([rng.uniform(x0, x1), rng.uniform(y0, y1)])
-        if all(f.clear(offset, radius) for f in taken[surface]):
-            taken[surface].append(_Footprint(offset, radius))
+        if all(np.linalg.norm(offset - o) >= radius + r + MIN_GAP_M for o, r in taken[surface]):
+            taken[surface].append((offset, radius))
             return Placement(
                 surface, dx=float(offset[0]), dy=float(offset[1]), yaw=float(rng.uniform(-0.4, 0.4))
             )
     raise RuntimeError(f"no free spot for {name!r} on {surfaces}")  # pragma: no cover - spacing leaves room
+
+
+def _slot_placements(rng: np.random.Generator, away_bodies: list[str]) -> dict[str, Placement]:
+    """v1: every away object in its own :data:`KITCHEN_SLOTS` slot (of the surfaces
+    :data:`SLOT_SURFACES` allows it), drawn at random, jittered.
+
+    Objects bound to one surface choose first, so the others always find a slot (at most one
+    shelf-only object, the bottle, and three counter-only ones come before the two that may go
+    either way).
+    """
+    allowed = {b: SLOT_SURFACES.get(b, ("counter",)) for b in away_bodies}
+    free = [KITCHEN_SLOTS[i] for i in rng.permutation(len(KITCHEN_SLOTS))]
+    out = {}
+    for name in sorted(away_bodies, key=lambda b: (len(allowed[b]), b)):
+        options = [slot for slot in free if slot[0] in allowed[name]]
+        if not options:
+            raise ValueError(f"{away_bodies} do not fit the kitchen's slots {KITCHEN_SLOTS}")
+        surface, dx, dy = options[0]
+        free.remove(options[0])
+        (x0, x1), (y0, y1) = AWAY_REGIONS[surface]
+        jitter = rng.uniform(-SLOT_JITTER_M, SLOT_JITTER_M, size=2)
+        out[name] = Placement(
+            surface,
+            dx=float(np.clip(dx + jitter[0], x0, x1)),
+            dy=float(np.clip(dy + jitter[1], y0, y1)),
+            yaw=float(SLOT_YAW.get(name, 0.0) + rng.uniform(-0.4, 0.4)),
+        )
+    return out
 
 
 def sample_scenario(
@@ -260,27 +278,21 @@ def sample_scenario(
 def _layout(
     rng: np.random.Generator, activity_set: str, away_bodies: list[str], version: str = "v0"
 ) -> ObjectLayout:
-    """The set's table layout (jittered) with ``away_bodies`` moved to free kitchen spots.
+    """The set's table layout (jittered) with ``away_bodies`` moved into the kitchen.
 
-    Objects that stay on a kitchen surface keep their footprint circle (``v0``) or rectangle
-    (``v1``) clear of the away objects.
+    ``v0``: anywhere in :data:`AWAY_REGIONS`, footprints apart; ``v1``: one slot each.
     """
-    boxes = version == "v1"
     placements = dict(table_layout(activity_set, version).jittered(rng).placements)
+    if version == "v1":
+        placements.update(_slot_placements(rng, away_bodies))
+        return ObjectLayout(placements)
     placements.update(OFF_TABLE.get(activity_set, {}))
-    taken: dict[str, list[_Footprint]] = {s: [] for s in AWAY_REGIONS}
-    radii, rectangles = footprint_radii(), footprint_boxes() if boxes else {}
+    taken: dict[str, list[tuple[np.ndarray, float]]] = {s: [] for s in AWAY_REGIONS}
+    radii = footprint_radii()
     for name, p in placements.items():
         if p.surface in taken and name not in away_bodies:
-            centre = np.array([p.dx, p.dy])
-            taken[p.surface].append(
-                _Footprint(centre, box=rectangles[name], yaw=p.yaw)
-                if boxes
-                else _Footprint(centre, radii[name])
-            )
-    # v1 fills the kitchen with up to six objects: the largest first, so the small ones fill the gaps
-    order = sorted(away_bodies, key=lambda n: -radii[n]) if boxes else away_bodies
-    for name in order:
+            taken[p.surface].append((np.array([p.dx, p.dy]), radii[name]))
+    for name in away_bodies:
         placements[name] = _away_placement(rng, taken, name)
     return ObjectLayout(placements)
 

@@ -25,9 +25,9 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from hoi_assist_env.envs.config import AssistConfig
 from hoi_assist_env.envs.hoi_assist import HOIAssistEnv
 from hoi_assist_env.envs.policy import POLICIES, PredictorPolicy
-from hoi_assist_env.envs.session import AssistConfig
 from hoi_assist_env.predictors.registry import available_predictors, make_predictor, predictor_class
 from hoi_assist_env.vocabulary import label_name
 

@@ -23,7 +23,9 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import socket
+import sys
 import time
 import traceback
 from collections.abc import Callable, Iterable, Sequence
@@ -33,7 +35,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from hoi_assist_env.envs.session import AssistConfig
+from hoi_assist_env.envs.config import AssistConfig
 from hoi_assist_env.evaluation.assistance import (
     RowSpec,
     episode_subject,
@@ -219,6 +221,9 @@ def _run_one(key: str, task: Task, on_step: Callable | None = None) -> dict:
 
 
 def _pool_init(key: str, rows: Sequence[RowSpec], config: dict, env_options: dict) -> None:
+    # Ctrl-C reaches the whole process group: the parent decides (it lets the running episodes
+    # finish and keeps them), a worker never dies of it mid-episode.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     _install(key, rows, config, env_options)
 
 
@@ -328,15 +333,28 @@ def _pool_round(key, rows, cfg, env_options, tasks, workers, report) -> list[Tas
         initargs=(key, rows, cfg, env_options),
     ) as pool:
         futures = {pool.submit(_pool_run, key, task): task for task in tasks}
-        try:
-            for future in as_completed(futures):
+
+        def collect(done) -> None:
+            for future in done:
                 try:
                     report(future.result())
                 except BrokenProcessPool:
                     lost.append(futures[future])
+
+        try:
+            collect(as_completed(futures))
         except KeyboardInterrupt:
-            for future in futures:
-                future.cancel()
+            running = [f for f in futures if not f.cancel() and not f.done()]
+            print(
+                f"\ninterrupted: finishing the {len(running)} running episode(s) to keep them "
+                "(Ctrl-C again to stop at once)",
+                file=sys.stderr,
+            )
+            try:
+                collect(as_completed(running))
+            except KeyboardInterrupt:
+                for child in multiprocessing.active_children():
+                    child.terminate()
             raise
     return lost
 

@@ -76,8 +76,14 @@ def _rot_z(angle: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def surface_of(world: World, position: np.ndarray, tolerance_m: float = 0.04) -> str | None:
-    """The surface (``table``, ``counter``, ``shelf_low``, ``shelf_high``) an object origin rests on."""
+def surface_of(world: World, position: np.ndarray, tolerance_m: float = 0.08) -> str | None:
+    """The surface (``table``, ``counter``, ``shelf_low``, ``shelf_high``) an object origin rests on.
+
+    ``tolerance_m`` in height: the surfaces differ by 15 cm or more where their footprints are
+    near (table 0.74 m, counter 0.90, shelf boards 0.75 and 1.10 m, 2 m apart), and a head-camera
+    estimate from across the room can be 6 cm low (an object at the image's top edge shows its
+    lower part only; at 4 cm such objects were refused as resting on no surface).
+    """
     m = world.model
     for name in SURFACES:
         site = world.index.site(f"surface_{name}")

@@ -111,7 +111,7 @@ def default_layout() -> ObjectLayout:
     )
 
 
-#: Version ``v1`` of the tables (scenario ``v1``). The lab table: the laptop stands at the zone's centre,
+#: Version ``v1`` of the layouts (scenario ``v1``). The lab table: the laptop stands at the zone's centre,
 #: the notebook beside it, the bottle and the cup on the other side, so a human typing or
 #: writing keeps their hands well inside the zone, clear of its side rows, where the robot
 #: delivers (from the table's sides, reaching only the nearest rows). With the ``v0`` laptop on
@@ -122,18 +122,20 @@ TABLE_V1: dict[str, dict[str, Placement]] = {
     # the hand-choice line (motion.SegmentPlanner.choose_side), and left-handed subjects reached
     # across the body for it, 1.5-3 cm off its grasp. The can 2 cm nearer the human: with v0's
     # jitter it could start 4 mm inside the biscuit box. The laptop and the notebook, which the
-    # daily scripts never use, at the back of the counter (as the environment keeps them).
+    # daily scripts never use, at the ends of the counter's back, out of the kitchen's way.
     "daily": {
         "phone_stand": Placement("table", dx=-0.12, dy=-0.245, yaw=3.1416),
         "can": Placement("table", dx=-0.24, dy=0.11),
-        "laptop": Placement("counter", dx=0.10, dy=0.38),
-        "notebook": Placement("counter", dx=0.12, dy=-0.40),
+        "laptop": Placement("counter", dx=0.12, dy=0.52),
+        "notebook": Placement("counter", dx=0.12, dy=-0.52),
     },
     "lab": {
         "laptop": Placement("table", dx=-0.15, dy=-0.02),
         "notebook": Placement("table", dx=-0.26, dy=0.255, yaw=1.5708),
         "bottle": Placement("table", dx=-0.25, dy=-0.23),
         "cup": Placement("table", dx=-0.11, dy=-0.24),
+        # the phone (the lab scripts never use it) on the high shelf, out of the kitchen's way
+        "phone_stand": Placement("shelf_high", dx=-0.20, dy=0.0),
     },
 }
 

@@ -162,3 +162,25 @@ def test_scenario_defaults_follow_the_version():
     assert v1.max_episode_seconds == 600.0 and v1.n_activities is None
     assert AssistConfig(scenario="v1", activity_set="lab").max_episode_seconds == 900.0
     assert AssistConfig(scenario="v1", max_episode_seconds=90.0, n_activities=5).n_activities == 5
+
+
+def test_v1_kitchen_objects_take_one_slot_each():
+    from hoi_assist_env.envs.scenario import KITCHEN_SLOTS, SLOT_JITTER_M, SLOT_SURFACES
+
+    for activity_set in ("daily", "lab"):
+        for seed in range(30):
+            s = sample_scenario(
+                np.random.default_rng(seed), subject_profile(1 + seed % 6), activity_set, scenario="v1"
+            )
+            used = []
+            for name in s.away:
+                p = s.layout.placements[name]
+                slot = min(
+                    KITCHEN_SLOTS, key=lambda k: (k[0] != p.surface, np.hypot(k[1] - p.dx, k[2] - p.dy))
+                )
+                assert (
+                    slot[0] == p.surface and np.hypot(slot[1] - p.dx, slot[2] - p.dy) <= SLOT_JITTER_M * 1.5
+                )
+                assert p.surface in SLOT_SURFACES.get(name, ("counter",)), (name, p)
+                used.append(slot)
+            assert len(used) == len(set(used)), "one object per slot"

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from hoi_assist_env.envs.session import AssistConfig
+from hoi_assist_env.envs.config import AssistConfig
 from hoi_assist_env.evaluation.assist_results import format_errors
 from hoi_assist_env.evaluation.runner import benchmark_assist
 from hoi_assist_env.predictors import make_predictor
