@@ -73,13 +73,24 @@ KITCHEN: dict[str, tuple[str, ...]] = {
 #: the counter (set down turned, it stalled over the table). With six objects drawn anywhere in
 #: :data:`AWAY_REGIONS`, neighbours 10-20 cm apart blocked grasps too.
 KITCHEN_SLOTS: tuple[tuple[str, float, float], ...] = (
-    ("counter", -0.14, -0.36),
-    ("counter", -0.14, -0.12),
-    ("counter", -0.14, 0.12),
-    ("counter", -0.14, 0.36),
+    ("counter", -0.14, -0.45),
+    ("counter", -0.14, -0.15),
+    ("counter", -0.14, 0.15),
+    ("counter", -0.14, 0.45),
     ("shelf_low", -0.12, -0.065),
     ("shelf_low", 0.14, -0.065),
 )
+#: v1: objects the set never uses, out of the kitchen's way on the high shelf, placed exactly (not
+#: jittered: the laptop turned by the table layouts' jitter touched the shelf's back and fell).
+#: With the laptop and the notebook at the ends of the counter, the counter slots were 24 cm
+#: apart, and a biscuit box between a cup and the tube rack could not be grasped from the parking
+#: pose its neighbours left (30 cm now).
+STORED_V1: dict[str, dict[str, Placement]] = {
+    "daily": {
+        "laptop": Placement("shelf_high", dx=0.22, dy=0.0),
+        "notebook": Placement("shelf_high", dx=-0.30, dy=0.0),
+    },
+}
 #: v1: which slots each object may take: round ones the shelf too (grasped from the side there),
 #: the bottle the shelf only; the others the counter.
 SLOT_SURFACES: dict[str, tuple[str, ...]] = {
@@ -284,6 +295,7 @@ def _layout(
     """
     placements = dict(table_layout(activity_set, version).jittered(rng).placements)
     if version == "v1":
+        placements.update(STORED_V1.get(activity_set, {}))
         placements.update(_slot_placements(rng, away_bodies))
         return ObjectLayout(placements)
     placements.update(OFF_TABLE.get(activity_set, {}))
