@@ -17,11 +17,12 @@ the back of the counter, so the table keeps room for deliveries.
 (:mod:`hoi_assist_env.human.routines`): 4-8 activities, each chosen from the previous one, with
 long activities that need nothing the robot fetches (talking on the phone; working on the laptop
 and solving on the notebook) lasting 15-90 s. The kitchen -- the front of the counter and of
-the low shelf -- holds every fetchable object (:data:`KITCHEN`: all six, in both sets) that is
-not on the table: each object the script needs starts away with probability ``p_away`` (at
-least one always; the first activity's objects too), and every fetchable object the script
-never needs starts away as a *distractor* (at least three per episode: the other set's objects).
-Fetching a distractor is a wrong fetch.
+the low shelf -- holds every fetchable object of the set's kitchen (:data:`KITCHEN`: all six in
+``daily``, all but the biscuit box in ``lab``) that is not on the table: each object the script
+needs starts away with probability ``p_away`` (at least one always; the first activity's objects
+too), and every kitchen object the script never needs starts away as a *distractor* (at least
+three per episode in ``daily``, two in ``lab``: the other set's objects). Fetching a distractor
+is a wrong fetch.
 """
 
 from __future__ import annotations
@@ -55,14 +56,17 @@ AWAY_REGIONS: dict[str, tuple[tuple[float, float], tuple[float, float]]] = {
     "shelf_low": ((-0.38, 0.38), (-0.10, -0.03)),
 }
 
-#: v1: the fetchable objects each set's kitchen holds when they are not on the table: every
-#: vocabulary object the robot can fetch, in both sets. ``daily`` adds the bottle, the cup and the
-#: tube rack (its scripts never use them); ``lab`` adds the mug, the can and the biscuit box (a
-#: lab's coffee corner). Vocabulary objects, so requests, observations and forecasts need no new
+#: v1: the fetchable objects each set's kitchen holds when they are not on the table. ``daily``
+#: adds the bottle, the cup and the tube rack (its scripts never use them) to its mug, can and
+#: biscuit box; ``lab`` adds the mug and the can (a lab's coffee corner) to its bottle, cup and
+#: tube rack. Not the biscuit box: 20 cm long (11 cm clear around it), it found no free spot on the lab table, where the
+#: laptop stands in the middle and the notebook on the side the right arm delivers from
+#: (``robot.grasp.delivery_pose``), and the fetch timed out (it stays on the high shelf,
+#: :data:`STORED_V1`). Vocabulary objects, so requests, observations and forecasts need no new
 #: entries; a policy that fetches "everything away" meets all of them.
 KITCHEN: dict[str, tuple[str, ...]] = {
     "daily": ("mug", "can", "biscuit_box", "bottle", "cup", "test_tube"),
-    "lab": ("bottle", "cup", "test_tube", "mug", "can", "biscuit_box"),
+    "lab": ("bottle", "cup", "test_tube", "mug", "can"),
 }
 
 #: v1: the kitchen's slots, (surface, dx, dy) offsets in m: four along the counter's front, two
@@ -90,6 +94,8 @@ STORED_V1: dict[str, dict[str, Placement]] = {
         "laptop": Placement("shelf_high", dx=0.22, dy=0.0),
         "notebook": Placement("shelf_high", dx=-0.30, dy=0.0),
     },
+    # (the lab's phone stand stands on the high shelf at dx -0.20: table_layout's TABLE_V1)
+    "lab": {"biscuit_box": Placement("shelf_high", dx=0.25, dy=0.0)},
 }
 #: v1: which slots each object may take: round ones the shelf too (grasped from the side there),
 #: the bottle the shelf only; the others the counter.
