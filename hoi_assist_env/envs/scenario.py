@@ -59,10 +59,10 @@ AWAY_REGIONS: dict[str, tuple[tuple[float, float], tuple[float, float]]] = {
 #: v1: the fetchable objects each set's kitchen holds when they are not on the table. ``daily``
 #: adds the bottle, the cup and the tube rack (its scripts never use them) to its mug, can and
 #: biscuit box; ``lab`` adds the mug and the can (a lab's coffee corner) to its bottle, cup and
-#: tube rack. Not the biscuit box: 20 cm long (11 cm clear around it), it found no free spot on the lab table, where the
-#: laptop stands in the middle and the notebook on the side the right arm delivers from
-#: (``robot.grasp.delivery_pose``), and the fetch timed out (it stays on the high shelf,
-#: :data:`STORED_V1`). Vocabulary objects, so requests, observations and forecasts need no new
+#: tube rack. Not the biscuit box: 20 cm long (11 cm clear around it), it found no free spot on
+#: the lab table, where the laptop stands in the middle and the notebook on the side the right
+#: arm delivers from (``robot.grasp.delivery_pose``), and the fetch timed out (it stays on the
+#: high shelf, :data:`STORED_V1`). Vocabulary objects, so requests, observations and forecasts need no new
 #: entries; a policy that fetches "everything away" meets all of them.
 KITCHEN: dict[str, tuple[str, ...]] = {
     "daily": ("mug", "can", "biscuit_box", "bottle", "cup", "test_tube"),
