@@ -27,9 +27,13 @@ next segment, so its policy never requests: the human asks once they have waited
 (``AssistConfig.ask_after_s``), which is what "no anticipation" costs.
 
 :class:`FetchAllPolicy` (``fetch_all``) -- **blind**: it sees no prediction and no truth, and
-requests every fetchable object in a fixed order (:data:`~hoi_assist_env.vocabulary.FETCHABLE_OBJECTS`)
-whenever the robot is free, skipping those reported within reach. In ``v1`` it fetches the
-distractors too (wrong fetches).
+requests every fetchable object, one after another, whenever the robot is free, skipping those
+reported within reach. In ``v1`` it fetches the distractors too (wrong fetches). Its order is
+fixed within an episode and drawn per episode from ``seed`` and the episode's seed
+(``info["episode_seed"]``): a single order for all episodes favours whichever set lists its
+needed objects first (:data:`~hoi_assist_env.vocabulary.FETCHABLE_OBJECTS` starts with mug,
+can and biscuit box, the three ``daily`` needs, so in that order the row equalled the oracle's
+on 36 of 60 ``daily`` episodes). ``order=`` fixes one order for every episode.
 """
 
 from __future__ import annotations
@@ -260,28 +264,50 @@ class FetchAllPolicy:
     """The blind baseline ``fetch_all`` (see the module docstring).
 
     Args:
-        order: the objects to request, in order (default :data:`FETCHABLE_OBJECTS`).
+        order: the objects to request, in order, in every episode; None (default): a
+            permutation of :data:`FETCHABLE_OBJECTS` drawn per episode from ``seed`` and
+            ``info["episode_seed"]`` (the same episode gets the same order, bit for bit).
         retry_after_s: seconds before an object whose fetch failed is asked for again.
+        seed: seeds the per-episode orders (ignored with ``order``).
     """
 
     name = "fetch_all"
     privileged = False
 
-    def __init__(self, order: Sequence[str] = FETCHABLE_OBJECTS, retry_after_s: float = 5.0) -> None:
-        unknown = [o for o in order if o not in FETCHABLE_OBJECTS]
-        if unknown or not order:
-            raise ValueError(
-                f"order must list fetchable objects {list(FETCHABLE_OBJECTS)}, got {list(order)}"
-            )
-        self.order = tuple(order)
+    def __init__(
+        self, order: Sequence[str] | None = None, retry_after_s: float = 5.0, seed: int = 0
+    ) -> None:
+        if order is not None:
+            unknown = [o for o in order if o not in FETCHABLE_OBJECTS]
+            if isinstance(order, str) or unknown or not order:
+                raise ValueError(
+                    f"order must list fetchable objects {list(FETCHABLE_OBJECTS)}, got {order!r}"
+                )
+        self.fixed_order = None if order is None else tuple(order)
+        self.seed = int(seed)
+        self.order: tuple[str, ...] = self.fixed_order or FETCHABLE_OBJECTS
         self.ledger = RequestLedger(retry_after_s)
         self.last_prediction: Prediction | None = None
 
     def config(self) -> dict:
-        return {"order": list(self.order), "retry_after_s": self.ledger.retry_after_s}
+        return {
+            "order": None if self.fixed_order is None else list(self.fixed_order),
+            "retry_after_s": self.ledger.retry_after_s,
+            "seed": self.seed,
+        }
 
     def reset(self, info: dict) -> None:
+        """Start an episode: clear the requests; draw this episode's order (unless fixed)."""
         self.ledger.reset()
+        if self.fixed_order is None:
+            episode_seed = info.get("episode_seed")
+            if episode_seed is None:
+                raise ValueError(
+                    "fetch_all draws its order per episode from info['episode_seed'], which this "
+                    "info lacks; pass the info of HOIAssistEnv.reset, or order=[...] for a fixed order"
+                )
+            rng = np.random.default_rng([self.seed, int(episode_seed)])
+            self.order = tuple(FETCHABLE_OBJECTS[i] for i in rng.permutation(len(FETCHABLE_OBJECTS)))
 
     def act(self, obs: dict, info: dict) -> np.ndarray:
         self.ledger.update(info)

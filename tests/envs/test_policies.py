@@ -36,9 +36,10 @@ def _env(**kw):
 
 def test_fetch_all_requests_everything_in_order_and_pays_for_the_distractors():
     env = _env()
-    truth, requests, scores = _run(env, FetchAllPolicy(), seed=3)
+    policy = FetchAllPolicy()
+    truth, requests, scores = _run(env, policy, seed=3)
     asked = [e["object"] for e in requests]
-    assert asked == sorted(asked, key=FETCHABLE_OBJECTS.index), "one pass in the fixed order"
+    assert asked == sorted(asked, key=policy.order.index), "one pass in the episode's order"
     assert set(asked) == set(FETCHABLE_OBJECTS), "every fetchable object asked for once"
     away = {BRINGS.get(b, b) for b in truth["away"]}
     accepted = {e["object"] for e in requests if e["accepted"]}
@@ -47,6 +48,22 @@ def test_fetch_all_requests_everything_in_order_and_pays_for_the_distractors():
     assert all(e.get("within_reach") for e in requests if not e["accepted"]) and refused.isdisjoint(away)
     assert scores["wrong_fetches"] == len(truth["distractors"]) >= 2
     env.close()
+
+
+def test_fetch_all_orders_are_drawn_per_episode_and_reproducible():
+    def order(policy, episode_seed):
+        policy.reset({"episode_seed": episode_seed})
+        return policy.order
+
+    orders = {order(FetchAllPolicy(), s) for s in range(20)}
+    assert all(sorted(o) == sorted(FETCHABLE_OBJECTS) for o in orders) and len(orders) > 10
+    assert order(FetchAllPolicy(), 7) == order(FetchAllPolicy(), 7), "same episode, same order"
+    assert order(FetchAllPolicy(seed=1), 7) != order(FetchAllPolicy(), 7)
+    fixed = FetchAllPolicy(order=["cup", "mug"])
+    assert order(fixed, 1) == order(fixed, 2) == ("cup", "mug")
+    assert FetchAllPolicy().config() == {"order": None, "retry_after_s": 5.0, "seed": 0}
+    with pytest.raises(ValueError, match="episode_seed"):
+        FetchAllPolicy().reset({})
 
 
 class FixedForecast(BasePredictor):
@@ -83,6 +100,8 @@ def test_policy_options_and_malformed_forecasts_are_refused():
         PredictorPolicy(make_predictor("prior"), lead_s=0.0)
     with pytest.raises(ValueError, match="order must list fetchable objects"):
         FetchAllPolicy(order=["laptop"])
+    with pytest.raises(ValueError, match="order must list fetchable objects"):
+        FetchAllPolicy(order="mug")
     bad = FixedForecast({"mug": 0.9})
     bad.probs[0, 3] = 0.1  # decreasing along the horizons
     env = _env(max_episode_seconds=1.0)
