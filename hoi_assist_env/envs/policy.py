@@ -274,9 +274,7 @@ class FetchAllPolicy:
     name = "fetch_all"
     privileged = False
 
-    def __init__(
-        self, order: Sequence[str] | None = None, retry_after_s: float = 5.0, seed: int = 0
-    ) -> None:
+    def __init__(self, order: Sequence[str] | None = None, retry_after_s: float = 5.0, seed: int = 0) -> None:
         if order is not None:
             unknown = [o for o in order if o not in FETCHABLE_OBJECTS]
             if isinstance(order, str) or unknown or not order:
