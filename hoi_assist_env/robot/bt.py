@@ -158,6 +158,9 @@ class FetchContext:
         #: Whether the placing arm is opening its hand around an object standing on the table
         #: (set by :class:`PlaceObject`; a yield then finishes opening and goes straight up).
         self.letting_go = False
+        #: Whether the fingers lost the target this attempt (set by :meth:`Leaf.lost_object`,
+        #: cleared by :class:`Regrasp`'s restart): one loss is one ``dropped`` event.
+        self.lost = False
 
     # ----------------------------------------------------------------- state
     @property
@@ -399,10 +402,15 @@ class Leaf(py_trees.behaviour.Behaviour):
         return Status.FAILURE
 
     def lost_object(self, doing: str) -> Status | None:
-        """FAILURE ("dropped", logged) when the fingers no longer hold the object, else None."""
-        if self.ctx.c.holding_ok():
+        """FAILURE ("dropped") when the fingers no longer hold the object, else None.
+
+        Logged once per loss: the delivery's fallback (``FromTheEnd``) checks again on its first
+        tick, and each check logged a drop (every drop was counted twice)."""
+        if not self.ctx.lost and self.ctx.c.holding_ok():
             return None
-        self.ctx.event("dropped", f"object lost while {doing}")
+        if not self.ctx.lost:
+            self.ctx.lost = True
+            self.ctx.event("dropped", f"object lost while {doing}")
         return self.fail("dropped")
 
 
@@ -866,7 +874,7 @@ class DriveToHuman(Leaf):
         super().initialise()
         self.follower = None
         self.leg_checked = False
-        if self.where == "end":
+        if self.where == "end" and not self.ctx.lost:  # no recovery for an object already lost
             self.ctx.c.recoveries["other_pose"] += 1
             self.ctx.event("recovery", "other_pose")
 
@@ -1328,6 +1336,7 @@ class Regrasp(py_trees.decorators.Decorator):
             self.ctx.c.recoveries["regrasp"] += 1
             self.ctx.event("recovery", "regrasp")
             self.ctx.held = None
+            self.ctx.lost = False
             self.ctx.cart.clear()
             self.ctx.tried.clear()
             self.decorated.stop(Status.INVALID)

@@ -57,3 +57,23 @@ def test_tube_rack_on_the_high_shelf_is_refused_up_front():
     assert "can, cup, bottle" in result.reason
     assert controller.status == ControllerStatus.IDLE
     assert controller.request(("pick_up", "can")).accepted  # still usable
+
+
+def test_a_drop_is_one_dropped_event_and_no_other_pose_recovery():
+    world = build_world(1, seed=0)
+    controller = FetchDeliverController(world, perception="oracle")
+    assert controller.request(("pick_up", "can")).accepted
+    for _ in range(3000):  # until the can is carried toward the human
+        world.step(controller.step())
+        if controller.ctx.held is not None and controller.ctx.phase == "deliver":
+            break
+    assert controller.ctx.phase == "deliver", controller.events
+    m, body = world.model, world.index.object_body["can"]
+    adr, dof = world.index.object_qpos["can"], m.jnt_dofadr[m.body_jntadr[body]]
+    world.data.qpos[adr : adr + 3] = [1.0, 1.0, 0.05]  # out of the fingers, onto the floor
+    world.data.qvel[dof : dof + 6] = 0.0
+    run_until_idle(world, controller)
+    kinds = [e.kind for e in controller.events]
+    assert kinds.count("dropped") == 1, controller.events
+    assert controller.recoveries["other_pose"] == 0 and controller.recoveries["regrasp"] == 1
+    assert controller.status == ControllerStatus.FAILED
