@@ -628,6 +628,8 @@ class FetchDeliverController:
             self.ik_skipped += 1
             base = commanded
         else:
+            held = self.ctx.held if self.holding_ok() else None
+            self.ik.hold(held, self.ctx.target if held is not None else None)
             self.ik.sync(setpoints)
             near = self.ctx.human_distance() < 1.6
             result = self.ik.solve(

@@ -57,6 +57,13 @@ REACH_BASE_SPEED = 0.2
 #: Separation speed (m/s) the IK demands of a robot-human pair closer than the clearance (the
 #: human moves kinematically and can move into the robot; see :class:`SeparatingLimit`).
 HUMAN_PUSH_SPEED_MPS = 0.5
+#: Robot bodies a held object keeps :data:`HELD_CLEARANCE_M` from (:meth:`WholeBodyIK.hold`): the
+#: holding arm's links 2-5, the other arm and gripper, the chassis and torso -- not the holding
+#: wrist (links 6, 7) and gripper, which hold it. Left out, the elbow, the upper arm and the
+#: other arm swung into a held mug and a biscuit box and pushed them out of the pinch (to the
+#: floor, where nothing picks them up again: the human waited until the time limit).
+HELD_CLEAR_OF = ("yumi_link_2", "yumi_link_3", "yumi_link_4", "yumi_link_5")
+HELD_CLEARANCE_M = 0.01
 #: Bodies of the arm the IK keeps away from obstacles, by prefix (links 2..7 and the gripper).
 _ARM_BODIES = (
     "yumi_link_2",
@@ -188,6 +195,28 @@ def _robot_spec() -> mujoco.MjSpec:
     return spec
 
 
+#: Shapes the fetchable objects' geoms have (the held object's stand-ins, :meth:`WholeBodyIK.hold`),
+#: and where an unused stand-in waits (gripper frame, m: beyond every detection distance).
+_HELD_SHAPES = (mujoco.mjtGeom.mjGEOM_BOX, mujoco.mjtGeom.mjGEOM_CYLINDER, mujoco.mjtGeom.mjGEOM_CAPSULE)
+_PARKED = np.array([0.0, 0.0, -100.0])
+
+
+def _held_clear_geoms(model: mujoco.MjModel, robot_geoms: list[int], side: str) -> list[int]:
+    """Robot geoms an object held by ``side`` keeps clear of: that arm's :data:`HELD_CLEAR_OF`
+    links and the other arm's links and gripper, by body name (``yumi_link_3_r``, ``gripper_l_base``)."""
+    other = "l" if side == "r" else "r"
+
+    def clear(body: str) -> bool:
+        own = body.startswith(HELD_CLEAR_OF) and body.endswith(f"_{side}")
+        return (
+            own
+            or (body.startswith("yumi_link_") and body.endswith(f"_{other}"))
+            or body.startswith(f"gripper_{other}_")
+        )
+
+    return [g for g in robot_geoms if clear(model.body(model.geom_bodyid[g]).name)]
+
+
 def _mat_to_quat(mat: np.ndarray) -> np.ndarray:
     quat = np.zeros(4)
     mujoco.mju_mat2Quat(quat, np.asarray(mat, dtype=float).reshape(9))
@@ -245,6 +274,19 @@ class WholeBodyIK:
             geom.size = wm.geom_size[g].copy()
             geom.contype = int(wm.geom_contype[g])
             geom.conaffinity = ROBOT  # only the robot
+        # On each gripper, one geom per shape the objects are made of, standing for the held
+        # object's largest geom (placed and sized by :meth:`sync`; the others parked far below):
+        # it moves with the hand in the IK model, so the limit keeping it off the arms sees the
+        # hand's motion.
+        for side in SIDES:
+            for kind in _HELD_SHAPES:
+                geom = spec.body(f"gripper_{side}_base").add_geom()
+                geom.name = f"ik_held_{side}_{int(kind)}"
+                geom.type = kind
+                geom.size = [0.01, 0.01, 0.01]
+                geom.pos = _PARKED
+                geom.contype, geom.conaffinity = OBJECT, ROBOT
+                geom.rgba = [0.0, 0.0, 0.0, 0.0]
         self.model = spec.compile()
         m = self.model
         self.configuration = mink.Configuration(m)
@@ -298,6 +340,28 @@ class WholeBodyIK:
         furniture = [g for g in range(m.ngeom) if m.geom_contype[g] == FURNITURE]
         human = [self._mirror_ik_geom[int(g)] for g in self._human_geoms]
         self._arm_geoms = {s: geoms_of(_ARM_BODIES, s) for s in SIDES}
+        self._held_proxy = {
+            s: {int(k): m.geom(f"ik_held_{s}_{int(k)}").id for k in _HELD_SHAPES} for s in SIDES
+        }
+        for proxies in self._held_proxy.values():  # posed per sync: never "in the body's frame"
+            m.geom_sameframe[list(proxies.values())] = 0
+        self._held_gripper = {s: wm.body(f"gripper_{s}_base").id for s in SIDES}
+        self.held_limits = {
+            s: ActiveRowsCollisionLimit(
+                m,
+                [
+                    (
+                        list(self._held_proxy[s].values()),
+                        _held_clear_geoms(m, robot_all, s) + base_geoms,
+                    )
+                ],
+                minimum_distance_from_collisions=HELD_CLEARANCE_M,
+                collision_detection_distance=0.06,
+            )
+            for s in SIDES
+        }
+        #: (side, object) the robot holds, or None (:meth:`hold`).
+        self.held: tuple[str, str] | None = None
         # Pads may touch the target object and come close to the surface it rests on.
         self._arm_no_pads = {
             s: [g for g in self._arm_geoms[s] if "finger" not in m.body(m.geom_bodyid[g]).name] for s in SIDES
@@ -393,11 +457,47 @@ class WholeBodyIK:
         for s in SIDES if self.finger_margin else ():
             opening = float(np.max(wd.qpos[self.world.index.gripper_qpos[s]]))
             extra[self._finger_pairs[s]] = max(opening, 0.0)
+        if self.held is not None:
+            self._fit_held_proxy()
         d = self.configuration.data
         d.mocap_pos[self._mocap] = wd.geom_xpos[self._mirrored]
         for i, g in zip(self._mocap, self._mirrored):
             mujoco.mju_mat2Quat(d.mocap_quat[i], wd.geom_xmat[g])
         self.configuration.update(q)
+
+    def hold(self, side: str | None, obj: str | None) -> None:
+        """Tell the IK that ``side`` holds ``obj`` (None, None: nothing held) from the next
+        :meth:`sync` on: the held object then keeps :data:`HELD_CLEARANCE_M` from the arms
+        (:data:`HELD_CLEAR_OF`), the other arm and the base."""
+        if side is None or obj is None:
+            self.held = None
+            return
+        if side not in SIDES or obj not in self.world.index.object_names:
+            raise ValueError(
+                f"hold needs a side in {SIDES} and an object in {list(self.world.index.object_names)}, "
+                f"got {side!r}, {obj!r}"
+            )
+        self.held = (side, obj)
+
+    def _fit_held_proxy(self) -> None:
+        """Give the holding gripper's stand-in the shape, size and pose (in the gripper's frame)
+        of the held object's largest geom as it is in the world now; park the others."""
+        side, obj = self.held
+        wm, wd, m = self.world.model, self.world.data, self.model
+        index = self.world.index
+        geoms = self._object_geoms[index.geom_object[self._object_geoms] == index.object_names.index(obj)]
+        g = int(geoms[np.argmax(wm.geom_rbound[geoms])])
+        body = self._held_gripper[side]
+        rot = wd.xmat[body].reshape(3, 3)
+        for kind, proxy in self._held_proxy[side].items():
+            if kind != int(wm.geom_type[g]):
+                m.geom_pos[proxy] = _PARKED
+                m.geom_rbound[proxy] = 1e-3
+                continue
+            m.geom_pos[proxy] = rot.T @ (wd.geom_xpos[g] - wd.xpos[body])
+            mujoco.mju_mat2Quat(m.geom_quat[proxy], (rot.T @ wd.geom_xmat[g].reshape(3, 3)).reshape(9))
+            m.geom_size[proxy] = wm.geom_size[g]
+            m.geom_rbound[proxy] = wm.geom_rbound[g]
 
     def set_clearance(self, clearance_m: float) -> None:
         """Change the robot-human clearance (m) the IK keeps from the next solve on.
@@ -559,6 +659,8 @@ class WholeBodyIK:
             obj_limit = self._object_limit(ignore_objects, side)
             if obj_limit is not None:
                 limits.append(obj_limit)
+        if self.held is not None:
+            limits.append(self.held_limits[self.held[0]])
         feasible = True
         try:
             v = mink.solve_ik(cfg, tasks, self.dt, "daqp", damping=1e-3, limits=limits)

@@ -6,7 +6,7 @@ import pytest
 
 from hoi_assist_env.robot.bt import _DOWN
 from hoi_assist_env.robot.grasp import robot_boxes
-from hoi_assist_env.robot.ik import WholeBodyIK
+from hoi_assist_env.robot.ik import TCP_SITES, WholeBodyIK
 from hoi_assist_env.world import build_world
 from hoi_assist_env.world.yumi import ARM_VELOCITY_LIMITS, BASE_VELOCITY_LIMITS, SIDES
 
@@ -135,3 +135,67 @@ def test_furniture_clearance_sweeps_base_poses_and_restores_the_configuration():
         ik.furniture_clearance(np.zeros((2, 2)))
     with pytest.raises(ValueError, match="finite"):
         ik.furniture_clearance(np.array([[np.nan, 0.0, 0.0]]))
+
+
+def _box_in_right_hand():
+    """A world with the biscuit box (20 cm long) at the right TCP, its long axis horizontal."""
+    world = _world_at((1.8, -1.4, 0.3))
+    tcp = world.data.site_xpos[world.model.site(TCP_SITES["r"]).id].copy()
+    adr = world.index.object_qpos["biscuit_box"]
+    world.data.qpos[adr : adr + 7] = [*tcp, 1.0, 0.0, 0.0, 0.0]
+    mujoco.mj_forward(world.model, world.data)
+    return world
+
+
+def test_a_held_object_is_stood_in_for_on_the_gripper_and_kept_off_the_other_arm():
+    world = _box_in_right_hand()
+    box_geom = world.model.geom("biscuit_box_body").id
+    closest = {}
+    for held in (False, True):
+        ik = WholeBodyIK(world)
+        ik.hold("r", "biscuit_box") if held else ik.hold(None, None)
+        ik.sync()
+        m, d = ik.model, ik.configuration.data
+        stand_in = ik._held_proxy["r"][int(mujoco.mjtGeom.mjGEOM_BOX)]
+        if held:  # the stand-in is the box where it is; the other shapes are parked
+            assert np.allclose(d.geom_xpos[stand_in], world.data.geom_xpos[box_geom], atol=1e-9)
+            assert np.allclose(d.geom_xmat[stand_in], world.data.geom_xmat[box_geom], atol=1e-9)
+            assert np.allclose(m.geom_size[stand_in], world.model.geom_size[box_geom])
+            parked = d.geom_xpos[ik._held_proxy["r"][int(mujoco.mjtGeom.mjGEOM_CYLINDER)]]
+            assert np.linalg.norm(parked - d.geom_xpos[stand_in]) > 50.0
+        # The box: the stand-in moving with the right hand, else the world's box where it is.
+        box = stand_in if held else ik._mirror_ik_geom[box_geom]
+        end = d.geom_xpos[box] + 0.08 * d.geom_xmat[box].reshape(3, 3)[:, 0]  # 8 cm along it
+        left_arm = [  # the left arm's links and gripper, by body name
+            g
+            for g in range(m.ngeom)
+            if m.geom_contype[g]
+            and (n := m.body(m.geom_bodyid[g]).name).startswith(("yumi_link_", "gripper_l_"))
+            and n.endswith("_l")
+        ]
+        fromto, best = np.zeros(6), np.inf
+        for _ in range(150):  # the left hand is sent to the box's end at a fifth of its speed limit (5 s)
+            _integrate(
+                ik,
+                ik.solve(
+                    {"l": (end, _DOWN)},
+                    base_cost=np.inf,
+                    ignore_objects=("biscuit_box",),
+                    arm_speed_scale=0.2,
+                ),
+            )
+            mujoco.mj_kinematics(m, d)
+            best = min(best, min(mujoco.mj_geomDistance(m, d, g, box, 0.5, fromto) for g in left_arm))
+        closest[held] = best
+    assert closest[False] < 0.0, "not held, the left hand reaches into the box (the test's premise)"
+    # A damper, not a wall (as mink's other limits): pressed on for long, a pair creeps inside
+    # the 1 cm by ~0.1 mm per step; within these 5 s it keeps it.
+    assert closest[True] >= 0.01 - 2e-3, f"the left arm came {closest[True]:.3f} m from the held box"
+
+
+def test_hold_refuses_unknown_sides_and_objects():
+    ik = WholeBodyIK(_world_at((1.8, -1.4, 0.3)))
+    with pytest.raises(ValueError, match="hold needs a side in"):
+        ik.hold("x", "can")
+    with pytest.raises(ValueError, match="'laptop_x'"):
+        ik.hold("r", "laptop_x")
