@@ -84,18 +84,21 @@ KITCHEN_SLOTS: tuple[tuple[str, float, float], ...] = (
     ("shelf_low", -0.12, -0.065),
     ("shelf_low", 0.14, -0.065),
 )
-#: v1: objects the set never uses, out of the kitchen's way on the high shelf, placed exactly (not
-#: jittered: the laptop turned by the table layouts' jitter touched the shelf's back and fell).
-#: With the laptop and the notebook at the ends of the counter, the counter slots were 24 cm
-#: apart, and a biscuit box between a cup and the tube rack could not be grasped from the parking
-#: pose its neighbours left (30 cm now).
+#: v1: objects the set never uses (and that are not in its kitchen), out of the kitchen's way on
+#: the high shelf, placed exactly (not jittered: the laptop turned by the table layouts' jitter
+#: touched the shelf's back and fell). The one owner of where they stand in v1. With the laptop
+#: and the notebook at the ends of the counter, the counter slots were 24 cm apart, and a biscuit
+#: box between a cup and the tube rack could not be grasped from the parking pose its neighbours
+#: left (30 cm now).
 STORED_V1: dict[str, dict[str, Placement]] = {
     "daily": {
         "laptop": Placement("shelf_high", dx=0.22, dy=0.0),
         "notebook": Placement("shelf_high", dx=-0.30, dy=0.0),
     },
-    # (the lab's phone stand stands on the high shelf at dx -0.20: table_layout's TABLE_V1)
-    "lab": {"biscuit_box": Placement("shelf_high", dx=0.25, dy=0.0)},
+    "lab": {
+        "biscuit_box": Placement("shelf_high", dx=0.25, dy=0.0),
+        "phone_stand": Placement("shelf_high", dx=-0.20, dy=0.0),
+    },
 }
 #: v1: which slots each object may take: round ones the shelf too (grasped from the side there),
 #: the bottle the shelf only; the others the counter.

@@ -121,21 +121,17 @@ TABLE_V1: dict[str, dict[str, Placement]] = {
     # The phone stand 2.5 cm farther right: at v0's dy -0.22 the jitter put it on either side of
     # the hand-choice line (motion.SegmentPlanner.choose_side), and left-handed subjects reached
     # across the body for it, 1.5-3 cm off its grasp. The can 2 cm nearer the human: with v0's
-    # jitter it could start 4 mm inside the biscuit box. The laptop and the notebook, which the
-    # daily scripts never use, at the ends of the counter's back, out of the kitchen's way.
+    # jitter it could start 4 mm inside the biscuit box. (Where scenario v1 keeps the objects a
+    # set never uses: ``envs.scenario.STORED_V1``.)
     "daily": {
         "phone_stand": Placement("table", dx=-0.12, dy=-0.245, yaw=3.1416),
         "can": Placement("table", dx=-0.24, dy=0.11),
-        "laptop": Placement("counter", dx=0.12, dy=0.52),
-        "notebook": Placement("counter", dx=0.12, dy=-0.52),
     },
     "lab": {
         "laptop": Placement("table", dx=-0.15, dy=-0.02),
         "notebook": Placement("table", dx=-0.26, dy=0.255, yaw=1.5708),
         "bottle": Placement("table", dx=-0.25, dy=-0.23),
         "cup": Placement("table", dx=-0.11, dy=-0.24),
-        # the phone (the lab scripts never use it) on the high shelf, out of the kitchen's way
-        "phone_stand": Placement("shelf_high", dx=-0.20, dy=0.0),
     },
 }
 
