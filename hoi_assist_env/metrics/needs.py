@@ -13,8 +13,9 @@ import numpy as np
 from hoi_assist_env.metrics.segmental import IGNORE, segments_of
 from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS, LABELS, required_in_reach
 
-#: ``_NEEDS[label, k]``: whether label id ``label`` needs ``FETCHABLE_OBJECTS[k]`` within reach.
-_NEEDS = np.array(
+#: ``LABEL_NEEDS[label, k]``: whether label id ``label`` needs ``FETCHABLE_OBJECTS[k]`` within reach,
+#: (len(LABELS), len(FETCHABLE_OBJECTS)) bool: the need rule (``required_in_reach``) as a table.
+LABEL_NEEDS = np.array(
     [[obj in required_in_reach(label) for obj in FETCHABLE_OBJECTS] for label in range(len(LABELS))],
     dtype=bool,
 )
@@ -39,7 +40,7 @@ def need_targets(labels: np.ndarray, fps: float = 30.0) -> np.ndarray:
     segs = [(label, start) for label, start, _ in segments_of(labels) if label != IGNORE]
     starts = np.array([start for _, start in segs], dtype=np.int64)
     needs = (
-        _NEEDS[np.array([label for label, _ in segs], dtype=np.int64)]
+        LABEL_NEEDS[np.array([label for label, _ in segs], dtype=np.int64)]
         if segs
         else np.zeros((0, len(FETCHABLE_OBJECTS)), bool)
     )

@@ -7,7 +7,9 @@
   sees the human wait.
 - ``markov`` -- first-order transition statistics over segment labels, learned in ``fit``:
   next = the most frequent successor of the recognised current label (its frequency is the
-  confidence), horizon = the label's mean duration minus the time it has been recognised.
+  confidence), horizon = the label's mean duration minus the time it has been recognised; the
+  need forecast is a semi-Markov rollout (transitions plus learned duration distributions,
+  exact dynamic programming: :mod:`~hoi_assist_env.predictors.semi_markov`).
 - ``random`` -- uniform over the labels seen in training (all labels when not trained); seeded.
 - ``prior`` -- **blind**: ignores the frames but for the clock. It learns from the training
   episodes only how often and how soon each fetchable object is first needed, and forecasts
@@ -37,6 +39,7 @@ from hoi_assist_env.predictors.base import (
     PrivilegedPredictor,
 )
 from hoi_assist_env.predictors.recogniser import N_LABELS, SoftmaxRecogniser
+from hoi_assist_env.predictors.semi_markov import SemiMarkovNeeds
 from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS
 
 FPS = 30.0
@@ -118,31 +121,48 @@ class ReactivePredictor(_RecognisingPredictor):
 
 
 class MarkovPredictor(_RecognisingPredictor):
-    """First-order transitions between segment labels, driven by the recogniser."""
+    """First-order transitions between segment labels, driven by the recogniser; its need
+    forecast is the semi-Markov rollout of :class:`~hoi_assist_env.predictors.semi_markov.SemiMarkovNeeds`
+    (the same transitions plus learned segment durations, exact dynamic programming, given the
+    time the recognised segment has lasted).
+
+    Args (beyond the recogniser's):
+        duration_smoothing_s: standard deviation (s) of the Gaussian smoothing the learned
+            duration histograms.
+    """
 
     name = "markov"
 
-    def __init__(self, commit_threshold: float = 0.5, iterations: int = 300, smoothing: float = 0.1) -> None:
+    def __init__(
+        self,
+        commit_threshold: float = 0.5,
+        iterations: int = 300,
+        smoothing: float = 0.1,
+        duration_smoothing_s: float = 1.0,
+    ) -> None:
         super().__init__(commit_threshold, iterations, smoothing)
-        self.transitions = np.zeros((N_LABELS, N_LABELS))
+        self.needs_model = SemiMarkovNeeds(N_LABELS, NEED_HORIZONS_S, smoothing_s=duration_smoothing_s)
         self.mean_duration_s = np.zeros(N_LABELS)
         self._current = NO_PREDICTION
         self._elapsed = 0
 
+    @property
+    def transitions(self) -> np.ndarray:
+        """(N_LABELS, N_LABELS) P[a, b]: how often a segment of ``a`` was followed by one of ``b``."""
+        return self.needs_model.transitions
+
+    def config(self) -> dict:
+        return {**super().config(), "duration_smoothing_s": self.needs_model.smoothing_s}
+
     def fit(self, episodes: Sequence[Episode]) -> None:
         super().fit(episodes)
-        counts = np.zeros((N_LABELS, N_LABELS))
+        self.needs_model.fit([ep.labels for ep in episodes], FPS)
         total = np.zeros(N_LABELS)
         n = np.zeros(N_LABELS)
         for ep in episodes:
-            segs = segments_of(ep.labels)
-            for (a, _, _), (b, _, _) in zip(segs[:-1], segs[1:]):
-                counts[a, b] += 1.0
-            for label, start, end in segs:
+            for label, start, end in segments_of(ep.labels):
                 total[label] += (end - start) / FPS
                 n[label] += 1.0
-        rows = counts.sum(axis=1, keepdims=True)
-        self.transitions = np.divide(counts, rows, out=np.zeros_like(counts), where=rows > 0)
         self.mean_duration_s = np.divide(total, n, out=np.zeros_like(total), where=n > 0)
 
     def reset(self) -> None:
@@ -154,19 +174,29 @@ class MarkovPredictor(_RecognisingPredictor):
         if current != self._current:
             self._current, self._elapsed = current, 0
         self._elapsed += 1
+        need_probs = self.needs_model.forecast(current, self._elapsed / FPS).astype(np.float32)
         row = self.transitions[current]
         if row.sum() <= 0:
-            return Prediction(current, NO_PREDICTION, 0.0, math.inf)
+            return Prediction(current, NO_PREDICTION, 0.0, math.inf, need_probs)
         nxt = int(np.argmax(row))
         horizon = max(self.mean_duration_s[current] - self._elapsed / FPS, 0.0)
-        return Prediction(current, nxt, float(row[nxt]), float(horizon))
+        return Prediction(current, nxt, float(row[nxt]), float(horizon), need_probs)
 
     def _state(self) -> dict[str, np.ndarray]:
-        return {**super()._state(), "transitions": self.transitions, "mean_duration_s": self.mean_duration_s}
+        return {
+            **super()._state(),
+            **self.needs_model.state(),
+            "mean_duration_s": self.mean_duration_s,
+        }
 
     def _restore(self, arrays: dict[str, np.ndarray]) -> None:
+        missing = [k for k in ("transitions", "durations", "mean_duration_s") if k not in arrays]
+        if missing:
+            raise ValueError(
+                f"markov checkpoint lacks {missing} (saved before the need forecast?); fit the predictor again"
+            )
         super()._restore(arrays)
-        self.transitions = np.asarray(arrays["transitions"], dtype=np.float64)
+        self.needs_model.restore(arrays["transitions"], arrays["durations"])
         self.mean_duration_s = np.asarray(arrays["mean_duration_s"], dtype=np.float64)
 
 
