@@ -196,7 +196,7 @@ def _robot_spec() -> mujoco.MjSpec:
 
 
 #: Shapes the fetchable objects' geoms have (the held object's stand-ins, :meth:`WholeBodyIK.hold`),
-#: and where an unused stand-in waits (gripper frame, m: beyond every detection distance).
+#: and where an unused stand-in waits (gripper frame, m: 100 m off, beyond every detection distance).
 _HELD_SHAPES = (mujoco.mjtGeom.mjGEOM_BOX, mujoco.mjtGeom.mjGEOM_CYLINDER, mujoco.mjtGeom.mjGEOM_CAPSULE)
 _PARKED = np.array([0.0, 0.0, -100.0])
 
@@ -275,7 +275,7 @@ class WholeBodyIK:
             geom.contype = int(wm.geom_contype[g])
             geom.conaffinity = ROBOT  # only the robot
         # On each gripper, one geom per shape the objects are made of, standing for the held
-        # object's largest geom (placed and sized by :meth:`sync`; the others parked far below):
+        # object's largest geom (placed and sized by :meth:`sync`; the others parked 100 m off):
         # it moves with the hand in the IK model, so the limit keeping it off the arms sees the
         # hand's motion.
         for side in SIDES:
