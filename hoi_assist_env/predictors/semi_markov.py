@@ -57,10 +57,10 @@ class SemiMarkovNeeds:
         self.smoothing_s = float(smoothing_s)
         self.steps = int(np.ceil(self.horizons_s[-1] / STEP_S))
         self._h_steps = np.round(self.horizons_s / STEP_S).astype(np.int64)
-        self.needs = LABEL_NEEDS[: self.n_labels].astype(float)  # (L, K)
+        self.needs = LABEL_NEEDS[: self.n_labels].T  # (K, L) bool: object k needed by label b
         self.transitions = np.zeros((self.n_labels, self.n_labels))
         self.durations = np.zeros((self.n_labels, self.steps + 1))  # [a, d], d = 0..T (d = 0 unused)
-        self.hits = np.zeros((self.needs.shape[1], self.n_labels, self.steps + 1))  # H[o, b, t]
+        self.hits = np.zeros((self.needs.shape[0], self.n_labels, self.steps + 1))  # H[o, b, t]
 
     # ------------------------------------------------------------------ fitting
     def fit(self, label_sequences: Iterable[np.ndarray], fps: float) -> None:
@@ -89,8 +89,8 @@ class SemiMarkovNeeds:
             offsets = np.arange(-int(np.ceil(3 * sigma)), int(np.ceil(3 * sigma)) + 1)
             kernel = np.exp(-0.5 * (offsets / sigma) ** 2)
             smoothed = np.zeros_like(body)
+            src = np.arange(1, self.steps + 1)
             for shift, w in zip(offsets, kernel / kernel.sum()):
-                src = np.arange(1, self.steps + 1)
                 dst = np.clip(src + shift, 1, self.steps)  # mass pushed past an end stays there
                 np.add.at(smoothed, (slice(None), dst), w * body[:, src])
             body = smoothed
@@ -99,7 +99,7 @@ class SemiMarkovNeeds:
 
     def _solve(self) -> None:
         """``H[o, b, t]`` for t = 0..T by the recurrence (vectorised over objects and labels)."""
-        needed = self.needs.T.astype(bool)  # (K, L)
+        needed = self.needs
         hits = np.zeros((needed.shape[0], self.n_labels, self.steps + 1))
         hits[needed] = 1.0
         # onward[o, b, t] = sum_b' P[b, b'] H[o, b', t]: where a segment of b leads, t steps after it ends
@@ -117,7 +117,7 @@ class SemiMarkovNeeds:
     def forecast(self, current: int, elapsed_s: float) -> np.ndarray:
         """(K, len(horizons_s)) probabilities that each object is needed within each horizon,
         the recognised ``current`` label having lasted ``elapsed_s`` seconds so far."""
-        k_objects = self.needs.shape[1]
+        k_objects = self.needs.shape[0]
         if not 0 <= current < self.n_labels or self.transitions[current].sum() <= 0:
             return np.zeros((k_objects, self.horizons_s.size))
         e = int(elapsed_s / STEP_S)

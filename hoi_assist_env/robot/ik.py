@@ -346,6 +346,13 @@ class WholeBodyIK:
         for proxies in self._held_proxy.values():  # posed per sync: never "in the body's frame"
             m.geom_sameframe[list(proxies.values())] = 0
         self._held_gripper = {s: wm.body(f"gripper_{s}_base").id for s in SIDES}
+        # Per object, the world geom its stand-in copies: its largest (by bounding radius).
+        index = world.index
+        self._held_geom = {}
+        for k, name in enumerate(index.object_names):
+            geoms = self._object_geoms[index.geom_object[self._object_geoms] == k]
+            if geoms.size:
+                self._held_geom[name] = int(geoms[np.argmax(wm.geom_rbound[geoms])])
         self.held_limits = {
             s: ActiveRowsCollisionLimit(
                 m,
@@ -472,9 +479,9 @@ class WholeBodyIK:
         if side is None or obj is None:
             self.held = None
             return
-        if side not in SIDES or obj not in self.world.index.object_names:
+        if side not in SIDES or obj not in self._held_geom:
             raise ValueError(
-                f"hold needs a side in {SIDES} and an object in {list(self.world.index.object_names)}, "
+                f"hold needs a side in {SIDES} and an object in {list(self._held_geom)}, "
                 f"got {side!r}, {obj!r}"
             )
         self.held = (side, obj)
@@ -484,9 +491,7 @@ class WholeBodyIK:
         of the held object's largest geom as it is in the world now; park the others."""
         side, obj = self.held
         wm, wd, m = self.world.model, self.world.data, self.model
-        index = self.world.index
-        geoms = self._object_geoms[index.geom_object[self._object_geoms] == index.object_names.index(obj)]
-        g = int(geoms[np.argmax(wm.geom_rbound[geoms])])
+        g = self._held_geom[obj]
         body = self._held_gripper[side]
         rot = wd.xmat[body].reshape(3, 3)
         for kind, proxy in self._held_proxy[side].items():
