@@ -552,7 +552,9 @@ class DriveToTarget(Leaf):
 
         When they stop the first arm's pose more than :data:`NEIGHBOUR_SHORT_M` short of where
         it would park without them and the other arm's pose less so, the other arm goes first
-        for this fetch (a mug beside the target in the way of one tucked elbow only).
+        for this fetch (a mug beside the target in the way of one tucked elbow only) -- unless
+        the first arm's part of the reach zone has more room (``zone_room``): the holding arm
+        delivers from its own side of the table, and a crowded side was a dead end.
         """
         ctx = self.ctx
         target = ctx.pose.position[:2]
@@ -566,7 +568,8 @@ class DriveToTarget(Leaf):
             free = park_pose(ctx.world, surface, target, side)
             poses[side] = park_pose(ctx.world, surface, target, side, obstacles=seen)
             short[side] = float(np.linalg.norm(free[:2] - poses[side][:2]))
-        if short[ctx.first_arm] > NEIGHBOUR_SHORT_M and short[other] < short[ctx.first_arm]:
+        roomier = ctx.c.zone_room(ctx.first_arm, ctx.target) > ctx.c.zone_room(other, ctx.target)
+        if short[ctx.first_arm] > NEIGHBOUR_SHORT_M and short[other] < short[ctx.first_arm] and not roomier:
             ctx.event(
                 "parked",
                 f"{other} arm first: another object keeps the {ctx.first_arm} arm's parking pose "

@@ -45,7 +45,7 @@ import py_trees
 from py_trees.common import Status
 
 from hoi_assist_env.robot.bt import PARK_SPOT, FetchContext, build_tree
-from hoi_assist_env.robot.grasp import ROUND, fetch_target, surface_of
+from hoi_assist_env.robot.grasp import ROUND, delivery_pose, fetch_target, surface_of
 from hoi_assist_env.robot.ik import WholeBodyIK
 from hoi_assist_env.robot.navigation import OccupancyGrid, PathFollower, plan
 from hoi_assist_env.robot.perception import Perception
@@ -87,6 +87,11 @@ REST_TOLERANCE_RAD = 1e-4
 #: ... and the human is this much (m) beyond the IK's robot-human detection distance (the IK
 #: model holds the fingers closed and integrates setpoints, not measured angles).
 REST_HUMAN_MARGIN_M = 0.05
+
+
+def _spot_radius(target: str | None) -> float:
+    """Clearance (m) of a delivery spot for ``target`` from anything standing on the table."""
+    return 0.11 if target == "biscuit_box" else 0.06
 
 
 class ControllerStatus(str, enum.Enum):
@@ -158,7 +163,8 @@ class FetchDeliverController:
         timeout_s: a fetch that takes longer (simulated seconds) fails with "timeout" -- unless
             the object has been delivered and let go of (only the retreat ran over): then it
             ends DONE.
-        first_arm: the arm tried first ("r" or "l"); the other is the recovery.
+        first_arm: the arm preferred for a fetch ("r" or "l"); the other goes first when its
+            part of the reach zone has more room (see ``_delivering_arm``), and is the recovery.
         guard_m: band above ``clearance_m`` (m) in which the robot pauses and backs off.
     """
 
@@ -370,6 +376,8 @@ class FetchDeliverController:
             for name in ("held", "carry_rot", "grasp_offset", "pose", "plan", "surface"):
                 if hasattr(old, name):
                     setattr(self.ctx, name, getattr(old, name))
+        else:
+            self.ctx.first_arm = self._delivering_arm(obj)
         self._tree = build_tree(self.ctx, deliver_only=deliver_only)
         self._tree.setup_with_descendants()
         self._status = ControllerStatus.APPROACHING
@@ -706,7 +714,7 @@ class FetchDeliverController:
         zone = self.world.reach_zone
         occupied, bare = self.perception.table_occupancy(exclude=self.ctx.target)
         occupied = np.concatenate([occupied, self._reserved(self.ctx.target)])
-        radius = 0.06 if self.ctx.target != "biscuit_box" else 0.11
+        radius = _spot_radius(self.ctx.target)
         pose = self.ctx.base_pose
         fwd = np.array([np.cos(pose[2]), np.sin(pose[2])])
         left = np.array([-fwd[1], fwd[0]])
@@ -737,6 +745,41 @@ class FetchDeliverController:
                 ranked.append((key, x, y, rel @ fwd, rel @ left))
         ranked.sort()
         return np.array([r[1:] for r in ranked]).reshape(-1, 4)
+
+    def zone_room(self, side: str, target: str) -> int:
+        """Room for ``target`` on ``side``'s part of the reach zone, as this robot remembers it:
+        the number of points of the spot grid (:meth:`free_spots`' 2 cm grid and margins) nearer
+        ``side``'s delivery pose than the other arm's, and at least ``target``'s spot radius from
+        every object this robot set down (:meth:`_reserved`).
+
+        Each arm reaches only its own part: from a side of the table the zone's far half is
+        0.9-1.4 m ahead of the base.
+        """
+        zone = self.world.reach_zone
+        lo = zone.centre[:2] - zone.half_extents + SPOT_EDGE_MARGIN_M
+        hi = zone.centre[:2] + zone.half_extents - SPOT_EDGE_MARGIN_M
+        xs, ys = np.arange(hi[0], lo[0] - 1e-9, -0.02), np.arange(lo[1], hi[1] + 1e-9, 0.02)
+        grid = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1).reshape(-1, 2)
+        other = "l" if side == "r" else "r"
+        mine = np.linalg.norm(grid - delivery_pose(self.world, side)[:2], axis=1)
+        theirs = np.linalg.norm(grid - delivery_pose(self.world, other)[:2], axis=1)
+        grid = grid[mine < theirs]
+        reserved = self._reserved(target)
+        if len(reserved):
+            gaps = np.linalg.norm(grid[:, None, :] - reserved[None, :, :], axis=-1).min(axis=1)
+            grid = grid[gaps >= _spot_radius(target)]
+        return len(grid)
+
+    def _delivering_arm(self, target: str) -> str:
+        """The arm that fetches ``target`` first: ``first_arm``, unless the other arm's part of
+        the reach zone has more room (:meth:`zone_room`). The holding arm delivers from its own
+        side of the table, so with one arm doing every fetch its part filled up while the other
+        part stayed empty, and a third object found no spot within reach (the delivery failed
+        over and over)."""
+        other = "l" if self.first_arm == "r" else "r"
+        if self.zone_room(other, target) > self.zone_room(self.first_arm, target):
+            return other
+        return self.first_arm
 
     def _reserved(self, target: str | None) -> np.ndarray:
         """(N, 2) world xy covering the footprint of every object this robot set down this

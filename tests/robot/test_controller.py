@@ -221,3 +221,22 @@ def test_unknown_failure_cause_is_a_programming_error():
     controller.request(("pick_up", "can"))
     with pytest.raises(ValueError, match="unknown failure cause"):
         controller._finish(False, "bad_luck")
+
+
+def test_the_arm_whose_part_of_the_reach_zone_has_more_room_fetches_first():
+    world = build_world(1, seed=0)
+    controller = FetchDeliverController(world, perception="oracle", first_arm="r")
+    zone = world.reach_zone
+    empty = {side: controller.zone_room(side, "can") for side in ("r", "l")}
+    assert empty["r"] == empty["l"] > 0  # the zone is symmetric about the table's long axis
+    # The right arm delivers from the +y side: an object it set down there leaves less room.
+    controller.placed["mug"] = np.array([zone.centre[0], zone.centre[1] + 0.3])
+    room = {side: controller.zone_room(side, "can") for side in ("r", "l")}
+    assert room["l"] == empty["l"] and room["r"] < empty["r"]
+    assert controller.zone_room("r", "biscuit_box") < controller.zone_room("r", "can")  # a bigger spot radius
+    assert controller.request(("pick_up", "can")).accepted
+    assert controller.ctx.first_arm == "l"
+    # With equal room the preferred arm goes first.
+    controller = FetchDeliverController(world, perception="oracle", first_arm="r")
+    assert controller.request(("pick_up", "can")).accepted
+    assert controller.ctx.first_arm == "r"
