@@ -1,7 +1,7 @@
 """``hoi-assist benchmark ...`` and ``hoi-assist scenarios``: the benchmark commands and their options.
 
 ``hoi_assist_env.cli`` builds the parser and dispatches; this module holds the benchmark
-subcommands (prediction, fetch, assist, compare) and the scenario statistics, with the option
+subcommands (prediction, anticipation, fetch, assist, compare) and the scenario statistics, with the option
 helpers they share. Every refusal is one ``error:`` line (exit status 2).
 """
 
@@ -211,6 +211,34 @@ def cmd_benchmark_prediction(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_benchmark_anticipation(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from hoi_assist_env.data import load_dataset
+    from hoi_assist_env.evaluation.anticipation import (
+        benchmark_anticipation,
+        markdown_header,
+        markdown_row,
+        write_results,
+    )
+    from hoi_assist_env.predictors import available_predictors
+
+    if args.predictor not in available_predictors():
+        raise SystemExit(
+            f"error: unknown predictor {args.predictor!r}; valid: {', '.join(available_predictors())}"
+        )
+    if not (np.isfinite(args.lead_s) and args.lead_s > 0):
+        raise SystemExit(f"error: --lead-s must be a positive number of seconds, got {args.lead_s}")
+    config = read_config(args.config)
+    dataset = load_dataset(args.data)
+    results, runs = benchmark_anticipation(args.predictor, config, dataset, args.protocol, args.lead_s)
+    out = write_results(results, runs, args.out, figures=not args.no_figures)
+    print(markdown_header(results["horizons_s"]))
+    print(markdown_row(results))
+    print(f"wrote {out.resolve()}/results.json, results.md" + ("" if args.no_figures else " and figures"))
+    return 0
+
+
 def cmd_benchmark_fetch(args: argparse.Namespace) -> int:
     from hoi_assist_env.evaluation.fetch import benchmark_fetch, format_summary, write_results
 
@@ -226,12 +254,12 @@ def cmd_benchmark_fetch(args: argparse.Namespace) -> int:
 def cmd_benchmark_compare(args: argparse.Namespace) -> int:
     from hoi_assist_env.evaluation.prediction import compare
 
-    print(compare(args.results))
+    print(compare(args.results, figures=args.figures))
     return 0
 
 
 def add_benchmark_parsers(sub) -> None:
-    """Add ``benchmark {prediction,assist,fetch,compare}`` and ``scenarios`` to ``sub``."""
+    """Add ``benchmark {prediction,anticipation,assist,fetch,compare}`` and ``scenarios`` to ``sub``."""
     bench = sub.add_parser(
         "benchmark", help="score predictors: `benchmark prediction`, `benchmark assist`, `benchmark compare`"
     )
@@ -300,6 +328,25 @@ def add_benchmark_parsers(sub) -> None:
     p.add_argument("--rerun", help="also write a rerun recording (.rrd) of all episodes (one process)")
     p.add_argument("--no-figures", action="store_true", help="skip the matplotlib figures")
     p.set_defaults(func=cmd_benchmark_assist)
+    p = bench_sub.add_parser(
+        "anticipation",
+        help="score a predictor's need forecast offline, fold by fold (AP and Brier per horizon, need lead time)",
+    )
+    p.add_argument("--predictor", required=True, help="a registered predictor that forecasts needs")
+    p.add_argument("--config", help="JSON file of predictor options")
+    p.add_argument(
+        "--data", required=True, help="dataset directory (`hoi-assist dataset --scenario v1` for v1 scripts)"
+    )
+    p.add_argument("--protocol", default="loso", choices=("loso",), help="leave-one-subject-out (default)")
+    p.add_argument(
+        "--lead-s",
+        type=float,
+        default=30.0,
+        help="look-ahead of the need lead time, s: the expected time per fetch (default 30)",
+    )
+    p.add_argument("--out", required=True, help="results directory")
+    p.add_argument("--no-figures", action="store_true", help="skip the matplotlib figures")
+    p.set_defaults(func=cmd_benchmark_anticipation)
     p = bench_sub.add_parser("fetch", help="seeded fetch-and-deliver trials of the robot controller")
     p.add_argument("--trials", type=int, default=50, help="number of trials (default 50)")
     p.add_argument("--seed", type=int, default=0, help="seed of the first trial (trial i uses seed + i)")
@@ -308,6 +355,9 @@ def add_benchmark_parsers(sub) -> None:
     p.set_defaults(func=cmd_benchmark_fetch)
     p = bench_sub.add_parser("compare", help="merge results directories into one Markdown table")
     p.add_argument("results", nargs="+", help="results directories")
+    p.add_argument(
+        "--figures", metavar="DIR", help="also draw every anticipation result in one pair of figures in DIR"
+    )
     p.set_defaults(func=cmd_benchmark_compare)
 
     p = sub.add_parser(

@@ -45,13 +45,16 @@ import numpy as np
 from hoi_assist_env.envs.session import CONTROLLER_STATUSES
 from hoi_assist_env.envs.spaces import NO_REQUEST, encode_request
 from hoi_assist_env.perception.frame import Frame
-from hoi_assist_env.predictors.base import NO_PREDICTION, BasePredictor, Prediction, check_need_probs
+from hoi_assist_env.predictors.base import (
+    DEFAULT_LEAD_S,
+    NO_PREDICTION,
+    BasePredictor,
+    Prediction,
+    check_need_probs,
+)
 from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS, LABELS, label_of, required_in_reach, wait_label
 from hoi_assist_env.world.objects import BRINGS, FETCHED_FOR
 
-#: Default ``lead_s`` of the forecast rule: the expected time per fetch, seconds (the fetch
-#: benchmark's median, 28.8 s over 50 trials, rounded up).
-DEFAULT_LEAD_S = 30.0
 #: Commit rules of :class:`PredictorPolicy`.
 RULES: tuple[str, ...] = ("auto", "forecast", "next_segment")
 #: Controller statuses in which the robot is free for a new request.

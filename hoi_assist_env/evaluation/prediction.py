@@ -27,11 +27,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from hoi_assist_env import __version__
-from hoi_assist_env.data.splits import leave_one_subject_out
 from hoi_assist_env.data.storage import Dataset
+from hoi_assist_env.evaluation.folds import run_folds
 from hoi_assist_env.metrics import (
     confusion_matrix,
     edit_score,
@@ -180,24 +179,14 @@ def benchmark_prediction(
     if protocol not in PROTOCOLS:
         raise ValueError(f"unknown protocol {protocol!r}; valid: {list(PROTOCOLS)}")
     make_predictor(name, **config)  # validate the name and options before any work
-    folds = leave_one_subject_out(dataset.episodes)
-    fold_results, all_runs = [], []
-    bar = tqdm(
-        total=sum(len(f.test) for f in folds), desc=f"{name} test episodes", unit="ep", disable=not progress
+    fold_results, all_runs = run_folds(
+        name,
+        config,
+        dataset,
+        run_episode,
+        lambda runs, predictor: score_runs(runs, predictor.commit_threshold, details=False),
+        progress,
     )
-    for fold in folds:
-        predictor = make_predictor(name, **config)
-        start = time.perf_counter()
-        predictor.fit(list(fold.train))
-        train_s = time.perf_counter() - start
-        runs = []
-        for episode in fold.test:
-            runs.append(run_episode(predictor, episode))
-            bar.update(1)
-        scored = score_runs(runs, predictor.commit_threshold, details=False)
-        fold_results.append({"test_subject": fold.test_subject, "train_time_s": train_s, **scored})
-        all_runs += runs
-    bar.close()
     predictor = make_predictor(name, **config)
     overall = score_runs(all_runs, predictor.commit_threshold)
 
@@ -290,8 +279,10 @@ def write_results(results: dict, runs: list[EpisodeRun], out: str | Path, figure
     return out
 
 
-def compare(directories: list[str | Path]) -> str:
-    """One Markdown table from several results directories (prediction and assistance kept apart)."""
+def compare(directories: list[str | Path], figures: str | Path | None = None) -> str:
+    """Markdown tables from several results directories (prediction, anticipation and
+    assistance kept apart); ``figures``: a directory for the anticipation results' figures,
+    every predictor in one pair."""
     rows = []
     for d in directories:
         path = Path(d) / "results.json"
@@ -301,7 +292,8 @@ def compare(directories: list[str | Path]) -> str:
             )
         rows.append(json.loads(path.read_text()))
     assist = [r for r in rows if r.get("benchmark") == "assist"]
-    prediction = [r for r in rows if r.get("benchmark") != "assist"]
+    forecasts = [r for r in rows if r.get("benchmark") == "anticipation"]
+    prediction = [r for r in rows if r.get("benchmark") not in ("assist", "anticipation")]
     tables = []
     if prediction:
         ids = {r["dataset"]["id"] for r in prediction}
@@ -312,6 +304,10 @@ def compare(directories: list[str | Path]) -> str:
         )
         prediction.sort(key=lambda r: (not r.get("privileged"), r["predictor"]))
         tables.append(MARKDOWN_HEADER + "\n" + "\n".join(markdown_row(r) for r in prediction) + note)
+    if forecasts:
+        tables.append(_anticipation_table(forecasts, figures))
+    elif figures is not None:
+        raise ValueError("--figures draws anticipation results; none of the directories holds one")
     if assist:
         from hoi_assist_env.evaluation.assist_results import FORMAT_VERSION, markdown_table, table_note
 
@@ -324,3 +320,24 @@ def compare(directories: list[str | Path]) -> str:
                 )
             tables.append(markdown_table(r) + "\n\n" + table_note(r))
     return "\n\n".join(tables)
+
+
+def _anticipation_table(rows: list[dict], figures: str | Path | None) -> str:
+    """The anticipation results ``rows`` as one table (oracle first), refusing mixed settings."""
+    from hoi_assist_env.evaluation.anticipation import markdown_header, markdown_row
+
+    for key in ("horizons_s", "lead_s"):
+        if len({json.dumps(r[key]) for r in rows}) > 1:
+            raise ValueError(f"the anticipation results differ in {key}: rerun them with the same settings")
+    rows = sorted(rows, key=lambda r: (not r.get("privileged"), r["predictor"]))
+    ids = {r["dataset"]["id"] for r in rows}
+    note = (
+        ""
+        if len(ids) == 1
+        else f"\n\nwarning: the results come from {len(ids)} different datasets: {sorted(ids)}"
+    )
+    if figures is not None:
+        from hoi_assist_env.viz.need_figures import anticipation_figures
+
+        anticipation_figures(rows, figures)
+    return markdown_header(rows[0]["horizons_s"]) + "\n" + "\n".join(markdown_row(r) for r in rows) + note

@@ -5,6 +5,7 @@ recorded episodes; they never touch MuJoCo.
 """
 
 from hoi_assist_env.predictors.base import (
+    DEFAULT_LEAD_S,
     NEED_HORIZONS_S,
     NO_PREDICTION,
     BasePredictor,
@@ -50,6 +51,7 @@ def __getattr__(name: str):
 
 
 __all__ = [
+    "DEFAULT_LEAD_S",
     "NEED_HORIZONS_S",
     "NO_PREDICTION",
     "BasePredictor",

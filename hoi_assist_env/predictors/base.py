@@ -29,6 +29,9 @@ NO_PREDICTION = -1
 #: Horizons (s) of the need forecast: ``Prediction.need_probs[k, j]`` is the probability that
 #: ``FETCHABLE_OBJECTS[k]`` is needed within reach within ``NEED_HORIZONS_S[j]`` seconds.
 NEED_HORIZONS_S: tuple[float, ...] = (5.0, 10.0, 20.0, 30.0, 60.0, 120.0)
+#: The look-ahead (s) a forecast is acted on and scored at by default: the expected time per
+#: fetch (the fetch benchmark's median, 28.8 s over 50 trials, rounded up).
+DEFAULT_LEAD_S = 30.0
 
 
 def check_need_probs(need_probs: object, who: str = "a predictor") -> np.ndarray:
@@ -140,6 +143,8 @@ class BasePredictor(ABC):
     #: True for a predictor that reads ``Frame.object_appearance`` (the observer image's object
     #: features): the environment then renders that image at reset (one off-screen render).
     uses_appearance = False
+    #: True for a predictor whose every prediction carries a need forecast (``need_probs``).
+    forecasts_needs = False
 
     def __init__(self, commit_threshold: float = 0.5) -> None:
         if not 0.0 <= commit_threshold <= 1.0:

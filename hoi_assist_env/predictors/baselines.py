@@ -1,7 +1,9 @@
 """Baselines that bracket the scale.
 
 - ``oracle`` -- **privileged upper bound**: given the episode's true labels, it knows the
-  current tuple, the next one and exactly when it starts. Never a method; every table marks it.
+  current tuple, the next one and exactly when it starts, and its need forecast is the truth
+  (1 where the object is needed within the horizon, else 0). Never a method; every table marks
+  it. (In the environment the policy reads the script instead: see ``envs.policy``.)
 - ``reactive`` -- recognises the current tuple and predicts nothing ahead (``next`` = -1), so
   its lead time is zero by construction. In the environment it is the robot that acts once it
   sees the human wait.
@@ -10,7 +12,9 @@
   confidence), horizon = the label's mean duration minus the time it has been recognised; the
   need forecast is a semi-Markov rollout (transitions plus learned duration distributions,
   exact dynamic programming: :mod:`~hoi_assist_env.predictors.semi_markov`).
-- ``random`` -- uniform over the labels seen in training (all labels when not trained); seeded.
+- ``random`` -- uniform over the labels seen in training (all labels when not trained); its need
+  forecast is uniform noise sorted along the horizons (a second generator, so the labels it
+  draws are those it drew before it had a forecast); seeded.
 - ``prior`` -- **blind**: ignores the frames but for the clock. It learns from the training
   episodes only how often and how soon each fetchable object is first needed, and forecasts
   ``need_probs`` as those frequencies conditioned on the time elapsed: P(first needed within
@@ -28,7 +32,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from hoi_assist_env.data.episode import Episode
-from hoi_assist_env.metrics.needs import first_need_times
+from hoi_assist_env.metrics.needs import first_need_times, need_targets
 from hoi_assist_env.metrics.segmental import segments_of
 from hoi_assist_env.perception.frame import Frame
 from hoi_assist_env.predictors.base import (
@@ -49,12 +53,14 @@ class OraclePredictor(PrivilegedPredictor):
     """Reads the true labels (privileged): the upper bound on prediction."""
 
     name = "oracle"
+    forecasts_needs = True
 
     def __init__(self, commit_threshold: float = 0.5) -> None:
         super().__init__(commit_threshold)
         self._labels = np.zeros(0, dtype=np.int64)
         self._next = np.zeros(0, dtype=np.int64)
         self._boundary = np.zeros(0, dtype=np.int64)
+        self._needs = np.zeros((0, len(FETCHABLE_OBJECTS), len(NEED_HORIZONS_S)), dtype=np.float32)
         self._t = 0
 
     def set_episode(self, labels: np.ndarray) -> None:
@@ -66,6 +72,8 @@ class OraclePredictor(PrivilegedPredictor):
         for (_, start, end), (label, _, _) in zip(segs[:-1], segs[1:]):
             self._next[start:end] = label
             self._boundary[start:end] = end
+        tau = need_targets(labels, FPS)  # (T, K) seconds to each object's next need
+        self._needs = (tau[:, :, None] <= np.asarray(NEED_HORIZONS_S)).astype(np.float32)
         self._t = 0
 
     def reset(self) -> None:
@@ -80,7 +88,9 @@ class OraclePredictor(PrivilegedPredictor):
         self._t += 1
         nxt = int(self._next[t])
         horizon = (self._boundary[t] - t) / FPS if nxt != NO_PREDICTION else math.inf
-        return Prediction(int(self._labels[t]), nxt, 1.0 if nxt != NO_PREDICTION else 0.0, float(horizon))
+        return Prediction(
+            int(self._labels[t]), nxt, 1.0 if nxt != NO_PREDICTION else 0.0, float(horizon), self._needs[t]
+        )
 
 
 class _RecognisingPredictor(BasePredictor):
@@ -132,6 +142,7 @@ class MarkovPredictor(_RecognisingPredictor):
     """
 
     name = "markov"
+    forecasts_needs = True
 
     def __init__(
         self,
@@ -204,6 +215,7 @@ class RandomPredictor(BasePredictor):
     """Uniformly random current and next tuples (seeded); chance level."""
 
     name = "random"
+    forecasts_needs = True
     learns = True
 
     def __init__(self, commit_threshold: float = 0.5, seed: int = 0) -> None:
@@ -211,6 +223,7 @@ class RandomPredictor(BasePredictor):
         self.seed = int(seed)
         self.labels = np.arange(N_LABELS)
         self._rng = np.random.default_rng(self.seed)
+        self._need_rng = np.random.default_rng([self.seed, 1])
 
     def config(self) -> dict:
         return {**super().config(), "seed": self.seed}
@@ -221,7 +234,10 @@ class RandomPredictor(BasePredictor):
 
     def _observe(self, frame: Frame) -> Prediction:
         current, nxt = self._rng.choice(self.labels, size=2)
-        return Prediction(int(current), int(nxt), 1.0 / len(self.labels), float(self._rng.uniform(0.0, 3.0)))
+        horizon = float(self._rng.uniform(0.0, 3.0))
+        shape = (len(FETCHABLE_OBJECTS), len(NEED_HORIZONS_S))
+        need_probs = np.sort(self._need_rng.random(shape), axis=1).astype(np.float32)
+        return Prediction(int(current), int(nxt), 1.0 / len(self.labels), horizon, need_probs)
 
     def _state(self) -> dict[str, np.ndarray]:
         return {"labels": self.labels}
@@ -242,6 +258,7 @@ class PriorPredictor(BasePredictor):
     """
 
     name = "prior"
+    forecasts_needs = True
     learns = True
 
     def __init__(self, commit_threshold: float = 0.5) -> None:

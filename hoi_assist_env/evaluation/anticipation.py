@@ -1,0 +1,239 @@
+"""The anticipation benchmark: a predictor's need forecast, scored offline fold by fold.
+
+The offline twin of ``benchmark assist``: on a recorded dataset (``hoi-assist dataset
+--scenario v1`` gives the v1-length scripts), each fold's predictor is made afresh, fitted on
+the training subjects and run online over each test episode (frames without truth; the
+``oracle`` alone is handed the labels). Every frame's ``Prediction.need_probs`` is checked
+(:func:`~hoi_assist_env.predictors.base.check_need_probs`: a malformed forecast stops the run
+with the predictor's name and the problem) and scored as ``design/metrics.md`` defines
+(:mod:`~hoi_assist_env.metrics.need_forecast`):
+
+- per object and horizon, average precision and Brier score of "needed within h s", pooled over
+  every test episode; their mean over the objects that have a positive frame;
+- per need event, the need lead time at ``lead_s`` (the forecast rule's look-ahead) and the
+  predictor's commit threshold, summarised as the segment lead time is.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from hoi_assist_env import __version__
+from hoi_assist_env.data.storage import Dataset
+from hoi_assist_env.evaluation.folds import run_folds
+from hoi_assist_env.metrics import need_targets, summarise_lead_times
+from hoi_assist_env.metrics.need_forecast import interpolate_within, need_forecast_scores, need_lead_times
+from hoi_assist_env.predictors import DEFAULT_LEAD_S, NEED_HORIZONS_S, check_need_probs, make_predictor
+from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS
+
+FPS = 30.0
+PROTOCOLS = ("loso",)
+#: The horizon (s) of the headline AP: about one fetch.
+HEADLINE_HORIZON_S = 30.0
+
+
+@dataclass
+class ForecastRun:
+    """One test episode's need forecasts: ``probs`` (T, K, H) beside the truth ``tau`` (T, K) s."""
+
+    subject: int
+    index: int
+    labels: np.ndarray
+    tau: np.ndarray
+    probs: np.ndarray
+
+
+def run_forecasts(predictor, episode) -> ForecastRun:
+    """Run ``predictor`` over ``episode`` (online, frames without truth) and keep its forecasts.
+
+    Raises ValueError naming the predictor when a frame's forecast is missing or malformed.
+    """
+    if getattr(predictor, "offline", False):
+        raise ValueError(f"predictor {predictor.name!r} is offline (non-causal): it cannot forecast needs")
+    predictor.reset()
+    if getattr(predictor, "privileged", False):
+        predictor.set_episode(episode.labels)
+    probs = np.empty((episode.n_frames, len(FETCHABLE_OBJECTS), len(NEED_HORIZONS_S)), dtype=np.float32)
+    for t, frame in enumerate(episode.frames()):
+        pred = predictor.observe(frame)
+        if pred.need_probs is None:
+            raise ValueError(
+                f"predictor {predictor.name!r} gives no need forecast (Prediction.need_probs is None); "
+                f"forecasting predictors: {', '.join(forecasting_predictors())}"
+            )
+        where = (
+            f"predictor {predictor.name!r}, subject {episode.subject_id} episode {episode.index} frame {t}"
+        )
+        probs[t] = check_need_probs(pred.need_probs, where)
+    labels = episode.labels.astype(np.int64)
+    return ForecastRun(episode.subject_id, episode.index, labels, need_targets(labels, FPS), probs)
+
+
+def forecasting_predictors() -> list[str]:
+    """The registered predictors whose predictions carry a need forecast (``forecasts_needs``)."""
+    from hoi_assist_env.predictors import available_predictors, predictor_class
+
+    names = []
+    for name in available_predictors():
+        cls = predictor_class(name)
+        if getattr(cls, "forecasts_needs", False):
+            names.append(name)
+    return names
+
+
+def score_forecasts(runs: list[ForecastRun], lead_s: float, threshold: float, details: bool = True) -> dict:
+    """AP, Brier and need lead times of ``runs`` (see the module docstring)."""
+    scores = need_forecast_scores([r.tau for r in runs], [r.probs for r in runs], NEED_HORIZONS_S, FPS)
+    per_object = {
+        obj: {
+            f"{h:g}s": {
+                "ap": _num(scores["ap"][k, j]),
+                "brier": _num(scores["brier"][k, j]),
+                "positives": int(scores["positives"][k, j]),
+                "evaluated": int(scores["evaluated"][k, j]),
+            }
+            for j, h in enumerate(NEED_HORIZONS_S)
+        }
+        for k, obj in enumerate(FETCHABLE_OBJECTS)
+        if scores["positives"][k].any()
+    }
+    mean = {}
+    for j, h in enumerate(NEED_HORIZONS_S):
+        ap = scores["ap"][:, j]
+        has = ~np.isnan(ap)
+        mean[f"{h:g}s"] = {
+            "ap": _num(ap[has].mean()) if has.any() else None,
+            "brier": _num(np.nanmean(scores["brier"][has, j])) if has.any() else None,
+            "objects": int(has.sum()),
+        }
+    leads = [
+        need_lead_times(r.labels, interpolate_within(r.probs, NEED_HORIZONS_S, lead_s), threshold, FPS)
+        for r in runs
+    ]
+    leads = np.concatenate(leads) if leads else np.zeros(0)
+    out = {
+        "episodes": len(runs),
+        "frames": int(sum(r.labels.size for r in runs)),
+        "mean_over_objects": mean,
+        "per_object": per_object,
+        "need_lead_time": summarise_lead_times(leads).as_dict(),
+    }
+    if details:
+        out["need_lead_time"]["values_s"] = [round(float(v), 4) for v in leads]
+    return out
+
+
+def _num(value: float) -> float | None:
+    """A JSON-ready float (None for NaN)."""
+    return None if np.isnan(value) else float(value)
+
+
+def benchmark_anticipation(
+    name: str,
+    config: dict,
+    dataset: Dataset,
+    protocol: str = "loso",
+    lead_s: float = DEFAULT_LEAD_S,
+    progress: bool = True,
+) -> tuple[dict, list[ForecastRun]]:
+    """Results dictionary (see the module docstring) and the per-episode forecasts."""
+    if protocol not in PROTOCOLS:
+        raise ValueError(f"unknown protocol {protocol!r}; valid: {list(PROTOCOLS)}")
+    if not (np.isfinite(lead_s) and lead_s > 0):
+        raise ValueError(f"lead_s must be a positive number of seconds, got {lead_s}")
+    predictor = make_predictor(name, **config)  # validate the name and options before any work
+    if getattr(type(predictor), "forecasts_needs", None) is False:  # else found at its first frame
+        raise ValueError(
+            f"predictor {name!r} gives no need forecast; forecasting predictors: "
+            f"{', '.join(forecasting_predictors())}"
+        )
+    fold_results, all_runs = run_folds(
+        name,
+        config,
+        dataset,
+        run_forecasts,
+        lambda runs, predictor: score_forecasts(runs, lead_s, predictor.commit_threshold, details=False),
+        progress,
+    )
+    from hoi_assist_env.evaluation.prediction import dataset_id
+
+    results = {
+        "benchmark": "anticipation",
+        "predictor": name,
+        "privileged": bool(getattr(predictor, "privileged", False)),
+        "config": predictor.config(),
+        "protocol": protocol,
+        "lead_s": float(lead_s),
+        "commit_threshold": predictor.commit_threshold,
+        "horizons_s": list(NEED_HORIZONS_S),
+        "dataset": {
+            "path": str(dataset.path),
+            "id": dataset_id(dataset),
+            "seed": dataset.metadata.get("seed"),
+            "activity_set": dataset.metadata.get("activity_set"),
+            "scenario": dataset.metadata.get("scenario"),
+            "subjects": dataset.subjects,
+            "episodes": len(dataset.episodes),
+        },
+        "package_version": __version__,
+        "machine": f"{platform.processor() or platform.machine()}, Python {platform.python_version()}",
+        "overall": score_forecasts(all_runs, lead_s, predictor.commit_threshold),
+        "folds": fold_results,
+        "conventions": {
+            "target": "y = [seconds to the next need of the object <= h]; frames whose remaining "
+            "episode is shorter than h and show no need are censored (left out for h)",
+            "ap": "step-wise average precision (scikit-learn's), pooled over the test episodes' "
+            "evaluated frames; mean over the objects with a positive frame",
+            "brier": "mean squared error of need_within(o, h) against y",
+            "need_lead_time": f"per need event (a need after a period without it; none at frame 0): "
+            f"how long need_within(o, {lead_s:g} s) stayed >= the commit threshold "
+            f"({predictor.commit_threshold}) before the need; 0 = missed",
+        },
+    }
+    return results, all_runs
+
+
+def markdown_row(results: dict) -> str:
+    o = results["overall"]
+    name = results["predictor"] + (" (privileged upper bound)" if results.get("privileged") else "")
+    aps = " / ".join(
+        "-"
+        if o["mean_over_objects"][f"{h:g}s"]["ap"] is None
+        else f"{o['mean_over_objects'][f'{h:g}s']['ap']:.2f}"
+        for h in results["horizons_s"]
+    )
+    head = o["mean_over_objects"][f"{HEADLINE_HORIZON_S:g}s"]
+    brier = "-" if head["brier"] is None else f"{head['brier']:.3f}"
+    lead = o["need_lead_time"]
+    return (
+        f"| {name} | {aps} | {brier} | {lead['median_s']:.1f} / {lead['mean_s']:.1f} "
+        f"| {100 * lead['miss_rate']:.0f}% | {lead['boundaries']} |"
+    )
+
+
+def markdown_header(horizons_s=NEED_HORIZONS_S) -> str:
+    hs = "/".join(f"{h:g}" for h in horizons_s)
+    return (
+        f"| predictor | need AP at {hs} s (mean over objects) | Brier at {HEADLINE_HORIZON_S:g} s "
+        "| need lead median / mean (s) | missed | need events |\n|---|---|---|---|---|---|"
+    )
+
+
+def write_results(results: dict, runs: list[ForecastRun], out: str | Path, figures: bool = True) -> Path:
+    """Write results.json, results.md and (optionally) the figures into ``out``."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "results.json").write_text(json.dumps(results, indent=1))
+    (out / "results.md").write_text(
+        markdown_header(results["horizons_s"]) + "\n" + markdown_row(results) + "\n"
+    )
+    if figures:
+        from hoi_assist_env.viz.need_figures import anticipation_figures
+
+        anticipation_figures([results], out)
+    return out

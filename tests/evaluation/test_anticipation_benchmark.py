@@ -1,0 +1,97 @@
+"""The anticipation benchmark end to end: results.json, figures, Markdown, compare, refusals."""
+
+import json
+
+import numpy as np
+import pytest
+
+from hoi_assist_env.cli import main
+from hoi_assist_env.evaluation.anticipation import benchmark_anticipation, run_forecasts, write_results
+from hoi_assist_env.evaluation.prediction import compare
+from hoi_assist_env.predictors import NEED_HORIZONS_S, BasePredictor, Prediction
+from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS
+
+
+@pytest.fixture(scope="module")
+def results(small_dataset, tmp_path_factory):
+    out = {}
+    for name in ("oracle", "prior", "markov", "random"):
+        res, runs = benchmark_anticipation(name, {}, small_dataset, progress=False)
+        out[name] = write_results(res, runs, tmp_path_factory.mktemp(name))
+    return out
+
+
+def _load(path):
+    return json.loads((path / "results.json").read_text())
+
+
+def test_the_oracle_s_forecast_is_the_truth(results):
+    res = _load(results["oracle"])
+    assert res["privileged"] and res["lead_s"] == 30.0 and res["horizons_s"] == list(NEED_HORIZONS_S)
+    for h in NEED_HORIZONS_S:
+        mean = res["overall"]["mean_over_objects"][f"{h:g}s"]
+        assert mean["objects"] >= 1 and mean["ap"] == 1.0 and mean["brier"] == 0.0
+    lead = res["overall"]["need_lead_time"]
+    assert lead["boundaries"] > 0 and lead["miss_rate"] == 0.0
+
+
+def test_results_hold_every_figure_and_learners_sit_below_the_oracle(results):
+    for name in ("prior", "markov", "random"):
+        res = _load(results[name])
+        assert len(res["folds"]) == 3 and res["protocol"] == "loso" and not res["privileged"]
+        for obj, per_h in res["overall"]["per_object"].items():
+            assert obj in FETCHABLE_OBJECTS and set(per_h) == {f"{h:g}s" for h in NEED_HORIZONS_S}
+            for v in per_h.values():
+                assert v["evaluated"] >= v["positives"] >= 0
+                assert v["brier"] is None or 0.0 <= v["brier"] <= 1.0
+        assert res["overall"]["mean_over_objects"]["30s"]["ap"] < 1.0
+        assert (
+            len(res["overall"]["need_lead_time"]["values_s"])
+            == res["overall"]["need_lead_time"]["boundaries"]
+        )
+        for figure in ("need_ap_vs_horizon.png", "need_lead_hist.png"):
+            assert (results[name] / figure).stat().st_size > 0
+    assert (results["markov"] / "results.md").read_text().startswith("| predictor | need AP")
+
+
+def test_compare_puts_every_predictor_in_one_table_and_one_figure(results, tmp_path):
+    table = compare([results[n] for n in ("random", "markov", "oracle", "prior")], figures=tmp_path / "fig")
+    rows = [line for line in table.splitlines() if line.startswith("| ") and "need AP" not in line]
+    assert rows[0].startswith("| oracle (privileged upper bound)") and len(rows) == 4
+    assert (tmp_path / "fig" / "need_ap_vs_horizon.png").is_file()
+    assert (tmp_path / "fig" / "need_lead_hist.png").is_file()
+
+
+class _Decreasing(BasePredictor):
+    name = "decreasing"
+
+    def _observe(self, frame):
+        probs = np.tile(np.linspace(1.0, 0.0, len(NEED_HORIZONS_S)), (len(FETCHABLE_OBJECTS), 1))
+        return Prediction(-1, -1, 0.0, need_probs=probs.astype(np.float32))
+
+
+class _Silent(BasePredictor):
+    name = "silent"
+
+    def _observe(self, frame):
+        return Prediction(-1, -1, 0.0)
+
+
+def test_a_malformed_or_missing_forecast_is_refused_naming_the_predictor(small_dataset):
+    episode = small_dataset.episodes[0]
+    with pytest.raises(ValueError, match=r"predictor 'decreasing'.*frame 0: need_probs must not decrease"):
+        run_forecasts(_Decreasing(), episode)
+    with pytest.raises(ValueError, match=r"predictor 'silent' gives no need forecast.*markov"):
+        run_forecasts(_Silent(), episode)
+
+
+def test_cli_refusals_are_one_line(tmp_path, capsys, small_dataset):
+    base = ["benchmark", "anticipation", "--data", str(small_dataset.path), "--out", str(tmp_path / "r")]
+    assert main([*base, "--predictor", "reactive"]) == 2
+    err = capsys.readouterr().err
+    assert "'reactive' gives no need forecast" in err and "oracle" in err and len(err.splitlines()) == 1
+    assert main([*base, "--predictor", "crystal_ball"]) == 2
+    assert "unknown predictor 'crystal_ball'; valid:" in capsys.readouterr().err
+    assert main([*base, "--predictor", "prior", "--lead-s", "-1"]) == 2
+    assert "--lead-s must be a positive" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
