@@ -83,10 +83,13 @@ def cmd_benchmark_assist(args: argparse.Namespace) -> int:
         "--max-seconds": args.max_seconds,
     }
     if args.resume:
-        given = [flag for flag, value in settings.items() if value]
+        # Rows may be added to a run (paired with its rows); its episodes and environment are kept.
+        row_flags = ("--predictor", "--policy", "--checkpoint", "--config")
+        given = [flag for flag, value in settings.items() if value and flag not in row_flags]
         if given:
             raise SystemExit(
-                f"error: --resume takes every setting from {args.out}/run.json; drop {', '.join(given)}"
+                f"error: --resume takes the episodes and environment from {args.out}/run.json "
+                f"(only rows may be added: {', '.join(row_flags)}); drop {', '.join(given)}"
             )
         config = None
     else:
@@ -323,7 +326,10 @@ def add_benchmark_parsers(sub) -> None:
         "--ray", metavar="ADDRESS", help="run the episodes as Ray tasks on a cluster: auto or HOST:PORT"
     )
     p.add_argument(
-        "--resume", action="store_true", help="complete an interrupted run in --out (its settings are kept)"
+        "--resume",
+        action="store_true",
+        help="complete an interrupted run in --out (its episodes and environment are kept); with "
+        "--predictor/--policy, add those rows to it, on the same episodes (paired)",
     )
     p.add_argument("--rerun", help="also write a rerun recording (.rrd) of all episodes (one process)")
     p.add_argument("--no-figures", action="store_true", help="skip the matplotlib figures")

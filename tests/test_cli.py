@@ -154,7 +154,9 @@ def test_resume_takes_the_settings_of_the_run(tmp_path, capsys):
     assert main(["benchmark", "assist", "--out", str(tmp_path / "none"), "--resume"]) == 2
     assert "holds no benchmark run to resume" in capsys.readouterr().err
     assert main(["benchmark", "assist", "--out", str(tmp_path), "--resume", "--episodes", "3"]) == 2
-    assert "--resume takes every setting from" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "--resume takes the episodes and environment from" in err and "drop --episodes" in err
+    assert "only rows may be added: --predictor" in err
 
 
 def test_dataset_command_writes_and_refuses_to_overwrite(tmp_path, capsys):

@@ -75,10 +75,13 @@ def row_names(predictors: Sequence[str] = (), policies: Sequence[str] = ()) -> l
         if name not in known_policies:
             raise ValueError(f"unknown policy {name!r}; available policies: {known_policies}")
     names = [*predictors, *policies] if (predictors or policies) else [*known_predictors, *known_policies]
-    names += [b for b in BASELINES if b not in names]
-    names = list(dict.fromkeys(names))
+    return table_order([*names, *BASELINES])
+
+
+def table_order(names: Sequence[str]) -> list[str]:
+    """``names`` without repeats in table order: the oracle, the methods, the baselines, random."""
     order = {"oracle": 0, **{b: 2 + i for i, b in enumerate(BASELINES)}, "random": 2 + len(BASELINES)}
-    return sorted(names, key=lambda n: (order.get(n, 1), n))
+    return sorted(dict.fromkeys(names), key=lambda n: (order.get(n, 1), n))
 
 
 def training_episodes(

@@ -64,6 +64,10 @@ class RunStore:
         except OSError as err:
             raise ValueError(f"cannot write into --out {self.out}: {err}") from None
 
+    def update_manifest(self, manifest: dict) -> None:
+        """Rewrite the settings of the run in ``out`` (rows added to it)."""
+        self._write(self.out / MANIFEST, json.dumps(manifest, indent=1).encode())
+
     def manifest(self) -> dict:
         """The settings of the run in ``out`` (for ``resume``)."""
         path = self.out / MANIFEST

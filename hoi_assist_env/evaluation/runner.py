@@ -274,11 +274,13 @@ def benchmark_assist(
     episode ``i`` = subject ``1 + i % 6``, reset seed ``seed + i``, for every row. A learner
     without a checkpoint is fitted on ``train_episodes_per_subject`` generated episodes per
     subject (default: 1 in scenario v0, 3 in v1). With ``resume``, the settings come from
-    ``out/run.json`` and only the unfinished episodes run. ``env_options``: see :func:`run_tasks`
-    (not kept for ``resume``).
+    ``out/run.json`` and only the unfinished episodes run; ``predictors`` and ``policies`` given
+    with ``resume`` are added to the run as new rows (with ``checkpoints`` and ``options``,
+    trained as the run's learners were), on the same episodes and seeds: paired with the rows
+    already there. ``env_options``: see :func:`run_tasks` (not kept for ``resume``).
     """
     from hoi_assist_env.evaluation.assist_results import summarise_run, write_results
-    from hoi_assist_env.evaluation.assistance import prepare_rows, row_names
+    from hoi_assist_env.evaluation.assistance import prepare_rows, row_names, table_order
 
     store = RunStore(out)
     if resume:
@@ -286,6 +288,17 @@ def benchmark_assist(
         config = AssistConfig(**manifest["env"])
         names = manifest["row_names"]
         rows = store.load_rows(names)
+        added = (
+            [n for n in row_names(predictors, policies) if n not in names] if predictors or policies else []
+        )
+        if added:
+            n_train, train_seed = manifest["train_episodes_per_subject"], manifest["train_seed"]
+            new_rows = prepare_rows(added, config, checkpoints, options, n_train, train_seed, progress)
+            store.save_rows(new_rows)
+            rows += new_rows
+            names = manifest["row_names"] = table_order([*names, *added])
+            rows.sort(key=lambda r: names.index(r.name))
+            store.update_manifest(manifest)
     else:
         config = config or AssistConfig(scenario="v1")
         if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:

@@ -93,6 +93,44 @@ def test_an_interrupted_run_keeps_its_episodes_and_resume_completes_it(tmp_path,
     assert _episodes(resumed) == _episodes(fresh)
 
 
+def test_resume_adds_rows_paired_with_the_run_s_episodes(tmp_path, checkpoints, small_dataset):
+    out = tmp_path / "run"
+    first = _run(out, checkpoints, episodes=2)
+    markov = make_predictor("markov", iterations=30)
+    markov.fit(small_dataset.episodes)
+    markov.save(tmp_path / "markov")
+    added = benchmark_assist(
+        out,
+        ["markov"],
+        resume=True,
+        checkpoints={"markov": tmp_path / "markov.npz"},
+        progress=False,
+        figures=False,
+        scenario_statistics=False,
+        env_options={"controller_factory": teleport_factory},
+    )
+    assert added["row_names"] == ["oracle", "markov", "reactive", "fetch_all", "prior"]
+    assert added["timing"]["episodes_run"] == 2, "only the new row's episodes ran"
+    assert json.loads((out / "run.json").read_text())["row_names"] == added["row_names"]
+    for name in first["row_names"]:
+        assert _episodes(added)[name] == _episodes(first)[name]
+    seeds = {name: [e["seed"] for e in row["per_episode"]] for name, row in added["rows"].items()}
+    assert seeds["markov"] == seeds["oracle"] and len(seeds["markov"]) == 2
+    assert added["paired"]["markov"]["reactive"]["n"] == 2
+    together = benchmark_assist(
+        tmp_path / "together",
+        ["oracle", "markov"],
+        episodes=2,
+        config=CONFIG,
+        checkpoints={**checkpoints, "markov": tmp_path / "markov.npz"},
+        progress=False,
+        figures=False,
+        scenario_statistics=False,
+        env_options={"controller_factory": teleport_factory},
+    )
+    assert _episodes(added) == _episodes(together)
+
+
 def test_a_failed_episode_is_reported_with_its_seed_never_dropped(tmp_path, checkpoints):
     results = _run(tmp_path / "run", checkpoints, factory=crashing_factory)
     assert not results["complete"]
