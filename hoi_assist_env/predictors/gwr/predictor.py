@@ -35,6 +35,11 @@ chain over shared units cannot see which way it runs. The next-segment label lin
 followed each unit in training instead. The predicted next tuple gets the same causal
 majority vote over ``next_window`` frames (its share of the votes is the confidence).
 
+*Need forecast* (``Prediction.need_probs``): every temporal link followed with its weight, one
+second at a time, the label links read at each step (:mod:`~hoi_assist_env.predictors.gwr.needs`),
+averaged over the last ``next_window`` frames as the next tuple is voted. (Chaining the
+``next_links`` read-out the same way is not built.)
+
 *Horizon to steps*: consecutive frames often share a best unit, so one step along the chain
 lasts on average ``dwell`` frames (the mean length of best-unit runs on the training segments);
 :meth:`GWRPredictor.label_ahead` is the paper's multi-step prediction -- ``ceil(horizon_s * 30 /
@@ -78,9 +83,10 @@ from hoi_assist_env.data.episode import Episode
 from hoi_assist_env.metrics import next_segment_labels, segments_of
 from hoi_assist_env.perception.appearance import N_APPEARANCE
 from hoi_assist_env.perception.frame import Frame
-from hoi_assist_env.predictors.base import NO_PREDICTION, BasePredictor, Prediction
+from hoi_assist_env.predictors.base import NEED_HORIZONS_S, NO_PREDICTION, BasePredictor, Prediction
 from hoi_assist_env.predictors.features import HAND_L, HAND_R, N_OBJECTS
 from hoi_assist_env.predictors.gwr.associative import AssociativeGWR
+from hoi_assist_env.predictors.gwr.needs import ChainNeeds
 from hoi_assist_env.predictors.gwr.network import GWR, GWRParams
 from hoi_assist_env.vocabulary import LABELS
 
@@ -157,6 +163,7 @@ class GWRPredictor(BasePredictor):
     name = "gwr"
     uses_appearance = True
     learns = True
+    forecasts_needs = True
 
     def __init__(
         self,
@@ -264,6 +271,7 @@ class GWRPredictor(BasePredictor):
         self._beam: tuple[np.ndarray, np.ndarray] | None = None
         self.next_links = np.zeros((0, N_LABELS))  # (GWR_a size, labels) after training
         self.frames_to_next = np.zeros(0)
+        self._chain_needs: ChainNeeds | None = None  # the need forecast's tables, built on first use
         self.fitted = False
         self.reset()
 
@@ -413,7 +421,30 @@ class GWRPredictor(BasePredictor):
         )
         self.frames_to_next = to_boundary / np.where(wins > 0, wins, 1.0)
         self._beam = None  # the beam read-out's table, computed on first use
+        self._chain_needs = None
         self.fitted = True
+
+    @property
+    def chain_needs(self) -> ChainNeeds:
+        """The need forecast over GWR_a's chain (:mod:`~hoi_assist_env.predictors.gwr.needs`)."""
+        if self._chain_needs is None:
+            n = self.gwr_a.size
+            self._chain_needs = ChainNeeds(
+                self.gwr_a.temporal[:n, :n],
+                self.gwr_a.alive[:n],
+                self.gwr_a.normalised[:n],
+                max(1, round(30.0 / self.options["stride"])),
+                NEED_HORIZONS_S,
+            )
+        return self._chain_needs
+
+    def _marginal_needs(self) -> np.ndarray:
+        """(K, H) the forecast averaged over GWR_a's units by their training wins (before the
+        first full window: no unit is recognised yet)."""
+        n = self.gwr_a.size
+        wins = np.where(self.gwr_a.alive[:n], self.gwr_a.activations[:n], 0.0)
+        table = self.chain_needs.table(NO_PREDICTION)
+        return (np.tensordot(wins, table, axes=1) / max(wins.sum(), 1.0)).astype(np.float32)
 
     def beam_table(self) -> tuple[np.ndarray, np.ndarray]:
         """(size, labels) probability mass and mass-weighted steps of the beam read-out, per unit."""
@@ -478,6 +509,8 @@ class GWRPredictor(BasePredictor):
         self._next_votes: deque = deque(
             maxlen=self.options["next_window"] if hasattr(self, "options") else window
         )
+        # the last next_window frames' need forecasts, averaged (as the next tuple is voted)
+        self._need_history: deque = deque(maxlen=self._next_votes.maxlen)
 
     def _observe(self, frame: Frame) -> Prediction:
         if not self.fitted:
@@ -494,8 +527,8 @@ class GWRPredictor(BasePredictor):
         self._previous_pose = pose
         self._wp.append(self.gwr_p.weights[self.gwr_p.best(pose)[0]])
         self._wm.append(self.gwr_m.weights[self.gwr_m.best(motion)[0]])
-        if len(self._wp) < self._wp.maxlen:
-            return Prediction(NO_PREDICTION, NO_PREDICTION, 0.0, math.inf)  # the window is not full yet
+        if len(self._wp) < self._wp.maxlen:  # the window is not full yet
+            return Prediction(NO_PREDICTION, NO_PREDICTION, 0.0, math.inf, self._marginal_needs())
         wp, wm = list(self._wp), list(self._wm)
         rows = [len(wp) - 1 - lag for lag in self.lags]
         phi = np.concatenate(
@@ -506,6 +539,8 @@ class GWRPredictor(BasePredictor):
         self._votes.append(label)
         votes = [v for v in self._votes if v >= 0]
         current = int(np.bincount(votes).argmax()) if votes else NO_PREDICTION
+        self._need_history.append(self.chain_needs.forecast(unit, current))
+        need_probs = np.mean(self._need_history, axis=0).astype(np.float32)
         readout = self.options["readout"]
         if readout == "beam":
             nxt, steps, confidence = self._next_from_table(unit, current)
@@ -517,11 +552,11 @@ class GWRPredictor(BasePredictor):
         self._next_votes.append((nxt, steps, confidence))
         candidates = [v[0] for v in self._next_votes if v[0] >= 0 and v[0] != current]
         if not candidates:
-            return Prediction(current, NO_PREDICTION, 0.0, math.inf)
+            return Prediction(current, NO_PREDICTION, 0.0, math.inf, need_probs)
         voted = int(np.bincount(candidates).argmax())
         share = candidates.count(voted) / len(self._next_votes)
         steps = min(v[1] for v in self._next_votes if v[0] == voted)
-        return Prediction(current, voted, float(share), steps * self.dwell / 30.0)
+        return Prediction(current, voted, float(share), steps * self.dwell / 30.0, need_probs)
 
     def _next_from_table(self, unit: int, current: int) -> tuple[int, int, float]:
         """(label, steps, confidence) from the precomputed next-label mass of ``unit``."""
@@ -662,4 +697,5 @@ class GWRPredictor(BasePredictor):
         self._beam = (mass, steps) if len(mass) else None
         self.next_links = np.asarray(arrays["next_links"], dtype=np.float64)
         self.frames_to_next = np.asarray(arrays["frames_to_next"], dtype=np.float64)
+        self._chain_needs = None
         self.fitted = True
