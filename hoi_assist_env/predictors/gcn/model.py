@@ -19,6 +19,12 @@ Shapes: B sequences, T frames, D nodes, C = 5 input channels per node.
 6. Output branches (Eqs. 4-5): ``W2 relu(W1 h)`` per branch, softmax over classes, for the
    current action, current object, next action and next object (the detection and prediction
    heads), plus a horizon head (log1p of the seconds until the next segment starts).
+7. The need head (ours; the label shift generalised from "the next segment" to "each object's
+   next need"): one logit per fetchable object and need horizon, (B, T, H) -> (B, T, K, J),
+   made non-decreasing along the horizons (the first logit plus cumulative softplus
+   increments), so that its sigmoids are a valid need forecast. It reads the temporal model's
+   output with the gradient stopped: the need loss trains the head only, and the rest of the
+   network -- and so detection and next-segment prediction -- learns exactly as without it.
    The paper writes one more ReLU before the softmax; we leave it out (it would clip every
    negative logit to 0 and make those classes indistinguishable).
 """
@@ -30,7 +36,11 @@ import math
 import torch
 from torch import nn
 
+from hoi_assist_env.predictors.base import NEED_HORIZONS_S
 from hoi_assist_env.predictors.gcn.targets import N_ACTIONS, N_OBJECT_CLASSES
+from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS
+
+N_NEED_OBJECTS, N_NEED_HORIZONS = len(FETCHABLE_OBJECTS), len(NEED_HORIZONS_S)
 
 HEADS = ("current_action", "current_object", "next_action", "next_object")
 
@@ -133,6 +143,26 @@ class GeometricGCN(nn.Module):
             }
         )
         self.bidirectional = bidirectional
+        # Initialised from its own generator: the other weights, and the dropout masks drawn
+        # after them in training, are those of a network without the need head.
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(torch.initial_seed() + 1)
+            self.needs = Branch(out, head_dim, N_NEED_OBJECTS * N_NEED_HORIZONS)
+
+    def trunk_parameters(self) -> list[nn.Parameter]:
+        """Every parameter but the need head's (they are clipped apart in training)."""
+        need = {id(p) for p in self.needs.parameters()}
+        return [p for p in self.parameters() if id(p) not in need]
+
+    def heads(self, h: torch.Tensor) -> dict[str, torch.Tensor]:
+        """The output branches on the temporal model's output ``h`` (B, T, H): the four heads'
+        logits, ``"horizon"`` (B, T) and ``"needs"`` (B, T, K, J) non-decreasing logits."""
+        outputs = {name: branch(h) for name, branch in self.branches.items()}
+        outputs["horizon"] = outputs["horizon"].squeeze(-1)
+        raw = self.needs(h.detach()).unflatten(-1, (N_NEED_OBJECTS, N_NEED_HORIZONS))
+        steps = torch.nn.functional.softplus(raw[..., 1:])
+        outputs["needs"] = torch.cat([raw[..., :1], raw[..., :1] + torch.cumsum(steps, dim=-1)], dim=-1)
+        return outputs
 
     def encode_frames(self, nodes: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(B, T, D, C) node features -> ((B, T, F) frame features, (B, T, D, D) adjacency)."""
@@ -149,12 +179,9 @@ class GeometricGCN(nn.Module):
     ) -> tuple[dict[str, torch.Tensor], torch.Tensor]:
         """(B, T, D, C) -> (outputs, final GRU state).
 
-        ``outputs`` maps each of :data:`HEADS` to (B, T, classes) logits and ``"horizon"`` to
-        (B, T) log1p-seconds; ``state`` is the GRU's (directions, B, H) initial state (zeros
-        when None), and the returned one continues the sequence (causal mode, online use).
+        ``outputs``: see :meth:`heads`; ``state`` is the GRU's (directions, B, H) initial state
+        (zeros when None), and the returned one continues the sequence (causal mode, online use).
         """
         frames, _ = self.encode_frames(nodes)
         h, state = self.gru(frames, state)
-        outputs = {name: branch(h) for name, branch in self.branches.items()}
-        outputs["horizon"] = outputs["horizon"].squeeze(-1)
-        return outputs, state
+        return self.heads(h), state

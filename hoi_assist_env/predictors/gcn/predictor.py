@@ -57,13 +57,14 @@ from hoi_assist_env.predictors.gcn.features import (
     node_features,
     node_positions,
 )
-from hoi_assist_env.predictors.gcn.model import HEADS, GeometricGCN
+from hoi_assist_env.predictors.gcn.model import HEADS, N_NEED_HORIZONS, N_NEED_OBJECTS, GeometricGCN
 from hoi_assist_env.predictors.gcn.targets import (
     ACTION_OF_LABEL,
     N_ACTIONS,
     N_OBJECT_CLASSES,
     OBJECT_OF_LABEL,
     Targets,
+    need_targets_of,
 )
 from hoi_assist_env.vocabulary import LABELS
 
@@ -129,6 +130,7 @@ class GCNPredictor(BasePredictor):
 
     name = "gcn"
     learns = True
+    forecasts_needs = True
     checkpoint_format = "safetensors"
 
     def __init__(
@@ -151,6 +153,7 @@ class GCNPredictor(BasePredictor):
         crop_s: float = 4.0,
         validation_subjects: int = 1,
         horizon_weight: float = 0.1,
+        need_weight: float = 1.0,
         augment_scale: float = 0.1,
         augment_shift: float = 0.03,
         smoothing: float = 0.3,
@@ -181,8 +184,10 @@ class GCNPredictor(BasePredictor):
             raise ValueError(f"dropout must be in [0, 1), got {dropout}")
         if not 0.0 < smoothing <= 1.0:
             raise ValueError(f"smoothing must be in (0, 1], got {smoothing}")
-        if learning_rate <= 0 or weight_decay < 0 or horizon_weight < 0 or crop_s <= 0:
-            raise ValueError("learning_rate and crop_s must be > 0, weight_decay and horizon_weight >= 0")
+        if learning_rate <= 0 or weight_decay < 0 or horizon_weight < 0 or crop_s <= 0 or need_weight < 0:
+            raise ValueError(
+                "learning_rate and crop_s must be > 0, weight_decay, horizon_weight and need_weight >= 0"
+            )
         if int(validation_subjects) != validation_subjects or validation_subjects < 0:
             raise ValueError(
                 f"validation_subjects must be a non-negative integer, got {validation_subjects!r}"
@@ -215,6 +220,7 @@ class GCNPredictor(BasePredictor):
             "crop_s": float(crop_s),
             "validation_subjects": int(validation_subjects),
             "horizon_weight": float(horizon_weight),
+            "need_weight": float(need_weight),
             "augment_scale": float(augment_scale),
             "augment_shift": float(augment_shift),
             "smoothing": float(smoothing),
@@ -282,6 +288,7 @@ class GCNPredictor(BasePredictor):
         t = Targets.from_labels(episode.labels, FPS)
         out = {key: torch.from_numpy(getattr(t, key).astype(np.int64)) for key in _TARGET_OF.values()}
         out["horizon"] = torch.from_numpy(np.log1p(t.horizon_s).astype(np.float32))  # NaN: masked
+        out["needs"] = torch.from_numpy(need_targets_of(episode.labels))  # (T, K, J), NaN: censored
         return out
 
     def _collate(self, items: list[tuple[torch.Tensor, dict[str, torch.Tensor]]]):
@@ -290,6 +297,7 @@ class GCNPredictor(BasePredictor):
         x = torch.zeros((len(items), longest, N_NODES, N_CHANNELS))
         y = {k: torch.full((len(items), longest), -1, dtype=torch.long) for k in _TARGET_OF.values()}
         y["horizon"] = torch.full((len(items), longest), float("nan"))
+        y["needs"] = torch.full((len(items), longest, N_NEED_OBJECTS, N_NEED_HORIZONS), float("nan"))
         for b, (xi, yi) in enumerate(items):
             n = xi.shape[0]
             x[b, :n] = xi
@@ -307,9 +315,7 @@ class GCNPredictor(BasePredictor):
         )
         h, state = self.model.gru(packed, state)
         h, _ = torch.nn.utils.rnn.pad_packed_sequence(h, batch_first=True, total_length=x.shape[1])
-        outputs = {name: branch(h) for name, branch in self.model.branches.items()}
-        outputs["horizon"] = outputs["horizon"].squeeze(-1)
-        return outputs, state
+        return self.model.heads(h), state
 
     def loss(self, outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor]) -> torch.Tensor:
         """Eq. 8 (BCE on the softmax outputs vs one-hot targets) per branch + the horizon term."""
@@ -329,6 +335,15 @@ class GCNPredictor(BasePredictor):
                 outputs["horizon"][mask], h[mask]
             )
         return total
+
+    @staticmethod
+    def need_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor]) -> torch.Tensor:
+        """Binary cross-entropy of the need head against "needed within h", censored frames out."""
+        y = targets["needs"]
+        mask = torch.isfinite(y)
+        if not bool(mask.any()):
+            return outputs["needs"].new_zeros(())
+        return F.binary_cross_entropy_with_logits(outputs["needs"][mask], y[mask])
 
     def _windows(self, data, rng: np.random.Generator):
         """Random crops of ``crop_s`` seconds, about one pass over every training frame."""
@@ -419,8 +434,10 @@ class GCNPredictor(BasePredictor):
                     outputs, _ = self._forward(self._standardise(self._augment(x, rng)), lengths)
                     loss = self.loss(outputs, y)
                     optimiser.zero_grad()
-                    loss.backward()
-                    torch.nn.utils.clip_grad_norm_(self.model.parameters(), 5.0)
+                    # The need head reads the trunk's output detached: its loss trains it alone.
+                    (loss + o["need_weight"] * self.need_loss(outputs, y)).backward()
+                    torch.nn.utils.clip_grad_norm_(self.model.trunk_parameters(), 5.0)
+                    torch.nn.utils.clip_grad_norm_(self.model.needs.parameters(), 5.0)
                     optimiser.step()
                     total, count = total + float(loss.detach()) * x.shape[0], count + x.shape[0]
                 history["train_loss"].append(total / max(count, 1))
@@ -448,7 +465,9 @@ class GCNPredictor(BasePredictor):
 
     # ------------------------------------------------------------------ read-out
     def _decode(self, probs: dict[str, np.ndarray], horizon: np.ndarray) -> list[Prediction]:
-        """Tuples from (T, classes) distributions of the four heads and (T,) log1p horizons."""
+        """Tuples from (T, classes) distributions of the four heads and (T,) log1p horizons;
+        each prediction's need forecast from ``probs["needs"]`` (T, K, J)."""
+        needs = probs["needs"].astype(np.float32)
         mask = self.label_mask.astype(np.float64)
         current_scores = (
             probs["current_action"][:, ACTION_OF_LABEL] * probs["current_object"][:, OBJECT_OF_LABEL]
@@ -465,16 +484,18 @@ class GCNPredictor(BasePredictor):
         out = []
         for t in range(len(current)):
             if totals[t] <= 0:
-                out.append(Prediction(int(current[t]), NO_PREDICTION, 0.0, math.inf))
+                out.append(Prediction(int(current[t]), NO_PREDICTION, 0.0, math.inf, needs[t]))
             else:
-                out.append(
-                    Prediction(int(current[t]), int(nxt[t]), float(chosen[t] / totals[t]), float(seconds[t]))
-                )
+                confidence = float(chosen[t] / totals[t])
+                out.append(Prediction(int(current[t]), int(nxt[t]), confidence, float(seconds[t]), needs[t]))
         return out
 
     def _distributions(self, outputs: dict[str, torch.Tensor]) -> dict[str, np.ndarray]:
-        """(T, classes) softmax distributions of the first sequence of a batch, as float64."""
-        return {h: torch.softmax(outputs[h][0].double(), dim=-1).cpu().numpy() for h in HEADS}
+        """(T, classes) softmax distributions of the first sequence of a batch, as float64, and
+        ``"needs"``: (T, K, J) the need head's sigmoids."""
+        out = {h: torch.softmax(outputs[h][0].double(), dim=-1).cpu().numpy() for h in HEADS}
+        out["needs"] = torch.sigmoid(outputs["needs"][0].double()).cpu().numpy()
+        return out
 
     def _smooth(self, probs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """The causal EMA of the module docstring, continuing from the online state."""
@@ -569,11 +590,20 @@ class GCNPredictor(BasePredictor):
         return arrays
 
     def _restore(self, arrays: dict[str, np.ndarray]) -> None:
+        from hoi_assist_env.predictors.checkpoint import CheckpointError
+
         state = {
             k[len("model.") :]: torch.from_numpy(np.array(v))
             for k, v in arrays.items()
             if k.startswith("model.")
         }
+        missing = sorted(set(self.model.state_dict()) - set(state))
+        if missing:
+            raise CheckpointError(
+                f"this gcn checkpoint lacks the weights {missing[:4]}{' ...' if len(missing) > 4 else ''}: "
+                "it was written by an older version of the predictor (before the need head); train it "
+                "again (hoi-assist benchmark prediction or fit) and save"
+            )
         self.model.load_state_dict(state)
         self.model.eval()
         self.scaler.mean = np.asarray(arrays["scaler.mean"], dtype=np.float64)

@@ -8,6 +8,8 @@ Detection targets are the frame's own tuple. Prediction targets are the *next se
 (the paper's label shift, Fig. 3): every frame of segment n carries the labels of segment n + 1;
 the frames of the last segment have no target and are masked (-1), as are ignored (-1) frames.
 The horizon target is the time until the next segment starts, in seconds (NaN where masked).
+The need targets generalise the shift from the next segment to each fetchable object's next
+need: per horizon, whether it comes within that many seconds (:func:`need_targets_of`).
 """
 
 from __future__ import annotations
@@ -16,7 +18,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hoi_assist_env.metrics.need_forecast import evaluated_targets
+from hoi_assist_env.metrics.needs import need_targets
 from hoi_assist_env.metrics.segmental import IGNORE, segments_of
+from hoi_assist_env.predictors.base import NEED_HORIZONS_S
 from hoi_assist_env.vocabulary import ACTIONS, LABELS, OBJECTS
 
 N_ACTIONS = len(ACTIONS)
@@ -74,3 +79,15 @@ class Targets:
         nxt, horizon = next_segment_targets(labels, fps)
         na, no = split_labels(nxt)
         return cls(ca, co, na, no, horizon)
+
+
+def need_targets_of(labels: np.ndarray, fps: float = 30.0) -> np.ndarray:
+    """(T, K, J) float32 need-head targets: 1 where the object is needed within the horizon
+    (:data:`~hoi_assist_env.predictors.base.NEED_HORIZONS_S`), 0 where not, NaN where censored
+    (the episode ends sooner without a need: ``metrics.need_forecast.evaluated_targets``)."""
+    tau = need_targets(labels, fps)
+    out = np.full((*tau.shape, len(NEED_HORIZONS_S)), np.nan, dtype=np.float32)
+    for j, h in enumerate(NEED_HORIZONS_S):
+        y, evaluated = evaluated_targets(tau, h, fps)
+        out[:, :, j] = np.where(evaluated, y, np.nan)
+    return out

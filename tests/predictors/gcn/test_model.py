@@ -96,3 +96,19 @@ def test_causal_state_continues_the_sequence():
 def test_bad_sizes_are_refused():
     with pytest.raises(ValueError, match="gcn_layers"):
         GeometricGCN(N_NODES, N_CHANNELS, gcn_layers=0)
+
+
+def test_the_need_head_is_non_decreasing_and_trains_only_itself():
+    from hoi_assist_env.predictors.gcn.model import N_NEED_HORIZONS, N_NEED_OBJECTS
+
+    torch.manual_seed(0)
+    model = GeometricGCN(N_NODES, N_CHANNELS, **SIZES)
+    outputs, _ = model(_nodes())
+    needs = outputs["needs"]
+    assert needs.shape == (B, T, N_NEED_OBJECTS, N_NEED_HORIZONS)
+    assert torch.all(torch.diff(needs, dim=-1) >= 0)  # so are its sigmoids
+    torch.sigmoid(needs).sum().backward()
+    trunk = model.trunk_parameters()
+    assert all(p.grad is None or torch.all(p.grad == 0) for p in trunk), "the need loss reaches the trunk"
+    assert all(p.grad is not None and torch.any(p.grad != 0) for p in model.needs.parameters())
+    assert len(trunk) + len(list(model.needs.parameters())) == len(list(model.parameters()))

@@ -273,3 +273,24 @@ def test_bidirectional_variant_is_offline_and_labelled(small_dataset, test_episo
         },
     }
     assert "gcn (offline, non-causal)" in markdown_row(results)
+
+
+def test_every_prediction_carries_a_valid_need_forecast(trained, test_episode):
+    from hoi_assist_env.evaluation.anticipation import run_forecasts
+
+    run = run_forecasts(trained, test_episode)  # refuses a missing or malformed forecast
+    assert run.probs.min() >= 0.0 and run.probs.max() <= 1.0 and np.all(np.diff(run.probs, axis=2) >= 0)
+
+
+def test_a_checkpoint_without_the_need_head_is_refused_clearly(trained, tmp_path):
+    from safetensors.numpy import load_file, save_file
+
+    path = tmp_path / "g.safetensors"
+    trained.save(path)
+    arrays = {k: v for k, v in load_file(path).items() if not k.startswith("model.needs.")}
+    save_file(arrays, path)  # as an older version wrote it: its metadata lists no need head
+    meta_path = path.with_suffix(".json")
+    meta = json.loads(meta_path.read_text())
+    meta_path.write_text(json.dumps({**meta, "arrays": sorted(arrays)}))
+    with pytest.raises(CheckpointError, match="lacks the weights.*before the need head"):
+        make_predictor("gcn").load(path)

@@ -73,3 +73,25 @@ def test_scaler_standardises_present_nodes_only():
     assert np.all(z[:, 20] == 0)
     with pytest.raises(ValueError, match="no node is ever seen"):
         FeatureScaler().fit([np.zeros((3, N_NODES, 5))])
+
+
+def test_need_targets_mark_needs_within_each_horizon_and_censor_the_end():
+    from hoi_assist_env.predictors import NEED_HORIZONS_S
+    from hoi_assist_env.predictors.gcn.targets import need_targets_of
+    from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS
+
+    fps = 30.0
+    labels = np.array(
+        [label_id("idle", None)] * 300 + [label_id("pick_up", "mug")] * 30 + [label_id("idle", None)] * 300
+    )
+    y = need_targets_of(labels, fps)
+    mug, can = FETCHABLE_OBJECTS.index("mug"), FETCHABLE_OBJECTS.index("can")
+    five = NEED_HORIZONS_S.index(5.0)
+    assert y.shape == (labels.size, len(FETCHABLE_OBJECTS), len(NEED_HORIZONS_S)) and y.dtype == np.float32
+    assert (
+        y[0, mug, five] == 0.0 and y[150, mug, five] == 1.0 and y[300, mug, five] == 1.0
+    )  # 10 s / 0 s before
+    assert y[301, mug, five] == 0.0  # inside the need: the next one is not in the episode
+    assert np.isnan(y[-1, mug, five]) and np.isnan(y[-1, can, five])  # under 5 s left, no need seen
+    assert y[0, mug, NEED_HORIZONS_S.index(10.0)] == 1.0 and y[0, mug, -1] == 1.0
+    assert np.isnan(y[0, can, -1])  # a 21 s episode without the can says nothing about 120 s

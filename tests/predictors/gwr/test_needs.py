@@ -48,5 +48,9 @@ def test_a_trained_network_forecasts_every_frame_validly(small_dataset):
     predictor = make_predictor("gwr", epochs=1, stride=2)
     predictor.fit([e for e in small_dataset.episodes if e.subject_id != 1])
     run = run_forecasts(predictor, small_dataset.episodes[0])  # checks every frame's forecast
-    assert run.probs.shape == (small_dataset.episodes[0].n_frames, len(FETCHABLE_OBJECTS), len(NEED_HORIZONS_S))
+    assert run.probs.shape == (
+        small_dataset.episodes[0].n_frames,
+        len(FETCHABLE_OBJECTS),
+        len(NEED_HORIZONS_S),
+    )
     assert run.probs.max() > 0.0 and np.all(np.diff(run.probs, axis=2) >= 0)
