@@ -11,7 +11,11 @@ with the predictor's name and the problem) and scored as ``design/metrics.md`` d
 - per object and horizon, average precision and Brier score of "needed within h s", pooled over
   every test episode; their mean over the objects that have a positive frame;
 - per need event, the need lead time at ``lead_s`` (the forecast rule's look-ahead) and the
-  predictor's commit threshold, summarised as the segment lead time is.
+  predictor's commit threshold, summarised as the segment lead time is;
+- for a predictor that can roll out labels (``can_rollout``: ``oracle``, ``markov``, ``gwr``),
+  the long-term anticipation protocol of Abu Farha et al. (:mod:`~hoi_assist_env.metrics.long_term`):
+  the predictor reset, the first 20% / 30% of the episode observed, the next 10 / 20 / 30 / 50%
+  rolled out, the mean over classes of the frame accuracy, counts pooled over the test episodes.
 """
 
 from __future__ import annotations
@@ -27,9 +31,10 @@ from hoi_assist_env import __version__
 from hoi_assist_env.data.storage import Dataset
 from hoi_assist_env.evaluation.folds import run_folds
 from hoi_assist_env.metrics import need_targets, summarise_lead_times
+from hoi_assist_env.metrics.long_term import OBSERVED, PREDICTED, class_counts, mean_over_classes, windows
 from hoi_assist_env.metrics.need_forecast import interpolate_within, need_forecast_scores, need_lead_times
 from hoi_assist_env.predictors import DEFAULT_LEAD_S, NEED_HORIZONS_S, check_need_probs, make_predictor
-from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS
+from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS, LABELS
 
 FPS = 30.0
 PROTOCOLS = ("loso",)
@@ -46,6 +51,8 @@ class ForecastRun:
     labels: np.ndarray
     tau: np.ndarray
     probs: np.ndarray
+    #: (observed, predicted, 2, labels) long-term anticipation counts, None without rollouts
+    long_term: np.ndarray | None = None
 
 
 def run_forecasts(predictor, episode) -> ForecastRun:
@@ -71,7 +78,32 @@ def run_forecasts(predictor, episode) -> ForecastRun:
         )
         probs[t] = check_need_probs(pred.need_probs, where)
     labels = episode.labels.astype(np.int64)
-    return ForecastRun(episode.subject_id, episode.index, labels, need_targets(labels, FPS), probs)
+    long_term = long_term_counts(predictor, episode) if getattr(predictor, "can_rollout", False) else None
+    return ForecastRun(episode.subject_id, episode.index, labels, need_targets(labels, FPS), probs, long_term)
+
+
+def long_term_counts(predictor, episode) -> np.ndarray:
+    """(len(OBSERVED), len(PREDICTED), 2, labels) counts of the long-term protocol on ``episode``:
+    per observed share, the predictor reset and fed that share, then each predicted window rolled out."""
+    labels = episode.labels.astype(np.int64)
+    out = np.zeros((len(OBSERVED), len(PREDICTED), 2, len(LABELS)), dtype=np.int64)
+    for i, alpha in enumerate(OBSERVED):
+        predictor.reset()
+        if getattr(predictor, "privileged", False):
+            predictor.set_episode(episode.labels)
+        start = windows(labels.size, alpha, PREDICTED[0])[0]
+        for _, frame in zip(range(start), episode.frames()):
+            predictor.observe(frame)
+        for j, beta in enumerate(PREDICTED):
+            start, stop = windows(labels.size, alpha, beta)
+            rolled = np.asarray(predictor.rollout((stop - start) / FPS), dtype=np.int64)
+            if rolled.shape != (stop - start,):
+                raise ValueError(
+                    f"predictor {predictor.name!r}: rollout({(stop - start) / FPS:g} s) gave "
+                    f"{rolled.shape[0] if rolled.ndim else 0} labels, not {stop - start}"
+                )
+            out[i, j] = class_counts(labels[start:stop], rolled, len(LABELS))
+    return out
 
 
 def forecasting_predictors() -> list[str]:
@@ -122,7 +154,16 @@ def score_forecasts(runs: list[ForecastRun], lead_s: float, threshold: float, de
         "mean_over_objects": mean,
         "per_object": per_object,
         "need_lead_time": summarise_lead_times(leads).as_dict(),
+        "long_term": None,
     }
+    if runs and all(r.long_term is not None for r in runs):
+        counts = np.sum([r.long_term for r in runs], axis=0)
+        out["long_term"] = {
+            f"observe {100 * a:g}%": {
+                f"predict {100 * b:g}%": mean_over_classes(counts[i, j]) for j, b in enumerate(PREDICTED)
+            }
+            for i, a in enumerate(OBSERVED)
+        }
     if details:
         out["need_lead_time"]["values_s"] = [round(float(v), 4) for v in leads]
     return out
@@ -193,6 +234,9 @@ def benchmark_anticipation(
             "need_lead_time": f"per need event (a need after a period without it; none at frame 0): "
             f"how long need_within(o, {lead_s:g} s) stayed >= the commit threshold "
             f"({predictor.commit_threshold}) before the need; 0 = missed",
+            "long_term": "Abu Farha et al. 2018: observe the first 20/30% of each episode, roll out the "
+            "next 10/20/30/50%; mean over classes of the frame accuracy (percent), counts pooled over "
+            "the test episodes; null for a predictor that cannot roll out",
         },
     }
     return results, all_runs
@@ -210,9 +254,14 @@ def markdown_row(results: dict) -> str:
     head = o["mean_over_objects"][f"{HEADLINE_HORIZON_S:g}s"]
     brier = "-" if head["brier"] is None else f"{head['brier']:.3f}"
     lead = o["need_lead_time"]
+    long_term = "-"
+    if o.get("long_term"):
+        long_term = " ; ".join(
+            " / ".join(f"{v:.1f}" for v in row.values()) for row in o["long_term"].values()
+        )
     return (
         f"| {name} | {aps} | {brier} | {lead['median_s']:.1f} / {lead['mean_s']:.1f} "
-        f"| {100 * lead['miss_rate']:.0f}% | {lead['boundaries']} |"
+        f"| {100 * lead['miss_rate']:.0f}% | {lead['boundaries']} | {long_term} |"
     )
 
 
@@ -220,7 +269,8 @@ def markdown_header(horizons_s=NEED_HORIZONS_S) -> str:
     hs = "/".join(f"{h:g}" for h in horizons_s)
     return (
         f"| predictor | need AP at {hs} s (mean over objects) | Brier at {HEADLINE_HORIZON_S:g} s "
-        "| need lead median / mean (s) | missed | need events |\n|---|---|---|---|---|---|"
+        "| need lead median / mean (s) | missed | need events "
+        "| long-term MoC accuracy (%), observe 20% ; 30%: predict 10 / 20 / 30 / 50% |\n|---|---|---|---|---|---|---|"
     )
 
 

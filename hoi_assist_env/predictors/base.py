@@ -145,6 +145,9 @@ class BasePredictor(ABC):
     uses_appearance = False
     #: True for a predictor whose every prediction carries a need forecast (``need_probs``).
     forecasts_needs = False
+    #: True for a predictor that can roll out a label sequence from what it has observed
+    #: (:meth:`rollout`; the long-term anticipation protocol uses it).
+    can_rollout = False
 
     def __init__(self, commit_threshold: float = 0.5) -> None:
         if not 0.0 <= commit_threshold <= 1.0:
@@ -170,6 +173,17 @@ class BasePredictor(ABC):
     @abstractmethod
     def _observe(self, frame: Frame) -> Prediction:
         """The prediction for a frame without truth."""
+
+    def rollout(self, seconds: float) -> np.ndarray:
+        """(round(seconds * 30),) int64 label ids of the frames after the last observed one:
+        the predictor's most likely continuation. Only where ``can_rollout``."""
+        raise NotImplementedError(f"predictor {self.name!r} cannot roll out a label sequence")
+
+    @staticmethod
+    def _rollout_frames(seconds: float) -> int:
+        if not (np.isfinite(seconds) and seconds >= 0):
+            raise ValueError(f"seconds must be a non-negative number, got {seconds}")
+        return int(round(seconds * 30.0))
 
     def predict_sequence(self, frames: Sequence[Frame]) -> list[Prediction]:
         """Predictions for every frame of one episode (frames without truth).

@@ -43,7 +43,7 @@ from hoi_assist_env.predictors.base import (
     PrivilegedPredictor,
 )
 from hoi_assist_env.predictors.recogniser import N_LABELS, SoftmaxRecogniser
-from hoi_assist_env.predictors.semi_markov import SemiMarkovNeeds
+from hoi_assist_env.predictors.semi_markov import STEP_S, SemiMarkovNeeds
 from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS
 
 FPS = 30.0
@@ -54,6 +54,7 @@ class OraclePredictor(PrivilegedPredictor):
 
     name = "oracle"
     forecasts_needs = True
+    can_rollout = True
 
     def __init__(self, commit_threshold: float = 0.5) -> None:
         super().__init__(commit_threshold)
@@ -78,6 +79,14 @@ class OraclePredictor(PrivilegedPredictor):
 
     def reset(self) -> None:
         self._t = 0
+
+    def rollout(self, seconds: float) -> np.ndarray:
+        """The true labels after the last observed frame (the last label past the episode's end)."""
+        n = self._rollout_frames(seconds)
+        if not self._labels.size:
+            raise RuntimeError("the oracle was not given this episode's labels (set_episode)")
+        idx = np.minimum(np.arange(self._t, self._t + n), self._labels.size - 1)
+        return self._labels[idx].copy()
 
     def _observe(self, frame: Frame) -> Prediction:
         if self._t >= self._labels.size:
@@ -143,6 +152,7 @@ class MarkovPredictor(_RecognisingPredictor):
 
     name = "markov"
     forecasts_needs = True
+    can_rollout = True
 
     def __init__(
         self,
@@ -192,6 +202,33 @@ class MarkovPredictor(_RecognisingPredictor):
         nxt = int(np.argmax(row))
         horizon = max(self.mean_duration_s[current] - self._elapsed / FPS, 0.0)
         return Prediction(current, nxt, float(row[nxt]), float(horizon), need_probs)
+
+    def rollout(self, seconds: float) -> np.ndarray:
+        """The most likely continuation: the recognised segment for its expected remaining
+        duration given how long it has lasted (the learned duration distribution), then the most
+        frequent successor for its mean duration, and so on (-1 before any frame)."""
+        n = self._rollout_frames(seconds)
+        out = np.full(n, NO_PREDICTION, dtype=np.int64)
+        label = self._current
+        if label == NO_PREDICTION:
+            return out
+        pmf = self.needs_model.durations[label]  # P(duration = d steps), d = 0..
+        steps = np.arange(pmf.size) * STEP_S
+        elapsed = self._elapsed / FPS
+        later = steps > elapsed
+        mass = float(pmf[later].sum())
+        remaining = (float(pmf[later] @ steps[later]) / mass - elapsed) if mass > 0 else STEP_S
+        t, length = 0, max(1, int(round(remaining * FPS)))
+        while t < n:
+            out[t : t + length] = label
+            t += length
+            row = self.transitions[label]
+            if row.sum() <= 0:  # never seen followed: it goes on
+                out[t:] = label
+                break
+            label = int(np.argmax(row))
+            length = max(1, int(round(self.mean_duration_s[label] * FPS)))
+        return out
 
     def _state(self) -> dict[str, np.ndarray]:
         return {

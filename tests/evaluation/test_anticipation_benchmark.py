@@ -33,6 +33,9 @@ def test_the_oracle_s_forecast_is_the_truth(results):
         assert mean["objects"] >= 1 and mean["ap"] == 1.0 and mean["brier"] == 0.0
     lead = res["overall"]["need_lead_time"]
     assert lead["boundaries"] > 0 and lead["miss_rate"] == 0.0
+    long_term = res["overall"]["long_term"]  # the oracle rolls out the truth
+    assert set(long_term) == {"observe 20%", "observe 30%"}
+    assert all(v == 100.0 for row in long_term.values() for v in row.values())
 
 
 def test_results_hold_every_figure_and_learners_sit_below_the_oracle(results):
@@ -52,6 +55,9 @@ def test_results_hold_every_figure_and_learners_sit_below_the_oracle(results):
         for figure in ("need_ap_vs_horizon.png", "need_lead_hist.png"):
             assert (results[name] / figure).stat().st_size > 0
     assert (results["markov"] / "results.md").read_text().startswith("| predictor | need AP")
+    markov, prior = _load(results["markov"]), _load(results["prior"])
+    assert all(0.0 <= v <= 100.0 for row in markov["overall"]["long_term"].values() for v in row.values())
+    assert prior["overall"]["long_term"] is None  # prior cannot roll out
 
 
 def test_compare_puts_every_predictor_in_one_table_and_one_figure(results, tmp_path):

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from hoi_assist_env.data.episode import Episode
+from hoi_assist_env.metrics import segments_of
 from hoi_assist_env.perception.frame import Frame
 from hoi_assist_env.predictors import NEED_HORIZONS_S, Prediction, check_need_probs, make_predictor
 from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS, OBJECTS, label_id
@@ -103,3 +104,34 @@ def test_prior_learns_how_often_and_how_soon_and_sees_nothing_else(tmp_path):
     assert np.array_equal(again.observe(_frame(7.0)).need_probs, prior.observe(_frame(7.0)).need_probs)
     with pytest.raises(ValueError, match="at least one training episode"):
         make_predictor("prior").fit([])
+
+
+def test_rollouts_continue_what_was_observed():
+    from hoi_assist_env.predictors import OraclePredictor
+
+    idle, pick, drink = label_id("idle", None), label_id("pick_up", "mug"), label_id("drink", "mug")
+    labels = np.array([idle] * 30 + [pick] * 30 + [drink] * 60)
+    oracle = OraclePredictor()
+    oracle.set_episode(labels)
+    for t in range(45):
+        oracle.observe(_frame(t / 30.0))
+    assert oracle.rollout(1.0).tolist() == labels[45:75].tolist()
+    assert oracle.rollout(10.0)[-1] == drink and oracle.rollout(10.0).size == 300  # held past the end
+    assert make_predictor("markov").rollout(2.0).tolist() == [-1] * 60  # nothing observed yet
+    with pytest.raises(NotImplementedError, match="'reactive' cannot roll out"):
+        make_predictor("reactive").rollout(1.0)
+    with pytest.raises(ValueError, match="non-negative"):
+        oracle.rollout(-1.0)
+
+
+def test_markov_rolls_out_the_remaining_duration_then_the_successors(small_dataset):
+    markov = make_predictor("markov", iterations=30)
+    markov.fit(small_dataset.episodes)
+    markov.reset()
+    for frame in list(small_dataset.episodes[0].frames())[:200]:
+        markov.observe(frame)
+    rolled = markov.rollout(60.0)
+    assert rolled.shape == (1800,) and rolled[0] == markov._current
+    labels = [int(v) for v, _, _ in segments_of(rolled)]
+    for a, b in zip(labels[:-1], labels[1:]):
+        assert b == int(np.argmax(markov.transitions[a])), "each segment is its predecessor's best successor"

@@ -164,6 +164,7 @@ class GWRPredictor(BasePredictor):
     uses_appearance = True
     learns = True
     forecasts_needs = True
+    can_rollout = True
 
     def __init__(
         self,
@@ -617,6 +618,31 @@ class GWRPredictor(BasePredictor):
             return NO_PREDICTION
         steps = self.steps_for(self.options["horizon_s"] if seconds is None else seconds)
         return self.gwr_a.label_of(self.gwr_a.follow(self._unit, steps)[-1])
+
+    def rollout(self, seconds: float) -> np.ndarray:
+        """The paper's chain prediction carried on: from GWR_a's best unit, the strongest outgoing
+        link (self-links skipped) step after step -- loops followed round, a chain's end held --
+        each unit lasting its dwell time (``stride / (1 - self-link share)`` frames), labelled
+        by Eq. 6 (-1 before the first full window)."""
+        n = self._rollout_frames(seconds)
+        out = np.full(n, NO_PREDICTION, dtype=np.int64)
+        unit, t = self._unit, 0
+        if unit < 0:
+            return out
+        size = self.gwr_a.size
+        while t < n:
+            row = self.gwr_a.temporal[unit, :size]
+            total = float(row.sum())
+            stay = float(row[unit]) / total if total > 0 else 0.0
+            length = max(1, int(round(self.options["stride"] / max(1.0 - stay, 1e-3))))
+            out[t : t + length] = self.gwr_a.label_of(unit)
+            t += length
+            nxt = self.gwr_a.next_unit(unit)
+            if nxt < 0:
+                out[t:] = self.gwr_a.label_of(unit)
+                break
+            unit = nxt
+        return out
 
     # ------------------------------------------------------------------ generation
     def start_unit(self, label: int) -> int:

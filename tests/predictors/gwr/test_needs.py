@@ -54,3 +54,7 @@ def test_a_trained_network_forecasts_every_frame_validly(small_dataset):
         len(NEED_HORIZONS_S),
     )
     assert run.probs.max() > 0.0 and np.all(np.diff(run.probs, axis=2) >= 0)
+    rolled = predictor.rollout(20.0)  # from the episode's last frame
+    assert rolled.shape == (600,) and np.all((rolled >= -1) & (rolled < len(LABELS)))
+    assert rolled[0] == predictor.gwr_a.label_of(predictor._unit)
+    assert run.long_term is not None and run.long_term.sum() > 0
