@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import platform
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -287,3 +288,44 @@ def write_results(results: dict, runs: list[ForecastRun], out: str | Path, figur
 
         anticipation_figures([results], out)
     return out
+
+
+def rank_correlation(x: Sequence[float], y: Sequence[float]) -> float:
+    """Spearman's rank correlation of ``x`` and ``y`` (ties take their mean rank; NaN for fewer
+    than two pairs or a constant side)."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if x.shape != y.shape or x.ndim != 1:
+        raise ValueError(f"need two equally long sequences, got shapes {x.shape} and {y.shape}")
+
+    def ranks(v: np.ndarray) -> np.ndarray:
+        order = np.argsort(v, kind="stable")
+        r = np.empty(v.size)
+        r[order] = np.arange(v.size, dtype=float)
+        for value in np.unique(v):  # ties: their mean rank
+            r[v == value] = r[v == value].mean()
+        return r
+
+    if x.size < 2 or np.ptp(x) == 0 or np.ptp(y) == 0:
+        return float("nan")
+    return float(np.corrcoef(ranks(x), ranks(y))[0, 1])
+
+
+def rank_agreement(anticipation: Sequence[dict], assist: dict) -> dict | None:
+    """How the offline benchmark ranks the predictors against the closed loop: Spearman's
+    correlation between each predictor's need AP at :data:`HEADLINE_HORIZON_S` and minus its mean
+    human wait, over the predictors both results hold (None for fewer than two)."""
+    rows = assist.get("rows", {})
+    key = f"{HEADLINE_HORIZON_S:g}s"
+    pairs = [
+        (
+            r["predictor"],
+            r["overall"]["mean_over_objects"][key]["ap"],
+            rows[r["predictor"]]["summary"]["human_wait_s"]["mean"],
+        )
+        for r in anticipation
+        if r["predictor"] in rows and r["overall"]["mean_over_objects"][key]["ap"] is not None
+    ]
+    if len(pairs) < 2:
+        return None
+    names, ap, wait = zip(*pairs)
+    return {"predictors": list(names), "spearman": rank_correlation(ap, [-w for w in wait])}

@@ -308,6 +308,17 @@ def compare(directories: list[str | Path], figures: str | Path | None = None) ->
         tables.append(_anticipation_table(forecasts, figures))
     elif figures is not None:
         raise ValueError("--figures draws anticipation results; none of the directories holds one")
+    if forecasts and assist:
+        from hoi_assist_env.evaluation.anticipation import HEADLINE_HORIZON_S, rank_agreement
+
+        for run in assist:
+            agreement = rank_agreement(forecasts, run)
+            if agreement is not None:
+                tables.append(
+                    f"offline vs closed loop ({run.get('env_id')}): Spearman {agreement['spearman']:+.2f} between "
+                    f"need AP at {HEADLINE_HORIZON_S:g} s and minus the human wait, over "
+                    f"{', '.join(agreement['predictors'])}"
+                )
     if assist:
         from hoi_assist_env.evaluation.assist_results import FORMAT_VERSION, markdown_table, table_note
 

@@ -101,3 +101,31 @@ def test_cli_refusals_are_one_line(tmp_path, capsys, small_dataset):
     assert main([*base, "--predictor", "prior", "--lead-s", "-1"]) == 2
     assert "--lead-s must be a positive" in capsys.readouterr().err
     assert not (tmp_path / "r").exists()
+
+
+def test_rank_agreement_with_the_closed_loop():
+    from hoi_assist_env.evaluation.anticipation import rank_agreement, rank_correlation
+
+    assert rank_correlation([1, 2, 3], [10, 20, 30]) == pytest.approx(1.0)
+    assert rank_correlation([1, 2, 3], [3, 2, 1]) == pytest.approx(-1.0)
+    assert rank_correlation([1, 1, 2], [1, 2, 3]) == pytest.approx(1.5 / np.sqrt(3.0))  # tied ranks
+    assert np.isnan(rank_correlation([1, 1], [1, 2]))
+
+    def offline(name, ap):
+        return {"predictor": name, "overall": {"mean_over_objects": {"30s": {"ap": ap}}}}
+
+    assist = {
+        "rows": {
+            n: {"summary": {"human_wait_s": {"mean": w}}}
+            for n, w in (("oracle", 5), ("markov", 40), ("prior", 60))
+        }
+    }
+    agreement = rank_agreement(
+        [offline("oracle", 1.0), offline("prior", 0.2), offline("markov", 0.4)], assist
+    )
+    assert agreement["spearman"] == pytest.approx(1.0) and agreement["predictors"] == [
+        "oracle",
+        "prior",
+        "markov",
+    ]
+    assert rank_agreement([offline("oracle", 1.0), offline("gwr", 0.3)], assist) is None  # one in common
