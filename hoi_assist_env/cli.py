@@ -123,6 +123,19 @@ def _episode_caption(info: dict, policy, wait_s: float) -> list[str]:
     ]
 
 
+def _forecast_panel(frame, policy):
+    """The frame with the policy's last need forecast drawn as bars (``need_within(obj, lead_s)``
+    per fetchable object, the commit threshold ticked), when its prediction carries one."""
+    from hoi_assist_env.viz.overlay import forecast_bars
+    from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS
+
+    pred, lead_s = policy.last_prediction, getattr(policy, "lead_s", None)
+    if pred is None or pred.need_probs is None or lead_s is None:
+        return frame
+    values = {obj: pred.need_within(obj, lead_s) for obj in FETCHABLE_OBJECTS}
+    return forecast_bars(frame, values, policy.commit_threshold, f"needed within {lead_s:g} s")
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     from hoi_assist_env.envs.hoi_assist import HOIAssistEnv
     from hoi_assist_env.evaluation.assistance import make_policy, run_assist_episode
@@ -156,7 +169,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
         def on_step(env, obs, info, policy):
             lines = _episode_caption(info, policy, info["scores"]["human_wait_s"])
-            video.append(caption(env.render(), lines))
+            video.append(_forecast_panel(caption(env.render(), lines), policy))
             if recording is not None:
                 recording(env, obs, info, policy)
 
