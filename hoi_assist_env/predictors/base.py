@@ -22,6 +22,7 @@ import numpy as np
 
 from hoi_assist_env.data.episode import Episode
 from hoi_assist_env.perception.frame import Frame
+from hoi_assist_env.perception.missed import MissedDetections
 from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS
 
 NO_PREDICTION = -1
@@ -153,22 +154,25 @@ class BasePredictor(ABC):
         if not 0.0 <= commit_threshold <= 1.0:
             raise ValueError(f"commit_threshold must be in [0, 1], got {commit_threshold}")
         self.commit_threshold = float(commit_threshold)
+        self._missed = MissedDetections()  # non-finite inputs read as missed detections
 
     def config(self) -> dict:
         """The constructor arguments (JSON-ready), stored in checkpoints and results."""
         return {"commit_threshold": self.commit_threshold}
 
-    def reset(self) -> None:  # noqa: B027 - optional hook, stateless predictors keep it empty
-        """Forget the current episode (called before each one)."""
+    def reset(self) -> None:
+        """Forget the current episode (called before each one). Subclasses call it too."""
+        self._missed.reset()
 
     def fit(self, episodes: Sequence[Episode]) -> None:  # noqa: B027 - optional hook
         """Learn from training episodes (no-op for predictors that do not learn)."""
 
     def observe(self, frame: Frame) -> Prediction:
-        """The prediction for ``frame``; a frame with ground truth attached is refused."""
+        """The prediction for ``frame``; a frame with ground truth attached is refused. Non-finite
+        values are read as missed detections first (:mod:`~hoi_assist_env.perception.missed`)."""
         if frame.truth is not None:
             raise ValueError("predictors must not see ground truth: pass frame.without_truth()")
-        return self._observe(frame)
+        return self._observe(self._missed(frame))
 
     @abstractmethod
     def _observe(self, frame: Frame) -> Prediction:
@@ -195,7 +199,7 @@ class BasePredictor(ABC):
         if any(f.truth is not None for f in frames):
             raise ValueError("predictors must not see ground truth: pass frame.without_truth()")
         self.reset()
-        return [self._observe(f) for f in frames]
+        return [self._observe(self._missed(f)) for f in frames]
 
     # -- checkpoints ---------------------------------------------------------------------
     def _state(self) -> dict[str, np.ndarray]:

@@ -78,6 +78,7 @@ class OraclePredictor(PrivilegedPredictor):
         self._t = 0
 
     def reset(self) -> None:
+        super().reset()
         self._t = 0
 
     def rollout(self, seconds: float) -> np.ndarray:
@@ -120,6 +121,7 @@ class _RecognisingPredictor(BasePredictor):
         self.recogniser.fit(episodes)
 
     def reset(self) -> None:
+        super().reset()
         self.recogniser.reset()
 
     def _state(self) -> dict[str, np.ndarray]:

@@ -516,6 +516,7 @@ class GCNPredictor(BasePredictor):
 
     # ------------------------------------------------------------------ online / offline
     def reset(self) -> None:
+        super().reset()
         self._hidden: torch.Tensor | None = None
         self._previous: np.ndarray | None = None
         self._ema: dict[str, np.ndarray] = {}
@@ -555,7 +556,7 @@ class GCNPredictor(BasePredictor):
         self.reset()
         if not frames:
             return []
-        raw = self._raw_features(*_episode_arrays(frames))
+        raw = self._raw_features(*_episode_arrays([self._missed(f) for f in frames]))
         x = torch.from_numpy(self.scaler(raw)).to(self.device)[None]
         with torch.inference_mode(), _torch_threads(self.options["threads"]):
             outputs, _ = self.model(x)

@@ -499,6 +499,7 @@ class GWRPredictor(BasePredictor):
 
     # ------------------------------------------------------------------ online
     def reset(self) -> None:
+        super().reset()
         size = int(self.lags[-1]) + 1 if hasattr(self, "lags") else 1
         self._wp: deque = deque(maxlen=size)
         self._wm: deque = deque(maxlen=size)
