@@ -14,8 +14,12 @@ and its figures, the ``vocabulary`` (labels as [action, object] in id order, obj
 ``episodes`` (file, subject, index, frames, duration, script).
 
 :func:`load_dataset` checks all of it and raises :class:`DatasetError` -- naming the problem --
-for a missing, foreign or corrupt directory, a vocabulary this package does not share, or an
-episode file whose arrays are missing or malformed.
+for a missing, foreign or corrupt directory, a vocabulary this package does not share, an empty
+episode list, an episode listed twice, an entry whose file lies outside ``episodes/`` or is not
+the one its subject and index name (swapped or relabelled), an entry whose frame count or script
+differ from its file's, or an episode file whose arrays are missing, malformed or hold values a
+recorder cannot write (no frames; non-finite time, skeletons, or boxes and positions of visible
+objects; time not increasing; held indices outside the objects; infinite appearance features).
 """
 
 from __future__ import annotations
@@ -160,11 +164,19 @@ def load_dataset(path: str | Path) -> Dataset:
         raise DatasetError(
             "the dataset's vocabulary differs from this package's; regenerate it with this version"
         )
-    episodes = []
-    for entry in meta.get("episodes", []):
-        episodes.append(
-            _load_episode(path, entry, meta.get("activity_set", "daily"), int(meta.get("seed", 0)))
-        )
+    entries = meta.get("episodes")
+    if not isinstance(entries, list) or not entries:
+        raise DatasetError(f"{meta_path} lists no episodes (its 'episodes' entry is missing or empty)")
+    episodes, seen = [], {}
+    for entry in entries:
+        episode = _load_episode(path, entry, meta.get("activity_set", "daily"), int(meta.get("seed", 0)))
+        key = (episode.subject_id, episode.index)
+        if key in seen:
+            raise DatasetError(
+                f"{meta_path} lists subject {key[0]} episode {key[1]} twice ({seen[key]} and {entry['file']})"
+            )
+        seen[key] = entry["file"]
+        episodes.append(episode)
     return Dataset(path, meta, episodes)
 
 
@@ -172,8 +184,16 @@ def _load_episode(root: Path, entry: dict, activity_set: str, seed: int) -> Epis
     try:
         file = root / entry["file"]
         subject, index = int(entry["subject"]), int(entry["index"])
+        n_listed, script_listed = int(entry["n_frames"]), [int(x) for x in entry["script"]]
     except (KeyError, TypeError, ValueError) as err:
         raise DatasetError(f"malformed episode entry in metadata.json: {entry!r} ({err})") from None
+    if not file.resolve().is_relative_to((root / "episodes").resolve()):
+        raise DatasetError(f"episode entry {entry['file']!r} points outside {root / 'episodes'}")
+    if file.name != episode_filename(subject, index):
+        raise DatasetError(
+            f"episode entry {entry['file']!r} is listed as subject {subject} episode {index}, whose file "
+            f"is {episode_filename(subject, index)} (files swapped or relabelled?)"
+        )
     if not file.is_file():
         raise DatasetError(f"episode file {file} listed in metadata.json is missing")
     try:
@@ -196,7 +216,36 @@ def _load_episode(root: Path, entry: dict, activity_set: str, seed: int) -> Epis
         )
     if np.any((arrays["labels"] < 0) | (arrays["labels"] >= len(LABELS))):
         raise DatasetError(f"episode file {file}: labels outside the vocabulary")
+    _check_values(file, arrays)
+    if n != n_listed or arrays["script"].astype(int).tolist() != script_listed:
+        raise DatasetError(
+            f"episode file {file} does not match its metadata.json entry: {n} frames and script "
+            f"{arrays['script'].astype(int).tolist()}, listed {n_listed} and {script_listed}"
+        )
     return Episode(subject_id=subject, index=index, seed=seed, activity_set=activity_set, **arrays)
+
+
+def _check_values(file: Path, arrays: dict[str, np.ndarray]) -> None:
+    """Refuse an episode whose values a recorder cannot have written (see the module docstring)."""
+    n = arrays["labels"].shape[0]
+    if n == 0:
+        raise DatasetError(f"episode file {file} has no frames")
+    for name in ("time", "skeleton_3d", "skeleton_2d"):
+        if not np.isfinite(arrays[name]).all():
+            raise DatasetError(f"episode file {file}: {name} holds NaN or infinite values")
+    if np.any(np.diff(arrays["time"]) <= 0):
+        raise DatasetError(f"episode file {file}: time does not increase frame by frame")
+    visible = arrays["object_visible"]
+    for name in ("object_boxes", "object_positions"):
+        if not np.isfinite(arrays[name][visible]).all():
+            raise DatasetError(
+                f"episode file {file}: {name} of a visible object holds NaN or infinite values"
+            )
+    n_objects = visible.shape[1]
+    if np.any((arrays["held"] < -1) | (arrays["held"] >= n_objects)):
+        raise DatasetError(f"episode file {file}: held holds object indices outside -1..{n_objects - 1}")
+    if np.isinf(arrays["object_appearance"]).any():
+        raise DatasetError(f"episode file {file}: object_appearance holds infinite values")
 
 
 def subject_metadata(profile) -> dict:
