@@ -215,12 +215,26 @@ class BasePredictor(ABC):
         save_checkpoint(path, self.name, self.config(), self._state(), self.checkpoint_format)
 
     def load(self, path: str | Path) -> None:
-        """Restore the state saved by :meth:`save`; refuses another predictor or vocabulary."""
-        from hoi_assist_env.predictors.checkpoint import load_checkpoint
+        """Restore the state saved by :meth:`save`; refuses another predictor or vocabulary, a
+        configuration this class does not take and arrays that do not fit it, with a
+        :class:`~hoi_assist_env.predictors.checkpoint.CheckpointError`. The checkpoint is restored
+        into a fresh instance first: a failed load leaves this predictor as it was."""
+        from hoi_assist_env.predictors.checkpoint import CheckpointError, load_checkpoint
 
         config, arrays = load_checkpoint(path, self.name, self.checkpoint_format)
-        self.__init__(**config)
-        self._restore(arrays)
+        fresh = type(self).__new__(type(self))
+        try:
+            fresh.__init__(**config)
+        except (TypeError, ValueError) as err:
+            raise CheckpointError(f"{path}: its configuration does not fit {self.name!r}: {err}") from None
+        try:
+            fresh._restore(arrays)
+        except CheckpointError:
+            raise
+        except (KeyError, ValueError, TypeError, IndexError, RuntimeError) as err:
+            raise CheckpointError(f"{path}: its arrays do not fit {self.name!r}: {err}") from None
+        self.__dict__.clear()
+        self.__dict__.update(fresh.__dict__)
 
 
 class PrivilegedPredictor(BasePredictor):

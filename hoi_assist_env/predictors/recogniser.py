@@ -100,6 +100,25 @@ class SoftmaxRecogniser:
         return {f"{prefix}{k}": getattr(self, k) for k in ("mean", "scale", "weights", "bias")}
 
     def restore(self, arrays: dict[str, np.ndarray], prefix: str = "recogniser_") -> None:
-        for k in ("mean", "scale", "weights", "bias"):
-            setattr(self, k, np.asarray(arrays[f"{prefix}{k}"], dtype=np.float64))
+        """Take back :meth:`state`'s arrays; ValueError naming the first that has the wrong
+        shape or a non-finite value (nothing is changed then)."""
+        shapes = {
+            "mean": (N_FEATURES,),
+            "scale": (N_FEATURES,),
+            "weights": (N_FEATURES, N_LABELS),
+            "bias": (N_LABELS,),
+        }
+        values = {}
+        for k, shape in shapes.items():
+            a = np.asarray(arrays[f"{prefix}{k}"], dtype=np.float64)
+            if a.shape != shape or not np.isfinite(a).all():
+                raise ValueError(
+                    f"recogniser array {prefix}{k} must be {shape} and finite, got {a.shape}"
+                    + ("" if a.shape != shape else " with NaN or infinite values")
+                )
+            values[k] = a
+        if np.any(values["scale"] <= 0):
+            raise ValueError(f"recogniser array {prefix}scale must be positive")
+        for k, a in values.items():
+            setattr(self, k, a)
         self.fitted = True
