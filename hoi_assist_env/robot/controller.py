@@ -62,6 +62,8 @@ from hoi_assist_env.world.yumi import (
     SIDES,
 )
 
+#: Largest ``clearance_m`` and ``guard_m`` (m) the controller accepts.
+MAX_CLEARANCE_M = 0.3
 #: Seconds after a failed fetch before the same object, unmoved, is tried again.
 RETRY_AFTER_S = 20.0
 #: Extra clearance (m) the IK keeps while a human geom within 0.5 m of the robot is moving.
@@ -178,8 +180,13 @@ class FetchDeliverController:
         first_arm: str = "r",
         guard_m: float = 0.10,
     ) -> None:
-        if guard_m < 0:
-            raise ValueError(f"guard_m must be >= 0, got {guard_m}")
+        if not 0.0 <= clearance_m <= MAX_CLEARANCE_M:
+            raise ValueError(
+                f"clearance_m must be within [0, {MAX_CLEARANCE_M}] m, got {clearance_m}: the human sits at "
+                "the reach zone, and a larger clearance keeps the robot yielding forever, delivering nothing"
+            )
+        if not 0.0 <= guard_m <= MAX_CLEARANCE_M:
+            raise ValueError(f"guard_m must be within [0, {MAX_CLEARANCE_M}] m, got {guard_m}")
         if first_arm not in SIDES:
             raise ValueError(f"first_arm must be one of {list(SIDES)}, got {first_arm!r}")
         if timeout_s <= 0:

@@ -240,3 +240,16 @@ def test_the_arm_whose_part_of_the_reach_zone_has_more_room_fetches_first():
     controller = FetchDeliverController(world, perception="oracle", first_arm="r")
     assert controller.request(("pick_up", "can")).accepted
     assert controller.ctx.first_arm == "r"
+
+
+@pytest.mark.parametrize(
+    ("option", "value", "message"),
+    [
+        ("clearance_m", 5.0, r"clearance_m must be within \[0, 0.3\] m, got 5.0: .*yielding forever"),
+        ("clearance_m", -0.1, "clearance_m must be within"),
+        ("guard_m", 2.0, "guard_m must be within"),
+    ],
+)
+def test_a_clearance_the_robot_cannot_keep_is_refused(default_world, option, value, message):
+    with pytest.raises(ValueError, match=message):
+        FetchDeliverController(default_world, perception="oracle", **{option: value})
