@@ -7,6 +7,7 @@ headless EGL backend unless ``MUJOCO_GL`` is already set.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from pathlib import Path
@@ -136,12 +137,37 @@ def _forecast_panel(frame, policy):
     return forecast_bars(frame, values, policy.commit_threshold, f"needed within {lead_s:g} s")
 
 
+def _check_demo_options(args: argparse.Namespace) -> None:
+    """One ``error:`` line for a demo option out of range (SystemExit, exit status 2)."""
+    from hoi_assist_env.envs.policy import POLICIES
+    from hoi_assist_env.predictors import available_predictors
+
+    if args.subject not in SUBJECT_IDS:
+        raise SystemExit(f"error: --subject must be one of {list(SUBJECT_IDS)}, got {args.subject}")
+    valid = [*available_predictors(), *sorted(POLICIES)]
+    if args.predictor not in valid:
+        raise SystemExit(f"error: unknown predictor {args.predictor!r}; valid: {', '.join(valid)}")
+    nonneg_seed(args.seed)
+    if args.width < 16 or args.height < 16:
+        raise SystemExit(
+            f"error: --width and --height must be at least 16 pixels, got {args.width}x{args.height}"
+        )
+    if not (math.isfinite(args.max_seconds) and args.max_seconds > 0):
+        raise SystemExit(f"error: --max-seconds must be a positive number of seconds, got {args.max_seconds}")
+    out = Path(args.out)
+    if out.suffix.lower() != ".mp4":
+        raise SystemExit(f"error: --out must name an .mp4 file, got {args.out}")
+    if out.is_dir() or (out.parent.exists() and not out.parent.is_dir()):
+        raise SystemExit(f"error: --out {args.out} cannot be written: it is a directory or under a file")
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     from hoi_assist_env.envs.hoi_assist import HOIAssistEnv
     from hoi_assist_env.evaluation.assistance import make_policy, run_assist_episode
     from hoi_assist_env.viz.overlay import caption
     from hoi_assist_env.viz.video import VideoWriter
 
+    _check_demo_options(args)  # before fitting a predictor: a mistake costs no time
     start = time.perf_counter()
     policy, training = make_policy(args.predictor, args.checkpoint, progress=not args.quiet)
     trained = time.perf_counter() - start

@@ -179,3 +179,23 @@ def test_dataset_command_writes_and_refuses_to_overwrite(tmp_path, capsys):
     assert main(args) == 2
     assert "not empty" in capsys.readouterr().err
     assert main([*args, "--overwrite", "--noise", "clean"]) == 0
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--subject", "0"], "error: --subject must be one of [1, 2, 3, 4, 5, 6], got 0"),
+        (["--predictor", "crystal_ball"], "error: unknown predictor 'crystal_ball'; valid:"),
+        (["--seed", "-3"], "error: --seed must be a non-negative integer"),
+        (["--max-seconds", "0"], "error: --max-seconds must be a positive number"),
+        (["--width", "0"], "error: --width and --height must be at least 16 pixels"),
+        (["--out", "video.gif"], "error: --out must name an .mp4 file"),
+    ],
+)
+def test_demo_refuses_bad_options_before_fitting_anything(tmp_path, capsys, monkeypatch, extra, message):
+    import hoi_assist_env.evaluation.assistance as assistance
+
+    monkeypatch.setattr(assistance, "make_policy", lambda *a, **k: pytest.fail("a predictor was fitted"))
+    assert main(["demo", "--out", str(tmp_path / "d.mp4"), *extra]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(message) and "\n" not in err, err
