@@ -48,6 +48,27 @@ def _option_args(path: str | None, predictors: list[str]) -> dict[str, dict]:
     return config
 
 
+def writable_dir(path: str, flag: str = "--out") -> Path:
+    """``path`` as a directory this process can write into (created when absent), checked before
+    any work: SystemExit with one ``error:`` line naming the problem."""
+    import os
+    import tempfile
+
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise SystemExit(f"error: {flag} {path} exists and is not a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=out, prefix=".write-check-"):
+            pass
+    except OSError as err:
+        reason = err.strerror or type(err).__name__
+        raise SystemExit(f"error: cannot write into {flag} {path}: {reason}") from None
+    if not os.access(out, os.W_OK):
+        raise SystemExit(f"error: cannot write into {flag} {path}: permission denied")
+    return out
+
+
 def _positive(value: int | None, flag: str) -> None:
     if value is not None and value < 1:
         raise SystemExit(f"error: {flag} must be a positive integer, got {value}")
@@ -203,9 +224,12 @@ def cmd_benchmark_prediction(args: argparse.Namespace) -> int:
         markdown_row,
         write_results,
     )
+    from hoi_assist_env.predictors import make_predictor
 
     config = read_config(args.config)
+    make_predictor(args.predictor, **config)  # the name and options checked first
     dataset = load_dataset(args.data)
+    writable_dir(args.out)  # before the folds run: a bad --out costs nothing
     results, runs = benchmark_prediction(args.predictor, config, dataset, args.protocol)
     out = write_results(results, runs, args.out, figures=not args.no_figures)
     print(MARKDOWN_HEADER)
@@ -220,6 +244,7 @@ def cmd_benchmark_anticipation(args: argparse.Namespace) -> int:
     from hoi_assist_env.data import load_dataset
     from hoi_assist_env.evaluation.anticipation import (
         benchmark_anticipation,
+        check_predictor,
         markdown_header,
         markdown_row,
         write_results,
@@ -233,7 +258,9 @@ def cmd_benchmark_anticipation(args: argparse.Namespace) -> int:
     if not (np.isfinite(args.lead_s) and args.lead_s > 0):
         raise SystemExit(f"error: --lead-s must be a positive number of seconds, got {args.lead_s}")
     config = read_config(args.config)
+    check_predictor(args.predictor, config)
     dataset = load_dataset(args.data)
+    writable_dir(args.out)  # before the folds run: a bad --out costs nothing
     results, runs = benchmark_anticipation(args.predictor, config, dataset, args.protocol, args.lead_s)
     out = write_results(results, runs, args.out, figures=not args.no_figures)
     print(markdown_header(results["horizons_s"]))
@@ -247,6 +274,7 @@ def cmd_benchmark_fetch(args: argparse.Namespace) -> int:
 
     if args.trials < 1:
         raise SystemExit(f"error: --trials must be >= 1, got {args.trials}")
+    writable_dir(args.out)  # before the trials run
     results = benchmark_fetch(args.trials, nonneg_seed(args.seed), args.perception)
     out = write_results(results, args.out)
     print(format_summary(results))

@@ -30,6 +30,7 @@ import numpy as np
 
 from hoi_assist_env import __version__
 from hoi_assist_env.data.storage import Dataset
+from hoi_assist_env.evaluation.files import write_atomic
 from hoi_assist_env.evaluation.folds import run_folds
 from hoi_assist_env.metrics import need_targets, summarise_lead_times
 from hoi_assist_env.metrics.long_term import OBSERVED, PREDICTED, class_counts, mean_over_classes, windows
@@ -175,6 +176,18 @@ def _num(value: float) -> float | None:
     return None if np.isnan(value) else float(value)
 
 
+def check_predictor(name: str, config: dict):
+    """A predictor made from ``name`` and ``config`` (its options checked), or ValueError when it
+    says it has no need forecast (one that does not say is found at its first frame)."""
+    predictor = make_predictor(name, **config)
+    if getattr(type(predictor), "forecasts_needs", None) is False:
+        raise ValueError(
+            f"predictor {name!r} gives no need forecast; forecasting predictors: "
+            f"{', '.join(forecasting_predictors())}"
+        )
+    return predictor
+
+
 def benchmark_anticipation(
     name: str,
     config: dict,
@@ -188,12 +201,7 @@ def benchmark_anticipation(
         raise ValueError(f"unknown protocol {protocol!r}; valid: {list(PROTOCOLS)}")
     if not (np.isfinite(lead_s) and lead_s > 0):
         raise ValueError(f"lead_s must be a positive number of seconds, got {lead_s}")
-    predictor = make_predictor(name, **config)  # validate the name and options before any work
-    if getattr(type(predictor), "forecasts_needs", None) is False:  # else found at its first frame
-        raise ValueError(
-            f"predictor {name!r} gives no need forecast; forecasting predictors: "
-            f"{', '.join(forecasting_predictors())}"
-        )
+    predictor = check_predictor(name, config)
     fold_results, all_runs = run_folds(
         name,
         config,
@@ -279,9 +287,9 @@ def write_results(results: dict, runs: list[ForecastRun], out: str | Path, figur
     """Write results.json, results.md and (optionally) the figures into ``out``."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "results.json").write_text(json.dumps(results, indent=1))
-    (out / "results.md").write_text(
-        markdown_header(results["horizons_s"]) + "\n" + markdown_row(results) + "\n"
+    write_atomic(out / "results.json", json.dumps(results, indent=1))
+    write_atomic(
+        out / "results.md", markdown_header(results["horizons_s"]) + "\n" + markdown_row(results) + "\n"
     )
     if figures:
         from hoi_assist_env.viz.need_figures import anticipation_figures

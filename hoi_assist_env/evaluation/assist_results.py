@@ -15,6 +15,7 @@ import json
 from pathlib import Path
 
 from hoi_assist_env.evaluation.assistance import BASELINES
+from hoi_assist_env.evaluation.files import write_atomic
 from hoi_assist_env.metrics.assistance import paired_difference, summarise_assistance, summarise_by_subject
 
 FORMAT_VERSION = 2
@@ -149,8 +150,8 @@ def table_note(results: dict) -> str:
 def write_results(results: dict, out: str | Path, figures: bool = True) -> Path:
     """Write ``results.json``, ``results.md`` and (``figures``) the PNG figures into ``out``."""
     out = Path(out)
-    (out / "results.json").write_text(json.dumps(results, indent=1))
-    (out / "results.md").write_text(markdown_table(results) + "\n\n" + table_note(results) + "\n")
+    write_atomic(out / "results.json", json.dumps(results, indent=1))
+    write_atomic(out / "results.md", markdown_table(results) + "\n\n" + table_note(results) + "\n")
     if figures:
         from hoi_assist_env.viz.figures import assistance_figures
 

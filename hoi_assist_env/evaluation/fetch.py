@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from hoi_assist_env.envs.scenario import OFF_TABLE, footprint_radii
+from hoi_assist_env.evaluation.files import write_atomic
 from hoi_assist_env.world import build_world
 from hoi_assist_env.world.layout import ObjectLayout, Placement, default_layout
 
@@ -248,7 +249,7 @@ def summarise(records: list[dict], perception: str, seed: int, timeout_s: float)
 def write_results(results: dict, out: str | Path) -> Path:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "results.json").write_text(json.dumps(results, indent=2))
+    write_atomic(out / "results.json", json.dumps(results, indent=2))
     return out
 
 

@@ -30,6 +30,7 @@ import numpy as np
 
 from hoi_assist_env import __version__
 from hoi_assist_env.data.storage import Dataset
+from hoi_assist_env.evaluation.files import write_atomic
 from hoi_assist_env.evaluation.folds import run_folds
 from hoi_assist_env.metrics import (
     confusion_matrix,
@@ -270,8 +271,8 @@ def write_results(results: dict, runs: list[EpisodeRun], out: str | Path, figure
     """Write results.json, results.md and (optionally) the figures into ``out``."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "results.json").write_text(json.dumps(results, indent=1))
-    (out / "results.md").write_text(MARKDOWN_HEADER + "\n" + markdown_row(results) + "\n")
+    write_atomic(out / "results.json", json.dumps(results, indent=1))
+    write_atomic(out / "results.md", MARKDOWN_HEADER + "\n" + markdown_row(results) + "\n")
     if figures:
         from hoi_assist_env.viz.figures import prediction_figures
 

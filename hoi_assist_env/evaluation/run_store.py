@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from hoi_assist_env.evaluation.assistance import RowSpec, episode_subject
+from hoi_assist_env.evaluation.files import write_atomic
 
 #: Manifest of a run directory (its settings), checked by ``resume``.
 MANIFEST = "run.json"
@@ -154,6 +155,4 @@ class RunStore:
 
     @staticmethod
     def _write(path: Path, data: bytes) -> None:
-        tmp = path.with_name(path.name + ".tmp")
-        tmp.write_bytes(data)
-        os.replace(tmp, path)
+        write_atomic(path, data)
