@@ -233,18 +233,25 @@ def cmd_dataset(args: argparse.Namespace) -> int:
     from hoi_assist_env.data import generate_dataset, load_dataset
 
     start = time.perf_counter()
-    out = generate_dataset(
-        args.out,
-        subjects=args.subjects,
-        episodes_per_subject=args.episodes_per_subject,
-        seed=nonneg_seed(args.seed),
-        noise=args.noise,
-        activity_set=args.activities,
-        n_activities=args.activities_per_episode,
-        video=args.video,
-        overwrite=args.overwrite,
-        scenario=args.scenario,
-    )
+    try:
+        out = generate_dataset(
+            args.out,
+            subjects=args.subjects,
+            episodes_per_subject=args.episodes_per_subject,
+            seed=nonneg_seed(args.seed),
+            noise=args.noise,
+            activity_set=args.activities,
+            n_activities=args.activities_per_episode,
+            video=args.video,
+            overwrite=args.overwrite,
+            scenario=args.scenario,
+        )
+    except KeyboardInterrupt:
+        print(
+            f"\ninterrupted: nothing was written to {args.out} (a dataset there is as it was)",
+            file=sys.stderr,
+        )
+        return 130
     wall = time.perf_counter() - start
     dataset = load_dataset(out)
     seconds = sum(e.duration_s for e in dataset.episodes)

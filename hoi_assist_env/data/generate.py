@@ -2,12 +2,20 @@
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 from tqdm import tqdm
 
 from hoi_assist_env.data.record import MAX_EPISODE_SECONDS_BY_SCENARIO, record_episode
-from hoi_assist_env.data.storage import prepare_directory, save_episode, subject_metadata, write_metadata
+from hoi_assist_env.data.storage import (
+    check_target,
+    replace_dataset,
+    save_episode,
+    staging_directory,
+    subject_metadata,
+    write_metadata,
+)
 from hoi_assist_env.human.grammar import ACTIVITY_SETS
 from hoi_assist_env.human.kinematics import AvatarIK
 from hoi_assist_env.human.subjects import DEFAULT_SUBJECTS
@@ -54,7 +62,43 @@ def generate_dataset(
         raise ValueError(f"n_activities must be a positive integer, got {n_activities!r}")
     noise_model = NoiseModel.named(noise)
     out = Path(out)
-    prepare_directory(out, overwrite)
+    check_target(out, overwrite)  # before any work; ``out`` itself is touched only at the end
+    staging = staging_directory(out)
+    try:
+        _record_into(
+            staging,
+            subjects,
+            episodes_per_subject,
+            seed,
+            noise,
+            noise_model,
+            activity_set,
+            n_activities,
+            video,
+            progress,
+            scenario,
+        )
+    except BaseException:  # an interrupted or failed run leaves nothing behind, and ``out`` as it was
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    replace_dataset(staging, out)
+    return out
+
+
+def _record_into(
+    out: Path,
+    subjects: int,
+    episodes_per_subject: int,
+    seed: int,
+    noise: str,
+    noise_model,
+    activity_set: str,
+    n_activities: int | None,
+    video: bool,
+    progress: bool,
+    scenario: str,
+) -> None:
+    """Record the episodes and write the metadata into ``out`` (the staging directory)."""
     profiles = DEFAULT_SUBJECTS[:subjects]
     episodes = []
     bar = tqdm(total=subjects * episodes_per_subject, desc="episodes", unit="ep", disable=not progress)
@@ -94,4 +138,3 @@ def generate_dataset(
             "subjects": [subject_metadata(p) for p in profiles],
         },
     )
-    return out

@@ -25,6 +25,8 @@ objects; time not increasing; held indices outside the objects; infinite appeara
 from __future__ import annotations
 
 import json
+import os
+import shutil
 import zipfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -79,22 +81,67 @@ def episode_filename(subject_id: int, index: int) -> str:
     return f"s{subject_id}_e{index:04d}.npz"
 
 
-def prepare_directory(path: Path, overwrite: bool) -> None:
-    """Create ``path``; refuse a non-empty directory unless it is a dataset and ``overwrite``."""
+def check_target(path: Path, overwrite: bool) -> None:
+    """Refuse ``path`` as a dataset's destination before any work: a file, a non-empty directory
+    without ``overwrite``, or with it one that is not a hoi-assist dataset or holds anything the
+    dataset did not write (a user's file is never deleted)."""
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise DatasetError(f"{path} exists and is not a directory")
-    if path.exists() and any(path.iterdir()):
-        if not overwrite:
-            raise DatasetError(f"{path} is not empty; choose another --out or pass --overwrite")
-        meta = path / "metadata.json"
-        if not meta.is_file() or _read_json(meta).get("format") != FORMAT:
-            raise DatasetError(f"refusing to overwrite {path}: it is not a hoi-assist dataset")
-        for sub in ("episodes", "videos"):
-            for f in (path / sub).glob("*") if (path / sub).is_dir() else []:
-                f.unlink()
-        meta.unlink()
-    (path / "episodes").mkdir(parents=True, exist_ok=True)
+    if not (path.exists() and any(path.iterdir())):
+        return
+    if not overwrite:
+        raise DatasetError(f"{path} is not empty; choose another --out or pass --overwrite")
+    meta = path / "metadata.json"
+    if not meta.is_file() or _read_json(meta).get("format") != FORMAT:
+        raise DatasetError(f"refusing to overwrite {path}: it is not a hoi-assist dataset")
+    foreign = sorted(str(p.relative_to(path)) for p in path.rglob("*") if p not in _written_by(path))
+    if foreign:
+        raise DatasetError(
+            f"refusing to overwrite {path}: it holds files the dataset did not write "
+            f"({', '.join(foreign[:3])}{' ...' if len(foreign) > 3 else ''}); move them first"
+        )
+
+
+def _written_by(path: Path) -> set[Path]:
+    """The files and folders a dataset in ``path`` wrote (by its metadata.json)."""
+    meta = _read_json(path / "metadata.json")
+    out = {path / "metadata.json", path / "episodes", path / "videos"}
+    for entry in meta.get("episodes", []) if isinstance(meta.get("episodes"), list) else []:
+        if isinstance(entry, dict) and isinstance(entry.get("file"), str):
+            file = path / entry["file"]
+            out |= {file, path / "videos" / file.with_suffix(".mp4").name}
+    return out
+
+
+def staging_directory(path: Path) -> Path:
+    """A fresh directory beside ``path`` to build a dataset in (``episodes/`` made)."""
+    path = Path(path)
+    staging = path.parent / f".{path.name}.partial-{os.getpid()}"
+    shutil.rmtree(staging, ignore_errors=True)
+    (staging / "episodes").mkdir(parents=True)
+    return staging
+
+
+def replace_dataset(staging: Path, path: Path) -> None:
+    """Move the dataset built in ``staging`` to ``path``; a dataset there (checked by
+    :func:`check_target`) is swapped out first and its files deleted only then, so an interruption
+    leaves the old dataset or the new one, never neither."""
+    path = Path(path)
+    if path.is_dir() and any(path.iterdir()):
+        old = path.parent / f".{path.name}.old-{os.getpid()}"
+        os.replace(path, old)
+        os.replace(staging, path)
+        for p in sorted(_written_by(old), key=lambda p: len(p.parts), reverse=True):
+            if p.is_file():
+                p.unlink()
+            elif p.is_dir() and not any(p.iterdir()):
+                p.rmdir()
+        old.rmdir()
+    else:
+        if path.is_dir():
+            path.rmdir()
+        os.replace(staging, path)
 
 
 def save_episode(path: Path, episode: Episode) -> Path:
