@@ -718,7 +718,6 @@ class FetchDeliverController:
         a resting hand makes the robot yield to every move of it). ``tcp_offset`` (3,): where the TCP is relative to the
         object's origin (a mug held by its handle); reach is ranked for the TCP.
         """
-        zone = self.world.reach_zone
         occupied, bare = self.perception.table_occupancy(exclude=self.ctx.target)
         occupied = np.concatenate([occupied, self._reserved(self.ctx.target)])
         radius = _spot_radius(self.ctx.target)
@@ -727,46 +726,45 @@ class FetchDeliverController:
         left = np.array([-fwd[1], fwd[0]])
         arm_point = self.arm_point(side)
         ranked = []
-        lo = zone.centre[:2] - zone.half_extents + SPOT_EDGE_MARGIN_M
-        hi = zone.centre[:2] + zone.half_extents - SPOT_EDGE_MARGIN_M
         torso = self.human_position()
         hands = self.human_hands()[:, :2]
         offset = np.zeros(2) if tcp_offset is None else np.asarray(tcp_offset[:2])
-        for x in np.arange(hi[0], lo[0] - 1e-9, -0.02):
-            for y in np.arange(lo[1], hi[1] + 1e-9, 0.02):
-                p = np.array([x, y])
-                if len(occupied) and np.min(np.linalg.norm(occupied - p, axis=1)) < radius:
-                    continue
-                # Only where bare table was actually seen (what the arm hides is not free).
-                if np.count_nonzero(np.linalg.norm(bare - p, axis=1) < 0.5 * radius) < 8:
-                    continue
-                rel = p + offset - arm_point
-                human = np.linalg.norm(p - torso[:2])
-                hand = float(np.min(np.linalg.norm(hands - p, axis=1)))
-                key = (
-                    np.linalg.norm(rel)
-                    - 0.2 * min(human, 0.8)
-                    - 0.5 * min(hand, 0.35)
-                    + 1e-6 * self.rng.random()
-                )
-                ranked.append((key, x, y, rel @ fwd, rel @ left))
+        for p in self._spot_grid():
+            x, y = p
+            if len(occupied) and np.min(np.linalg.norm(occupied - p, axis=1)) < radius:
+                continue
+            # Only where bare table was actually seen (what the arm hides is not free).
+            if np.count_nonzero(np.linalg.norm(bare - p, axis=1) < 0.5 * radius) < 8:
+                continue
+            rel = p + offset - arm_point
+            human = np.linalg.norm(p - torso[:2])
+            hand = float(np.min(np.linalg.norm(hands - p, axis=1)))
+            key = (
+                np.linalg.norm(rel) - 0.2 * min(human, 0.8) - 0.5 * min(hand, 0.35) + 1e-6 * self.rng.random()
+            )
+            ranked.append((key, x, y, rel @ fwd, rel @ left))
         ranked.sort()
         return np.array([r[1:] for r in ranked]).reshape(-1, 4)
 
+    def _spot_grid(self) -> np.ndarray:
+        """(N, 2) world xy of the candidate delivery spots: a 2 cm grid inside the reach zone,
+        :data:`SPOT_EDGE_MARGIN_M` from its edges, x from the zone's far edge down, y up."""
+        zone = self.world.reach_zone
+        lo = zone.centre[:2] - zone.half_extents + SPOT_EDGE_MARGIN_M
+        hi = zone.centre[:2] + zone.half_extents - SPOT_EDGE_MARGIN_M
+        xs, ys = np.arange(hi[0], lo[0] - 1e-9, -0.02), np.arange(lo[1], hi[1] + 1e-9, 0.02)
+        return np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1).reshape(-1, 2)
+
     def zone_room(self, side: str, target: str) -> int:
         """Room for ``target`` on ``side``'s part of the reach zone, as this robot remembers it:
-        the number of points of the spot grid (:meth:`free_spots`' 2 cm grid and margins) nearer
+        the number of points of the spot grid (:meth:`_spot_grid`) nearer
         ``side``'s delivery pose than the other arm's, and at least ``target``'s spot radius from
         every object this robot set down (:meth:`_reserved`).
 
         Each arm reaches only its own part: from a side of the table the zone's far half is
         0.9-1.4 m ahead of the base.
         """
-        zone = self.world.reach_zone
-        lo = zone.centre[:2] - zone.half_extents + SPOT_EDGE_MARGIN_M
-        hi = zone.centre[:2] + zone.half_extents - SPOT_EDGE_MARGIN_M
-        xs, ys = np.arange(hi[0], lo[0] - 1e-9, -0.02), np.arange(lo[1], hi[1] + 1e-9, 0.02)
-        grid = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1).reshape(-1, 2)
+        grid = self._spot_grid()
         other = "l" if side == "r" else "r"
         mine = np.linalg.norm(grid - delivery_pose(self.world, side)[:2], axis=1)
         theirs = np.linalg.norm(grid - delivery_pose(self.world, other)[:2], axis=1)
