@@ -58,7 +58,9 @@ class ForecastRun:
 
 
 def run_forecasts(predictor, episode) -> ForecastRun:
-    """Run ``predictor`` over ``episode`` (online, frames without truth) and keep its forecasts.
+    """Run ``predictor`` over ``episode`` (online, frames without truth) and keep its forecasts;
+    a predictor that can roll out labels also rolls out the long-term protocol's windows when it
+    has observed each observed share (:func:`_rollout_counts`).
 
     Raises ValueError naming the predictor when a frame's forecast is missing or malformed.
     """
@@ -67,8 +69,16 @@ def run_forecasts(predictor, episode) -> ForecastRun:
     predictor.reset()
     if getattr(predictor, "privileged", False):
         predictor.set_episode(episode.labels)
+    labels = episode.labels.astype(np.int64)
+    long_term = None
+    rollout_at: dict[int, int] = {}  # frame -> index into OBSERVED: roll out before observing it
+    if getattr(predictor, "can_rollout", False):
+        long_term = np.zeros((len(OBSERVED), len(PREDICTED), 2, len(LABELS)), dtype=np.int64)
+        rollout_at = {windows(labels.size, alpha, PREDICTED[0])[0]: i for i, alpha in enumerate(OBSERVED)}
     probs = np.empty((episode.n_frames, len(FETCHABLE_OBJECTS), len(NEED_HORIZONS_S)), dtype=np.float32)
     for t, frame in enumerate(episode.frames()):
+        if t in rollout_at:  # frames 0 .. t-1 observed: the observed share of the protocol
+            long_term[rollout_at[t]] = _rollout_counts(predictor, labels, OBSERVED[rollout_at[t]])
         pred = predictor.observe(frame)
         if pred.need_probs is None:
             raise ValueError(
@@ -79,32 +89,23 @@ def run_forecasts(predictor, episode) -> ForecastRun:
             f"predictor {predictor.name!r}, subject {episode.subject_id} episode {episode.index} frame {t}"
         )
         probs[t] = check_need_probs(pred.need_probs, where)
-    labels = episode.labels.astype(np.int64)
-    long_term = long_term_counts(predictor, episode) if getattr(predictor, "can_rollout", False) else None
     return ForecastRun(episode.subject_id, episode.index, labels, need_targets(labels, FPS), probs, long_term)
 
 
-def long_term_counts(predictor, episode) -> np.ndarray:
-    """(len(OBSERVED), len(PREDICTED), 2, labels) counts of the long-term protocol on ``episode``:
-    per observed share, the predictor reset and fed that share, then each predicted window rolled out."""
-    labels = episode.labels.astype(np.int64)
-    out = np.zeros((len(OBSERVED), len(PREDICTED), 2, len(LABELS)), dtype=np.int64)
-    for i, alpha in enumerate(OBSERVED):
-        predictor.reset()
-        if getattr(predictor, "privileged", False):
-            predictor.set_episode(episode.labels)
-        start = windows(labels.size, alpha, PREDICTED[0])[0]
-        for _, frame in zip(range(start), episode.frames()):
-            predictor.observe(frame)
-        for j, beta in enumerate(PREDICTED):
-            start, stop = windows(labels.size, alpha, beta)
-            rolled = np.asarray(predictor.rollout((stop - start) / FPS), dtype=np.int64)
-            if rolled.shape != (stop - start,):
-                raise ValueError(
-                    f"predictor {predictor.name!r}: rollout({(stop - start) / FPS:g} s) gave "
-                    f"{rolled.shape[0] if rolled.ndim else 0} labels, not {stop - start}"
-                )
-            out[i, j] = class_counts(labels[start:stop], rolled, len(LABELS))
+def _rollout_counts(predictor, labels: np.ndarray, alpha: float) -> np.ndarray:
+    """(len(PREDICTED), 2, labels) long-term counts of one observed share ``alpha``: each
+    predicted window rolled out from what ``predictor`` has observed (the first ``alpha`` of
+    ``labels``; a rollout only reads the predictor's state)."""
+    out = np.zeros((len(PREDICTED), 2, len(LABELS)), dtype=np.int64)
+    for j, beta in enumerate(PREDICTED):
+        start, stop = windows(labels.size, alpha, beta)
+        rolled = np.asarray(predictor.rollout((stop - start) / FPS), dtype=np.int64)
+        if rolled.shape != (stop - start,):
+            raise ValueError(
+                f"predictor {predictor.name!r}: rollout({(stop - start) / FPS:g} s) gave "
+                f"{rolled.shape[0] if rolled.ndim else 0} labels, not {stop - start}"
+            )
+        out[j] = class_counts(labels[start:stop], rolled, len(LABELS))
     return out
 
 

@@ -180,7 +180,8 @@ class BasePredictor(ABC):
 
     def rollout(self, seconds: float) -> np.ndarray:
         """(round(seconds * 30),) int64 label ids of the frames after the last observed one:
-        the predictor's most likely continuation. Only where ``can_rollout``."""
+        the predictor's most likely continuation; it reads the predictor's state and leaves it
+        as it is. Only where ``can_rollout``."""
         raise NotImplementedError(f"predictor {self.name!r} cannot roll out a label sequence")
 
     @staticmethod
