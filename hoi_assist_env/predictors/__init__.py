@@ -15,7 +15,6 @@ from hoi_assist_env.predictors.base import (
     check_need_probs,
 )
 from hoi_assist_env.predictors.baselines import (
-    MarkovPredictor,
     OraclePredictor,
     PriorPredictor,
     RandomPredictor,
@@ -23,6 +22,7 @@ from hoi_assist_env.predictors.baselines import (
 )
 from hoi_assist_env.predictors.checkpoint import CheckpointError
 from hoi_assist_env.predictors.gwr.predictor import GWRPredictor
+from hoi_assist_env.predictors.markov import MarkovPredictor
 from hoi_assist_env.predictors.registry import (
     available_predictors,
     make_predictor,

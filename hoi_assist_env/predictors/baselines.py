@@ -7,11 +7,8 @@
 - ``reactive`` -- recognises the current tuple and predicts nothing ahead (``next`` = -1), so
   its lead time is zero by construction. In the environment it is the robot that acts once it
   sees the human wait.
-- ``markov`` -- first-order transition statistics over segment labels, learned in ``fit``:
-  next = the most frequent successor of the recognised current label (its frequency is the
-  confidence), horizon = the label's mean duration minus the time it has been recognised; the
-  need forecast is a semi-Markov rollout (transitions plus learned duration distributions,
-  exact dynamic programming: :mod:`~hoi_assist_env.predictors.semi_markov`).
+- ``markov`` -- transition statistics and a semi-Markov need forecast over the recognised
+  segments, optionally per recognised person: :mod:`~hoi_assist_env.predictors.markov`.
 - ``random`` -- uniform over the labels seen in training (all labels when not trained); its need
   forecast is uniform noise sorted along the horizons (a second generator, so the labels it
   draws are those it drew before it had a forecast); seeded.
@@ -43,7 +40,6 @@ from hoi_assist_env.predictors.base import (
     PrivilegedPredictor,
 )
 from hoi_assist_env.predictors.recogniser import N_LABELS, SoftmaxRecogniser
-from hoi_assist_env.predictors.semi_markov import STEP_S, SemiMarkovNeeds
 from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS
 
 FPS = 30.0
@@ -103,7 +99,9 @@ class OraclePredictor(PrivilegedPredictor):
         )
 
 
-class _RecognisingPredictor(BasePredictor):
+class RecognisingPredictor(BasePredictor):
+    """A predictor built on the :class:`SoftmaxRecogniser` of the current tuple (``reactive``, ``markov``)."""
+
     learns = True
 
     def __init__(self, commit_threshold: float = 0.5, iterations: int = 300, smoothing: float = 0.1) -> None:
@@ -131,7 +129,7 @@ class _RecognisingPredictor(BasePredictor):
         self.recogniser.restore(arrays)
 
 
-class ReactivePredictor(_RecognisingPredictor):
+class ReactivePredictor(RecognisingPredictor):
     """Recognises the current tuple only."""
 
     name = "reactive"
@@ -139,115 +137,6 @@ class ReactivePredictor(_RecognisingPredictor):
     def _observe(self, frame: Frame) -> Prediction:
         current = int(np.argmax(self.recogniser.probabilities(frame)))
         return Prediction(current, NO_PREDICTION, 0.0, math.inf)
-
-
-class MarkovPredictor(_RecognisingPredictor):
-    """First-order transitions between segment labels, driven by the recogniser; its need
-    forecast is the semi-Markov rollout of :class:`~hoi_assist_env.predictors.semi_markov.SemiMarkovNeeds`
-    (the same transitions plus learned segment durations, exact dynamic programming, given the
-    time the recognised segment has lasted).
-
-    Args (beyond the recogniser's):
-        duration_smoothing_s: standard deviation (s) of the Gaussian smoothing the learned
-            duration histograms.
-    """
-
-    name = "markov"
-    forecasts_needs = True
-    can_rollout = True
-
-    def __init__(
-        self,
-        commit_threshold: float = 0.5,
-        iterations: int = 300,
-        smoothing: float = 0.1,
-        duration_smoothing_s: float = 1.0,
-    ) -> None:
-        super().__init__(commit_threshold, iterations, smoothing)
-        self.needs_model = SemiMarkovNeeds(N_LABELS, NEED_HORIZONS_S, smoothing_s=duration_smoothing_s)
-        self.mean_duration_s = np.zeros(N_LABELS)
-        self._current = NO_PREDICTION
-        self._elapsed = 0
-
-    @property
-    def transitions(self) -> np.ndarray:
-        """(N_LABELS, N_LABELS) P[a, b]: how often a segment of ``a`` was followed by one of ``b``."""
-        return self.needs_model.transitions
-
-    def config(self) -> dict:
-        return {**super().config(), "duration_smoothing_s": self.needs_model.smoothing_s}
-
-    def fit(self, episodes: Sequence[Episode]) -> None:
-        super().fit(episodes)
-        self.needs_model.fit([ep.labels for ep in episodes], FPS)
-        total = np.zeros(N_LABELS)
-        n = np.zeros(N_LABELS)
-        for ep in episodes:
-            for label, start, end in segments_of(ep.labels):
-                total[label] += (end - start) / FPS
-                n[label] += 1.0
-        self.mean_duration_s = np.divide(total, n, out=np.zeros_like(total), where=n > 0)
-
-    def reset(self) -> None:
-        super().reset()
-        self._current, self._elapsed = NO_PREDICTION, 0
-
-    def _observe(self, frame: Frame) -> Prediction:
-        current = int(np.argmax(self.recogniser.probabilities(frame)))
-        if current != self._current:
-            self._current, self._elapsed = current, 0
-        self._elapsed += 1
-        need_probs = self.needs_model.forecast(current, self._elapsed / FPS).astype(np.float32)
-        row = self.transitions[current]
-        if row.sum() <= 0:
-            return Prediction(current, NO_PREDICTION, 0.0, math.inf, need_probs)
-        nxt = int(np.argmax(row))
-        horizon = max(self.mean_duration_s[current] - self._elapsed / FPS, 0.0)
-        return Prediction(current, nxt, float(row[nxt]), float(horizon), need_probs)
-
-    def rollout(self, seconds: float) -> np.ndarray:
-        """The most likely continuation: the recognised segment for its expected remaining
-        duration given how long it has lasted (the learned duration distribution), then the most
-        frequent successor for its mean duration, and so on (-1 before any frame)."""
-        n = self._rollout_frames(seconds)
-        out = np.full(n, NO_PREDICTION, dtype=np.int64)
-        label = self._current
-        if label == NO_PREDICTION:
-            return out
-        pmf = self.needs_model.durations[label]  # P(duration = d steps), d = 0..
-        steps = np.arange(pmf.size) * STEP_S
-        elapsed = self._elapsed / FPS
-        later = steps > elapsed
-        mass = float(pmf[later].sum())
-        remaining = (float(pmf[later] @ steps[later]) / mass - elapsed) if mass > 0 else STEP_S
-        t, length = 0, max(1, int(round(remaining * FPS)))
-        while t < n:
-            out[t : t + length] = label
-            t += length
-            row = self.transitions[label]
-            if row.sum() <= 0:  # never seen followed: it goes on
-                out[t:] = label
-                break
-            label = int(np.argmax(row))
-            length = max(1, int(round(self.mean_duration_s[label] * FPS)))
-        return out
-
-    def _state(self) -> dict[str, np.ndarray]:
-        return {
-            **super()._state(),
-            **self.needs_model.state(),
-            "mean_duration_s": self.mean_duration_s,
-        }
-
-    def _restore(self, arrays: dict[str, np.ndarray]) -> None:
-        missing = [k for k in ("transitions", "durations", "mean_duration_s") if k not in arrays]
-        if missing:
-            raise ValueError(
-                f"markov checkpoint lacks {missing} (saved before the need forecast?); fit the predictor again"
-            )
-        super()._restore(arrays)
-        self.needs_model.restore(arrays["transitions"], arrays["durations"])
-        self.mean_duration_s = np.asarray(arrays["mean_duration_s"], dtype=np.float64)
 
 
 class RandomPredictor(BasePredictor):

@@ -51,7 +51,7 @@ def test_lazy_registration_refuses_bad_targets_and_clashes():
     with pytest.raises(ValueError, match="package.module:ClassName"):
         register_lazy("nowhere", "no_colon_here")
     with pytest.raises(ValueError, match="already registered"):
-        register_lazy("markov", "hoi_assist_env.predictors.baselines:MarkovPredictor")
+        register_lazy("markov", "hoi_assist_env.predictors.markov:MarkovPredictor")
     with pytest.raises(ValueError, match="already registered"):
         register_lazy("gcn", "somewhere.else:GCN")
     with pytest.raises(AttributeError, match="no attribute"):
