@@ -17,6 +17,7 @@ It reads only the perceived skeleton, which a real robot has; it never reads tru
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 
 import numpy as np
@@ -75,15 +76,18 @@ class PersonIdentifier:
         return 0.5 * float(gaps[~np.eye(len(c), dtype=bool)].min())
 
     def fit(self, episodes: Sequence[Episode]) -> None:
-        """Enrol each ``subject_id`` of ``episodes``: the median of each bone over their frames."""
-        ids = sorted({int(e.subject_id) for e in episodes})
-        centroids = []
-        for person in ids:
-            lengths = np.concatenate(
-                [bone_lengths(e.skeleton_3d) for e in episodes if e.subject_id == person]
-            )
-            with np.errstate(all="ignore"):
-                centroids.append(np.nanmedian(lengths, axis=0) if np.isfinite(lengths).any() else np.nan)
+        """Enrol each ``subject_id`` of ``episodes``: the median of each bone over their frames.
+        A person whose every bone cannot be measured (joints never seen, or all at one point)
+        is not enrolled: they stay a stranger."""
+        ids, centroids = [], []
+        for person in sorted({int(e.subject_id) for e in episodes}):
+            lengths = np.concatenate([bone_lengths(e.skeleton_3d) for e in episodes if e.subject_id == person])
+            with np.errstate(all="ignore"), warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN bones: checked below
+                centroid = np.nanmedian(lengths, axis=0)
+            if np.all(np.isfinite(centroid)) and np.all(centroid > 0):
+                ids.append(person)
+                centroids.append(centroid)
         self.restore(np.asarray(ids, dtype=np.int64), np.reshape(centroids, (len(ids), len(BONES))))
 
     def reset(self) -> None:

@@ -85,6 +85,9 @@ LOOK_AGAIN_TRIES = 6
 OVER_STALL_OK_M = 0.04
 #: Finger setpoint (m) inside the opening while holding (see ``FetchContext.squeeze``).
 GRIP_SQUEEZE_M = 0.006
+#: A lift that stalls this near its pose (m) once its time is up carries the object on: failing
+#: there opened the fingers over the shelf edge and dropped the object out of reach.
+LIFT_STALL_OK_M = 0.025
 #: Finger gap (m, per finger) beyond the grasped width before the hand leaves a placed object.
 RELEASE_GAP_M = 0.0015
 #: Posture weight factor while the arms return from the table after a delivery.
@@ -779,7 +782,7 @@ class Grasp(Leaf):
                 ctx.motion.gripper[side] = GRIPPER_OPEN_M
                 ctx.event("dropped", "slipped while lifting")
                 return self.fail("slipped")
-            if err < 0.01:
+            if err < 0.01 or (self.stage_k > 120 and err < LIFT_STALL_OK_M):
                 ctx.held = side
                 _, rot = ctx.tcp(side)
                 ctx.carry_rot = ctx.base_rot().T @ rot

@@ -7,7 +7,8 @@ import pytest
 from hoi_assist_env.predictors import NEED_HORIZONS_S, check_need_probs, make_predictor
 from hoi_assist_env.predictors.checkpoint import CheckpointError
 from hoi_assist_env.predictors.recogniser import N_LABELS
-from hoi_assist_env.predictors.semi_markov import STEP_S, SemiMarkovNeeds
+from hoi_assist_env.metrics.segmental import IGNORE
+from hoi_assist_env.predictors.semi_markov import STEP_S, PauseContext, SemiMarkovNeeds
 from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS, label_id
 
 FPS = 30
@@ -110,3 +111,65 @@ def test_markov_forecasts_needs_and_its_checkpoint_keeps_them(small_dataset, tmp
     np.savez(tmp_path / "m.npz", **arrays)
     with pytest.raises(CheckpointError, match="durations"):
         make_predictor("markov").load(tmp_path / "m.npz")
+
+
+EAT, PICK_BOX = label_id("eat", "biscuit_box"), label_id("pick_up", "biscuit_box")
+
+
+def test_pause_context_online_states_equal_the_offline_ones():
+    ctx = PauseContext(N_LABELS, IDLE)
+    labels = _sequence([(IDLE, 1), (TALK, 2), (IDLE, 1), (PICK_MUG, 1), (IDLE, 1), (IDLE, 0), (TALK, 1)])
+    labels[40:45] = IGNORE  # an unlabelled stretch inside the first talk
+    offline = ctx.states_of(labels)
+    ctx.reset()
+    online = np.array([ctx.step(v) for v in labels])
+    assert np.array_equal(online, offline)
+    assert offline[0] == IDLE, "a pause before any activity is the plain pause"
+    assert offline[int(3.5 * FPS)] == N_LABELS + TALK, "the pause after the call remembers it"
+    assert offline[int(5.5 * FPS)] == N_LABELS + PICK_MUG
+    needs = ctx.needs(np.ones((2, N_LABELS), bool))
+    assert needs.shape == (2, 2 * N_LABELS) and not needs[:, N_LABELS:].any()
+
+
+def _routine(rng: np.random.Generator, n: int) -> list[np.ndarray]:
+    """talk -> idle -> pick up the mug, or eat -> idle -> pick up the can: what follows the
+    pause depends on what came before it."""
+    out = []
+    for _ in range(n):
+        first, then = (TALK, PICK_MUG) if rng.random() < 0.5 else (EAT, PICK_CAN)
+        out.append(_sequence([(first, rng.uniform(5, 10)), (IDLE, 2.0), (then, 2.0)]))
+    return out
+
+
+def test_the_pause_context_tells_what_follows_the_pause():
+    rng = np.random.default_rng(0)
+    sequences = _routine(rng, 200)
+    plain = SemiMarkovNeeds(N_LABELS, NEED_HORIZONS_S, smoothing_s=0.5)
+    plain.fit(sequences, FPS)
+    ctx = PauseContext(N_LABELS, IDLE)
+    remembering = SemiMarkovNeeds(
+        ctx.n_states, NEED_HORIZONS_S, smoothing_s=0.5, needs=ctx.needs(plain.needs)
+    )
+    remembering.fit([ctx.states_of(s) for s in sequences], FPS)
+    assert plain.forecast(IDLE, 0.0)[MUG, 1] == pytest.approx(0.5, abs=0.1), "first order: a coin toss"
+    after_talk = remembering.forecast(N_LABELS + TALK, 0.0)
+    assert after_talk[MUG, 1] == pytest.approx(1.0) and after_talk[CAN, -1] == 0.0
+    with pytest.raises(ValueError, match="needs must be"):
+        SemiMarkovNeeds(N_LABELS, NEED_HORIZONS_S, needs=np.zeros((2, 3), bool))
+
+
+def test_a_prior_chain_fills_what_a_person_never_did_and_is_outweighed_by_what_they_did():
+    rng = np.random.default_rng(1)
+    everyone = SemiMarkovNeeds(N_LABELS, NEED_HORIZONS_S, smoothing_s=0.0)
+    everyone.fit(_routine(rng, 100), FPS)
+    # this person only ever talks, then picks up the can
+    own = [_sequence([(TALK, 6.0), (IDLE, 2.0), (PICK_CAN, 2.0)])] * 4
+    person = SemiMarkovNeeds(N_LABELS, NEED_HORIZONS_S, smoothing_s=0.0)
+    person.fit(own, FPS, prior=everyone, prior_weight=1.0)
+    assert np.allclose(person.transitions[EAT], everyone.transitions[EAT]), "never seen: the prior's row"
+    # idle followed by the can 4 times here, by mug/can about half and half in everyone's
+    expected = (4 * 1.0 + everyone.transitions[IDLE, PICK_CAN]) / 5
+    assert person.transitions[IDLE, PICK_CAN] == pytest.approx(expected)
+    assert np.allclose(person.durations.sum(axis=1)[[TALK, EAT]], everyone.durations.sum(axis=1)[[TALK, EAT]])
+    with pytest.raises(ValueError, match="prior_weight"):
+        person.fit(own, FPS, prior=everyone, prior_weight=0.0)
