@@ -81,7 +81,9 @@ class PersonIdentifier:
         is not enrolled: they stay a stranger."""
         ids, centroids = [], []
         for person in sorted({int(e.subject_id) for e in episodes}):
-            lengths = np.concatenate([bone_lengths(e.skeleton_3d) for e in episodes if e.subject_id == person])
+            lengths = np.concatenate(
+                [bone_lengths(e.skeleton_3d) for e in episodes if e.subject_id == person]
+            )
             with np.errstate(all="ignore"), warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN bones: checked below
                 centroid = np.nanmedian(lengths, axis=0)

@@ -41,7 +41,12 @@ def test_each_enrolled_person_is_recognised_and_gets_their_chain(small_dataset):
     markov.reset(), plain.reset()
     for frame in list(episode.frames())[:300]:
         a, b = markov.observe(frame), plain.observe(frame)
-        assert (a.current, a.next, a.confidence, a.horizon_s) == (b.current, b.next, b.confidence, b.horizon_s)
+        assert (a.current, a.next, a.confidence, a.horizon_s) == (
+            b.current,
+            b.next,
+            b.confidence,
+            b.horizon_s,
+        )
 
 
 def test_a_person_left_out_of_training_is_a_stranger(small_dataset):

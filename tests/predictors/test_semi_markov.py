@@ -4,10 +4,10 @@ with a Monte Carlo of the process it was fitted on, and kept by checkpoints."""
 import numpy as np
 import pytest
 
+from hoi_assist_env.metrics.segmental import IGNORE
 from hoi_assist_env.predictors import NEED_HORIZONS_S, check_need_probs, make_predictor
 from hoi_assist_env.predictors.checkpoint import CheckpointError
 from hoi_assist_env.predictors.recogniser import N_LABELS
-from hoi_assist_env.metrics.segmental import IGNORE
 from hoi_assist_env.predictors.semi_markov import STEP_S, PauseContext, SemiMarkovNeeds
 from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS, label_id
 
