@@ -162,6 +162,7 @@ def _check_demo_options(args: argparse.Namespace) -> None:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
+    from hoi_assist_env.envs.config import AssistConfig
     from hoi_assist_env.envs.hoi_assist import HOIAssistEnv
     from hoi_assist_env.evaluation.assistance import make_policy, run_assist_episode
     from hoi_assist_env.viz.overlay import caption
@@ -169,7 +170,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
     _check_demo_options(args)  # before fitting a predictor: a mistake costs no time
     start = time.perf_counter()
-    policy, training = make_policy(args.predictor, args.checkpoint, progress=not args.quiet)
+    config = AssistConfig(scenario=args.scenario, max_episode_seconds=args.max_seconds)
+    policy, training = make_policy(
+        args.predictor, args.checkpoint, env_config=config, progress=not args.quiet
+    )
     trained = time.perf_counter() - start
     print(
         f"demo: predictor {args.predictor} -- {training['source']}"
@@ -177,6 +181,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     )
     env = HOIAssistEnv(
         render_mode="rgb_array",
+        scenario=args.scenario,
         subject=args.subject,
         camera=args.camera,
         width=args.width,
@@ -386,12 +391,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--camera", default="overview", choices=("observer", "robot_head", "overview"))
     p.add_argument("--width", type=int, default=640)
     p.add_argument("--height", type=int, default=480)
-    p.add_argument("--subject", type=int, default=1, help="subject id 1..6 (default 1)")
     p.add_argument(
-        "--seed", type=int, default=4, help="episode seed (default 4: the can starts on the counter)"
+        "--scenario",
+        default="v1",
+        choices=("v0", "v1"),
+        help="HOIAssist-v1 (default: routines, long activities) or -v0",
+    )
+    p.add_argument("--subject", type=int, default=4, help="subject id 1..6 (default 4)")
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=1,
+        help="episode seed (default 1: with subject 4 on v1, a call, then the biscuit box, which starts away)",
     )
     p.add_argument(
-        "--max-seconds", type=float, default=120.0, help="episode time limit, simulated s (default 120)"
+        "--max-seconds",
+        type=float,
+        default=70.0,
+        help="episode time limit, simulated s (default 70: the call and the first fetch)",
     )
     p.add_argument(
         "--perception", default="camera", choices=("camera", "oracle"), help="controller perception"

@@ -1,7 +1,11 @@
 """Vector envs, RecordVideo, rerun recordings and the dm_control twin (controller double)."""
 
+import re
+import subprocess
+import sys
 import unittest
 from functools import partial
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -66,6 +70,16 @@ def test_rerun_recording_is_written(tmp_path):
     run_assist_episode(env, PredictorPolicy(make_predictor("oracle")), seed=0, on_step=recording)
     recording.close()
     assert (tmp_path / "episode.rrd").stat().st_size > 10_000
+    rerun_cli = Path(sys.executable).parent / "rerun"
+    if rerun_cli.exists():  # one chunk per entity: written in columns, not row by row
+        stats = subprocess.run(
+            [str(rerun_cli), "rrd", "stats", str(tmp_path / "episode.rrd")], capture_output=True, text=True
+        ).stdout
+        chunks = int(re.search(r"num_chunks = ([\d ]+)", stats).group(1).replace(" ", ""))
+        entities = int(re.search(r"num_entity_paths = ([\d ]+)", stats).group(1).replace(" ", ""))
+        assert chunks <= entities + 2, stats
+        for expected in ("/forecast/mug", "/world/bodies/mobile_base", "Capsules3D", "Boxes3D", "/events"):
+            assert expected in stats, expected
     with pytest.raises(ValueError, match=".rrd"):
         AssistRecording(tmp_path / "episode.mp4")
 
