@@ -163,14 +163,15 @@ def _check_demo_options(args: argparse.Namespace) -> None:
 
 def cmd_demo(args: argparse.Namespace) -> int:
     from hoi_assist_env.envs.config import AssistConfig
-    from hoi_assist_env.envs.hoi_assist import HOIAssistEnv
-    from hoi_assist_env.evaluation.assistance import make_policy, run_assist_episode
+    from hoi_assist_env.evaluation.assistance import make_env, make_policy, run_assist_episode
     from hoi_assist_env.viz.overlay import caption
     from hoi_assist_env.viz.video import VideoWriter
 
     _check_demo_options(args)  # before fitting a predictor: a mistake costs no time
     start = time.perf_counter()
-    config = AssistConfig(scenario=args.scenario, max_episode_seconds=args.max_seconds)
+    config = AssistConfig(
+        scenario=args.scenario, perception=args.perception, max_episode_seconds=args.max_seconds
+    )
     policy, training = make_policy(
         args.predictor, args.checkpoint, env_config=config, progress=not args.quiet
     )
@@ -179,16 +180,14 @@ def cmd_demo(args: argparse.Namespace) -> int:
         f"demo: predictor {args.predictor} -- {training['source']}"
         + (f" in {trained:.1f} s" if training.get("episodes") else "")
     )
-    env = HOIAssistEnv(
+    env = make_env(
+        config,
+        policy,
         render_mode="rgb_array",
-        scenario=args.scenario,
         subject=args.subject,
         camera=args.camera,
         width=args.width,
         height=args.height,
-        max_episode_seconds=args.max_seconds,
-        perception=args.perception,
-        object_appearance=bool(getattr(policy.predictor, "uses_appearance", False)),
     )
     out = Path(args.out)
     recording = None

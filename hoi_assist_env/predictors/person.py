@@ -62,12 +62,14 @@ class PersonIdentifier:
         self.min_frames = int(min_frames)
         self.person_ids = np.zeros(0, dtype=np.int64)  # (P,)
         self.centroids_m = np.zeros((0, len(BONES)))  # (P, B) metres
+        #: how near an enrolled person's lengths a measurement must be to be them, metres
+        self.radius_m = 0.0
         self.reset()
 
-    @property
-    def radius_m(self) -> float:
-        """How near an enrolled person's lengths a measurement must be to be them, metres."""
-        c = self.centroids_m
+    @staticmethod
+    def _radius(centroids_m: np.ndarray) -> float:
+        """Half the smallest distance between two enrolled people (one: 5 % of their norm), metres."""
+        c = centroids_m
         if len(c) == 0:
             return 0.0
         if len(c) == 1:
@@ -128,3 +130,4 @@ class PersonIdentifier:
         if np.unique(ids).size != ids.size:
             raise ValueError(f"person ids must be distinct, got {ids.tolist()}")
         self.person_ids, self.centroids_m = ids, c
+        self.radius_m = self._radius(c)
