@@ -1,7 +1,9 @@
 """The ``hoi-assist`` command line: ``info``, ``render-scene``, ``dataset``, ``benchmark``, ``scenarios`` and ``demo``.
 
 Run ``hoi-assist COMMAND --help`` for each command's options. Rendering commands select the
-headless EGL backend unless ``MUJOCO_GL`` is already set.
+headless EGL backend unless ``MUJOCO_GL`` is already set. Exit status: 0 done, 1 the work
+failed, 2 the command line was refused before any work, 130 interrupted
+(:mod:`hoi_assist_env.cli_errors`).
 """
 
 from __future__ import annotations
@@ -13,7 +15,17 @@ import time
 from pathlib import Path
 
 import hoi_assist_env.viz.gl  # noqa: F401  (must precede the first mujoco import)
-from hoi_assist_env.cli_benchmarks import add_benchmark_parsers, nonneg_seed
+from hoi_assist_env.cli_benchmarks import add_benchmark_parsers, nonneg_seed, writable_dir, writable_file
+from hoi_assist_env.cli_errors import (
+    EXIT_FAILED,
+    EXIT_INTERRUPTED,
+    EXIT_REFUSED,
+    USER_ERRORS,
+    Refused,
+    message,
+    refusing,
+)
+from hoi_assist_env.perception.modes import PERCEPTION_MODES
 
 SUBJECT_IDS = (1, 2, 3, 4, 5, 6)
 
@@ -29,7 +41,9 @@ def cmd_info(args: argparse.Namespace) -> int:
 
     from hoi_assist_env.world import OBJECTS, build_world
 
-    world = build_world(args.subject, seed=nonneg_seed(args.seed))
+    with refusing():
+        nonneg_seed(args.seed)
+    world = build_world(args.subject, seed=args.seed)
     m, idx = world.model, world.index
     name = lambda kind, i: mujoco.mj_id2name(m, kind, i)  # noqa: E731
     robot_root = idx.body("mobile_base")
@@ -86,11 +100,16 @@ def cmd_render_scene(args: argparse.Namespace) -> int:
     from hoi_assist_env.viz.video import write_png
     from hoi_assist_env.world import build_world
 
-    if args.camera not in CAMERAS:
-        raise SystemExit(f"error: unknown camera {args.camera!r}; valid cameras: {', '.join(CAMERAS)}")
-    if Path(args.out).suffix.lower() != ".png":
-        raise SystemExit(f"error: --out must name a .png file, got {args.out!r}")
-    world = build_world(args.subject, seed=nonneg_seed(args.seed))
+    with refusing():
+        if args.camera not in CAMERAS:
+            raise Refused(f"unknown camera {args.camera!r}; valid cameras: {', '.join(CAMERAS)}")
+        if Path(args.out).suffix.lower() != ".png":
+            raise Refused(f"--out must name a .png file, got {args.out!r}")
+        if args.width < 16 or args.height < 16:
+            raise Refused(f"--width and --height must be at least 16 pixels, got {args.width}x{args.height}")
+        nonneg_seed(args.seed)
+        writable_file(args.out)
+    world = build_world(args.subject, seed=args.seed)
     with SceneRenderer(world, args.width, args.height) as renderer:
         if args.mode == "rgb":
             image = renderer.rgb(args.camera)
@@ -138,27 +157,30 @@ def _forecast_panel(frame, policy):
 
 
 def _check_demo_options(args: argparse.Namespace) -> None:
-    """One ``error:`` line for a demo option out of range (SystemExit, exit status 2)."""
+    """Refuse (:class:`Refused`) a demo option out of range, or a checkpoint that does not load."""
     from hoi_assist_env.envs.policy import POLICIES
+    from hoi_assist_env.evaluation.assistance import check_rows
     from hoi_assist_env.predictors import available_predictors
 
     if args.subject not in SUBJECT_IDS:
-        raise SystemExit(f"error: --subject must be one of {list(SUBJECT_IDS)}, got {args.subject}")
+        raise Refused(f"--subject must be one of {list(SUBJECT_IDS)}, got {args.subject}")
     valid = [*available_predictors(), *sorted(POLICIES)]
     if args.predictor not in valid:
-        raise SystemExit(f"error: unknown predictor {args.predictor!r}; valid: {', '.join(valid)}")
+        raise Refused(f"unknown predictor {args.predictor!r}; valid: {', '.join(valid)}")
     nonneg_seed(args.seed)
     if args.width < 16 or args.height < 16:
-        raise SystemExit(
-            f"error: --width and --height must be at least 16 pixels, got {args.width}x{args.height}"
-        )
+        raise Refused(f"--width and --height must be at least 16 pixels, got {args.width}x{args.height}")
     if not (math.isfinite(args.max_seconds) and args.max_seconds > 0):
-        raise SystemExit(f"error: --max-seconds must be a positive number of seconds, got {args.max_seconds}")
+        raise Refused(f"--max-seconds must be a positive number of seconds, got {args.max_seconds}")
     out = Path(args.out)
     if out.suffix.lower() != ".mp4":
-        raise SystemExit(f"error: --out must name an .mp4 file, got {args.out}")
-    if out.is_dir() or (out.parent.exists() and not out.parent.is_dir()):
-        raise SystemExit(f"error: --out {args.out} cannot be written: it is a directory or under a file")
+        raise Refused(f"--out must name an .mp4 file, got {args.out}")
+    writable_file(args.out)
+    if args.rerun:
+        if Path(args.rerun).suffix.lower() != ".rrd":
+            raise Refused(f"--rerun must name an .rrd file, got {args.rerun}")
+        writable_file(args.rerun, "--rerun")
+    check_rows([args.predictor], {args.predictor: args.checkpoint} if args.checkpoint else None)
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
@@ -167,7 +189,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from hoi_assist_env.viz.overlay import caption
     from hoi_assist_env.viz.video import VideoWriter
 
-    _check_demo_options(args)  # before fitting a predictor: a mistake costs no time
+    with refusing():  # before fitting a predictor: a mistake costs no time
+        _check_demo_options(args)
     start = time.perf_counter()
     config = AssistConfig(
         scenario=args.scenario, perception=args.perception, max_episode_seconds=args.max_seconds
@@ -234,28 +257,33 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 def cmd_dataset(args: argparse.Namespace) -> int:
-    from hoi_assist_env.data import generate_dataset, load_dataset
+    from hoi_assist_env.data import check_dataset_request, generate_dataset, load_dataset
 
+    request = {
+        "subjects": args.subjects,
+        "episodes_per_subject": args.episodes_per_subject,
+        "seed": args.seed,
+        "noise": args.noise,
+        "activity_set": args.activities,
+        "n_activities": args.activities_per_episode,
+        "overwrite": args.overwrite,
+        "scenario": args.scenario,
+    }
+    with refusing():  # before any episode is recorded
+        nonneg_seed(args.seed)
+        check_dataset_request(args.out, **request)
+        writable_dir(
+            str(Path(args.out).resolve().parent), "--out's directory"
+        )  # the new dataset is staged there
     start = time.perf_counter()
     try:
-        out = generate_dataset(
-            args.out,
-            subjects=args.subjects,
-            episodes_per_subject=args.episodes_per_subject,
-            seed=nonneg_seed(args.seed),
-            noise=args.noise,
-            activity_set=args.activities,
-            n_activities=args.activities_per_episode,
-            video=args.video,
-            overwrite=args.overwrite,
-            scenario=args.scenario,
-        )
+        out = generate_dataset(args.out, video=args.video, **request)
     except KeyboardInterrupt:
         print(
             f"\ninterrupted: nothing was written to {args.out} (a dataset there is as it was)",
             file=sys.stderr,
         )
-        return 130
+        return EXIT_INTERRUPTED
     wall = time.perf_counter() - start
     dataset = load_dataset(out)
     seconds = sum(e.duration_s for e in dataset.episodes)
@@ -283,11 +311,14 @@ def cmd_gwr_generate(args: argparse.Namespace) -> int:
         return label_id(action, None if obj in ("none", "null", "-") else obj)
 
     out = Path(args.out)
-    if out.suffix.lower() not in (".mp4", ".png"):
-        raise SystemExit(f"error: --out must end in .mp4 or .png, got {args.out!r}")
-    predictor = make_predictor("gwr")
-    predictor.load(args.checkpoint)
-    poses, labels = predictor.generate(parse(args.start), parse(args.prefer) if args.prefer else None)
+    with refusing():  # the labels, the checkpoint and --out before generating
+        if out.suffix.lower() not in (".mp4", ".png"):
+            raise Refused(f"--out must end in .mp4 or .png, got {args.out!r}")
+        writable_file(args.out)
+        start, prefer = parse(args.start), parse(args.prefer) if args.prefer else None
+        predictor = make_predictor("gwr")
+        predictor.load(args.checkpoint)
+    poses, labels = predictor.generate(start, prefer)
     titles = [f"step {i}: {label_name(lab) if lab >= 0 else '?'}" for i, lab in enumerate(labels)]
     if out.suffix.lower() == ".png":
         picks = np.linspace(0, len(poses) - 1, min(6, len(poses))).round().astype(int)
@@ -409,9 +440,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=70.0,
         help="episode time limit, simulated s (default 70: the call and the first fetch)",
     )
-    p.add_argument(
-        "--perception", default="camera", choices=("camera", "oracle"), help="controller perception"
-    )
+    p.add_argument("--perception", default="camera", choices=PERCEPTION_MODES, help="controller perception")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_demo)
 
@@ -419,20 +448,22 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one command; returns its exit status (argparse's refusals exit 2 themselves)."""
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ValueError, KeyError, FileNotFoundError, RuntimeError) as err:
+    except Refused as err:  # the command line, refused before any work
         print(f"error: {err}", file=sys.stderr)
-        return 2
-    except SystemExit as err:  # the commands' own one-line refusals ("error: ...")
-        if not isinstance(err.code, str):
-            raise
-        print(err.code, file=sys.stderr)
-        return 2
+        return EXIT_REFUSED
     except BrokenPipeError:  # e.g. `hoi-assist info | head`
         sys.stderr.close()
         return 0
+    except USER_ERRORS as err:  # the work failed (what it finished is kept)
+        print(f"error: {message(err)}", file=sys.stderr)
+        return EXIT_FAILED
+    except KeyboardInterrupt:
+        print("\ninterrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

@@ -2,19 +2,25 @@
 
 ``hoi_assist_env.cli`` builds the parser and dispatches; this module holds the benchmark
 subcommands (prediction, anticipation, fetch, assist, compare) and the scenario statistics, with the option
-helpers they share. Every refusal is one ``error:`` line (exit status 2).
+helpers they share. Each command checks its options and the files they name inside
+:func:`~hoi_assist_env.cli_errors.refusing` before it works: a refusal is one ``error:`` line with
+exit status 2, a failure of the work exit status 1 (:mod:`hoi_assist_env.cli_errors`).
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
+
+from hoi_assist_env.cli_errors import EXIT_FAILED, EXIT_INTERRUPTED, Refused, refusing
+from hoi_assist_env.perception.modes import PERCEPTION_MODES
 
 
 def nonneg_seed(seed: int) -> int:
     if seed < 0:
-        raise SystemExit(f"error: --seed must be a non-negative integer, got {seed}")
+        raise Refused(f"--seed must be a non-negative integer, got {seed}")
     return seed
 
 
@@ -25,9 +31,7 @@ def _checkpoint_args(values: list[str], predictors: list[str]) -> dict[str, str]
         name, sep, file = value.partition("=")
         if not sep:
             if len(predictors) != 1:
-                raise SystemExit(
-                    "error: with several --predictor, name each checkpoint: --checkpoint NAME=FILE"
-                )
+                raise Refused("with several --predictor, name each checkpoint: --checkpoint NAME=FILE")
             name, file = predictors[0], value
         out[name] = file
     return out
@@ -42,53 +46,63 @@ def _option_args(path: str | None, predictors: list[str]) -> dict[str, dict]:
         return {predictors[0]: config}
     bad = [k for k, v in config.items() if not isinstance(v, dict)]
     if bad:
-        raise SystemExit(
-            f"error: --config {path}: with several rows it maps row names to option objects; {bad} are not objects"
+        raise Refused(
+            f"--config {path}: with several rows it maps row names to option objects; {bad} are not objects"
         )
     return config
 
 
 def writable_dir(path: str, flag: str = "--out") -> Path:
     """``path`` as a directory this process can write into (created when absent), checked before
-    any work: SystemExit with one ``error:`` line naming the problem."""
+    any work: :class:`Refused` naming the problem."""
     import os
     import tempfile
 
     out = Path(path)
     if out.exists() and not out.is_dir():
-        raise SystemExit(f"error: {flag} {path} exists and is not a directory")
+        raise Refused(f"{flag} {path} exists and is not a directory")
     try:
         out.mkdir(parents=True, exist_ok=True)
         with tempfile.NamedTemporaryFile(dir=out, prefix=".write-check-"):
             pass
     except OSError as err:
         reason = err.strerror or type(err).__name__
-        raise SystemExit(f"error: cannot write into {flag} {path}: {reason}") from None
+        raise Refused(f"cannot write into {flag} {path}: {reason}") from None
     if not os.access(out, os.W_OK):
-        raise SystemExit(f"error: cannot write into {flag} {path}: permission denied")
+        raise Refused(f"cannot write into {flag} {path}: permission denied")
+    return out
+
+
+def writable_file(path: str, flag: str = "--out") -> Path:
+    """``path`` as a file this process can create or replace, checked before any work (its
+    directory is created when absent): :class:`Refused` naming the problem."""
+    out = Path(path)
+    if out.is_dir():
+        raise Refused(f"{flag} {path} is a directory; name a file")
+    writable_dir(str(out.parent), f"{flag}'s directory")
     return out
 
 
 def _positive(value: int | None, flag: str) -> None:
     if value is not None and value < 1:
-        raise SystemExit(f"error: {flag} must be a positive integer, got {value}")
+        raise Refused(f"{flag} must be a positive integer, got {value}")
 
 
-def cmd_benchmark_assist(args: argparse.Namespace) -> int:
+def _assist_request(args: argparse.Namespace):
+    """``benchmark assist``'s options checked: the env config (None with ``--resume``) and the
+    run's other arguments."""
     from hoi_assist_env.envs.config import AssistConfig
     from hoi_assist_env.envs.scenario import SCENARIOS
-    from hoi_assist_env.evaluation.assist_results import format_errors, markdown_table, table_note
-    from hoi_assist_env.evaluation.runner import benchmark_assist
 
     if args.scenario is not None and args.scenario not in SCENARIOS:
-        raise SystemExit(f"error: unknown scenario {args.scenario!r}; valid: {', '.join(SCENARIOS)}")
+        raise Refused(f"unknown scenario {args.scenario!r}; valid: {', '.join(SCENARIOS)}")
     _positive(args.workers, "--workers")
     _positive(args.episodes, "--episodes")
     _positive(args.train_episodes, "--train-episodes")
     if args.seed is not None:
         nonneg_seed(args.seed)
     if args.rerun and (args.workers or 1) > 1 or args.rerun and args.ray:
-        raise SystemExit("error: --rerun records one process's episodes: use it without --workers and --ray")
+        raise Refused("--rerun records one process's episodes: use it without --workers and --ray")
     settings = {
         "--predictor": args.predictor,
         "--policy": args.policy,
@@ -108,8 +122,8 @@ def cmd_benchmark_assist(args: argparse.Namespace) -> int:
         row_flags = ("--predictor", "--policy", "--checkpoint", "--config")
         given = [flag for flag, value in settings.items() if value and flag not in row_flags]
         if given:
-            raise SystemExit(
-                f"error: --resume takes the episodes and environment from {args.out}/run.json "
+            raise Refused(
+                f"--resume takes the episodes and environment from {args.out}/run.json "
                 f"(only rows may be added: {', '.join(row_flags)}); drop {', '.join(given)}"
             )
         config = None
@@ -122,6 +136,36 @@ def cmd_benchmark_assist(args: argparse.Namespace) -> int:
             max_episode_seconds=args.max_seconds,
         )
     predictors = args.predictor or []
+    return config, {
+        "predictors": predictors,
+        "policies": args.policy or [],
+        "episodes": 60 if args.episodes is None else args.episodes,
+        "seed": 0 if args.seed is None else args.seed,
+        "checkpoints": _checkpoint_args(args.checkpoint or [], predictors),
+        "options": _option_args(args.config, predictors),
+        "workers": args.workers or 1,
+    }
+
+
+def cmd_benchmark_assist(args: argparse.Namespace) -> int:
+    from hoi_assist_env.evaluation.assist_results import format_errors, markdown_table, table_note
+    from hoi_assist_env.evaluation.runner import benchmark_assist, check_assist_run
+
+    with refusing():
+        config, run_args = _assist_request(args)
+        check_assist_run(
+            args.out,
+            run_args["predictors"],
+            run_args["policies"],
+            run_args["episodes"],
+            run_args["seed"],
+            run_args["checkpoints"],
+            run_args["options"],
+            args.train_episodes,
+            run_args["workers"],
+            args.ray,
+            args.resume,
+        )
     recording = None
     if args.rerun:
         from hoi_assist_env.viz.rerun_log import AssistRecording
@@ -130,19 +174,13 @@ def cmd_benchmark_assist(args: argparse.Namespace) -> int:
     try:
         results = benchmark_assist(
             args.out,
-            predictors,
-            args.policy or [],
-            60 if args.episodes is None else args.episodes,
-            0 if args.seed is None else args.seed,
-            config,
-            _checkpoint_args(args.checkpoint or [], predictors),
-            _option_args(args.config, predictors),
-            args.train_episodes,
-            workers=args.workers or 1,
+            config=config,
+            train_episodes_per_subject=args.train_episodes,
             ray_address=args.ray,
             resume=args.resume,
             on_step=recording,
             figures=not args.no_figures,
+            **run_args,
         )
     except KeyboardInterrupt:
         print(
@@ -150,7 +188,7 @@ def cmd_benchmark_assist(args: argparse.Namespace) -> int:
             f"`hoi-assist benchmark assist --out {args.out} --resume` completes the run",
             file=sys.stderr,
         )
-        return 130
+        return EXIT_INTERRUPTED
     finally:
         if recording is not None:
             recording.close()
@@ -177,7 +215,7 @@ def cmd_benchmark_assist(args: argparse.Namespace) -> int:
     )
     for line in format_errors(results["errors"]):
         print(f"error: {line}", file=sys.stderr)
-    return 1 if results["errors"] else 0
+    return EXIT_FAILED if results["errors"] else 0
 
 
 def cmd_scenarios(args: argparse.Namespace) -> int:
@@ -185,18 +223,23 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
 
     from hoi_assist_env.envs.config import AssistConfig
     from hoi_assist_env.envs.scenario import SCENARIOS
+    from hoi_assist_env.evaluation.files import write_atomic
     from hoi_assist_env.evaluation.scenarios import format_statistics, scenario_statistics
 
-    if args.scenario not in SCENARIOS:
-        raise SystemExit(f"error: unknown scenario {args.scenario!r}; valid: {', '.join(SCENARIOS)}")
-    _positive(args.episodes, "--episodes")
-    config = AssistConfig(scenario=args.scenario, activity_set=args.activities)
-    stats = scenario_statistics(
-        config, args.episodes, nonneg_seed(args.seed), args.fetch_time, progress=not args.quiet
-    )
+    with refusing():
+        if args.scenario not in SCENARIOS:
+            raise Refused(f"unknown scenario {args.scenario!r}; valid: {', '.join(SCENARIOS)}")
+        _positive(args.episodes, "--episodes")
+        nonneg_seed(args.seed)
+        if not (math.isfinite(args.fetch_time) and args.fetch_time > 0):
+            raise Refused(f"--fetch-time must be a positive number of seconds, got {args.fetch_time}")
+        config = AssistConfig(scenario=args.scenario, activity_set=args.activities)
+        if args.out:
+            writable_file(args.out)
+    stats = scenario_statistics(config, args.episodes, args.seed, args.fetch_time, progress=not args.quiet)
     print(format_statistics(stats))
     if args.out:
-        Path(args.out).write_text(json.dumps(stats, indent=1))
+        write_atomic(args.out, json.dumps(stats, indent=1))
         print(f"wrote {Path(args.out).resolve()}")
     return 0
 
@@ -209,10 +252,22 @@ def read_config(path: str | None) -> dict:
     try:
         config = json.loads(Path(path).read_text())
     except (OSError, json.JSONDecodeError) as err:
-        raise SystemExit(f"error: cannot read --config {path}: {err}") from None
+        raise Refused(f"cannot read --config {path}: {err}") from None
     if not isinstance(config, dict):
-        raise SystemExit(f"error: --config {path} must hold a JSON object of predictor options")
+        raise Refused(f"--config {path} must hold a JSON object of predictor options")
     return config
+
+
+def _interrupted_folds(benchmark: str, out: str) -> int:
+    from hoi_assist_env.evaluation.fold_store import FOLDS_DIR
+
+    kept = len(list((Path(out) / FOLDS_DIR).glob("fold_*.json")))
+    print(
+        f"\ninterrupted: {kept} finished fold(s) kept in {out}/{FOLDS_DIR}; the same command with "
+        f"--resume runs the others (`hoi-assist benchmark {benchmark} ... --out {out} --resume`)",
+        file=sys.stderr,
+    )
+    return EXIT_INTERRUPTED
 
 
 def cmd_benchmark_prediction(args: argparse.Namespace) -> int:
@@ -221,16 +276,22 @@ def cmd_benchmark_prediction(args: argparse.Namespace) -> int:
     from hoi_assist_env.evaluation.prediction import (
         MARKDOWN_HEADER,
         benchmark_prediction,
+        check_prediction_run,
         markdown_row,
         write_results,
     )
-    from hoi_assist_env.predictors import make_predictor
 
-    config = read_config(args.config)
-    make_predictor(args.predictor, **config)  # the name and options checked first
-    dataset = load_dataset(args.data)
-    writable_dir(args.out)  # before the folds run: a bad --out costs nothing
-    results, runs = benchmark_prediction(args.predictor, config, dataset, args.protocol)
+    with refusing():  # the name, options, dataset and --out before any fold runs
+        config = read_config(args.config)
+        dataset = load_dataset(args.data)
+        check_prediction_run(args.predictor, config, dataset, args.protocol, args.out, args.resume)
+        writable_dir(args.out)  # last: it creates --out
+    try:
+        results, runs = benchmark_prediction(
+            args.predictor, config, dataset, args.protocol, out=args.out, resume=args.resume
+        )
+    except KeyboardInterrupt:
+        return _interrupted_folds("prediction", args.out)
     out = write_results(results, runs, args.out, figures=not args.no_figures)
     print(MARKDOWN_HEADER)
     print(markdown_row(results))
@@ -244,24 +305,30 @@ def cmd_benchmark_anticipation(args: argparse.Namespace) -> int:
     from hoi_assist_env.data import load_dataset
     from hoi_assist_env.evaluation.anticipation import (
         benchmark_anticipation,
-        check_predictor,
+        check_anticipation_run,
         markdown_header,
         markdown_row,
         write_results,
     )
     from hoi_assist_env.predictors import available_predictors
 
-    if args.predictor not in available_predictors():
-        raise SystemExit(
-            f"error: unknown predictor {args.predictor!r}; valid: {', '.join(available_predictors())}"
+    with refusing():  # the name, options, dataset and --out before any fold runs
+        if args.predictor not in available_predictors():
+            raise Refused(f"unknown predictor {args.predictor!r}; valid: {', '.join(available_predictors())}")
+        if not (np.isfinite(args.lead_s) and args.lead_s > 0):
+            raise Refused(f"--lead-s must be a positive number of seconds, got {args.lead_s}")
+        config = read_config(args.config)
+        dataset = load_dataset(args.data)
+        check_anticipation_run(
+            args.predictor, config, dataset, args.protocol, args.lead_s, args.out, args.resume
         )
-    if not (np.isfinite(args.lead_s) and args.lead_s > 0):
-        raise SystemExit(f"error: --lead-s must be a positive number of seconds, got {args.lead_s}")
-    config = read_config(args.config)
-    check_predictor(args.predictor, config)
-    dataset = load_dataset(args.data)
-    writable_dir(args.out)  # before the folds run: a bad --out costs nothing
-    results, runs = benchmark_anticipation(args.predictor, config, dataset, args.protocol, args.lead_s)
+        writable_dir(args.out)  # last: it creates --out
+    try:
+        results, runs = benchmark_anticipation(
+            args.predictor, config, dataset, args.protocol, args.lead_s, out=args.out, resume=args.resume
+        )
+    except KeyboardInterrupt:
+        return _interrupted_folds("anticipation", args.out)
     out = write_results(results, runs, args.out, figures=not args.no_figures)
     print(markdown_header(results["horizons_s"]))
     print(markdown_row(results))
@@ -272,10 +339,12 @@ def cmd_benchmark_anticipation(args: argparse.Namespace) -> int:
 def cmd_benchmark_fetch(args: argparse.Namespace) -> int:
     from hoi_assist_env.evaluation.fetch import benchmark_fetch, format_summary, write_results
 
-    if args.trials < 1:
-        raise SystemExit(f"error: --trials must be >= 1, got {args.trials}")
-    writable_dir(args.out)  # before the trials run
-    results = benchmark_fetch(args.trials, nonneg_seed(args.seed), args.perception)
+    with refusing():  # before the trials run
+        if args.trials < 1:
+            raise Refused(f"--trials must be >= 1, got {args.trials}")
+        nonneg_seed(args.seed)
+        writable_dir(args.out)
+    results = benchmark_fetch(args.trials, args.seed, args.perception)
     out = write_results(results, args.out)
     print(format_summary(results))
     print(f"wrote {out.resolve()}/results.json")
@@ -285,8 +354,18 @@ def cmd_benchmark_fetch(args: argparse.Namespace) -> int:
 def cmd_benchmark_compare(args: argparse.Namespace) -> int:
     from hoi_assist_env.evaluation.prediction import compare
 
-    print(compare(args.results, figures=args.figures))
+    with refusing():  # compare only reads the results it is given (and draws into --figures)
+        if args.figures:
+            writable_dir(args.figures, "--figures")
+        table = compare(args.results, figures=args.figures)
+    print(table)
     return 0
+
+
+RESUME_FOLDS_HELP = (
+    "complete an interrupted run in --out: only the folds it did not finish run (the same "
+    "predictor, options, dataset, protocol and settings; refused otherwise)"
+)
 
 
 def add_benchmark_parsers(sub) -> None:
@@ -304,7 +383,8 @@ def add_benchmark_parsers(sub) -> None:
     p.add_argument("--config", help="JSON file of predictor options")
     p.add_argument("--data", required=True, help="dataset directory written by `hoi-assist dataset`")
     p.add_argument("--protocol", default="loso", choices=("loso",), help="leave-one-subject-out (default)")
-    p.add_argument("--out", required=True, help="results directory")
+    p.add_argument("--out", required=True, help="results directory (finished folds kept in OUT/folds)")
+    p.add_argument("--resume", action="store_true", help=RESUME_FOLDS_HELP)
     p.add_argument("--no-figures", action="store_true", help="skip the matplotlib figures")
     p.set_defaults(func=cmd_benchmark_prediction)
     p = bench_sub.add_parser(
@@ -342,9 +422,7 @@ def add_benchmark_parsers(sub) -> None:
     p.add_argument(
         "--out", required=True, help="results directory (new or empty; with --resume: the run to complete)"
     )
-    p.add_argument(
-        "--perception", choices=("camera", "oracle"), help="controller perception (default camera)"
-    )
+    p.add_argument("--perception", choices=PERCEPTION_MODES, help="controller perception (default camera)")
     p.add_argument("--noise", choices=("default", "clean"), help="perception noise (default: default)")
     p.add_argument(
         "--max-seconds", type=float, help="episode time limit, simulated s (default: the scenario's)"
@@ -378,13 +456,14 @@ def add_benchmark_parsers(sub) -> None:
         default=30.0,
         help="look-ahead of the need lead time, s: the expected time per fetch (default 30)",
     )
-    p.add_argument("--out", required=True, help="results directory")
+    p.add_argument("--out", required=True, help="results directory (finished folds kept in OUT/folds)")
+    p.add_argument("--resume", action="store_true", help=RESUME_FOLDS_HELP)
     p.add_argument("--no-figures", action="store_true", help="skip the matplotlib figures")
     p.set_defaults(func=cmd_benchmark_anticipation)
     p = bench_sub.add_parser("fetch", help="seeded fetch-and-deliver trials of the robot controller")
     p.add_argument("--trials", type=int, default=50, help="number of trials (default 50)")
     p.add_argument("--seed", type=int, default=0, help="seed of the first trial (trial i uses seed + i)")
-    p.add_argument("--perception", default="camera", choices=("camera", "oracle"), help="object localisation")
+    p.add_argument("--perception", default="camera", choices=PERCEPTION_MODES, help="object localisation")
     p.add_argument("--out", default="results/fetch", help="results directory (results.json)")
     p.set_defaults(func=cmd_benchmark_fetch)
     p = bench_sub.add_parser("compare", help="merge results directories into one Markdown table")

@@ -24,6 +24,40 @@ from hoi_assist_env.perception.noise import NoiseModel
 from hoi_assist_env.world.builder import build_world
 
 
+def check_dataset_request(
+    out: str | Path,
+    subjects: int = 6,
+    episodes_per_subject: int = 4,
+    seed: int = 0,
+    noise: str = "default",
+    activity_set: str = "daily",
+    n_activities: int | None = 4,
+    overwrite: bool = False,
+    scenario: str = "v0",
+) -> int | None:
+    """Refuse (``ValueError``) what :func:`generate_dataset` cannot do, before any recording;
+    returns ``n_activities`` resolved (None on v1: drawn per script). Writes nothing."""
+    if not 1 <= subjects <= len(DEFAULT_SUBJECTS):
+        raise ValueError(f"subjects must be within 1..{len(DEFAULT_SUBJECTS)}, got {subjects}")
+    if episodes_per_subject < 1:
+        raise ValueError(f"episodes_per_subject must be >= 1, got {episodes_per_subject}")
+    if seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed}")
+    if activity_set not in ACTIVITY_SETS:
+        raise ValueError(f"unknown activity set {activity_set!r}; valid: {list(ACTIVITY_SETS)}")
+    if scenario not in MAX_EPISODE_SECONDS_BY_SCENARIO:
+        raise ValueError(f"unknown scenario {scenario!r}; valid: {list(MAX_EPISODE_SECONDS_BY_SCENARIO)}")
+    if n_activities is None and scenario == "v0":
+        n_activities = 4
+    if n_activities is not None and (
+        isinstance(n_activities, bool) or int(n_activities) != n_activities or n_activities < 1
+    ):
+        raise ValueError(f"n_activities must be a positive integer, got {n_activities!r}")
+    NoiseModel.named(noise)
+    check_target(Path(out), overwrite)  # ``out`` itself is touched only at the end
+    return n_activities
+
+
 def generate_dataset(
     out: str | Path,
     subjects: int = 6,
@@ -44,25 +78,11 @@ def generate_dataset(
     ``scenario`` ``"v1"`` records the subjects' routines with long activities on the v1 tables
     (``HOIAssist-v1``'s scripts, everything within reach); ``n_activities`` None draws 4..8 there.
     """
-    if not 1 <= subjects <= len(DEFAULT_SUBJECTS):
-        raise ValueError(f"subjects must be within 1..{len(DEFAULT_SUBJECTS)}, got {subjects}")
-    if episodes_per_subject < 1:
-        raise ValueError(f"episodes_per_subject must be >= 1, got {episodes_per_subject}")
-    if seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed}")
-    if activity_set not in ACTIVITY_SETS:
-        raise ValueError(f"unknown activity set {activity_set!r}; valid: {list(ACTIVITY_SETS)}")
-    if scenario not in MAX_EPISODE_SECONDS_BY_SCENARIO:
-        raise ValueError(f"unknown scenario {scenario!r}; valid: {list(MAX_EPISODE_SECONDS_BY_SCENARIO)}")
-    if n_activities is None and scenario == "v0":
-        n_activities = 4
-    if n_activities is not None and (
-        isinstance(n_activities, bool) or int(n_activities) != n_activities or n_activities < 1
-    ):
-        raise ValueError(f"n_activities must be a positive integer, got {n_activities!r}")
+    n_activities = check_dataset_request(
+        out, subjects, episodes_per_subject, seed, noise, activity_set, n_activities, overwrite, scenario
+    )
     noise_model = NoiseModel.named(noise)
     out = Path(out)
-    check_target(out, overwrite)  # before any work; ``out`` itself is touched only at the end
     staging = staging_directory(out)
     try:
         _record_into(

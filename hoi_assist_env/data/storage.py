@@ -36,8 +36,8 @@ import numpy as np
 from hoi_assist_env import __version__
 from hoi_assist_env.data.episode import ARRAY_SPECS, Episode
 from hoi_assist_env.perception.appearance import N_APPEARANCE
+from hoi_assist_env.skeleton import SKELETON_JOINTS
 from hoi_assist_env.vocabulary import LABELS, OBJECTS
-from hoi_assist_env.world.avatar import SKELETON_SITES
 
 FORMAT = "hoi-assist-dataset"
 FORMAT_VERSION = 2
@@ -159,7 +159,7 @@ def write_metadata(path: Path, episodes: list[Episode], extra: dict) -> Path:
         "package_version": __version__,
         "frame_rate": 30,
         "vocabulary": vocabulary_metadata(),
-        "skeleton_joints": list(SKELETON_SITES),
+        "skeleton_joints": list(SKELETON_JOINTS),
         "arrays": {name: ARRAY_DOCS[name] for name in (*ARRAY_SPECS, "script", "object_appearance")},
         **extra,
         "episodes": [

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from hoi_assist_env.perception.modes import check_perception_mode
 from hoi_assist_env.perception.noise import NoiseModel
 
 #: Defaults that depend on the scenario: activities per script (None: ``v1`` draws 4..8) and
@@ -70,8 +71,7 @@ class AssistConfig:
                 self, "max_episode_seconds", defaults["max_episode_seconds"][self.activity_set]
             )
         NoiseModel.named(self.noise)
-        if self.perception not in ("camera", "oracle"):
-            raise ValueError(f"unknown perception {self.perception!r}; valid: ['camera', 'oracle']")
+        check_perception_mode(self.perception)
         if self.n_activities is not None and not (
             isinstance(self.n_activities, int)
             and not isinstance(self.n_activities, bool)

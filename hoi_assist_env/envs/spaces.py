@@ -6,7 +6,7 @@ Action: ``MultiDiscrete([len(ACTIONS) + 1, len(OBJECTS) + 1])``. ``(0, *)`` is "
 vocabulary label, or a label without an object, is refused (reported in ``info``), not an error.
 
 Observation (a ``Dict``; O = 9 objects in :data:`hoi_assist_env.vocabulary.OBJECTS` order,
-K = 11 joints in :data:`hoi_assist_env.world.avatar.SKELETON_SITES` order), all float32:
+K = 11 joints in :data:`hoi_assist_env.skeleton.SKELETON_JOINTS` order), all float32:
 
 - ``skeleton_3d`` (K, 3): joints in the torso frame, metres, clipped to +-3.
 - ``skeleton_2d`` (K, 2): joints in the observer image, normalised by width and height
@@ -33,12 +33,12 @@ from gymnasium import spaces
 
 from hoi_assist_env.envs.session import CONTROLLER_STATUSES
 from hoi_assist_env.perception.frame import Frame
+from hoi_assist_env.skeleton import SKELETON_JOINTS
 from hoi_assist_env.vocabulary import ACTIONS, LABELS, OBJECTS
-from hoi_assist_env.world.avatar import SKELETON_SITES
 from hoi_assist_env.world.builder import World
 from hoi_assist_env.world.objects import BRINGS
 
-N_JOINTS = len(SKELETON_SITES)
+N_JOINTS = len(SKELETON_JOINTS)
 N_OBJECTS = len(OBJECTS)
 ROOM_X = (-2.6, 4.6)
 ROOM_Y = (-3.1, 3.1)

@@ -31,7 +31,7 @@ import numpy as np
 from hoi_assist_env import __version__
 from hoi_assist_env.data.storage import Dataset
 from hoi_assist_env.evaluation.files import write_atomic
-from hoi_assist_env.evaluation.folds import run_folds
+from hoi_assist_env.evaluation.folds import dataset_id, fold_store, run_folds
 from hoi_assist_env.metrics import need_targets, summarise_lead_times
 from hoi_assist_env.metrics.long_term import OBSERVED, PREDICTED, class_counts, mean_over_classes, windows
 from hoi_assist_env.metrics.need_forecast import interpolate_within, need_forecast_scores, need_lead_times
@@ -189,6 +189,28 @@ def check_predictor(name: str, config: dict):
     return predictor
 
 
+def check_anticipation_run(
+    name: str,
+    config: dict,
+    dataset: Dataset,
+    protocol: str = "loso",
+    lead_s: float = DEFAULT_LEAD_S,
+    out: str | Path | None = None,
+    resume: bool = False,
+):
+    """Refuse (``ValueError``) what :func:`benchmark_anticipation` cannot run, before any fold:
+    the protocol, ``lead_s``, a predictor without a forecast, a ``resume`` of nothing or of
+    another run. Returns the fold store for ``out`` (None without ``out``); writes nothing."""
+    if protocol not in PROTOCOLS:
+        raise ValueError(f"unknown protocol {protocol!r}; valid: {list(PROTOCOLS)}")
+    if not (np.isfinite(lead_s) and lead_s > 0):
+        raise ValueError(f"lead_s must be a positive number of seconds, got {lead_s}")
+    check_predictor(name, config)
+    return fold_store(
+        out, resume, "anticipation", name, config, dataset, protocol, ForecastRun, lead_s=float(lead_s)
+    )
+
+
 def benchmark_anticipation(
     name: str,
     config: dict,
@@ -196,13 +218,18 @@ def benchmark_anticipation(
     protocol: str = "loso",
     lead_s: float = DEFAULT_LEAD_S,
     progress: bool = True,
+    out: str | Path | None = None,
+    resume: bool = False,
 ) -> tuple[dict, list[ForecastRun]]:
-    """Results dictionary (see the module docstring) and the per-episode forecasts."""
-    if protocol not in PROTOCOLS:
-        raise ValueError(f"unknown protocol {protocol!r}; valid: {list(PROTOCOLS)}")
-    if not (np.isfinite(lead_s) and lead_s > 0):
-        raise ValueError(f"lead_s must be a positive number of seconds, got {lead_s}")
+    """Results dictionary (see the module docstring) and the per-episode forecasts.
+
+    ``out``: each finished fold is kept in ``out/folds/`` as it finishes; ``resume`` runs only
+    the folds an interrupted run there did not finish (:mod:`~hoi_assist_env.evaluation.fold_store`).
+    """
+    store = check_anticipation_run(name, config, dataset, protocol, lead_s, out, resume)
     predictor = check_predictor(name, config)
+    if store is not None:
+        store.begin(resume)
     fold_results, all_runs = run_folds(
         name,
         config,
@@ -210,8 +237,8 @@ def benchmark_anticipation(
         run_forecasts,
         lambda runs, predictor: score_forecasts(runs, lead_s, predictor.commit_threshold, details=False),
         progress,
+        store,
     )
-    from hoi_assist_env.evaluation.prediction import dataset_id
 
     results = {
         "benchmark": "anticipation",

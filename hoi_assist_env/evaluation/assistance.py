@@ -110,7 +110,8 @@ def _checkpoint_bytes(model) -> dict[str, bytes]:
         return {p.name: p.read_bytes() for p in sorted(Path(tmp).iterdir())}
 
 
-def _validate_count(value, name: str) -> int:
+def check_count(value, name: str) -> int:
+    """``value`` as a positive integer count, or ``ValueError`` naming ``name``."""
     if (
         isinstance(value, bool)
         or not isinstance(value, (int, float, np.integer, np.floating))
@@ -120,6 +121,29 @@ def _validate_count(value, name: str) -> int:
     if value < 1:
         raise ValueError(f"{name} must be >= 1, got {value}")
     return int(value)
+
+
+def check_rows(
+    names: Sequence[str],
+    checkpoints: dict[str, str | Path] | None = None,
+    options: dict[str, dict] | None = None,
+) -> None:
+    """Refuse (``ValueError``) rows that cannot be built, before any training: a checkpoint or
+    options for a name that is not a row, a policy given a checkpoint, options a row refuses,
+    a checkpoint that does not load into its predictor."""
+    checkpoints, options = dict(checkpoints or {}), dict(options or {})
+    for name in [*checkpoints, *options]:
+        if name not in names:
+            raise ValueError(f"a checkpoint or options given for {name!r}, which is not a row: {list(names)}")
+    for name in names:
+        if name in POLICIES:
+            if name in checkpoints:
+                raise ValueError(f"{name} is a policy, not a predictor: it takes no checkpoint")
+            POLICIES[name](**options.get(name, {}))  # validates the options
+            continue
+        model = make_predictor(name, **options.get(name, {}))
+        if name in checkpoints:
+            model.load(checkpoints[name])
 
 
 def prepare_rows(
@@ -135,19 +159,14 @@ def prepare_rows(
 
     ``checkpoints``: row name -> checkpoint file; ``options``: row name -> predictor options.
     """
-    n_train = _validate_count(train_episodes_per_subject, "train_episodes_per_subject")
+    n_train = check_count(train_episodes_per_subject, "train_episodes_per_subject")
+    check_rows(names, checkpoints, options)  # every row's options and checkpoint before any fit
     checkpoints, options = dict(checkpoints or {}), dict(options or {})
-    for name in [*checkpoints, *options]:
-        if name not in names:
-            raise ValueError(f"a checkpoint or options given for {name!r}, which is not a row: {list(names)}")
     shared: list | None = None
     generate_s = 0.0
     rows = []
     for name in names:
         if name in POLICIES:
-            if name in checkpoints:
-                raise ValueError(f"{name} is a policy, not a predictor: it takes no checkpoint")
-            POLICIES[name](**options.get(name, {}))  # validates the options
             rows.append(
                 RowSpec(name, "policy", dict(options.get(name, {})), None, {"source": "none (a policy)"})
             )

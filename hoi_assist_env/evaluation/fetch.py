@@ -32,6 +32,7 @@ import numpy as np
 
 from hoi_assist_env.envs.scenario import OFF_TABLE, footprint_radii
 from hoi_assist_env.evaluation.files import write_atomic
+from hoi_assist_env.perception.modes import check_perception_mode
 from hoi_assist_env.world import build_world
 from hoi_assist_env.world.layout import ObjectLayout, Placement, default_layout
 
@@ -174,8 +175,7 @@ def benchmark_fetch(
     """Run ``trials`` trials (seeds ``seed`` .. ``seed + trials - 1``) and summarise them."""
     if trials < 1:
         raise ValueError(f"trials must be >= 1, got {trials}")
-    if perception not in ("camera", "oracle"):
-        raise ValueError(f"unknown perception {perception!r}; valid: ['camera', 'oracle']")
+    check_perception_mode(perception)
     records = []
     for i in range(trials):
         rec = run_trial(seed + i, perception, timeout_s)

@@ -19,7 +19,6 @@ figures are also reported with their mean and standard deviation over folds.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import platform
 import time
@@ -31,7 +30,7 @@ import numpy as np
 from hoi_assist_env import __version__
 from hoi_assist_env.data.storage import Dataset
 from hoi_assist_env.evaluation.files import write_atomic
-from hoi_assist_env.evaluation.folds import run_folds
+from hoi_assist_env.evaluation.folds import dataset_id, fold_store, run_folds
 from hoi_assist_env.metrics import (
     confusion_matrix,
     edit_score,
@@ -163,10 +162,21 @@ def score_runs(runs: list[EpisodeRun], commit_threshold: float, details: bool = 
     return out
 
 
-def dataset_id(dataset: Dataset) -> str:
-    """Short content hash of the dataset's metadata (seed, subjects, episodes, scripts)."""
-    digest = hashlib.sha256(json.dumps(dataset.metadata, sort_keys=True).encode()).hexdigest()
-    return digest[:12]
+def check_prediction_run(
+    name: str,
+    config: dict,
+    dataset: Dataset,
+    protocol: str = "loso",
+    out: str | Path | None = None,
+    resume: bool = False,
+):
+    """Refuse (``ValueError``) what :func:`benchmark_prediction` cannot run, before any fold:
+    the protocol, the predictor's name and options, a ``resume`` of nothing or of another run.
+    Returns the fold store for ``out`` (None without ``out``); writes nothing."""
+    if protocol not in PROTOCOLS:
+        raise ValueError(f"unknown protocol {protocol!r}; valid: {list(PROTOCOLS)}")
+    make_predictor(name, **config)
+    return fold_store(out, resume, "prediction", name, config, dataset, protocol, EpisodeRun)
 
 
 def benchmark_prediction(
@@ -175,11 +185,17 @@ def benchmark_prediction(
     dataset: Dataset,
     protocol: str = "loso",
     progress: bool = True,
+    out: str | Path | None = None,
+    resume: bool = False,
 ) -> tuple[dict, list[EpisodeRun]]:
-    """Results dictionary (see the module docstring) and the per-episode runs."""
-    if protocol not in PROTOCOLS:
-        raise ValueError(f"unknown protocol {protocol!r}; valid: {list(PROTOCOLS)}")
-    make_predictor(name, **config)  # validate the name and options before any work
+    """Results dictionary (see the module docstring) and the per-episode runs.
+
+    ``out``: each finished fold is kept in ``out/folds/`` as it finishes; ``resume`` runs only
+    the folds an interrupted run there did not finish (:mod:`~hoi_assist_env.evaluation.fold_store`).
+    """
+    store = check_prediction_run(name, config, dataset, protocol, out, resume)
+    if store is not None:
+        store.begin(resume)
     fold_results, all_runs = run_folds(
         name,
         config,
@@ -187,6 +203,7 @@ def benchmark_prediction(
         run_episode,
         lambda runs, predictor: score_runs(runs, predictor.commit_threshold, details=False),
         progress,
+        store,
     )
     predictor = make_predictor(name, **config)
     overall = score_runs(all_runs, predictor.commit_threshold)

@@ -50,6 +50,16 @@ class RunStore:
     # -- the manifest -----------------------------------------------------------------
     def create(self, manifest: dict) -> None:
         """Start a new run in ``out`` (absent or empty), or refuse naming the problem."""
+        self.check_new()
+        try:
+            (self.out / "episodes").mkdir(parents=True, exist_ok=True)
+            self._write(self.out / MANIFEST, json.dumps(manifest, indent=1).encode())
+        except OSError as err:
+            raise ValueError(f"cannot write into --out {self.out}: {err}") from None
+
+    def check_new(self) -> None:
+        """Refuse (``ValueError``) an ``out`` a new run cannot start in: a file, a directory
+        holding anything (a run: resume it instead). Writes nothing."""
         if self.out.exists() and not self.out.is_dir():
             raise ValueError(f"--out {self.out} exists and is not a directory")
         if self.out.is_dir() and any(self.out.iterdir()):
@@ -59,11 +69,6 @@ class RunStore:
                     "or choose another --out"
                 )
             raise ValueError(f"--out {self.out} is not empty; choose a new or empty directory")
-        try:
-            (self.out / "episodes").mkdir(parents=True, exist_ok=True)
-            self._write(self.out / MANIFEST, json.dumps(manifest, indent=1).encode())
-        except OSError as err:
-            raise ValueError(f"cannot write into --out {self.out}: {err}") from None
 
     def update_manifest(self, manifest: dict) -> None:
         """Rewrite the settings of the run in ``out`` (rows added to it)."""

@@ -248,6 +248,52 @@ def _run_ray(key, rows, cfg, env_options, tasks, address, report) -> None:
 
 
 # ------------------------------------------------------------------------------ the benchmark
+def check_assist_run(
+    out: str | Path,
+    predictors: Sequence[str] = (),
+    policies: Sequence[str] = (),
+    episodes: int = 60,
+    seed: int = 0,
+    checkpoints: dict[str, str | Path] | None = None,
+    options: dict[str, dict] | None = None,
+    train_episodes_per_subject: int | None = None,
+    workers: int = 1,
+    ray_address: str | None = None,
+    resume: bool = False,
+) -> None:
+    """Everything :func:`benchmark_assist` refuses, checked before any training or episode: a
+    ``ValueError`` naming the problem. Writes nothing.
+
+    A new run: the counts, the Ray address, ``out`` new or empty, every row buildable (names,
+    options, checkpoints that load). ``resume``: ``out`` holds a run whose rows load, and the
+    rows to add are buildable.
+    """
+    from hoi_assist_env.evaluation.assistance import check_count, check_rows, row_names
+
+    store = RunStore(out)
+    if train_episodes_per_subject is not None:
+        check_count(train_episodes_per_subject, "train_episodes_per_subject")
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    if ray_address is not None:
+        _ray()
+        check_ray_address(ray_address)
+    if resume:
+        names = store.manifest()["row_names"]
+        store.load_rows(names)
+        added = (
+            [n for n in row_names(predictors, policies) if n not in names] if predictors or policies else []
+        )
+        check_rows(added, checkpoints, options)
+        return
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    store.check_new()
+    check_rows(row_names(predictors, policies), checkpoints, options)
+
+
 def benchmark_assist(
     out: str | Path,
     predictors: Sequence[str] = (),
@@ -282,6 +328,19 @@ def benchmark_assist(
     from hoi_assist_env.evaluation.assist_results import summarise_run, write_results
     from hoi_assist_env.evaluation.assistance import prepare_rows, row_names, table_order
 
+    check_assist_run(
+        out,
+        predictors,
+        policies,
+        episodes,
+        seed,
+        checkpoints,
+        options,
+        train_episodes_per_subject,
+        workers,
+        ray_address,
+        resume,
+    )
     store = RunStore(out)
     if resume:
         manifest = store.manifest()
@@ -301,15 +360,6 @@ def benchmark_assist(
             store.update_manifest(manifest)
     else:
         config = config or AssistConfig(scenario="v1")
-        if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
-            raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-            raise ValueError(f"workers must be a positive integer, got {workers!r}")
-        if ray_address is not None:
-            _ray()
-            check_ray_address(ray_address)
         names = row_names(predictors, policies)
         n_train = train_episodes_per_subject or (1 if config.scenario == "v0" else 3)
         manifest = {

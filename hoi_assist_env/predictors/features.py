@@ -11,9 +11,9 @@ from __future__ import annotations
 import numpy as np
 
 from hoi_assist_env.perception.frame import Frame
+from hoi_assist_env.skeleton import HAND_L, HAND_R
 from hoi_assist_env.vocabulary import OBJECTS
 
-HAND_R, HAND_L = 8, 5  # indices in SKELETON_SITES
 N_OBJECTS = len(OBJECTS)
 N_FEATURES = 33 + 6 + 2 * (N_OBJECTS + 1) + 2 * N_OBJECTS + N_OBJECTS
 FAR_M = 2.0

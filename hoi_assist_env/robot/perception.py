@@ -24,12 +24,12 @@ import mujoco
 import numpy as np
 
 from hoi_assist_env.perception.camera import PinholeCamera
+from hoi_assist_env.perception.modes import check_perception_mode
 from hoi_assist_env.perception.rgbd import DepthSegmentationRenderer
 from hoi_assist_env.world.builder import World
 from hoi_assist_env.world.collision import HUMAN, ROBOT, geoms_in
 from hoi_assist_env.world.geometry import geom_corners_in_body
 
-PERCEPTION_MODES: tuple[str, ...] = ("camera", "oracle")
 CAMERA = "robot_head"
 #: Fewest object pixels (at the localisation resolution) that count as a detection.
 MIN_PIXELS = 12
@@ -71,8 +71,7 @@ class Perception:
     """
 
     def __init__(self, world: World, mode: str = "camera", width: int = 320, height: int = 240) -> None:
-        if mode not in PERCEPTION_MODES:
-            raise ValueError(f"unknown perception mode {mode!r}; valid modes: {list(PERCEPTION_MODES)}")
+        check_perception_mode(mode)
         self.world = world
         self.mode = mode
         self.width, self.height = width, height

@@ -25,23 +25,12 @@ import math
 import mujoco
 import numpy as np
 
+from hoi_assist_env.skeleton import SKELETON_JOINTS
 from hoi_assist_env.world.anthropometry import BodyProfile
 from hoi_assist_env.world.collision import CONAFFINITY, HUMAN
 
-#: Skeleton sites, in the order of the first paper's upper-body joints (OpenNI names).
-SKELETON_SITES: tuple[str, ...] = (
-    "human_head",
-    "human_neck",
-    "human_torso",
-    "human_shoulder_l",
-    "human_elbow_l",
-    "human_hand_l",
-    "human_shoulder_r",
-    "human_elbow_r",
-    "human_hand_r",
-    "human_hip_l",
-    "human_hip_r",
-)
+#: Skeleton sites, one per observed joint, in the observed skeleton's order.
+SKELETON_SITES: tuple[str, ...] = SKELETON_JOINTS
 
 SIDES = ("r", "l")
 

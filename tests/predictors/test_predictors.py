@@ -154,3 +154,30 @@ def test_default_predict_sequence_is_observe_frame_by_frame(small_dataset):
     np.testing.assert_array_equal([p.next for p in whole], run.next)
     with pytest.raises(ValueError, match="ground truth"):
         markov.predict_sequence(list(episode.frames(with_truth=True))[:3])
+
+
+def test_predictors_learn_and_predict_without_the_simulator(small_dataset):
+    """The layering rule: predictors never touch MuJoCo, not even through a package ``__init__``
+    (mujoco, mink and dm_control blocked; fitting and predicting read only recorded frames)."""
+    code = (
+        "import importlib.abc, sys\n"
+        "class Block(importlib.abc.MetaPathFinder):\n"
+        "    def find_spec(self, name, path, target=None):\n"
+        "        if name.split('.')[0] in ('mujoco', 'mink', 'dm_control'):\n"
+        "            raise ImportError(f'{name} is blocked: a predictor imported the simulator')\n"
+        "sys.meta_path.insert(0, Block())\n"
+        "from hoi_assist_env.data import load_dataset\n"
+        "from hoi_assist_env.predictors import available_predictors, make_predictor\n"
+        f"dataset = load_dataset({str(small_dataset.path)!r})\n"
+        "episode = dataset.episodes[0]\n"
+        "for name in available_predictors():\n"
+        "    predictor = make_predictor(name)\n"
+        "    if name in ('markov', 'prior', 'reactive'):\n"
+        "        predictor.fit(dataset.episodes[1:])\n"
+        "        predictor.reset()\n"
+        "        for frame in list(episode.frames())[:60]:\n"
+        "            predictor.observe(frame)\n"
+        "assert not any(m.split('.')[0] in ('mujoco', 'mink') for m in sys.modules)\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr

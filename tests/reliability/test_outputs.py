@@ -73,3 +73,29 @@ def test_write_atomic_replaces_whole_files_and_leaves_no_temporary(tmp_path):
     assert target.read_text() == '{"new": 1}'
     write_atomic(target, b"bytes")
     assert target.read_bytes() == b"bytes" and sorted(p.name for p in tmp_path.iterdir()) == ["results.json"]
+
+
+def test_a_full_disk_keeps_the_old_file_and_exits_1(tmp_path, capsys, monkeypatch):
+    import errno
+    from pathlib import Path
+
+    import hoi_assist_env.evaluation.scenarios as scenarios
+
+    target = tmp_path / "results.json"
+    target.write_text("old")
+    real_write = Path.write_bytes
+
+    def disk_full(self, data):
+        real_write(self, data[: len(data) // 2])  # half of it reached the disk
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(Path, "write_bytes", disk_full)
+    with pytest.raises(OSError, match="No space left"):
+        write_atomic(target, "new " * 1000)
+    assert target.read_text() == "old" and sorted(p.name for p in tmp_path.iterdir()) == ["results.json"]
+    # the same at the end of a command's work: one line, exit 1 (the work failed), the old file kept
+    monkeypatch.setattr(scenarios, "scenario_statistics", lambda *a, **k: {"episodes": 1})
+    monkeypatch.setattr(scenarios, "format_statistics", lambda stats: "statistics")
+    assert main(["scenarios", "--episodes", "1", "--out", str(target)]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err == f"error: cannot write {target}: No space left on device" and target.read_text() == "old"

@@ -1,6 +1,6 @@
 """Geometric node features of the second paper (Section III-A-1), from the observer camera.
 
-Nodes (D = 29): the K = 11 skeleton joints in :data:`~hoi_assist_env.world.avatar.SKELETON_SITES`
+Nodes (D = 29): the K = 11 skeleton joints in :data:`~hoi_assist_env.skeleton.SKELETON_JOINTS`
 order (the upper body of the seated avatar: head, neck, torso, shoulders, elbows, hands, hips),
 then two box corners per vocabulary object, ``(x_min, y_min)`` and ``(x_max, y_max)``, in
 :data:`~hoi_assist_env.vocabulary.OBJECTS` order.
@@ -19,10 +19,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from hoi_assist_env.skeleton import SKELETON_JOINTS
 from hoi_assist_env.vocabulary import OBJECTS
-from hoi_assist_env.world.avatar import SKELETON_SITES
 
-N_JOINTS = len(SKELETON_SITES)
+N_JOINTS = len(SKELETON_JOINTS)
 N_NODES = N_JOINTS + 2 * len(OBJECTS)
 N_CHANNELS = 5
 CHANNELS = ("x", "y", "vx", "vy", "present")

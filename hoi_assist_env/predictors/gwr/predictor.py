@@ -84,10 +84,11 @@ from hoi_assist_env.metrics import next_segment_labels, segments_of
 from hoi_assist_env.perception.appearance import N_APPEARANCE
 from hoi_assist_env.perception.frame import Frame
 from hoi_assist_env.predictors.base import NEED_HORIZONS_S, NO_PREDICTION, BasePredictor, Prediction
-from hoi_assist_env.predictors.features import HAND_L, HAND_R, N_OBJECTS
+from hoi_assist_env.predictors.features import N_OBJECTS
 from hoi_assist_env.predictors.gwr.associative import AssociativeGWR
 from hoi_assist_env.predictors.gwr.needs import ChainNeeds
 from hoi_assist_env.predictors.gwr.network import GWR, GWRParams
+from hoi_assist_env.skeleton import HAND_L, HAND_R
 from hoi_assist_env.vocabulary import LABELS
 
 N_LABELS = len(LABELS)
