@@ -26,6 +26,7 @@ from hoi_assist_env.human.kinematics import AvatarIK, HandTarget
 from hoi_assist_env.human.subjects import SubjectProfile
 from hoi_assist_env.vocabulary import label_of
 from hoi_assist_env.world.avatar import HUMAN_JOINTS, REST_POSE
+from hoi_assist_env.world.geometry import rot_z
 from hoi_assist_env.world.objects import object_info
 
 #: A waiting human watches an object nearer than this (m, horizontally from the head) without
@@ -141,9 +142,6 @@ class HandState:
 
 
 # ----------------------------------------------------------------------------- rotations
-def _rz(yaw: float) -> np.ndarray:
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def _rx(a: float) -> np.ndarray:
@@ -165,7 +163,7 @@ def _columns(x, y, z) -> np.ndarray:
 SIDE_GRASP = _columns((0, 0, 1), (0, 1, 0), (-1, 0, 0))  # fingers forward, palm inward
 FINGERS_UP = _columns((-1, 0, 0), (0, 1, 0), (0, 0, -1))  # phone at the ear
 TOP_PINCH = {"r": _columns((0, 1, 0), (-1, 0, 0), (0, 0, 1)), "l": _columns((0, -1, 0), (1, 0, 0), (0, 0, 1))}
-FACING_MOUTH = {"r": _rz(np.pi / 2) @ FINGERS_UP, "l": _rz(-np.pi / 2) @ FINGERS_UP}  # palm to the face
+FACING_MOUTH = {"r": rot_z(np.pi / 2) @ FINGERS_UP, "l": rot_z(-np.pi / 2) @ FINGERS_UP}  # palm to the face
 PALM_DOWN = {
     "r": _columns((0, 1, 0), (0, 0, -1), (-1, 0, 0)),
     "l": _columns((0, -1, 0), (0, 0, 1), (-1, 0, 0)),
@@ -333,7 +331,7 @@ class SegmentPlanner:
 
     def _reach(self, side, point, yaw, q_now, rng, rotation=None) -> tuple[np.ndarray, np.ndarray]:
         """Pre-grasp 8 cm back along the approach and 3 cm up, then the grasp point itself."""
-        rot = _rz(yaw) @ SIDE_GRASP if rotation is None else rotation
+        rot = rot_z(yaw) @ SIDE_GRASP if rotation is None else rotation
         back = np.array([np.cos(yaw), np.sin(yaw), 0.0])
         pre = self._solve(
             q_now, {side: HandTarget(self._jitter(point - 0.08 * back + [0, 0, 0.03], rng), rot)}
@@ -386,7 +384,7 @@ class SegmentPlanner:
         spot = scene.clip_to_reach(origin + np.concatenate([rng.normal(0.0, spread, size=2), [0.004]]))
         yaw = self._approach_yaw(side, spot, scene)
         # Set it down at the angle it was picked up: the hand's rotation at the grasp, held firmly.
-        rot = hands.grasp_rotations.get(obj, _rz(yaw) @ SIDE_GRASP)
+        rot = hands.grasp_rotations.get(obj, rot_z(yaw) @ SIDE_GRASP)
         above = self._solve(q, {side: HandTarget(spot + [0, 0, 0.05], rot)}, orientation_cost=1.0)
         down = self._solve(above, {side: HandTarget(spot, rot)}, orientation_cost=1.0)
         after = HandState(held={**hands.held, side: None})

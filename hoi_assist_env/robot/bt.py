@@ -48,6 +48,7 @@ from hoi_assist_env.robot.grasp import (
     surface_of,
 )
 from hoi_assist_env.robot.navigation import ROBOT_RADIUS_M, PathFollower, approach, plan, wrap
+from hoi_assist_env.world.geometry import rot_z
 from hoi_assist_env.world.objects import OBJECTS
 from hoi_assist_env.world.yumi import BASE_VELOCITY_LIMITS, GRIPPER_OPEN_M, SIDES
 
@@ -129,11 +130,6 @@ class Motion:
     ignore_objects: tuple[str, ...] = ()
 
 
-def _rot_about_z(angle: float) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 #: TCP pointing down, fingers closing along the base's y axis (rotation in the base frame).
 _DOWN = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 
@@ -209,7 +205,7 @@ class FetchContext:
         return max(self.opening(side) - GRIP_SQUEEZE_M, 0.0)
 
     def base_rot(self) -> np.ndarray:
-        return _rot_about_z(float(self.base_pose[2]))
+        return rot_z(float(self.base_pose[2]))
 
     def base_to_world(self, p: np.ndarray) -> np.ndarray:
         b = self.base_pose
@@ -508,7 +504,7 @@ class DriveToTarget(Leaf):
         ctx = self.ctx
         ctx.tuck()
         if self.follower is None:
-            surface = surface_of(ctx.world, ctx.pose.position)
+            surface = surface_of(ctx.world, ctx.pose.position, lowest_z=ctx.pose.lowest_z)
             if surface is None:
                 ctx.event("failed", "the object rests on no known surface")
                 return self.fail("unreachable")
@@ -792,7 +788,7 @@ class Grasp(Leaf):
                     # Held off its centre with the body toward the robot (a mug by a handle that
                     # pointed away): carry it turned by pi about the TCP's vertical axis, body out
                     # ahead of the hand, where it clears the arm's own links.
-                    flip = _rot_about_z(np.pi)
+                    flip = rot_z(np.pi)
                     ctx.carry_rot = flip @ ctx.carry_rot
                     ctx.grasp_offset = flip @ ctx.grasp_offset
                 ctx.event("grasped", f"{side} arm, {p.kind} grasp")
@@ -1084,7 +1080,7 @@ class PlaceObject(Leaf):
                 "posture_scale": self.posture_scale,
             }
             for turn in turns:
-                spin = _rot_about_z(turn)
+                spin = rot_z(turn)
                 offset = ctx.base_rot() @ spin @ ctx.grasp_offset
                 goal_rot = ctx.base_rot() @ spin @ ctx.carry_rot
                 cause = "reached"
@@ -1124,7 +1120,7 @@ class PlaceObject(Leaf):
         self.spot = spot
         turn = chosen.get((round(spot[0], 4), round(spot[1], 4)), 0.0)
         if turn != 0.0:
-            spin = _rot_about_z(turn)
+            spin = rot_z(turn)
             ctx.carry_rot = spin @ ctx.carry_rot
             ctx.grasp_offset = spin @ ctx.grasp_offset
             ctx.event("turned", f"placing turned by {np.degrees(turn):.0f} deg (wrist joint limit)")

@@ -30,6 +30,7 @@ import numpy as np
 
 from hoi_assist_env.world.builder import World
 from hoi_assist_env.world.collision import FURNITURE, ROBOT, geoms_in
+from hoi_assist_env.world.geometry import rot_z
 from hoi_assist_env.world.layout import SURFACES
 from hoi_assist_env.world.objects import OBJECTS
 
@@ -71,26 +72,26 @@ class GraspPlan:
     kind: str  # "top" or "side"
 
 
-def _rot_z(angle: float) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def surface_of(world: World, position: np.ndarray, tolerance_m: float = 0.08) -> str | None:
+def surface_of(
+    world: World, position: np.ndarray, tolerance_m: float = 0.08, lowest_z: float | None = None
+) -> str | None:
     """The surface (``table``, ``counter``, ``shelf_low``, ``shelf_high``) an object origin rests on.
 
     ``tolerance_m`` in height: the surfaces differ by 15 cm or more where their footprints are
     near (table 0.74 m, counter 0.90, shelf boards 0.75 and 1.10 m, 2 m apart), and a head-camera
     estimate from across the room can be 6 cm low (an object at the image's top edge shows its
-    lower part only; at 4 cm such objects were refused as resting on no surface).
+    lower part only; at 4 cm such objects were refused as resting on no surface). With
+    ``lowest_z`` (the lowest object point a camera saw: the origin is at most that high), a surface
+    under the footprint between the estimate and ``lowest_z`` is accepted too: a bottle 1.5 m away
+    at the image's top edge came out 8.6 cm low, and its fetch was refused before the robot moved.
     """
     m = world.model
     for name in SURFACES:
         site = world.index.site(f"surface_{name}")
         centre, half = world.data.site_xpos[site], m.site_size[site][:2]
-        if (
-            np.all(np.abs(position[:2] - centre[:2]) <= half + 0.05)
-            and abs(position[2] - centre[2]) < tolerance_m
+        if np.all(np.abs(position[:2] - centre[:2]) <= half + 0.05) and (
+            abs(position[2] - centre[2]) < tolerance_m
+            or (lowest_z is not None and position[2] - tolerance_m < centre[2] < lowest_z + 0.01)
         ):
             return name
     return None
@@ -260,7 +261,7 @@ def grasp_plan(
     local_rot = np.zeros(9)
     mujoco.mju_quat2Mat(local_rot, m.site_quat[site])
     local_rot = local_rot.reshape(3, 3)
-    obj_rot = _rot_z(yaw)
+    obj_rot = rot_z(yaw)
     grasp = position + obj_rot @ local_pos
     heading = float(base_pose[2])
     if surface is not None and surface.startswith("shelf"):
@@ -284,8 +285,7 @@ def grasp_plan(
     candidates = []
     angles = np.linspace(0, 2 * np.pi, 24, endpoint=False) if name in ROUND else np.array([0.0, np.pi])
     for a in angles:
-        c, s = np.cos(a), np.sin(a)
-        spin = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])  # about the grasp's own z
+        spin = rot_z(a)  # about the grasp's own z
         r = rot @ spin
         angle = np.arccos(np.clip((np.trace(reference.T @ r) - 1.0) / 2.0, -1.0, 1.0))
         candidates.append((angle, r))

@@ -28,7 +28,7 @@ from hoi_assist_env.perception.modes import check_perception_mode
 from hoi_assist_env.perception.rgbd import DepthSegmentationRenderer
 from hoi_assist_env.world.builder import World
 from hoi_assist_env.world.collision import HUMAN, ROBOT, geoms_in
-from hoi_assist_env.world.geometry import geom_corners_in_body
+from hoi_assist_env.world.geometry import geom_corners_in_body, rot_z
 
 CAMERA = "robot_head"
 #: Fewest object pixels (at the localisation resolution) that count as a detection.
@@ -41,18 +41,21 @@ _ELONGATED = ("biscuit_box", "tube_rack", "laptop", "notebook", "phone_stand")
 class ObjectPose:
     """An object's estimated pose: origin (3,) world metres, yaw (rad) about world z.
 
-    ``pixels`` is the number of object pixels it came from (0 for the oracle).
+    ``pixels`` is the number of object pixels it came from (0 for the oracle). ``lowest_z``: the
+    height of the lowest object point seen (world metres; None for the oracle). The origin, at the
+    object's base, lies between ``position[2]`` (the top seen, less the object's height: too low
+    when the image cuts the top off) and ``lowest_z``.
     """
 
     position: np.ndarray
     yaw: float
     pixels: int = 0
+    lowest_z: float | None = None
 
     def matrix(self) -> np.ndarray:
         """(4, 4) world-from-object transform (upright object)."""
-        c, s = np.cos(self.yaw), np.sin(self.yaw)
         t = np.eye(4)
-        t[:3, :3] = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
+        t[:3, :3] = rot_z(self.yaw)
         t[:3, 3] = self.position
         return t
 
@@ -192,7 +195,7 @@ class Perception:
                 yaw = float(np.arctan2(d[1], d[0]))
             # The handle pixels are about 5 cm out from the axis; the rim's centroid is the axis.
         position = np.array([centre[0], centre[1], top_z - self.heights[name]])
-        return ObjectPose(position, yaw, n)
+        return ObjectPose(position, yaw, n, float(np.percentile(points[:, 2], 2)))
 
     @staticmethod
     def _refine_axis(xy: np.ndarray, axis: np.ndarray) -> np.ndarray:

@@ -1,4 +1,5 @@
-"""Object extents from their geoms, in the object's body frame."""
+"""Geometry shared by the layers above the world: rotations about the vertical, object extents
+from their geoms in the object's body frame."""
 
 from __future__ import annotations
 
@@ -6,6 +7,12 @@ import mujoco
 import numpy as np
 
 _CORNERS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
+
+
+def rot_z(angle: float) -> np.ndarray:
+    """(3, 3) rotation by ``angle`` (rad) about z: world-from-turned for a yaw."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def geom_corners_in_body(model: mujoco.MjModel, geoms: np.ndarray) -> np.ndarray:

@@ -87,3 +87,19 @@ def test_fetch_next_to_another_object_leaves_it_standing():
     assert any(e.kind == "parked" and e.detail.startswith("l arm first") for e in controller.events)
     assert any(e.kind == "delivered" for e in controller.events), controller.events
     assert np.linalg.norm(world.object_position("mug") - mug_start) < 0.005, "the mug was pushed"
+
+
+def test_an_estimate_whose_top_was_cut_off_still_finds_its_surface(default_world):
+    """Fetch seed 201: a bottle 1.5 m away at the image's top edge came out 8.6 cm low (its top
+    cut off); the fetch was refused as "resting on no known surface" before the robot moved. The
+    lowest object point seen bounds the origin from above, and the counter lies in between."""
+    from hoi_assist_env.robot.grasp import surface_of
+
+    low_estimate = np.array([3.37, -1.468, 0.814])  # the trial's estimate; the counter is at 0.90
+    assert surface_of(default_world, low_estimate) is None
+    assert surface_of(default_world, low_estimate, lowest_z=0.93) == "counter"
+    # the bound only widens the estimate's range upward to the lowest point seen: a point seen
+    # below the counter's height cannot rest on it
+    assert surface_of(default_world, low_estimate, lowest_z=0.85) is None
+    # and the footprint still decides: the same heights beside the counter rest on nothing
+    assert surface_of(default_world, low_estimate + [0.0, 2.5, 0.0], lowest_z=0.93) is None
