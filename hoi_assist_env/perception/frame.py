@@ -42,6 +42,10 @@ class Frame:
         truth: ground truth, or None in frames handed to predictors.
         object_appearance: (O, 17) colour and shape features of each object's crop in the
             observer image (``perception.appearance``), NaN rows when not seen; None if absent.
+        torso_camera: (3,) where the torso frame's origin lies in the observer's sensor frame
+            (x right, y up, z away from the camera), metres: ``skeleton_3d + torso_camera`` is the
+            skeleton as the sensor measured it, which the observer's calibrated pose takes to the
+            world (the robot's view of the human). None in recorded datasets.
     """
 
     time: float
@@ -53,6 +57,7 @@ class Frame:
     held: np.ndarray
     truth: Truth | None = None
     object_appearance: np.ndarray | None = None
+    torso_camera: np.ndarray | None = None
 
     def without_truth(self) -> Frame:
         """A copy with the ground truth removed (what a predictor may see)."""

@@ -83,6 +83,18 @@ class PerceptionStream:
         dist = mujoco.mj_ray(m, d, origin, direction, None, 1, -1, self._ray_geom)
         return dist < 0 or int(self._ray_geom[0]) in self._object_geom_sets[slot] or dist > 1.0
 
+    def observe_skeleton(self) -> tuple[np.ndarray, np.ndarray]:
+        """The skeleton alone, as :meth:`observe` gives it: ``(skeleton_3d, torso_camera)``,
+        (K, 3) torso frame with the joint noise and (3,) sensor frame, metres (for a consumer
+        of the human's pose only: the robot's view of the human without a frame)."""
+        d = self.world.data
+        sites = d.site_xpos[self.world.index.skeleton_sites]
+        torso = d.site_xpos[self.torso_site]
+        skeleton_3d = (sites - torso) @ self.sensor_axes
+        if self.noise.joint_sigma_m:
+            skeleton_3d = skeleton_3d + self.rng.normal(0.0, self.noise.joint_sigma_m, skeleton_3d.shape)
+        return skeleton_3d, (torso - self.camera.position) @ self.sensor_axes
+
     def observe(
         self, time: float, truth: Truth | None = None, held: tuple[str | None, str | None] = (None, None)
     ) -> Frame:
@@ -151,4 +163,5 @@ class PerceptionStream:
             object_visible=visible,
             held=held_ids,
             truth=truth,
+            torso_camera=((torso - self.camera.position) @ self.sensor_axes).astype(np.float32),
         )

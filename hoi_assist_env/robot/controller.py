@@ -46,6 +46,7 @@ from py_trees.common import Status
 
 from hoi_assist_env.robot.bt import PARK_SPOT, FetchContext, build_tree
 from hoi_assist_env.robot.grasp import ROUND, delivery_pose, fetch_target, surface_of
+from hoi_assist_env.robot.human_watch import HumanWatch
 from hoi_assist_env.robot.ik import WholeBodyIK
 from hoi_assist_env.robot.navigation import OccupancyGrid, PathFollower, plan
 from hoi_assist_env.robot.perception import Perception
@@ -210,20 +211,23 @@ class FetchDeliverController:
         self.first_arm = first_arm
         self.guard_m = float(guard_m)
         self.ik = WholeBodyIK(world, clearance_m=clearance_m)
+        #: the robot's view of the human (perceived skeleton; the avatar's joints for the oracle)
+        self.watch = HumanWatch(world, self.ik, perception, seed)
         m = world.model
         self._arm_act = {s: m.actuator_actadr[world.index.arm_actuators[s]] for s in SIDES}
         self._grip_act = {s: int(m.actuator_actadr[world.index.gripper_actuator[s]]) for s in SIDES}
-        self._robot_geom_ids = geoms_in(m, ROBOT)
-        self._human_geom_ids = geoms_in(m, HUMAN)
-        self._robot_geoms = set(self._robot_geom_ids.tolist())
-        self._hand_bodies = [m.body(f"human_hand_body_{s}").id for s in SIDES]
-        self._human_geoms = set(self._human_geom_ids.tolist())
+        # Touch: which contacts are the robot's with the human (counted, never read for control).
+        self._robot_geoms = set(geoms_in(m, ROBOT).tolist())
+        self._human_geoms = set(geoms_in(m, HUMAN).tolist())
         self.reset()
 
     # ------------------------------------------------------------- lifecycle
     def reset(self) -> None:
         """Back to idle with an empty log; call after ``world.reset()``."""
-        self.grid = OccupancyGrid.from_world(self.world, human_clearance_m=self.clearance_m)
+        self.watch.reset()
+        self.grid = OccupancyGrid.from_world(
+            self.world, human_footprints=self.watch.human.footprints(), human_clearance_m=self.clearance_m
+        )
         self.rng = np.random.default_rng(self.seed)
         self.events: list[FetchEvent] = []
         self.recoveries: dict[str, int] = {"spin_search": 0, "other_arm": 0, "regrasp": 0, "other_pose": 0}
@@ -259,7 +263,6 @@ class FetchDeliverController:
         self._yield_k = 0  # control steps since the current yield began
         self._still_steps = 0
         self._human_moving = False
-        self._human_prev: np.ndarray | None = None
         self.human_speed_near = 0.0
         self._human_active_at = -np.inf
         self.ik.set_clearance(self.clearance_m)
@@ -400,7 +403,7 @@ class FetchDeliverController:
     # ------------------------------------------------------------------ step
     def step(self, frame=None) -> np.ndarray:
         """The (nu,) control vector for this control step (``frame``: optional perception Frame)."""
-        self._frame = frame
+        self.watch.observe(frame)
         self._count_contacts()
         self._watch_human()
         ctx = self.ctx
@@ -428,53 +431,21 @@ class FetchDeliverController:
 
     # ---------------------------------------------------------------- safety
     def human_clearance(self, limit: float = 1.0) -> tuple[float, int, np.ndarray]:
-        """Smallest robot-human geom distance now (m, capped at ``limit``).
-
-        Returns (distance, human geom id or -1, unit normal (3,) from the human toward the robot).
-        Pairs whose bounding spheres are ``limit`` apart are skipped (vectorised broadphase).
-        """
-        m, d = self.world.model, self.world.data
-        r, h = self._robot_geom_ids, self._human_geom_ids
-        gap = (
-            np.linalg.norm(d.geom_xpos[r][:, None, :] - d.geom_xpos[h][None, :, :], axis=-1)
-            - m.geom_rbound[r][:, None]
-            - m.geom_rbound[h][None, :]
-        )
-        best, best_h, normal = float(limit), -1, np.zeros(3)
-        fromto = np.zeros(6)
-        for a, b in np.argwhere(gap < limit):
-            dist = mujoco.mj_geomDistance(m, d, int(r[a]), int(h[b]), limit, fromto)
-            if dist < best:
-                best, best_h = float(dist), int(h[b])
-                n = fromto[:3] - fromto[3:]
-                norm = np.linalg.norm(n)
-                normal = n / norm if norm > 1e-9 else np.zeros(3)
-        return best, best_h, normal
+        """Smallest distance (m, capped at ``limit``) between the robot as it stands and the
+        human as it perceives them; returns (distance, body capsule index or -1, unit normal (3,)
+        from the human toward the robot). See :meth:`WholeBodyIK.human_clearance`."""
+        return self.ik.human_clearance(limit)[:3]
 
     def _watch_human(self) -> None:
         """Update the clearance and the yield state (see the module docstring)."""
         d = self.world.data
-        hpos = d.geom_xpos[self._human_geom_ids].copy()
-        prev, self._human_prev = self._human_prev, hpos
-        dist, geom, normal = self.human_clearance(self.clearance_m + 3.0 * self.guard_m)
+        self.watch.measure(self.clearance_m + 3.0 * self.guard_m)
+        dist = self.watch.clearance
         self.clearance_now = dist
-        self._clear_normal = normal
-        self.min_clearance = min(self.min_clearance, dist)
-        approach_speed = 0.0  # how fast the nearest human geom moves toward the robot (m/s)
-        self.human_speed_near = 0.0  # fastest human geom within 0.5 m of the robot (m/s)
-        if prev is not None:
-            speed = np.linalg.norm(hpos - prev, axis=1) / self.world.control_dt
-            m = self.world.model
-            gap = (
-                np.linalg.norm(d.geom_xpos[self._robot_geom_ids][:, None, :] - hpos[None, :, :], axis=-1)
-                - m.geom_rbound[self._robot_geom_ids][:, None]
-                - m.geom_rbound[self._human_geom_ids][None, :]
-            ).min(axis=0)
-            near = gap < 0.5
-            self.human_speed_near = float(speed[near].max()) if near.any() else 0.0
-            if geom >= 0:
-                k = int(np.searchsorted(self._human_geom_ids, geom))
-                approach_speed = float((hpos[k] - prev[k]) @ normal) / self.world.control_dt
+        self._clear_normal = self.watch.normal
+        self.min_clearance = self.watch.min_clearance
+        self.human_speed_near = self.watch.speed_near
+        approach_speed = self.watch.approach_speed
         self._human_moving = approach_speed > YIELD_APPROACH_MPS
         # A moving human nearby widens the IK's clearance (the arm backs off to it): the human
         # moves between control steps and the arm needs room to react.
@@ -670,17 +641,12 @@ class FetchDeliverController:
 
     # ------------------------------------------------------------- queries
     def human_position(self) -> np.ndarray:
-        """The human's torso (3,), world metres: from ``frame`` if given, else the avatar's site.
-
-        The robot is told where the human sits (the paper's robot finds them with its camera
-        in ``LocateHuman``; this position is used for speed limits and clearance checks).
-        """
-        site = self.world.index.site("human_torso")
-        return self.world.data.site_xpos[site].copy()
+        """The human's torso (3,), world metres, as the robot perceives it (:attr:`watch`)."""
+        return self.watch.human.torso()
 
     def human_hands(self) -> np.ndarray:
-        """World positions (2, 3) of the human's hands (the perception stream's wrists)."""
-        return self.world.data.xpos[self._hand_bodies].copy()
+        """The human's right and left hands (2, 3), world metres, as the robot perceives them."""
+        return self.watch.human.hands()
 
     def within_reach(self, position: np.ndarray) -> bool:
         """Whether an object at ``position`` is already in front of an arm (no need to drive)."""

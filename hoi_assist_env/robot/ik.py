@@ -7,8 +7,9 @@ small IK model from ``assets/mobile_yumi.xml`` and adds what the robot must keep
 
 - the room's furniture (table, counter, shelf, tripod, chair, walls) as static geoms copied
   from the world at their world poses;
-- the avatar's collision geoms as mocap bodies, moved to the avatar's current pose before every
-  solve (the human moves; the clearance must hold against where it is now);
+- the human as the robot perceives them: one capsule per :data:`~hoi_assist_env.robot.human_model.BODY_CAPSULES`
+  entry, a mocap body posed from the perceived skeleton before every solve (:meth:`WholeBodyIK.set_human`;
+  the human moves, and the clearance must hold against where they are seen now);
 - the objects' collision geoms, also as mocap bodies, so the gripper does not sweep through the
   neighbours of its target (the target and a held object are left out of those pairs).
 
@@ -34,6 +35,7 @@ import numpy as np
 from mink.limits.collision_avoidance_limit import compute_contact_normal_jacobian
 from mink.limits.limit import Constraint
 
+from hoi_assist_env.robot.human_model import BODY_CAPSULES, MOVING_CAPSULES
 from hoi_assist_env.robot.navigation import footprint
 from hoi_assist_env.world.assets import ROBOT_XML, asset_path
 from hoi_assist_env.world.builder import World
@@ -52,6 +54,8 @@ from hoi_assist_env.world.yumi import (
 #: Margin (m) added to the human clearance inside the IK: the damper's linearisation error and
 #: the fingers, fixed closed in the IK model, open up to 25 mm.
 HUMAN_MARGIN_M = 0.005
+#: Longest half-length (m) of a perceived body capsule (the torso-to-hip bones are ~0.25 m long).
+HUMAN_CAPSULE_MAX_HALF_M = 0.3
 #: Factor on the base velocity limits when the IK moves the base (whole-body reaching).
 REACH_BASE_SPEED = 0.2
 #: Separation speed (m/s) the IK demands of a robot-human pair closer than the clearance (the
@@ -260,10 +264,19 @@ class WholeBodyIK:
             geom.contype, geom.conaffinity = FURNITURE, CONAFFINITY[FURNITURE]
             if footprint(wm, wd, g) is None:  # the navigation grid's rule
                 low_furniture.append(geom.name)
-        # Human and object geoms: one mocap body each, posed from the world before every solve.
-        self._human_geoms = np.flatnonzero(wm.geom_contype == HUMAN)
+        # The perceived human: one capsule per body part, a mocap body each (set_human).
+        for k, (_, _, radius, _, _) in enumerate(BODY_CAPSULES):
+            body = spec.worldbody.add_body()
+            body.name = f"ik_human_{k}"
+            body.mocap = True
+            geom = body.add_geom()
+            geom.name = f"ik_human_geom_{k}"
+            geom.type = mujoco.mjtGeom.mjGEOM_CAPSULE
+            geom.size = [radius, HUMAN_CAPSULE_MAX_HALF_M, 0.0]  # the bounds for any bone
+            geom.contype, geom.conaffinity = HUMAN, ROBOT  # only the robot
+        # Object geoms: one mocap body each, posed from the world before every solve.
         self._object_geoms = np.flatnonzero((world.index.geom_object >= 0) & (wm.geom_contype == OBJECT))
-        self._mirrored = np.concatenate([self._human_geoms, self._object_geoms])
+        self._mirrored = self._object_geoms
         for g in self._mirrored:
             body = spec.worldbody.add_body()
             body.name = f"ik_mirror_{g}"
@@ -293,6 +306,11 @@ class WholeBodyIK:
         self._furniture_mocap = m.body("ik_furniture").mocapid[0]
         self._mocap = np.array([m.body(f"ik_mirror_{g}").mocapid[0] for g in self._mirrored], dtype=np.int64)
         self._mirror_ik_geom = {int(g): m.geom(f"ik_mirror_geom_{g}").id for g in self._mirrored}
+        self._human_mocap = np.array([m.body(f"ik_human_{k}").mocapid[0] for k in range(len(BODY_CAPSULES))])
+        self._human_ik_geoms = np.array([m.geom(f"ik_human_geom_{k}").id for k in range(len(BODY_CAPSULES))])
+        #: the perceived body's capsules: ends (C, 2, 3) world metres (set_human)
+        self._human_ends = np.tile(_PARKED, (len(BODY_CAPSULES), 2, 1))
+        self._measured = mujoco.MjData(m)  # the robot as measured, for human_clearance
         # qpos addresses: world <-> IK model.
         names = list(BASE_JOINTS) + [n for s in SIDES for n in ARM_JOINTS[s]]
         self._ik_qpos = np.array([m.jnt_qposadr[m.joint(n).id] for n in names], dtype=np.int64)
@@ -338,7 +356,7 @@ class WholeBodyIK:
         robot_all = [g for g in range(m.ngeom) if m.geom_contype[g] == ROBOT]
         base_geoms = [g for g in robot_all if m.body(m.geom_bodyid[g]).name in ("mobile_base", "yumi_body")]
         furniture = [g for g in range(m.ngeom) if m.geom_contype[g] == FURNITURE]
-        human = [self._mirror_ik_geom[int(g)] for g in self._human_geoms]
+        human = self._human_ik_geoms.tolist()
         self._arm_geoms = {s: geoms_of(_ARM_BODIES, s) for s in SIDES}
         self._held_proxy = {
             s: {int(k): m.geom(f"ik_held_{s}_{int(k)}").id for k in _HELD_SHAPES} for s in SIDES
@@ -382,6 +400,9 @@ class WholeBodyIK:
             minimum_distance_from_collisions=self.clearance_m + HUMAN_MARGIN_M,
             collision_detection_distance=self.clearance_m + 0.15,
         )
+        self._human_pairs = np.array([(r, h) for r in robot_all for h in human], dtype=np.int64)
+        self._human_index = {int(g): k for k, g in enumerate(self._human_ik_geoms)}
+        self._human_pair_capsule = np.array([self._human_index[int(h)] for _, h in self._human_pairs])
 
         # The IK model's fingers are fixed closed; the real ones stand open by the gripper's
         # opening (up to 25 mm each, more around a held object): pairs of a finger and the
@@ -389,16 +410,11 @@ class WholeBodyIK:
         def body(g: int) -> str:
             return m.body(m.geom_bodyid[g]).name
 
-        moving = ("human_hand", "human_forearm", "human_upper_arm", "human_head")
-        world_geom = {ik_g: g for g, ik_g in self._mirror_ik_geom.items()}
-
-        def human_body(ik_g: int) -> str:
-            return wm.body(wm.geom_bodyid[world_geom[ik_g]]).name
-
+        moving = {int(self._human_ik_geoms[k]) for k in MOVING_CAPSULES}
         self._finger_pairs = {
             s: np.array(
                 [
-                    f"gripper_{s}_finger" in body(g1) and human_body(g2).startswith(moving)
+                    f"gripper_{s}_finger" in body(g1) and g2 in moving
                     for g1, g2 in self.human_limit.geom_id_pairs
                 ],
                 dtype=bool,
@@ -470,7 +486,65 @@ class WholeBodyIK:
         d.mocap_pos[self._mocap] = wd.geom_xpos[self._mirrored]
         for i, g in zip(self._mocap, self._mirrored):
             mujoco.mju_mat2Quat(d.mocap_quat[i], wd.geom_xmat[g])
+        self._pose_human(d)
         self.configuration.update(q)
+
+    def set_human(self, ends: np.ndarray) -> None:
+        """The perceived body from the next :meth:`sync` on: capsule ends (C, 2, 3) world metres,
+        in :data:`BODY_CAPSULES` order (non-finite: that capsule is parked far away)."""
+        ends = np.asarray(ends, dtype=float)
+        if ends.shape != self._human_ends.shape:
+            raise ValueError(f"human capsule ends must be {self._human_ends.shape}, got {ends.shape}")
+        self._human_ends = np.where(np.isfinite(ends).all(axis=(1, 2))[:, None, None], ends, _PARKED)
+        m = self.model
+        half = 0.5 * np.linalg.norm(self._human_ends[:, 1] - self._human_ends[:, 0], axis=1)
+        # The bounding spheres and boxes stay those compiled for HUMAN_CAPSULE_MAX_HALF_M (the
+        # broadphase caches them): conservative, never too small.
+        m.geom_size[self._human_ik_geoms, 1] = np.clip(half, 1e-4, HUMAN_CAPSULE_MAX_HALF_M)
+
+    def _pose_human(self, d: mujoco.MjData) -> None:
+        """Pose the human capsules' mocap bodies in ``d``: at each capsule's middle, z along it."""
+        a, b = self._human_ends[:, 0], self._human_ends[:, 1]
+        d.mocap_pos[self._human_mocap] = 0.5 * (a + b)
+        axis = b - a
+        norm = np.linalg.norm(axis, axis=1)
+        for i, (v, n) in zip(self._human_mocap, zip(axis, norm)):
+            quat = d.mocap_quat[i]
+            if n < 1e-9:
+                quat[:] = (1.0, 0.0, 0.0, 0.0)
+            else:
+                mujoco.mju_quatZ2Vec(quat, v / n)
+
+    def human_clearance(self, limit: float = 1.0) -> tuple[float, int, np.ndarray, np.ndarray]:
+        """Smallest distance between the robot as measured now (the world's joint state:
+        proprioception) and the perceived human's capsules (m, capped at ``limit``).
+
+        Returns (distance, capsule index or -1, unit normal (3,) from the human toward the robot,
+        per capsule the smallest bounding-sphere gap to the robot (C,) m). Pairs whose bounding
+        spheres are ``limit`` apart are skipped (vectorised broadphase).
+        """
+        m, d, wd = self.model, self._measured, self.world.data
+        d.qpos[self._ik_qpos] = wd.qpos[self._world_qpos]
+        self._pose_human(d)
+        mujoco.mj_kinematics(m, d)
+        pairs = self._human_pairs
+        gap = (
+            np.linalg.norm(d.geom_xpos[pairs[:, 0]] - d.geom_xpos[pairs[:, 1]], axis=1)
+            - m.geom_rbound[pairs[:, 0]]
+            - m.geom_rbound[pairs[:, 1]]
+        )
+        per_capsule = np.full(len(self._human_ik_geoms), np.inf)
+        np.minimum.at(per_capsule, self._human_pair_capsule, gap)
+        best, best_k, normal = float(limit), -1, np.zeros(3)
+        fromto = np.zeros(6)
+        for g1, g2 in pairs[gap < limit]:
+            dist = mujoco.mj_geomDistance(m, d, int(g1), int(g2), limit, fromto)
+            if dist < best:
+                best, best_k = float(dist), self._human_index[int(g2)]
+                n = fromto[:3] - fromto[3:]
+                norm = np.linalg.norm(n)
+                normal = n / norm if norm > 1e-9 else np.zeros(3)
+        return best, best_k, normal, per_capsule
 
     def hold(self, side: str | None, obj: str | None) -> None:
         """Tell the IK that ``side`` holds ``obj`` (None, None: nothing held) from the next

@@ -57,8 +57,17 @@ class OccupancyGrid:
 
     @classmethod
     def from_world(
-        cls, world: World, resolution: float = 0.05, human_clearance_m: float = 0.15
+        cls,
+        world: World,
+        resolution: float = 0.05,
+        human_clearance_m: float = 0.15,
+        human_footprints: np.ndarray | None = None,
     ) -> OccupancyGrid:
+        """The room's grid: furniture footprints (tall ones grown by the arms' reach) and the
+        human's, grown by ``human_clearance_m``. ``human_footprints``: (F, 2, 2) x-y boxes (lo,
+        hi, world metres) of the human as the robot perceives them
+        (:meth:`~hoi_assist_env.robot.human_model.PerceivedHuman.footprints`); None reads the
+        avatar's own geoms (privileged)."""
         m, d = world.model, world.data
         lo, hi = np.array([-2.5, -3.0]), np.array([4.5, 3.0])
         for g in range(m.ngeom):  # room extent from the walls
@@ -76,10 +85,13 @@ class OccupancyGrid:
             box = footprint(m, d, g)
             if box is not None:  # tall furniture grown by the arms' reach beyond the chassis
                 boxes.append((box[:2], ARM_REACH_M - ROBOT_RADIUS_M if box[2] > ARM_LOW_Z_M else 0.0))
-        for g in geoms_in(m, HUMAN):  # the human, grown by the clearance
-            box = footprint(m, d, g)
-            if box is not None:
-                boxes.append((box[:2], human_clearance_m))
+        if human_footprints is None:  # the avatar's own geoms (privileged)
+            human_footprints = [
+                box[:2] for g in geoms_in(m, HUMAN) if (box := footprint(m, d, g)) is not None
+            ]
+        for box in human_footprints:  # the human, grown by the clearance
+            if np.all(np.isfinite(box)):
+                boxes.append((np.asarray(box), human_clearance_m))
         for (blo, bhi), grow in boxes:
             dx = np.maximum(np.maximum(blo[0] - cx, cx - bhi[0]), 0.0)
             dy = np.maximum(np.maximum(blo[1] - cy, cy - bhi[1]), 0.0)

@@ -51,18 +51,60 @@ def test_ik_respects_joint_and_velocity_limits():
 def test_ik_keeps_the_clearance_to_the_human_even_when_asked_to_touch():
     world = _world_at((0.765, 0.0, np.pi))  # the delivery pose at the table
     ik = WholeBodyIK(world, clearance_m=0.15)
+    ik.set_human(_avatar_body(world))
     ik.sync()
     hand = world.data.site_xpos[world.index.site("human_hand_r")].copy()
     start = ik.min_human_distance()
     assert start > 0.15
-    closest = np.inf
+    closest, closest_true = np.inf, np.inf
     for _ in range(120):  # ask the right TCP to go to the human's hand
         result = ik.solve({"l": (hand, _DOWN)}, base_cost=np.inf, arm_speed_scale=0.5)  # as near the human
         _integrate(ik, result)
         closest = min(closest, ik.min_human_distance())
-    assert closest >= 0.15 - 2e-3, f"robot came {closest:.3f} m from the human"
+        closest_true = min(closest_true, _true_clearance(world, ik))
+    # The IK keeps its clearance from the perceived body's capsules to within the velocity
+    # damper's linearisation error against a gripper's box corners (the pair's nearest features
+    # jump as the gripper turns: 1 cm here); the avatar's own geoms lie inside the capsules.
+    assert closest >= 0.15 - 0.012, f"robot came {closest:.3f} m from the body's capsules"
+    assert closest_true >= 0.15, f"robot came {closest_true:.3f} m from the avatar's geoms"
     tcp = ik.tcp_pose("l").translation()
     assert np.linalg.norm(tcp - hand) > 0.1, "the TCP stopped short of the hand"
+
+
+def _true_clearance(world, ik) -> float:
+    """The IK configuration's smallest distance to the avatar's own geoms, in the world model."""
+    from hoi_assist_env.world.collision import HUMAN, ROBOT, geoms_in
+
+    m, d = world.model, world.data
+    d.qpos[ik._world_qpos] = ik.configuration.q[ik._ik_qpos]
+    mujoco.mj_kinematics(m, d)
+    fromto = np.zeros(6)
+    return min(
+        mujoco.mj_geomDistance(m, d, int(r), int(h), 1.0, fromto)
+        for r in geoms_in(m, ROBOT)
+        for h in geoms_in(m, HUMAN)
+    )
+
+
+def _avatar_body(world):
+    """The avatar's body as the IK's capsules (from its true joints)."""
+    from hoi_assist_env.robot.human_model import PerceivedHuman
+
+    human = PerceivedHuman(np.zeros(3), np.eye(3), world.control_dt)
+    human.observe_truth(world.data.site_xpos[world.index.skeleton_sites])
+    return human.capsules()[0]
+
+
+def test_without_a_body_the_ik_keeps_clear_of_nothing_and_bad_bodies_are_refused():
+    world = _world_at((0.765, 0.0, np.pi))
+    ik = WholeBodyIK(world, clearance_m=0.15)
+    ik.sync()
+    assert ik.min_human_distance() >= 1.0  # parked far away until set_human (capped at 1 m)
+    ik.set_human(_avatar_body(world))
+    ik.sync()
+    assert 0.15 < ik.min_human_distance() < 1.0
+    with pytest.raises(ValueError, match="human capsule ends must be"):
+        ik.set_human(np.zeros((3, 2, 3)))
 
 
 def test_dry_run_vets_against_the_plain_clearance_and_restores_the_widened_one():
