@@ -112,6 +112,7 @@ def trial_layout(rng: np.random.Generator, obj: str) -> tuple[ObjectLayout, str]
 
 def run_trial(seed: int, perception: str = "camera", timeout_s: float = 90.0, subject: int = 1) -> dict:
     """One seeded trial; returns its record (see the module docstring)."""
+    from hoi_assist_env.envs.safety import SafetyMonitor
     from hoi_assist_env.robot import ControllerStatus, FetchDeliverController
 
     rng = np.random.default_rng(seed)
@@ -119,6 +120,7 @@ def run_trial(seed: int, perception: str = "camera", timeout_s: float = 90.0, su
     layout, surface = trial_layout(rng, obj)
     world = build_world(subject, layout=layout, seed=seed)
     controller = FetchDeliverController(world, perception=perception, seed=seed, timeout_s=timeout_s)
+    referee = SafetyMonitor(world)  # contacts measured in the simulation, not by the controller
     start = world.object_position(obj)
     wall = time.perf_counter()
     result = controller.request(REQUEST_LABELS[obj])
@@ -127,6 +129,7 @@ def run_trial(seed: int, perception: str = "camera", timeout_s: float = 90.0, su
     limit = int((timeout_s + 5.0) / world.control_dt)
     while controller.busy and steps < limit:
         world.step(controller.step())
+        referee.update()
         steps += 1
     wall = time.perf_counter() - wall
     pos = world.object_position(obj)
@@ -154,8 +157,8 @@ def run_trial(seed: int, perception: str = "camera", timeout_s: float = 90.0, su
         "upright": upright,
         "in_zone": bool(in_zone),
         "recoveries": dict(controller.recoveries),
-        "human_contacts": int(controller.human_contacts),
-        "human_contact_peak_n": float(controller.human_contact_peak_n),
+        "human_contacts": int(referee.contacts),
+        "human_contact_peak_n": float(referee.peak_force_n),
         "ik_solve_ms": [float(v) * 1e3 for v in solve],
         "wall_s": wall,
         "events": [

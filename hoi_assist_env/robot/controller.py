@@ -23,15 +23,17 @@ delivery, and other requests are refused until then (the hand is not free). An o
 on no surface (dropped on the floor) is refused; one whose fetch failed and has not moved since
 is refused for :data:`RETRY_AFTER_S`. A refusal repeated back to back is logged once.
 
-Safety: the IK keeps every robot geom ``clearance_m`` from every human geom (and, since the
+Safety: the IK keeps every robot geom ``clearance_m`` from every capsule of the perceived human (and, since the
 human moves kinematically and can move into the robot, makes a pair inside the clearance
 separate again), the planner keeps the base's footprint the same distance from the human's, and
-base speed drops to 30% near the human. On top of that the controller *yields*: when any human
-geom comes within ``clearance_m + guard_m`` of any robot geom, the task pauses (its timers and
-the fetch timeout stop), the grippers hold their opening, the base brakes and the arms back off
-(toward the base and up); the task resumes 0.5 s after the human has left the band by 3 cm.
-Arm speed falls with the remaining margin inside ``guard_m`` (to half at the clearance). Every robot-human contact that
-nonetheless begins is counted, with the peak normal force.
+base speed drops to 30% near the human. On top of that the controller *yields*: when any part of
+the human's body comes within ``clearance_m + guard_m`` of any robot geom, the task pauses (its
+timers and the fetch timeout stop), the grippers hold their opening, the base brakes and the arms
+back off (toward the base and up); the task resumes 0.5 s after the human has left the band by
+3 cm. Arm speed falls with the remaining margin inside ``guard_m`` (to half at the clearance).
+The human is the one the robot perceives (:class:`~hoi_assist_env.robot.human_watch.HumanWatch`:
+the observer camera's skeleton as capsules; the avatar's joints with oracle perception); contacts
+and the true clearance are the referee's to measure (``envs/safety.py``), not the controller's.
 """
 
 from __future__ import annotations
@@ -39,7 +41,6 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass
 
-import mujoco
 import numpy as np
 import py_trees
 from py_trees.common import Status
@@ -52,7 +53,6 @@ from hoi_assist_env.robot.navigation import OccupancyGrid, PathFollower, plan
 from hoi_assist_env.robot.perception import Perception
 from hoi_assist_env.vocabulary import LABELS
 from hoi_assist_env.world.builder import World
-from hoi_assist_env.world.collision import HUMAN, ROBOT, geoms_in
 from hoi_assist_env.world.geometry import geom_corners_in_body
 from hoi_assist_env.world.objects import OBJECTS
 from hoi_assist_env.world.yumi import (
@@ -67,9 +67,9 @@ from hoi_assist_env.world.yumi import (
 MAX_CLEARANCE_M = 0.3
 #: Seconds after a failed fetch before the same object, unmoved, is tried again.
 RETRY_AFTER_S = 20.0
-#: Extra clearance (m) the IK keeps while a human geom within 0.5 m of the robot is moving.
+#: Extra clearance (m) the IK keeps while a body capsule within 0.5 m of the robot is moving.
 MOVING_HUMAN_MARGIN_M = 0.05
-#: Approach speed (m/s) of the nearest human geom above which the robot yields inside the
+#: Approach speed (m/s) of the nearest body capsule above which the robot yields inside the
 #: band: a resting hand drifts at a few cm/s, and at 2 cm/s the robot yielded to every sway of the
 #: hand next to its delivery spot and never put the object down.
 YIELD_APPROACH_MPS = 0.3
@@ -216,9 +216,6 @@ class FetchDeliverController:
         m = world.model
         self._arm_act = {s: m.actuator_actadr[world.index.arm_actuators[s]] for s in SIDES}
         self._grip_act = {s: int(m.actuator_actadr[world.index.gripper_actuator[s]]) for s in SIDES}
-        # Touch: which contacts are the robot's with the human (counted, never read for control).
-        self._robot_geoms = set(geoms_in(m, ROBOT).tolist())
-        self._human_geoms = set(geoms_in(m, HUMAN).tolist())
         self.reset()
 
     # ------------------------------------------------------------- lifecycle
@@ -231,9 +228,6 @@ class FetchDeliverController:
         self.rng = np.random.default_rng(self.seed)
         self.events: list[FetchEvent] = []
         self.recoveries: dict[str, int] = {"spin_search": 0, "other_arm": 0, "regrasp": 0, "other_pose": 0}
-        self.human_contacts = 0
-        self.human_contact_peak_n = 0.0
-        self._contact_pairs: set[tuple[int, int]] = set()
         self._status = ControllerStatus.IDLE
         self.reason: str | None = None
         self.target: str | None = None
@@ -404,7 +398,6 @@ class FetchDeliverController:
     def step(self, frame=None) -> np.ndarray:
         """The (nu,) control vector for this control step (``frame``: optional perception Frame)."""
         self.watch.observe(frame)
-        self._count_contacts()
         self._watch_human()
         ctx = self.ctx
         ctx.reset_motion()
@@ -484,7 +477,7 @@ class FetchDeliverController:
     def _back_off(self) -> None:
         """While yielding: grippers hold, arms move back toward the base and up; the base brakes,
         or, while the human is inside the clearance plus the guard band, backs away from them
-        (along the horizontal direction from the nearest human geom, :data:`BACK_AWAY_SPEED_MPS`): a hand
+        (along the horizontal direction from the nearest body capsule, :data:`BACK_AWAY_SPEED_MPS`): a hand
         reaching in past the backed-off arms would otherwise end up next to them."""
         ctx, motion = self.ctx, self.ctx.motion
         for s in SIDES:
@@ -789,22 +782,6 @@ class FetchDeliverController:
                 return spot
         # No dry run converged (they are strict): try the best-ranked spot for real.
         return np.array([spots[0, 0], spots[0, 1], z]) if len(spots) else None
-
-    def _count_contacts(self) -> None:
-        m, d = self.world.model, self.world.data
-        pairs = set()
-        wrench = np.zeros(6)
-        for i in range(d.ncon):
-            c = d.contact[i]
-            a, b = int(c.geom1), int(c.geom2)
-            if (a in self._robot_geoms and b in self._human_geoms) or (
-                b in self._robot_geoms and a in self._human_geoms
-            ):
-                pairs.add((min(a, b), max(a, b)))
-                mujoco.mj_contactForce(m, d, i, wrench)
-                self.human_contact_peak_n = max(self.human_contact_peak_n, float(abs(wrench[0])))
-        self.human_contacts += len(pairs - self._contact_pairs)
-        self._contact_pairs = pairs
 
     def ik_solve_times(self) -> np.ndarray:
         """Wall-clock seconds of every IK solve since reset (dry runs excluded)."""

@@ -137,23 +137,34 @@ class SeparatingLimit(_CollisionRows, mink.CollisionAvoidanceLimit):
     #: Per pair, extra distance (m) on top of the minimum (fingers the IK model holds closed).
     pair_extra: np.ndarray | None = None
 
+    def __init__(self, model: mujoco.MjModel, geom_pairs, **kwargs) -> None:
+        super().__init__(model, geom_pairs, **kwargs)
+        pairs = np.asarray(self.geom_id_pairs, dtype=np.int64).reshape(-1, 2)
+        self._g1, self._g2 = pairs[:, 0], pairs[:, 1]
+        #: per pair, the bounding spheres' radii summed (the geoms' bounds when built: keep them
+        #: conservative, as for the human's capsules)
+        self._reach = model.geom_rbound[self._g1] + model.geom_rbound[self._g2]
+        self._buffers = (np.zeros(6), np.zeros(3), np.zeros((3, model.nv)), np.zeros((3, model.nv)))
+
+    def _near_pairs(self, data: mujoco.MjData) -> np.ndarray:
+        """The pairs whose bounding spheres come within the detection distance (the rest
+        cannot bind); every pair of this limit is bounded (no planes)."""
+        diff = data.geom_xpos[self._g1] - data.geom_xpos[self._g2]
+        reach = self._reach + self.collision_detection_distance
+        return np.flatnonzero(np.einsum("ij,ij->i", diff, diff) <= reach * reach)
+
     def compute_qp_inequalities(self, configuration: mink.Configuration, dt: float) -> Constraint:
         model, data = self.model, configuration.data
         upper = np.full((self.max_num_contacts,), np.inf)
         coefficients = np.zeros((self.max_num_contacts, model.nv))
         distmax, min_dist = self.collision_detection_distance, self.minimum_distance_from_collisions
-        if self.broadphase and self.max_num_contacts >= self.broadphase_min_pairs:
-            indices = self._broadphase_survivors(data)
-        else:
-            indices = range(self.max_num_contacts)
-        for idx in indices:
+        fromto, normal, jac1, jac2 = self._buffers
+        for idx in self._near_pairs(data):
             g1, g2 = self.geom_id_pairs[idx]
-            dist = mujoco.mj_geomDistance(model, data, g1, g2, distmax, self._fromto)
+            dist = mujoco.mj_geomDistance(model, data, g1, g2, distmax, fromto)
             if abs(dist - distmax) < 1e-12:
                 continue
-            row = compute_contact_normal_jacobian(
-                model, data, g1, g2, self._fromto, self._normal, self._jac1, self._jac2
-            )
+            row = compute_contact_normal_jacobian(model, data, g1, g2, fromto, normal, jac1, jac2)
             need = min_dist if self.pair_extra is None else min_dist + self.pair_extra[idx]
             if dist > need:
                 upper[idx] = self.gain * (dist - need) / dt + self.bound_relaxation
@@ -371,6 +382,12 @@ class WholeBodyIK:
             geoms = self._object_geoms[index.geom_object[self._object_geoms] == k]
             if geoms.size:
                 self._held_geom[name] = int(geoms[np.argmax(wm.geom_rbound[geoms])])
+        # mink's broadphase keeps each pair's bounding-sphere sum from when the limit is built: the
+        # stand-ins get the largest held geom's bounding radius now and keep it (a stand-in sized
+        # 1 cm when the limit was built had its pairs culled while it stood for a 12 cm box).
+        largest = max(float(wm.geom_rbound[g]) for g in self._held_geom.values()) if self._held_geom else 0.0
+        for proxies in self._held_proxy.values():
+            m.geom_rbound[list(proxies.values())] = largest
         self.held_limits = {
             s: ActiveRowsCollisionLimit(
                 m,
@@ -571,12 +588,10 @@ class WholeBodyIK:
         for kind, proxy in self._held_proxy[side].items():
             if kind != int(wm.geom_type[g]):
                 m.geom_pos[proxy] = _PARKED
-                m.geom_rbound[proxy] = 1e-3
                 continue
             m.geom_pos[proxy] = rot.T @ (wd.geom_xpos[g] - wd.xpos[body])
             mujoco.mju_mat2Quat(m.geom_quat[proxy], (rot.T @ wd.geom_xmat[g].reshape(3, 3)).reshape(9))
-            m.geom_size[proxy] = wm.geom_size[g]
-            m.geom_rbound[proxy] = wm.geom_rbound[g]
+            m.geom_size[proxy] = wm.geom_size[g]  # its bounding radius stays the largest (see __init__)
 
     def set_clearance(self, clearance_m: float) -> None:
         """Change the robot-human clearance (m) the IK keeps from the next solve on.

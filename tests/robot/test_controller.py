@@ -4,6 +4,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from hoi_assist_env.envs.safety import SafetyMonitor
 from hoi_assist_env.robot import ControllerStatus, FetchDeliverController
 from hoi_assist_env.vocabulary import label_id
 from hoi_assist_env.world import build_world
@@ -20,10 +21,12 @@ def min_human_distance(world) -> float:
 
 
 def run_until_idle(world, controller, max_s: float = 90.0) -> dict:
-    """Step until the controller is idle; returns the closest approach to the human and peak rates."""
+    """Step until the controller is idle; returns the closest approach to the human, the robot-human
+    contacts (the referee's count) and peak rates."""
     steps = int(max_s / world.control_dt)
     idx = world.index
-    stats = {"closest_human_m": np.inf, "arm_rate": np.zeros(7), "base_rate": np.zeros(3)}
+    stats = {"closest_human_m": np.inf, "arm_rate": np.zeros(7), "base_rate": np.zeros(3), "contacts": 0}
+    referee = SafetyMonitor(world)
     for k in range(steps):
         if not controller.busy:
             break
@@ -32,6 +35,7 @@ def run_until_idle(world, controller, max_s: float = 90.0) -> dict:
             stats["arm_rate"] = np.maximum(stats["arm_rate"], np.abs(ctrl[idx.arm_actuators[s]]))
         stats["base_rate"] = np.maximum(stats["base_rate"], np.abs(ctrl[idx.base_actuators]))
         world.step(ctrl)
+        stats["contacts"] += referee.update()
         if k % 5 == 0:
             stats["closest_human_m"] = min(stats["closest_human_m"], min_human_distance(world))
     return stats
@@ -66,7 +70,7 @@ def test_fetch_can_from_counter(perception):
         )
     kinds = [e.kind for e in controller.events]
     assert kinds.index("grasped") < kinds.index("delivered")
-    assert controller.human_contacts == 0
+    assert stats["contacts"] == 0
     assert world.physics_warnings() == {}
 
 

@@ -241,3 +241,28 @@ def test_hold_refuses_unknown_sides_and_objects():
         ik.hold("x", "can")
     with pytest.raises(ValueError, match="'laptop_x'"):
         ik.hold("r", "laptop_x")
+
+
+def test_no_pair_of_a_held_stand_in_within_reach_is_left_out_of_its_limit():
+    """mink's broadphase keeps each pair's bounding-sphere sum from when the limit was built; a
+    stand-in built 1 cm across and sized per sync to the held object had its pairs culled (a
+    held biscuit box's pairs with the arm never reached the QP). Every pair nearer than the
+    detection distance must give a row."""
+    world = _world_at((0.765, 0.0, np.pi))
+    ik = WholeBodyIK(world)
+    grip = world.data.xpos[world.model.body("gripper_r_base").id]
+    adr = world.index.object_qpos["biscuit_box"]
+    world.data.qpos[adr : adr + 3] = grip + [0.0, 0.0, -0.12]  # in the right hand's grip, below it
+    mujoco.mj_forward(world.model, world.data)
+    ik.hold("r", "biscuit_box")
+    ik.sync()
+    limit = ik.held_limits["r"]
+    m, d = ik.model, ik.configuration.data
+    fromto = np.zeros(6)
+    cap = limit.collision_detection_distance
+    near = [
+        pair for pair in limit.geom_id_pairs if mujoco.mj_geomDistance(m, d, *pair, cap, fromto) < cap - 1e-9
+    ]
+    assert near, "the staged box should come within the detection distance of the arm"
+    rows = limit.compute_qp_inequalities(ik.configuration, ik.dt).G
+    assert rows is not None and rows.shape[0] == len(near)

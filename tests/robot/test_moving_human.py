@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from hoi_assist_env.envs.safety import SafetyMonitor
 from hoi_assist_env.robot import ControllerStatus, FetchDeliverController
 from hoi_assist_env.world import build_world
 
@@ -42,8 +43,11 @@ MOTIONS = {
 }
 
 
+@pytest.mark.parametrize("perception", ["camera", "oracle"])
 @pytest.mark.parametrize("motion", list(MOTIONS))
-def test_delivery_keeps_clearance_while_human_moves_into_the_robot(motion):
+def test_delivery_keeps_clearance_while_human_moves_into_the_robot(motion, perception):
+    """With camera perception the robot sees the moving arms only through the observer camera's
+    noisy skeleton (its own stream here: no env hands it frames); the referee measures the truth."""
     world = build_world(1, seed=0)
     m = world.model
     pose, ramp, at_robot = MOTIONS[motion]
@@ -51,7 +55,8 @@ def test_delivery_keeps_clearance_while_human_moves_into_the_robot(motion):
     q0 = world.data.qpos[world.index.human_qpos].copy()
     goal = q0.copy()
     goal[cols] = list(pose.values())
-    controller = FetchDeliverController(world, perception="oracle")
+    controller = FetchDeliverController(world, perception=perception)
+    referee = SafetyMonitor(world)
     assert controller.request(("pick_up", "can")).accepted
     start, closest, moved = None, np.inf, 0.0
     for _ in range(int(90 / world.control_dt)):
@@ -77,6 +82,7 @@ def test_delivery_keeps_clearance_while_human_moves_into_the_robot(motion):
             moved = max(moved, float(np.max(np.abs(q - q0))))
             world.set_human_qpos(q)
         world.step(ctrl)
+        referee.update()
         if start is not None:
             closest = min(closest, min_human_distance(world))
     assert start is not None and moved > 1.0, "the human never moved during the delivery"
@@ -85,9 +91,9 @@ def test_delivery_keeps_clearance_while_human_moves_into_the_robot(motion):
         assert_delivered_upright(world, "can")
     # (A hand thrust at the gripper strikes the can it holds: the clearance covers the robot's
     # geoms, not a held object, and the tilted can may fall over when set down -- a known limit.)
-    assert controller.human_contacts == 0
+    assert referee.contacts == 0
     assert closest >= 0.15, f"the robot came {closest:.3f} m from the moving human"
-    assert controller.min_clearance >= 0.15
+    assert referee.min_clearance_m >= 0.15
     kinds = [e.kind for e in controller.events]
     assert kinds.count("yield") == kinds.count("resumed"), kinds
     if at_robot:
