@@ -506,8 +506,8 @@ class DriveToTarget(Leaf):
         if self.follower is None:
             surface = surface_of(ctx.world, ctx.pose.position, lowest_z=ctx.pose.lowest_z)
             if surface is None:
-                ctx.event("failed", "the object rests on no known surface")
-                return self.fail("unreachable")
+                ctx.event("failed", "the object stands on no known surface (tipped over or fallen)")
+                return self.fail("fallen")
             ctx.surface = surface
             if ctx.c.within_reach(ctx.pose.position):
                 ctx.hold = ctx.base_pose

@@ -120,7 +120,8 @@ class RequestResult:
 
 #: Why a request failed: the detail of the one "failed" event that ends it. Other "failed"
 #: events describe an attempt (one arm, one pose) that a recovery may still rescue.
-FAILURE_CAUSES: tuple[str, ...] = ("not_found", "unreachable", "slipped", "dropped", "timeout")
+#: ``fallen``: the object stands on no surface the robot picks from (tipped over, or on the floor).
+FAILURE_CAUSES: tuple[str, ...] = ("not_found", "unreachable", "fallen", "slipped", "dropped", "timeout")
 
 
 @dataclass(frozen=True)

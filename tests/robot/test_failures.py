@@ -77,3 +77,21 @@ def test_a_drop_is_one_dropped_event_and_no_other_pose_recovery():
     assert kinds.count("dropped") == 1, controller.events
     assert controller.recoveries["other_pose"] == 0 and controller.recoveries["regrasp"] == 1
     assert controller.status == ControllerStatus.FAILED
+
+
+def test_an_object_that_fell_after_the_request_fails_as_fallen():
+    """Fetch seed 5069: a tube rack lost while carrying lay off its surface; the retry failed as
+    "unreachable". The cause now says what happened."""
+    import mujoco
+
+    world = build_world(1, seed=0)
+    controller = FetchDeliverController(world, perception="camera")
+    assert controller.request(("pick_up", "can")).accepted
+    adr = world.index.object_qpos["can"]
+    world.data.qpos[adr : adr + 2] -= [0.35, 0.0]  # fallen in front of the counter, on its side
+    world.data.qpos[adr + 2] = 0.033
+    world.data.qpos[adr + 3 : adr + 7] = [np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0]
+    mujoco.mj_forward(world.model, world.data)
+    run_until_idle(world, controller)
+    assert controller.status == ControllerStatus.FAILED and controller.reason == "fallen", controller.events
+    assert any("tipped over or fallen" in e.detail for e in controller.events)
