@@ -7,7 +7,8 @@ FetchAndDeliver            Sequence
       FindTarget           Selector: Localise | SpinSearch (recovery "spin_search")
       DriveToTarget        plan on the occupancy grid, drive to the parking pose
       LocaliseFine         Selector: Localise (fine) | SpinSearch
-    GraspObject            Selector: Grasp(first arm) | Grasp(other arm) (recovery "other_arm")
+    GraspObject            Selector: grasp with the first arm | the other arm (recovery "other_arm"),
+                           each a subtree (robot/behaviours/grasp.py)
   DeliverObject            Sequence
     LocateHuman            one look for the human (and more while driving)
     DeliverAtTable         Selector: FromTheSide | FromTheEnd (recovery "other_pose")
@@ -39,10 +40,11 @@ import numpy as np
 import py_trees
 from py_trees.common import Status
 
+from hoi_assist_env.robot.behaviours.base import Leaf
+from hoi_assist_env.robot.behaviours.grasp import BASE_COST, grasp_with
 from hoi_assist_env.robot.grasp import (
     GraspPlan,
     delivery_pose,
-    grasp_plan,
     object_height,
     park_pose,
     surface_of,
@@ -59,8 +61,6 @@ PARK_SPOT = np.array([1.8, -1.4, 2.3])
 NEIGHBOUR_SHORT_M = 0.03
 #: TCP in the base frame when driving (m): just ahead of the chassis front, above furniture tops.
 TUCK_TCP = {"r": np.array([0.40, -0.22, 1.05]), "l": np.array([0.40, 0.22, 1.05])}
-#: Posture weight of the base (relative to the arms) while reaching: it moves where that helps.
-BASE_COST = 10.0
 #: Height (m) of a carried object's bottom above the table top: clears a laptop's open lid.
 CARRY_CLEARANCE_M = 0.30
 #: Sideways base shifts at the table before placing (m): below the first the arm reaches
@@ -86,9 +86,6 @@ LOOK_AGAIN_TRIES = 6
 OVER_STALL_OK_M = 0.04
 #: Finger setpoint (m) inside the opening while holding (see ``FetchContext.squeeze``).
 GRIP_SQUEEZE_M = 0.006
-#: A lift that stalls this near its pose (m) once its time is up carries the object on: failing
-#: there opened the fingers over the shelf edge and dropped the object out of reach.
-LIFT_STALL_OK_M = 0.025
 #: Finger gap (m, per finger) beyond the grasped width before the hand leaves a placed object.
 RELEASE_GAP_M = 0.0015
 #: Posture weight factor while the arms return from the table after a delivery.
@@ -378,41 +375,6 @@ class FetchContext:
         return float(np.linalg.norm((mink.SO3.from_matrix(cur).inverse() @ mink.SO3.from_matrix(rot)).log()))
 
 
-class Leaf(py_trees.behaviour.Behaviour):
-    """A leaf with the shared context and a step counter since it started."""
-
-    def __init__(self, name: str, ctx: FetchContext) -> None:
-        super().__init__(name)
-        self.ctx = ctx
-        self.k = 0
-
-    def initialise(self) -> None:
-        self.k = 0
-
-    def update(self) -> Status:
-        self.k += 1
-        return self.run()
-
-    def run(self) -> Status:  # pragma: no cover - overridden
-        raise NotImplementedError
-
-    def fail(self, cause: str) -> Status:
-        self.ctx.cause = cause
-        return Status.FAILURE
-
-    def lost_object(self, doing: str) -> Status | None:
-        """FAILURE ("dropped") when the fingers no longer hold the object, else None.
-
-        Logged once per loss: the delivery's fallback (``FromTheEnd``) checks again on its first
-        tick, and each check logged a drop (every drop was counted twice)."""
-        if not self.ctx.lost and self.ctx.c.holding_ok():
-            return None
-        if not self.ctx.lost:
-            self.ctx.lost = True
-            self.ctx.event("dropped", f"object lost while {doing}")
-        return self.fail("dropped")
-
-
 class SetPhase(Leaf):
     def __init__(self, name: str, ctx: FetchContext, phase: str) -> None:
         super().__init__(name, ctx)
@@ -576,228 +538,6 @@ class DriveToTarget(Leaf):
             )
             ctx.first_arm = other
         return poses[ctx.first_arm]
-
-
-class Grasp(Leaf):
-    """Pre-grasp, approach, close, lift with one arm; fails with the cause of the failure.
-
-    A miss with the fingers at the object -- the fingers stall on its top on the way in, or close
-    on nothing -- first backs the open hand straight up (going home from there swung it through
-    the object and knocked it off the counter), looks again at full resolution and tries once
-    more with the same arm (:data:`GRASP_RETRIES`); only then does the leaf fail.
-    """
-
-    #: Retries of one arm after a miss at the object (re-localised each time).
-    GRASP_RETRIES = 1
-
-    def __init__(self, name: str, ctx: FetchContext, which: str) -> None:
-        super().__init__(name, ctx)
-        self.which = which
-
-    def initialise(self) -> None:
-        super().initialise()
-        self.stage = "start"
-        self.stage_k = 0
-        self.side = None
-        self.bias = np.zeros(3)  # lateral correction added to the hover and grasp targets (m)
-        self.retries = 0
-        self.insert_track: list[float] = []
-
-    def _next(self, stage: str) -> None:
-        self.stage, self.stage_k = stage, 0
-
-    def _miss(self, cause: str, detail: str) -> Status:
-        """Back the open hand up out of the object, then retry or fail (see the class docstring)."""
-        self.miss = (cause, detail)
-        self.insert_track = []
-        self.retract_to = self.ctx.tcp(self.side)[0] + np.array([0.0, 0.0, 0.10])
-        self._next("retract")
-        return Status.RUNNING
-
-    def run(self) -> Status:
-        ctx = self.ctx
-        c = ctx.c
-        self.stage_k += 1
-        if self.stage == "start":
-            self.side = ctx.first_arm if self.which == "first" else ("l" if ctx.first_arm == "r" else "r")
-            if self.which == "other":
-                c.recoveries["other_arm"] += 1
-                ctx.event("recovery", "other_arm")
-                ctx.cart.clear()
-            ctx.tried.append(self.side)
-            if self.which == "other" and self.stage_k == 1:
-                # Let the first arm go home and look again: the object may have moved.
-                self._next("rehome")
-                return Status.RUNNING
-            self._next("plan")
-        if self.stage == "rehome":
-            ctx.tuck()
-            if self.stage_k < 25:
-                return Status.RUNNING
-            pose = c.perception.locate(ctx.target, fine=True)
-            if pose is None:
-                return self.fail("not_found")
-            ctx.pose = pose
-            self._next("plan")
-        side = self.side
-        other = "l" if side == "r" else "r"
-        ctx.tuck([other])
-        if self.stage == "plan":
-            surface = surface_of(ctx.world, ctx.pose.position)
-            plans = grasp_plan(
-                ctx.world,
-                ctx.target,
-                ctx.pose.position,
-                ctx.pose.yaw,
-                side,
-                surface,
-                ctx.base_pose,
-                reference=ctx.tcp(side)[1],
-            )
-            if not plans:
-                ctx.event("failed", f"no grasp of {ctx.target} fits on {surface}")
-                return self.fail("unreachable")
-            causes = []
-            self.plan = None
-            self.anchor = ctx.base_pose if ctx.hold is None else ctx.hold
-            for candidate in plans:  # the first candidate both poses of which the arm reaches
-                c.ik.sync(c.arm_setpoints())
-                ok_pre, cause = c.ik.reachable(
-                    {side: (candidate.pre, candidate.rotation)}, base_cost=BASE_COST, base_anchor=self.anchor
-                )
-                if ok_pre:
-                    c.ik.sync(c.arm_setpoints())
-                    ok, cause = c.ik.reachable(
-                        {side: (candidate.grasp, candidate.rotation)},
-                        ignore_objects=ctx.target_objects,
-                        base_cost=BASE_COST,
-                        base_anchor=self.anchor,
-                    )
-                    if ok:
-                        self.plan = candidate
-                        break
-                causes.append(cause)
-            if self.plan is None:
-                ctx.event("failed", f"{side} arm: {', '.join(sorted(set(causes)))}")
-                return self.fail("unreachable")
-            ctx.plan = self.plan
-            self.start_z = float(ctx.pose.position[2])
-            self._next("pre")
-        p = self.plan
-        if self.stage == "pre":
-            if ctx.hold is not None:
-                self.anchor = ctx.hold
-            ctx.hold = None  # whole-body reaching: the IK may move the base
-            ctx.motion.base_velocity = None
-            ctx.motion.base_cost = BASE_COST
-            ctx.motion.base_anchor = self.anchor
-        elif ctx.hold is None:
-            ctx.hold = ctx.base_pose  # the base stands still while descending, closing and lifting
-            ctx.reset_motion()
-            ctx.tuck([other])
-        if self.stage == "pre":
-            err = ctx.move(side, p.pre, p.rotation, speed=0.5)
-            # Settle on the pre-grasp: the straight descent keeps what lateral error is left, and
-            # the fingers clear a 45 mm object by only 2.5 mm each side.
-            rot_err = ctx.rotation_error(side, p.rotation)
-            if (err < 0.003 and rot_err < 0.03) or (self.stage_k > 60 and err < 0.006 and rot_err < 0.05):
-                self._next("approach")
-            elif self.stage_k > 200:
-                ctx.event("failed", f"{side} arm: pre-grasp not reached ({err * 1e3:.0f} mm off)")
-                return self.fail("unreachable")
-            return Status.RUNNING
-        ctx.motion.ignore_objects = ctx.target_objects
-        if self.stage == "approach":
-            # Hover with the fingertips ~1.5 cm short of the object and settle sideways to
-            # 1.5 mm (the open fingers clear a 45 mm object by 2.5 mm), then go in slowly.
-            hover = p.grasp - 0.045 * p.rotation[:, 2]
-            e = hover - ctx.tcp(side)[0]
-            e_lat = e - (e @ p.rotation[:, 2]) * p.rotation[:, 2]
-            lateral = float(np.linalg.norm(e_lat))
-            # Integral correction of the lateral tracking error (the posture task and the limits
-            # leave a few mm at a far reach; the fingers clear a 45 mm object by 2.5 mm).
-            if self.stage_k > 15:
-                self.bias = np.clip(self.bias + 0.1 * e_lat, -0.015, 0.015)
-            err = ctx.move(side, hover + self.bias, p.rotation, speed=0.12)
-            err = float(np.linalg.norm(hover - ctx.tcp(side)[0]))
-            if err < 0.01 and (
-                lateral < 0.0015 or (self.stage_k > 45 and lateral < 0.003) or self.stage_k > 90
-            ):
-                self._next("insert")
-            elif self.stage_k > 150:
-                ctx.event("failed", f"{side} arm: hover pose not reached ({err * 1e3:.0f} mm off)")
-                return self.fail("unreachable")
-            return Status.RUNNING
-        if self.stage == "retract":
-            ctx.motion.gripper[side] = GRIPPER_OPEN_M
-            err = ctx.move(side, self.retract_to, p.rotation, speed=0.15)
-            if err > 0.01 and self.stage_k <= 45:
-                return Status.RUNNING
-            cause, detail = self.miss
-            pose = c.perception.locate(ctx.target, fine=True) if self.retries < self.GRASP_RETRIES else None
-            if pose is None or surface_of(ctx.world, pose.position) is None:
-                ctx.event("failed", detail)
-                return self.fail(cause)
-            self.retries += 1
-            ctx.event("retry", f"{detail}; looked again, trying once more")
-            ctx.pose = pose
-            self.bias = np.zeros(3)
-            ctx.cart.clear()
-            self._next("plan")
-            return Status.RUNNING
-        if self.stage == "insert":
-            ctx.move(side, p.grasp + self.bias, p.rotation, speed=0.05)
-            tcp = ctx.tcp(side)[0]
-            err = float(np.linalg.norm(p.grasp - tcp))
-            # Stalled: the fingers rest on the object's top (less than 2 mm of progress in 0.5 s).
-            self.insert_track.append(float(tcp @ p.rotation[:, 2]))
-            progress = self.insert_track[-1] - self.insert_track[-16] if len(self.insert_track) > 15 else 1.0
-            if err < 0.004:
-                self._next("close")
-            elif (self.stage_k > 30 and progress < 0.002 and err > 0.008) or self.stage_k > 150:
-                return self._miss(
-                    "unreachable", f"{side} arm: grasp pose not reached ({err * 1e3:.0f} mm off)"
-                )
-            return Status.RUNNING
-        if self.stage == "close":
-            ctx.move(side, p.grasp, p.rotation, speed=0.05)
-            ctx.motion.gripper[side] = 0.0
-            width = OBJECTS[ctx.target].grasp_width_m
-            if self.stage_k > 15 and (self.stage_k > 50 or ctx.opening(side) < 0.5 * width + 0.0005):
-                if ctx.opening(side) < 0.5 * width - 0.004:
-                    ctx.motion.gripper[side] = GRIPPER_OPEN_M
-                    return self._miss("slipped", f"{side} arm: fingers closed on nothing (missed the grasp)")
-                if self.stage_k > 60:
-                    self._next("lift")
-            return Status.RUNNING
-        if self.stage == "lift":
-            ctx.motion.gripper[side] = ctx.squeeze(side)
-            err = ctx.move(side, p.lift, p.rotation, speed=0.15)
-            width = OBJECTS[ctx.target].grasp_width_m
-            if ctx.opening(side) < 0.5 * width - 0.004:
-                ctx.motion.gripper[side] = GRIPPER_OPEN_M
-                ctx.event("dropped", "slipped while lifting")
-                return self.fail("slipped")
-            if err < 0.01 or (self.stage_k > 120 and err < LIFT_STALL_OK_M):
-                ctx.held = side
-                _, rot = ctx.tcp(side)
-                ctx.carry_rot = ctx.base_rot().T @ rot
-                # Where the grasp point sits relative to the object's origin, in the base frame.
-                ctx.grasp_offset = ctx.base_rot().T @ (p.grasp - ctx.pose.position)
-                if ctx.grasp_offset[0] > 0.02:
-                    # Held off its centre with the body toward the robot (a mug by a handle that
-                    # pointed away): carry it turned by pi about the TCP's vertical axis, body out
-                    # ahead of the hand, where it clears the arm's own links.
-                    flip = rot_z(np.pi)
-                    ctx.carry_rot = flip @ ctx.carry_rot
-                    ctx.grasp_offset = flip @ ctx.grasp_offset
-                ctx.event("grasped", f"{side} arm, {p.kind} grasp")
-                return Status.SUCCESS
-            if self.stage_k > 120:
-                ctx.event("failed", f"{side} arm: lift pose not reached ({err * 1e3:.0f} mm off)")
-                return self.fail("unreachable")
-            return Status.RUNNING
-        return Status.RUNNING
 
 
 class LocateHuman(Leaf):
@@ -1378,7 +1118,10 @@ def build_tree(ctx: FetchContext, deliver_only: bool = False) -> py_trees.behavi
             py_trees.composites.Selector(
                 "GraspObject",
                 memory=True,
-                children=[Grasp("GraspFirstArm", ctx, "first"), Grasp("GraspOtherArm", ctx, "other")],
+                children=[
+                    grasp_with("GraspFirstArm", ctx, "first"),
+                    grasp_with("GraspOtherArm", ctx, "other"),
+                ],
             ),
         ],
     )

@@ -257,3 +257,31 @@ def test_the_arm_whose_part_of_the_reach_zone_has_more_room_fetches_first():
 def test_a_clearance_the_robot_cannot_keep_is_refused(default_world, option, value, message):
     with pytest.raises(ValueError, match=message):
         FetchDeliverController(default_world, perception="oracle", **{option: value})
+
+
+def test_grasping_is_a_subtree_of_small_behaviours():
+    """The grasp is drawn as a tree (no stage machine inside one leaf): per arm, the arm's choice,
+    the reach stages under the retry after a miss, and the lift."""
+    import py_trees
+
+    from hoi_assist_env.robot.bt import build_tree
+
+    world = build_world(1, seed=0)
+    controller = FetchDeliverController(world, perception="oracle")
+    drawn = py_trees.display.ascii_tree(build_tree(controller.ctx))
+    for name in (
+        "GraspFirstArm",
+        "GraspOtherArm",
+        "ChooseArm",
+        "Rehome",
+        "RetryAfterMiss",
+        "PlanGrasp",
+        "PreGrasp",
+        "Hover",
+        "Insert",
+        "Close",
+        "BackOut",
+        "Lift",
+    ):
+        assert name in drawn, name
+    assert drawn.count("Rehome") == 1  # only the other arm lets the first go home

@@ -1,0 +1,382 @@
+"""Grasping with one arm, as a subtree of small behaviours (the tree's ``GraspObject``).
+
+```
+Grasp<arm>              Sequence
+  ChooseArm             the arm; the other arm first lets the first go home (recovery "other_arm")
+  Rehome                (other arm only) tuck for 25 steps, look again at full resolution
+  RetryAfterMiss        a miss at the object -> back out, look again, once more (GRASP_RETRIES)
+    GraspAttempt        Selector
+      Reach             Sequence: PlanGrasp -> PreGrasp -> Hover -> Insert -> Close
+      BackOut           after a miss: the open hand straight up, then retry or fail
+  Lift                  lift; the object is held
+```
+
+A behaviour's ``update`` does one step of its motion and decides its status. Where the step that
+ends one stage must not also start the next (the next starts at the following control step),
+the behaviour reports its end one tick late (:meth:`GraspStep.finish`, no work on that tick),
+and the next behaviour starts in it. :class:`GraspAttempt` is the state the arm's behaviours
+share (passed in, not looked up).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import py_trees
+from py_trees.common import Status
+
+from hoi_assist_env.robot.behaviours.base import Leaf
+from hoi_assist_env.robot.grasp import GraspPlan, grasp_plan, surface_of
+from hoi_assist_env.world.geometry import rot_z
+from hoi_assist_env.world.objects import OBJECTS
+from hoi_assist_env.world.yumi import GRIPPER_OPEN_M
+
+#: Posture weight of the base (relative to the arms) while reaching: it moves where that helps.
+BASE_COST = 10.0
+#: A lift that stalls this near its pose (m) once its time is up carries the object on: failing
+#: there opened the fingers over the shelf edge and dropped the object out of reach.
+LIFT_STALL_OK_M = 0.025
+#: Retries of one arm after a miss at the object (re-localised each time).
+GRASP_RETRIES = 1
+
+
+@dataclass
+class GraspAttempt:
+    """What one arm's grasp behaviours share."""
+
+    which: str  # "first" or "other"
+    side: str = "r"
+    other: str = "l"
+    plan: GraspPlan | None = None
+    anchor: np.ndarray | None = None
+    #: lateral correction added to the hover and grasp targets (m)
+    bias: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    retries: int = 0
+    insert_track: list[float] = field(default_factory=list)
+    #: (cause, detail) of a miss at the object, or None
+    miss: tuple[str, str] | None = None
+    retract_to: np.ndarray | None = None
+    #: BackOut looked again and will retry (RetryAfterMiss restarts the attempt)
+    retry_pending: bool = False
+
+    def restart(self) -> None:
+        self.plan, self.anchor, self.miss, self.retract_to = None, None, None, None
+        self.bias, self.retries, self.insert_track, self.retry_pending = np.zeros(3), 0, [], False
+
+
+class GraspStep(Leaf):
+    """A grasp behaviour: the arm's shared :class:`GraspAttempt` and a late finish."""
+
+    def __init__(self, name: str, ctx, attempt: GraspAttempt) -> None:
+        super().__init__(name, ctx)
+        self.attempt = attempt
+
+    def initialise(self) -> None:
+        super().initialise()
+        self._finished: Status | None = None
+
+    def update(self) -> Status:
+        if self._finished is not None:  # the end reported one control step late: no work now
+            return self._finished
+        return super().update()
+
+    def finish(self, status: Status) -> Status:
+        """End with ``status`` at the next control step (the next stage starts then)."""
+        self._finished = status
+        return Status.RUNNING
+
+    def keep_other_tucked(self) -> None:
+        self.ctx.tuck([self.attempt.other])
+
+    def hold_base(self) -> None:
+        """After the pre-grasp the base stands still while descending, closing and lifting."""
+        ctx = self.ctx
+        if ctx.hold is None:
+            ctx.hold = ctx.base_pose
+            ctx.reset_motion()
+            ctx.tuck([self.attempt.other])
+        ctx.motion.ignore_objects = ctx.target_objects
+
+    def miss(self, cause: str, detail: str) -> Status:
+        """A miss with the fingers at the object: back the open hand up (BackOut), then retry or fail."""
+        a = self.attempt
+        a.miss = (cause, detail)
+        a.insert_track = []
+        a.retract_to = self.ctx.tcp(a.side)[0] + np.array([0.0, 0.0, 0.10])
+        return self.finish(Status.FAILURE)
+
+
+class ChooseArm(GraspStep):
+    def run(self) -> Status:
+        ctx, a = self.ctx, self.attempt
+        a.restart()
+        a.side = ctx.first_arm if a.which == "first" else ("l" if ctx.first_arm == "r" else "r")
+        a.other = "l" if a.side == "r" else "r"
+        ctx.tried.append(a.side)
+        if a.which == "first":
+            return Status.SUCCESS
+        ctx.c.recoveries["other_arm"] += 1
+        ctx.event("recovery", "other_arm")
+        ctx.cart.clear()
+        return self.finish(Status.SUCCESS)  # the first arm goes home first (Rehome)
+
+
+class Rehome(GraspStep):
+    """Let the first arm go home and look again: the object may have moved."""
+
+    def run(self) -> Status:
+        ctx = self.ctx
+        ctx.tuck()
+        if self.k < 25:
+            return Status.RUNNING
+        pose = ctx.c.perception.locate(ctx.target, fine=True)
+        if pose is None:
+            return self.fail("not_found")
+        ctx.pose = pose
+        return Status.SUCCESS
+
+
+class PlanGrasp(GraspStep):
+    """The first candidate grasp both poses of which the arm reaches (dry runs)."""
+
+    def run(self) -> Status:
+        ctx, a, c = self.ctx, self.attempt, self.ctx.c
+        self.keep_other_tucked()
+        surface = surface_of(ctx.world, ctx.pose.position)
+        plans = grasp_plan(
+            ctx.world,
+            ctx.target,
+            ctx.pose.position,
+            ctx.pose.yaw,
+            a.side,
+            surface,
+            ctx.base_pose,
+            reference=ctx.tcp(a.side)[1],
+        )
+        if not plans:
+            ctx.event("failed", f"no grasp of {ctx.target} fits on {surface}")
+            return self.fail("unreachable")
+        causes = []
+        a.plan = None
+        a.anchor = ctx.base_pose if ctx.hold is None else ctx.hold
+        for candidate in plans:
+            c.ik.sync(c.arm_setpoints())
+            ok_pre, cause = c.ik.reachable(
+                {a.side: (candidate.pre, candidate.rotation)}, base_cost=BASE_COST, base_anchor=a.anchor
+            )
+            if ok_pre:
+                c.ik.sync(c.arm_setpoints())
+                ok, cause = c.ik.reachable(
+                    {a.side: (candidate.grasp, candidate.rotation)},
+                    ignore_objects=ctx.target_objects,
+                    base_cost=BASE_COST,
+                    base_anchor=a.anchor,
+                )
+                if ok:
+                    a.plan = candidate
+                    break
+            causes.append(cause)
+        if a.plan is None:
+            ctx.event("failed", f"{a.side} arm: {', '.join(sorted(set(causes)))}")
+            return self.fail("unreachable")
+        ctx.plan = a.plan
+        return Status.SUCCESS
+
+
+class PreGrasp(GraspStep):
+    """Whole-body reach to the pre-grasp pose, settled (the fingers clear a 45 mm object by 2.5 mm)."""
+
+    def run(self) -> Status:
+        ctx, a, p = self.ctx, self.attempt, self.attempt.plan
+        self.keep_other_tucked()
+        if ctx.hold is not None:
+            a.anchor = ctx.hold
+        ctx.hold = None  # whole-body reaching: the IK may move the base
+        ctx.motion.base_velocity = None
+        ctx.motion.base_cost = BASE_COST
+        ctx.motion.base_anchor = a.anchor
+        k = self.k - 1  # it starts in the control step its plan was made
+        err = ctx.move(a.side, p.pre, p.rotation, speed=0.5)
+        rot_err = ctx.rotation_error(a.side, p.rotation)
+        if (err < 0.003 and rot_err < 0.03) or (k > 60 and err < 0.006 and rot_err < 0.05):
+            return self.finish(Status.SUCCESS)
+        if k > 200:
+            ctx.event("failed", f"{a.side} arm: pre-grasp not reached ({err * 1e3:.0f} mm off)")
+            return self.fail("unreachable")
+        return Status.RUNNING
+
+
+class Hover(GraspStep):
+    """Fingertips ~1.5 cm short of the object, settled sideways to 1.5 mm (an integral correction
+    of the lateral tracking error the posture task and the limits leave at a far reach)."""
+
+    def run(self) -> Status:
+        ctx, a, p = self.ctx, self.attempt, self.attempt.plan
+        self.keep_other_tucked()
+        self.hold_base()
+        hover = p.grasp - 0.045 * p.rotation[:, 2]
+        e = hover - ctx.tcp(a.side)[0]
+        e_lat = e - (e @ p.rotation[:, 2]) * p.rotation[:, 2]
+        lateral = float(np.linalg.norm(e_lat))
+        if self.k > 15:
+            a.bias = np.clip(a.bias + 0.1 * e_lat, -0.015, 0.015)
+        ctx.move(a.side, hover + a.bias, p.rotation, speed=0.12)
+        err = float(np.linalg.norm(hover - ctx.tcp(a.side)[0]))
+        if err < 0.01 and (lateral < 0.0015 or (self.k > 45 and lateral < 0.003) or self.k > 90):
+            return self.finish(Status.SUCCESS)
+        if self.k > 150:
+            ctx.event("failed", f"{a.side} arm: hover pose not reached ({err * 1e3:.0f} mm off)")
+            return self.fail("unreachable")
+        return Status.RUNNING
+
+
+class Insert(GraspStep):
+    """In slowly to the grasp pose; stalled on the object's top (< 2 mm in 0.5 s) is a miss."""
+
+    def run(self) -> Status:
+        ctx, a, p = self.ctx, self.attempt, self.attempt.plan
+        self.keep_other_tucked()
+        self.hold_base()
+        ctx.move(a.side, p.grasp + a.bias, p.rotation, speed=0.05)
+        tcp = ctx.tcp(a.side)[0]
+        err = float(np.linalg.norm(p.grasp - tcp))
+        a.insert_track.append(float(tcp @ p.rotation[:, 2]))
+        progress = a.insert_track[-1] - a.insert_track[-16] if len(a.insert_track) > 15 else 1.0
+        if err < 0.004:
+            return self.finish(Status.SUCCESS)
+        if (self.k > 30 and progress < 0.002 and err > 0.008) or self.k > 150:
+            return self.miss("unreachable", f"{a.side} arm: grasp pose not reached ({err * 1e3:.0f} mm off)")
+        return Status.RUNNING
+
+
+class Close(GraspStep):
+    """Close the fingers; closed on nothing is a miss."""
+
+    def run(self) -> Status:
+        ctx, a, p = self.ctx, self.attempt, self.attempt.plan
+        self.keep_other_tucked()
+        self.hold_base()
+        ctx.move(a.side, p.grasp, p.rotation, speed=0.05)
+        ctx.motion.gripper[a.side] = 0.0
+        width = OBJECTS[ctx.target].grasp_width_m
+        if self.k > 15 and (self.k > 50 or ctx.opening(a.side) < 0.5 * width + 0.0005):
+            if ctx.opening(a.side) < 0.5 * width - 0.004:
+                ctx.motion.gripper[a.side] = GRIPPER_OPEN_M
+                return self.miss("slipped", f"{a.side} arm: fingers closed on nothing (missed the grasp)")
+            if self.k > 60:
+                return self.finish(Status.SUCCESS)
+        return Status.RUNNING
+
+
+class BackOut(GraspStep):
+    """After a miss: the open hand straight up out of the object (going home from there swung it
+    through the object), then look again at full resolution: retry, or fail with the miss."""
+
+    def run(self) -> Status:
+        ctx, a = self.ctx, self.attempt
+        if a.miss is None:  # the reach failed otherwise: its cause stands
+            return Status.FAILURE
+        self.keep_other_tucked()
+        self.hold_base()
+        p = a.plan
+        ctx.motion.gripper[a.side] = GRIPPER_OPEN_M
+        err = ctx.move(a.side, a.retract_to, p.rotation, speed=0.15)
+        if err > 0.01 and self.k <= 45:
+            return Status.RUNNING
+        cause, detail = a.miss
+        pose = ctx.c.perception.locate(ctx.target, fine=True) if a.retries < GRASP_RETRIES else None
+        if pose is None or surface_of(ctx.world, pose.position) is None:
+            ctx.event("failed", detail)
+            return self.fail(cause)
+        a.retries += 1
+        ctx.event("retry", f"{detail}; looked again, trying once more")
+        ctx.pose = pose
+        a.bias = np.zeros(3)
+        a.miss = None
+        ctx.cart.clear()
+        a.retry_pending = True
+        return Status.FAILURE
+
+
+class RetryAfterMiss(py_trees.decorators.Decorator):
+    """Restart the attempt at the next control step when its BackOut chose to retry."""
+
+    def __init__(self, name: str, child: py_trees.behaviour.Behaviour, attempt: GraspAttempt) -> None:
+        super().__init__(name=name, child=child)
+        self.attempt = attempt
+
+    def update(self) -> Status:
+        status = self.decorated.status
+        if status == Status.FAILURE and self.attempt.retry_pending:
+            self.attempt.retry_pending = False
+            self.decorated.stop(Status.INVALID)
+            return Status.RUNNING
+        return status
+
+
+class Lift(GraspStep):
+    """Lift to the plan's lift pose; the object is then held (a slip on the way fails)."""
+
+    def run(self) -> Status:
+        ctx, a, p = self.ctx, self.attempt, self.attempt.plan
+        self.keep_other_tucked()
+        self.hold_base()
+        side = a.side
+        ctx.motion.gripper[side] = ctx.squeeze(side)
+        err = ctx.move(side, p.lift, p.rotation, speed=0.15)
+        width = OBJECTS[ctx.target].grasp_width_m
+        if ctx.opening(side) < 0.5 * width - 0.004:
+            ctx.motion.gripper[side] = GRIPPER_OPEN_M
+            ctx.event("dropped", "slipped while lifting")
+            return self.fail("slipped")
+        if err < 0.01 or (self.k > 120 and err < LIFT_STALL_OK_M):
+            ctx.held = side
+            _, rot = ctx.tcp(side)
+            ctx.carry_rot = ctx.base_rot().T @ rot
+            # Where the grasp point sits relative to the object's origin, in the base frame.
+            ctx.grasp_offset = ctx.base_rot().T @ (p.grasp - ctx.pose.position)
+            if ctx.grasp_offset[0] > 0.02:
+                # Held off its centre with the body toward the robot (a mug by a handle that
+                # pointed away): carried turned by pi about the TCP's vertical axis, body out
+                # ahead of the hand, where it clears the arm's own links.
+                flip = rot_z(np.pi)
+                ctx.carry_rot = flip @ ctx.carry_rot
+                ctx.grasp_offset = flip @ ctx.grasp_offset
+            ctx.event("grasped", f"{side} arm, {p.kind} grasp")
+            return Status.SUCCESS
+        if self.k > 120:
+            ctx.event("failed", f"{side} arm: lift pose not reached ({err * 1e3:.0f} mm off)")
+            return self.fail("unreachable")
+        return Status.RUNNING
+
+
+def grasp_with(name: str, ctx, which: str) -> py_trees.behaviour.Behaviour:
+    """The subtree grasping the target with the ``which`` ("first" or "other") arm."""
+    attempt = GraspAttempt(which)
+    reach = py_trees.composites.Sequence(
+        "Reach",
+        memory=True,
+        children=[
+            PlanGrasp("PlanGrasp", ctx, attempt),
+            PreGrasp("PreGrasp", ctx, attempt),
+            Hover("Hover", ctx, attempt),
+            Insert("Insert", ctx, attempt),
+            Close("Close", ctx, attempt),
+        ],
+    )
+    attempt_once = py_trees.composites.Selector(
+        "GraspAttempt", memory=True, children=[reach, BackOut("BackOut", ctx, attempt)]
+    )
+    first = [ChooseArm("ChooseArm", ctx, attempt)]
+    if which == "other":
+        first.append(Rehome("Rehome", ctx, attempt))
+    return py_trees.composites.Sequence(
+        name,
+        memory=True,
+        children=[
+            *first,
+            RetryAfterMiss("RetryAfterMiss", attempt_once, attempt),
+            Lift("Lift", ctx, attempt),
+        ],
+    )
