@@ -69,6 +69,10 @@ MAX_CLEARANCE_M = 0.3
 RETRY_AFTER_S = 20.0
 #: Extra clearance (m) the IK keeps while a body capsule within 0.5 m of the robot is moving.
 MOVING_HUMAN_MARGIN_M = 0.05
+#: Speed (m/s) above which a body capsule near the robot counts as moving: above the perceived
+#: skeleton's noise floor (a still human's fastest capsule reads 0.06 m/s median, 0.12 m/s at
+#: most, with the default 1 cm joint noise), far below an arm's reach (0.3-1.5 m/s).
+HUMAN_MOVING_MPS = 0.15
 #: Approach speed (m/s) of the nearest body capsule above which the robot yields inside the
 #: band: a resting hand drifts at a few cm/s, and at 2 cm/s the robot yielded to every sway of the
 #: hand next to its delivery spot and never put the object down.
@@ -444,9 +448,9 @@ class FetchDeliverController:
         # A moving human nearby widens the IK's clearance (the arm backs off to it): the human
         # moves between control steps and the arm needs room to react.
         now = float(d.time)
-        if self.human_speed_near > 0.05:
+        if self.human_speed_near > HUMAN_MOVING_MPS:
             self._human_active_at = now
-        extra = MOVING_HUMAN_MARGIN_M if self.human_speed_near > 0.05 else 0.0
+        extra = MOVING_HUMAN_MARGIN_M if self.human_speed_near > HUMAN_MOVING_MPS else 0.0
         self.ik.set_clearance(self.clearance_m + extra)
         # While the human's arms have been active near the robot in the last 3 s, the IK also
         # accounts for the open fingers (its model holds them closed).

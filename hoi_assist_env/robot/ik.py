@@ -545,10 +545,12 @@ class WholeBodyIK:
         self._pose_human(d)
         mujoco.mj_kinematics(m, d)
         pairs = self._human_pairs
+        # The capsules' own bounding radii (the model keeps larger ones for mink's cache).
+        capsule_bound = m.geom_size[self._human_ik_geoms, 0] + m.geom_size[self._human_ik_geoms, 1]
         gap = (
             np.linalg.norm(d.geom_xpos[pairs[:, 0]] - d.geom_xpos[pairs[:, 1]], axis=1)
             - m.geom_rbound[pairs[:, 0]]
-            - m.geom_rbound[pairs[:, 1]]
+            - capsule_bound[self._human_pair_capsule]
         )
         per_capsule = np.full(len(self._human_ik_geoms), np.inf)
         np.minimum.at(per_capsule, self._human_pair_capsule, gap)
