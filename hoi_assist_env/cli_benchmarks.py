@@ -259,9 +259,9 @@ def read_config(path: str | None) -> dict:
 
 
 def _interrupted_folds(benchmark: str, out: str) -> int:
-    from hoi_assist_env.evaluation.fold_store import FOLDS_DIR
+    from hoi_assist_env.evaluation.fold_store import FOLDS_DIR, finished_folds
 
-    kept = len(list((Path(out) / FOLDS_DIR).glob("fold_*.json")))
+    kept = len(finished_folds(out))
     print(
         f"\ninterrupted: {kept} finished fold(s) kept in {out}/{FOLDS_DIR}; the same command with "
         f"--resume runs the others (`hoi-assist benchmark {benchmark} ... --out {out} --resume`)",

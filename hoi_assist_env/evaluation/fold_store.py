@@ -26,6 +26,11 @@ FOLDS_DIR = "folds"
 MANIFEST = "manifest.json"
 
 
+def finished_folds(out: str | Path) -> list[int]:
+    """The test subjects whose folds a run in ``out`` kept, in ascending order."""
+    return sorted(int(p.stem.removeprefix("fold_")) for p in (Path(out) / FOLDS_DIR).glob("fold_*.json"))
+
+
 class FoldStore:
     """``out/folds/`` for one run described by ``manifest`` (JSON-able: benchmark, predictor,
     options, dataset id, protocol, settings); ``run_type``: the dataclass of one episode's run."""
@@ -66,10 +71,6 @@ class FoldStore:
                 if old.suffix in (".json", ".npz"):
                     old.unlink()
         write_atomic(self.dir / MANIFEST, json.dumps(self.manifest, indent=1))
-
-    def finished(self) -> list[Any]:
-        """The test subjects whose folds are kept, in ascending order."""
-        return sorted(int(p.stem.removeprefix("fold_")) for p in self.dir.glob("fold_*.json"))
 
     def load(self, test_subject: Any) -> tuple[dict, list] | None:
         """The kept fold ``(scores, runs)`` of ``test_subject``, or None when it did not finish."""

@@ -79,12 +79,6 @@ class PerceivedHuman:
         #: (K, 3) smoothed joints, world metres; NaN until first seen
         self.joints = np.full((N_JOINTS, 3), np.nan)
         self._history = np.full((SPEED_WINDOW + 1, N_JOINTS, 3), np.nan)
-        self._frames = 0
-
-    @property
-    def seen(self) -> bool:
-        """Whether every joint has been seen at least once."""
-        return bool(np.all(np.isfinite(self.joints)))
 
     def observe(self, skeleton_3d: np.ndarray, torso_camera: np.ndarray) -> None:
         """Add one perceived frame: ``skeleton_3d`` (K, 3) torso frame, ``torso_camera`` (3,)
@@ -104,7 +98,6 @@ class PerceivedHuman:
         self.joints[update] += SMOOTHING * (joints[update] - self.joints[update])
         self._history = np.roll(self._history, 1, axis=0)
         self._history[0] = self.joints
-        self._frames += 1
 
     def velocities(self) -> np.ndarray:
         """(K, 3) joint velocities, m/s, world frame: the smoothed joints' displacement over the

@@ -49,14 +49,15 @@ class HumanWatch:
         sensor_axes = camera.rotation * np.array([1.0, 1.0, -1.0])
         self.human = PerceivedHuman(camera.position, sensor_axes, world.control_dt)
         self._seed = int(seed)
-        self._stream: PerceptionStream | None = None
+        #: the watch's own view of the observer camera, for steps without a frame (camera mode)
+        self._stream = PerceptionStream(world) if self.mode == "camera" else None
         self.reset()
 
     def reset(self) -> None:
         """Forget the human and look once (call after ``world.reset()``)."""
         self.human.reset()
-        if self.mode == "camera":
-            self._stream = PerceptionStream(self.world, rng=np.random.default_rng([self._seed, 0x4855]))
+        if self._stream is not None:  # the same noise every episode from the same seed
+            self._stream.rng = np.random.default_rng([self._seed, 0x4855])
         self.clearance = np.inf
         self.normal = np.zeros(3)
         self.min_clearance = np.inf

@@ -90,8 +90,10 @@ class GraspStep(Leaf):
         self.ctx.tuck([self.attempt.other])
 
     def hold_base(self) -> None:
-        """After the pre-grasp the base stands still while descending, closing and lifting."""
+        """After the pre-grasp: the other arm tucked, the base standing still while descending,
+        closing and lifting, the target's own geoms left out of the arm's object limit."""
         ctx = self.ctx
+        self.keep_other_tucked()
         if ctx.hold is None:
             ctx.hold = ctx.base_pose
             ctx.reset_motion()
@@ -213,7 +215,6 @@ class Hover(GraspStep):
 
     def run(self) -> Status:
         ctx, a, p = self.ctx, self.attempt, self.attempt.plan
-        self.keep_other_tucked()
         self.hold_base()
         hover = p.grasp - 0.045 * p.rotation[:, 2]
         e = hover - ctx.tcp(a.side)[0]
@@ -236,7 +237,6 @@ class Insert(GraspStep):
 
     def run(self) -> Status:
         ctx, a, p = self.ctx, self.attempt, self.attempt.plan
-        self.keep_other_tucked()
         self.hold_base()
         ctx.move(a.side, p.grasp + a.bias, p.rotation, speed=0.05)
         tcp = ctx.tcp(a.side)[0]
@@ -255,7 +255,6 @@ class Close(GraspStep):
 
     def run(self) -> Status:
         ctx, a, p = self.ctx, self.attempt, self.attempt.plan
-        self.keep_other_tucked()
         self.hold_base()
         ctx.move(a.side, p.grasp, p.rotation, speed=0.05)
         ctx.motion.gripper[a.side] = 0.0
@@ -277,7 +276,6 @@ class BackOut(GraspStep):
         ctx, a = self.ctx, self.attempt
         if a.miss is None:  # the reach failed otherwise: its cause stands
             return Status.FAILURE
-        self.keep_other_tucked()
         self.hold_base()
         p = a.plan
         ctx.motion.gripper[a.side] = GRIPPER_OPEN_M
@@ -320,7 +318,6 @@ class Lift(GraspStep):
 
     def run(self) -> Status:
         ctx, a, p = self.ctx, self.attempt, self.attempt.plan
-        self.keep_other_tucked()
         self.hold_base()
         side = a.side
         ctx.motion.gripper[side] = ctx.squeeze(side)
