@@ -42,6 +42,7 @@ from py_trees.common import Status
 
 from hoi_assist_env.robot.behaviours.base import Leaf
 from hoi_assist_env.robot.behaviours.grasp import BASE_COST, grasp_with
+from hoi_assist_env.robot.delivery_spots import RankedSpots
 from hoi_assist_env.robot.grasp import (
     GraspPlan,
     delivery_pose,
@@ -529,7 +530,8 @@ class DriveToTarget(Leaf):
             free = park_pose(ctx.world, surface, target, side)
             poses[side] = park_pose(ctx.world, surface, target, side, obstacles=seen)
             short[side] = float(np.linalg.norm(free[:2] - poses[side][:2]))
-        roomier = ctx.c.zone_room(ctx.first_arm, ctx.target) > ctx.c.zone_room(other, ctx.target)
+        room = ctx.c.spots.zone_room
+        roomier = room(ctx.first_arm, ctx.target) > room(other, ctx.target)
         if short[ctx.first_arm] > NEIGHBOUR_SHORT_M and short[other] < short[ctx.first_arm] and not roomier:
             ctx.event(
                 "parked",
@@ -681,16 +683,16 @@ class PlaceObject(Leaf):
         self.heights: list[float] = []  # TCP height per step, the last 6 (the descent)
         self.direct = False
 
-    def _hand_near(self, spots: np.ndarray, first: int = 10) -> bool:
+    def _hand_near(self, spots: RankedSpots, first: int = 10) -> bool:
         """Whether a human hand is within :data:`HAND_NEAR_SPOTS_M` (horizontally) of one of the
-        ``first`` best-ranked ``spots`` (``free_spots`` rows)."""
+        ``first`` best-ranked ``spots`` (``free_spots``)."""
         if not len(spots):
             return False
         hands = self.ctx.c.human_hands()[:, :2]
-        gaps = np.linalg.norm(spots[:first, None, :2] - hands[None, :, :], axis=-1)
+        gaps = np.linalg.norm(spots.xy[:first, None, :] - hands[None, :, :], axis=-1)
         return bool(gaps.min() < HAND_NEAR_SPOTS_M)
 
-    def _shift_goal(self, spots: np.ndarray) -> np.ndarray | None:
+    def _shift_goal(self, spots: RankedSpots) -> np.ndarray | None:
         """A base pose moved sideways in front of the best of ``spots`` (``free_spots`` of the
         current view), or None (no need / no room).
 
@@ -702,8 +704,8 @@ class PlaceObject(Leaf):
         ctx = self.ctx
         if not len(spots):
             return None
-        best = spots[int(np.argmin(spots[:, 2] + 0.25 * np.abs(spots[:, 3])))]
-        lateral = float(np.clip(best[3], -SHIFT_MAX_M, SHIFT_MAX_M))
+        best = int(np.argmin(spots.forward + 0.25 * np.abs(spots.lateral)))
+        lateral = float(np.clip(spots.lateral[best], -SHIFT_MAX_M, SHIFT_MAX_M))
         if abs(lateral) < SHIFT_MIN_M:
             return None
         pose = ctx.base_pose
@@ -842,7 +844,7 @@ class PlaceObject(Leaf):
 
         for scale in PLACE_POSTURE_SCALES:  # the dry runs read self.posture_scale
             self.posture_scale = scale
-            spot = c.free_spot(side, reachable, tries=10, spots=spots)
+            spot = c.spots.best(spots, reachable, tries=10)
             if chosen or spot is None:
                 break
         if spot is None:
@@ -886,11 +888,11 @@ class PlaceObject(Leaf):
             ctx.motion.base_velocity = None
             ctx.motion.base_cost = BASE_COST
             ctx.motion.base_anchor = self.anchor
-            if ctx.c.backed_away:
+            if ctx.c.guard.backed_away:
                 # The base backed away from a human reaching in while it yielded: drive back to
                 # the anchor, the hand holding where it is, then go on.
                 if np.linalg.norm(ctx.base_pose[:2] - self.anchor[:2]) < 0.02 or self.drive_back_k > 150:
-                    ctx.c.backed_away = False
+                    ctx.c.guard.returned()
                     self.drive_back_k = 0
                 else:
                     self.drive_back_k += 1

@@ -46,18 +46,18 @@ import py_trees
 from py_trees.common import Status
 
 from hoi_assist_env.robot.bt import PARK_SPOT, FetchContext, build_tree
-from hoi_assist_env.robot.grasp import ROUND, delivery_pose, fetch_target, surface_of
+from hoi_assist_env.robot.delivery_spots import DeliverySpots, RankedSpots
+from hoi_assist_env.robot.grasp import ROUND, fetch_target, surface_of
+from hoi_assist_env.robot.human_guard import HumanGuard
 from hoi_assist_env.robot.human_watch import HumanWatch
 from hoi_assist_env.robot.ik import WholeBodyIK
 from hoi_assist_env.robot.navigation import OccupancyGrid, PathFollower, plan
 from hoi_assist_env.robot.perception import Perception
 from hoi_assist_env.vocabulary import LABELS
 from hoi_assist_env.world.builder import World
-from hoi_assist_env.world.geometry import geom_corners_in_body
 from hoi_assist_env.world.objects import OBJECTS
 from hoi_assist_env.world.yumi import (
     BASE_ACCELERATION_LIMITS,
-    GRIPPER_OPEN_M,
     GRIPPER_SPEED_MPS,
     HOME_POSE,
     SIDES,
@@ -67,21 +67,6 @@ from hoi_assist_env.world.yumi import (
 MAX_CLEARANCE_M = 0.3
 #: Seconds after a failed fetch before the same object, unmoved, is tried again.
 RETRY_AFTER_S = 20.0
-#: Extra clearance (m) the IK keeps while a body capsule within 0.5 m of the robot is moving.
-MOVING_HUMAN_MARGIN_M = 0.05
-#: Speed (m/s) above which a body capsule near the robot counts as moving: above the perceived
-#: skeleton's noise floor (a still human's fastest capsule reads 0.06 m/s median, 0.12 m/s at
-#: most, with the default 1 cm joint noise), far below an arm's reach (0.3-1.5 m/s).
-HUMAN_MOVING_MPS = 0.15
-#: Approach speed (m/s) of the nearest body capsule above which the robot yields inside the
-#: band: a resting hand drifts at a few cm/s, and at 2 cm/s the robot yielded to every sway of the
-#: hand next to its delivery spot and never put the object down.
-YIELD_APPROACH_MPS = 0.3
-#: Base speed (m/s) backing away from a human who reaches in while the robot yields.
-BACK_AWAY_SPEED_MPS = 0.4
-#: Distance (m) of delivery spots from the reach zone's edges: a placed object lands up to ~3 cm
-#: from its spot (it settles, or turns in the pinch), and its origin must end inside the zone.
-SPOT_EDGE_MARGIN_M = 0.05
 #: Base yaw rate (rad/s) and yaw acceleration (rad/s^2) limits while an object is in hand: the
 #: held object is ~0.6 m from the turning axis, and turning at the base's 4 rad/s (or 25 rad/s^2)
 #: flung a tube rack out of the pinch (9.6 m/s^2 centripetal); 1.5 rad/s and 5 rad/s^2 keep it
@@ -94,11 +79,6 @@ REST_TOLERANCE_RAD = 1e-4
 #: ... and the human is this much (m) beyond the IK's robot-human detection distance (the IK
 #: model holds the fingers closed and integrates setpoints, not measured angles).
 REST_HUMAN_MARGIN_M = 0.05
-
-
-def _spot_radius(target: str | None) -> float:
-    """Clearance (m) of a delivery spot for ``target`` from anything standing on the table."""
-    return 0.11 if target == "biscuit_box" else 0.06
 
 
 class ControllerStatus(str, enum.Enum):
@@ -199,17 +179,8 @@ class FetchDeliverController:
             raise ValueError(f"timeout_s must be positive, got {timeout_s}")
         self.world = world
         self.perception = Perception(world, perception)
-        #: each object's footprint radius about its origin (m), from its geoms
-        self._footprint = {
-            name: float(
-                np.max(
-                    np.linalg.norm(
-                        geom_corners_in_body(world.model, world.index.object_geoms(name))[:, :2], axis=1
-                    )
-                )
-            )
-            for name in world.index.object_names
-        }
+        #: where to set objects down, and where this robot set them down this episode
+        self.spots = DeliverySpots(world)
         self.clearance_m = float(clearance_m)
         self.seed = int(seed)
         self.timeout_s = float(timeout_s)
@@ -218,6 +189,8 @@ class FetchDeliverController:
         self.ik = WholeBodyIK(world, clearance_m=clearance_m)
         #: the robot's view of the human (perceived skeleton; the avatar's joints for the oracle)
         self.watch = HumanWatch(world, self.ik, perception, seed)
+        #: the safety yield (pauses for a human moving close, backs off)
+        self.guard = HumanGuard(self.ik, self.watch, clearance_m, guard_m)
         m = world.model
         self._arm_act = {s: m.actuator_actadr[world.index.arm_actuators[s]] for s in SIDES}
         self._grip_act = {s: int(m.actuator_actadr[world.index.gripper_actuator[s]]) for s in SIDES}
@@ -230,7 +203,7 @@ class FetchDeliverController:
         self.grid = OccupancyGrid.from_world(
             self.world, human_footprints=self.watch.human.footprints(), human_clearance_m=self.clearance_m
         )
-        self.rng = np.random.default_rng(self.seed)
+        self.spots.reset(self.seed)
         self.events: list[FetchEvent] = []
         self.recoveries: dict[str, int] = {"spin_search": 0, "other_arm": 0, "regrasp": 0, "other_pose": 0}
         self._status = ControllerStatus.IDLE
@@ -238,9 +211,6 @@ class FetchDeliverController:
         self.target: str | None = None
         self._queued: str | None = None
         self._released: str | None = None  # the target last set down and let go of
-        #: object -> where (world xy, m) this robot set it down this episode: its place on the
-        #: table while the human holds it (they put objects back where they took them)
-        self.placed: dict[str, np.ndarray] = {}
         self._failed: dict[str, tuple[np.ndarray, str, float]] = {}
         self._tree: py_trees.behaviour.Behaviour | None = None
         self.ctx = FetchContext(self)
@@ -249,22 +219,19 @@ class FetchDeliverController:
         self._idle_planned = False
         self.last_base_cmd = self.world.data.qvel[self.world.index.base_dof].copy()
         self.ik.solve_times.clear()
-        self.clearance_now = np.inf
         #: Control steps on which the IK solve was skipped (arms at rest, see ``_arms_at_rest``).
         self.ik_skipped = 0
-        self._clear_normal = np.zeros(3)
-        self.min_clearance = np.inf
-        self.yielding = False
-        self.backed_away = False  # the base backed away while yielding (placing drives back)
-        self.yield_count = 0
-        self._clear_steps = 0
-        self._retreat: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-        self._yield_k = 0  # control steps since the current yield began
-        self._still_steps = 0
-        self._human_moving = False
-        self.human_speed_near = 0.0
-        self._human_active_at = -np.inf
-        self.ik.set_clearance(self.clearance_m)
+        self.guard.reset()
+
+    @property
+    def yielding(self) -> bool:
+        """Whether the robot is paused for the human (:class:`~hoi_assist_env.robot.human_guard.HumanGuard`)."""
+        return self.guard.yielding
+
+    @property
+    def min_clearance(self) -> float:
+        """The closest robot-human distance (m) the robot perceived this episode."""
+        return self.guard.min_clearance
 
     @property
     def status(self) -> ControllerStatus:
@@ -386,7 +353,7 @@ class FetchDeliverController:
                 if hasattr(old, name):
                     setattr(self.ctx, name, getattr(old, name))
         else:
-            self.ctx.first_arm = self._delivering_arm(obj)
+            self.ctx.first_arm = self.spots.delivering_arm(self.first_arm, obj)
         self._tree = build_tree(self.ctx, deliver_only=deliver_only)
         self._tree.setup_with_descendants()
         self._status = ControllerStatus.APPROACHING
@@ -397,18 +364,22 @@ class FetchDeliverController:
         if kind == "delivered":
             self._released = obj
             if position is not None and obj is not None:
-                self.placed[obj] = np.asarray(position, dtype=float)[:2].copy()
+                self.spots.remember(obj, position)
 
     # ------------------------------------------------------------------ step
     def step(self, frame=None) -> np.ndarray:
         """The (nu,) control vector for this control step (``frame``: optional perception Frame)."""
         self.watch.observe(frame)
-        self._watch_human()
+        change = self.guard.update(float(self.world.data.time), self.busy)
+        if change is not None:  # the straight-line setpoints start afresh after a pause
+            self.ctx.cart.clear()
+            self._event(change[0], self.target, change[1])
         ctx = self.ctx
         ctx.reset_motion()
-        if self.busy and self.yielding:
+        if self.busy and self.guard.yielding:
             self._started += self.world.control_dt  # a pause for the human is not the robot's time
-            self._back_off()
+            grips = {s: float(self.world.data.act[self._grip_act[s]]) for s in SIDES}
+            self.guard.back_off(ctx, self._brake(), grips)
         elif self.busy:
             if float(self.world.data.time) - self._started > self.timeout_s:
                 if self.released:  # set down and let go: only the retreat ran over, the fetch is done
@@ -433,86 +404,6 @@ class FetchDeliverController:
         human as it perceives them; returns (distance, body capsule index or -1, unit normal (3,)
         from the human toward the robot). See :meth:`WholeBodyIK.human_clearance`."""
         return self.ik.human_clearance(limit)[:3]
-
-    def _watch_human(self) -> None:
-        """Update the clearance and the yield state (see the module docstring)."""
-        d = self.world.data
-        self.watch.measure(self.clearance_m + 3.0 * self.guard_m)
-        dist = self.watch.clearance
-        self.clearance_now = dist
-        self._clear_normal = self.watch.normal
-        self.min_clearance = self.watch.min_clearance
-        self.human_speed_near = self.watch.speed_near
-        approach_speed = self.watch.approach_speed
-        self._human_moving = approach_speed > YIELD_APPROACH_MPS
-        # A moving human nearby widens the IK's clearance (the arm backs off to it): the human
-        # moves between control steps and the arm needs room to react.
-        now = float(d.time)
-        if self.human_speed_near > HUMAN_MOVING_MPS:
-            self._human_active_at = now
-        extra = MOVING_HUMAN_MARGIN_M if self.human_speed_near > HUMAN_MOVING_MPS else 0.0
-        self.ik.set_clearance(self.clearance_m + extra)
-        # While the human's arms have been active near the robot in the last 3 s, the IK also
-        # accounts for the open fingers (its model holds them closed).
-        self.ik.finger_margin = now - self._human_active_at < 3.0
-        band = self.clearance_m + self.guard_m
-        if not self.busy:
-            self.yielding = False
-            return
-        if not self.yielding:
-            # Only a human moving toward the robot makes it yield: the robot's own approach to a
-            # still human is bounded by the IK's clearance.
-            if dist < band and (self._human_moving or dist < self.clearance_m):
-                self.yielding = True
-                self.yield_count += 1
-                self._clear_steps = 0
-                self._still_steps = 0
-                self._retreat = {}
-                self._yield_k = 0
-                self.ctx.cart.clear()
-                self._event("yield", self.target, f"human {dist:.3f} m from the robot, moving closer")
-            return
-        self._clear_steps = self._clear_steps + 1 if dist > band + 0.03 else 0
-        self._still_steps = self._still_steps + 1 if not self._human_moving else 0
-        if self._clear_steps >= 15 or (self._still_steps >= 30 and dist >= self.clearance_m + 0.01):
-            self.yielding = False
-            self.ctx.cart.clear()
-            self._event("resumed", self.target, f"human {dist:.3f} m from the robot")
-
-    def _back_off(self) -> None:
-        """While yielding: grippers hold, arms move back toward the base and up; the base brakes,
-        or, while the human is inside the clearance plus the guard band, backs away from them
-        (along the horizontal direction from the nearest body capsule, :data:`BACK_AWAY_SPEED_MPS`): a hand
-        reaching in past the backed-off arms would otherwise end up next to them."""
-        ctx, motion = self.ctx, self.ctx.motion
-        for s in SIDES:
-            motion.gripper[s] = float(self.world.data.act[self._grip_act[s]])
-        # Caught while letting go of an object standing on the table: finish opening and go
-        # straight up (backing away with the fingers half open dragged it out of the zone).
-        letting_go = ctx.letting_go and ctx.held is not None
-        if letting_go:
-            motion.gripper[ctx.held] = GRIPPER_OPEN_M
-            motion.ignore_objects = ctx.target_objects
-        motion.base_velocity = self._brake()
-        away = np.array([*self._clear_normal[:2], 0.0])
-        if self.clearance_now < self.clearance_m + self.guard_m and np.linalg.norm(away) > 0.3:
-            motion.base_velocity = BACK_AWAY_SPEED_MPS * away / np.linalg.norm(away)
-            self.backed_away = True
-        rot_b = ctx.base_rot()
-        origin = np.array([*ctx.base_pose[:2], 0.0])
-        for s in SIDES:
-            pos, rot = ctx.tcp(s)
-            if s not in self._retreat:
-                local = rot_b.T @ (pos - origin)
-                if not (letting_go and s == ctx.held):
-                    local[0] = max(min(local[0], 0.40), local[0] - 0.20)  # not into the torso
-                local[2] += 0.05
-                self._retreat[s] = (origin + rot_b @ local, rot)
-            goal, goal_rot = self._retreat[s]
-            # Speed ramps up at 1.5 m/s^2: a held object pinched at its top tilted in the fingers
-            # when the hand jerked away at full speed.
-            ctx.move(s, goal, goal_rot, speed=min(0.2, 0.05 + 1.5 * self._yield_k * self.world.control_dt))
-        self._yield_k += 1
 
     def _finish(self, ok: bool, cause: str | None) -> None:
         if not ok and cause not in FAILURE_CAUSES:
@@ -567,13 +458,6 @@ class FetchDeliverController:
         step = BASE_ACCELERATION_LIMITS * self.world.control_dt
         return np.clip(np.zeros(3), v - step, v + step)
 
-    def _margin_scale(self) -> float:
-        """Arm speed factor: 1 beyond ``guard_m`` of margin over the clearance, down to 0.5 at it."""
-        if self.guard_m == 0:
-            return 1.0
-        margin = (self.clearance_now - self.clearance_m) / self.guard_m
-        return float(np.clip(0.5 + 0.5 * margin, 0.5, 1.0))
-
     def arm_setpoints(self) -> dict[str, np.ndarray]:
         return {s: self.world.data.act[self._arm_act[s]].copy() for s in SIDES}
 
@@ -584,7 +468,7 @@ class FetchDeliverController:
         distance plus :data:`REST_HUMAN_MARGIN_M` (so no separation row could act)."""
         if motion.arm_targets or motion.base_velocity is None:
             return False
-        if self.clearance_now < self.ik.human_limit.collision_detection_distance + REST_HUMAN_MARGIN_M:
+        if self.guard.clearance < self.ik.human_limit.collision_detection_distance + REST_HUMAN_MARGIN_M:
             return False
         return all(np.max(np.abs(setpoints[s] - HOME_POSE[s])) < REST_TOLERANCE_RAD for s in SIDES)
 
@@ -621,7 +505,9 @@ class FetchDeliverController:
                 base_cost=motion.base_cost if base_free else np.inf,
                 base_speed_scale=0.3 if near else 1.0,
                 ignore_objects=motion.ignore_objects,
-                arm_speed_scale=1.0 if self.yielding else (0.5 if near else 1.0) * self._margin_scale(),
+                arm_speed_scale=1.0
+                if self.guard.yielding
+                else (0.5 if near else 1.0) * self.guard.margin_scale(),
                 base_anchor=motion.base_anchor,
                 posture_scale=motion.posture_scale,
             )
@@ -664,129 +550,21 @@ class FetchDeliverController:
         width = OBJECTS[self.ctx.target].grasp_width_m
         return self.ctx.opening(side) > 0.5 * width - 0.004
 
-    def arm_point(self, side: str) -> np.ndarray:
-        """Where the ``side`` arm works best (2,), world xy: 0.485 m ahead of the base origin, 0.2 m out."""
-        pose = self.ctx.base_pose
-        fwd = np.array([np.cos(pose[2]), np.sin(pose[2])])
-        left = np.array([-fwd[1], fwd[0]])
-        return pose[:2] + (0.285 + 0.2) * fwd + (0.2 if side == "l" else -0.2) * left
-
-    def free_spots(self, side: str, tcp_offset: np.ndarray | None = None) -> np.ndarray:
-        """Free delivery spots (N, 4): x, y (world, m), then the TCP's forward and lateral offset
-        (m, base frame) from the ``side`` arm's working point, ranked best first.
-
-        Candidates on a 2 cm grid inside the zone (:data:`SPOT_EDGE_MARGIN_M` from its edges),
-        where bare table top was seen, at least the object's radius plus a margin from anything
-        seen standing on the table, ranked by distance from the arm's working point (favouring
-        spots farther from the human's torso and, within 0.35 m, from their hands: a spot next to
-        a resting hand makes the robot yield to every move of it). ``tcp_offset`` (3,): where the TCP is relative to the
-        object's origin (a mug held by its handle); reach is ranked for the TCP.
-        """
+    def free_spots(self, side: str, tcp_offset: np.ndarray | None = None) -> RankedSpots:
+        """The free delivery spots for the target held by ``side``, best first, from one look at
+        the table (a head-camera render) and the perceived human
+        (:meth:`DeliverySpots.ranked <hoi_assist_env.robot.delivery_spots.DeliverySpots.ranked>`)."""
         occupied, bare = self.perception.table_occupancy(exclude=self.ctx.target)
-        occupied = np.concatenate([occupied, self._reserved(self.ctx.target)])
-        radius = _spot_radius(self.ctx.target)
-        pose = self.ctx.base_pose
-        fwd = np.array([np.cos(pose[2]), np.sin(pose[2])])
-        left = np.array([-fwd[1], fwd[0]])
-        arm_point = self.arm_point(side)
-        ranked = []
-        torso = self.human_position()
-        hands = self.human_hands()[:, :2]
-        offset = np.zeros(2) if tcp_offset is None else np.asarray(tcp_offset[:2])
-        for p in self._spot_grid():
-            x, y = p
-            if len(occupied) and np.min(np.linalg.norm(occupied - p, axis=1)) < radius:
-                continue
-            # Only where bare table was actually seen (what the arm hides is not free).
-            if np.count_nonzero(np.linalg.norm(bare - p, axis=1) < 0.5 * radius) < 8:
-                continue
-            rel = p + offset - arm_point
-            human = np.linalg.norm(p - torso[:2])
-            hand = float(np.min(np.linalg.norm(hands - p, axis=1)))
-            key = (
-                np.linalg.norm(rel) - 0.2 * min(human, 0.8) - 0.5 * min(hand, 0.35) + 1e-6 * self.rng.random()
-            )
-            ranked.append((key, x, y, rel @ fwd, rel @ left))
-        ranked.sort()
-        return np.array([r[1:] for r in ranked]).reshape(-1, 4)
-
-    def _spot_grid(self) -> np.ndarray:
-        """(N, 2) world xy of the candidate delivery spots: a 2 cm grid inside the reach zone,
-        :data:`SPOT_EDGE_MARGIN_M` from its edges, x from the zone's far edge down, y up."""
-        zone = self.world.reach_zone
-        lo = zone.centre[:2] - zone.half_extents + SPOT_EDGE_MARGIN_M
-        hi = zone.centre[:2] + zone.half_extents - SPOT_EDGE_MARGIN_M
-        xs, ys = np.arange(hi[0], lo[0] - 1e-9, -0.02), np.arange(lo[1], hi[1] + 1e-9, 0.02)
-        return np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1).reshape(-1, 2)
-
-    def zone_room(self, side: str, target: str) -> int:
-        """Room for ``target`` on ``side``'s part of the reach zone, as this robot remembers it:
-        the number of points of the spot grid (:meth:`_spot_grid`) nearer
-        ``side``'s delivery pose than the other arm's, and at least ``target``'s spot radius from
-        every object this robot set down (:meth:`_reserved`).
-
-        Each arm reaches only its own part: from a side of the table the zone's far half is
-        0.9-1.4 m ahead of the base.
-        """
-        grid = self._spot_grid()
-        other = "l" if side == "r" else "r"
-        mine = np.linalg.norm(grid - delivery_pose(self.world, side)[:2], axis=1)
-        theirs = np.linalg.norm(grid - delivery_pose(self.world, other)[:2], axis=1)
-        grid = grid[mine < theirs]
-        reserved = self._reserved(target)
-        if len(reserved):
-            gaps = np.linalg.norm(grid[:, None, :] - reserved[None, :, :], axis=-1).min(axis=1)
-            grid = grid[gaps >= _spot_radius(target)]
-        return len(grid)
-
-    def _delivering_arm(self, target: str) -> str:
-        """The arm that fetches ``target`` first: ``first_arm``, unless the other arm's part of
-        the reach zone has more room (:meth:`zone_room`). The holding arm delivers from its own
-        side of the table, so with one arm doing every fetch its part filled up while the other
-        part stayed empty, and a third object found no spot within reach (the delivery failed
-        over and over)."""
-        other = "l" if self.first_arm == "r" else "r"
-        if self.zone_room(other, target) > self.zone_room(self.first_arm, target):
-            return other
-        return self.first_arm
-
-    def _reserved(self, target: str | None) -> np.ndarray:
-        """(N, 2) world xy covering the footprint of every object this robot set down this
-        episode (but ``target``): where it is, or will be again once the human who took it puts
-        it back (placing there while a human held the biscuit box, the box came down on the mug)."""
-        angles = np.linspace(0.0, 2 * np.pi, 12, endpoint=False)
-        ring = np.stack([np.cos(angles), np.sin(angles)], axis=-1)
-        discs = [
-            np.vstack([xy, xy + self._footprint[name] * ring, xy + 0.5 * self._footprint[name] * ring])
-            for name, xy in self.placed.items()
-            if name != target
-        ]
-        return np.concatenate(discs) if discs else np.zeros((0, 2))
-
-    def free_spot(
-        self,
-        side: str,
-        reachable=None,
-        tries: int = 6,
-        tcp_offset: np.ndarray | None = None,
-        spots: np.ndarray | None = None,
-    ) -> np.ndarray | None:
-        """The best free point (3,) on the reach zone's table top for an object held by ``side``.
-
-        Ranked as :meth:`free_spots` (or ``spots``, its result for the current view: the table
-        occupancy is one head-camera render); ``reachable(p)``, when given, vets the best
-        ``tries`` candidates in that order (if none passes, the best-ranked one is returned and
-        the arm tries it). None when no free spot is seen.
-        """
-        if spots is None:
-            spots = self.free_spots(side, tcp_offset)
-        z = self.world.reach_zone.centre[2]
-        for x, y, _, _ in spots[:tries]:
-            spot = np.array([x, y, z])
-            if reachable is None or reachable(spot):
-                return spot
-        # No dry run converged (they are strict): try the best-ranked spot for real.
-        return np.array([spots[0, 0], spots[0, 1], z]) if len(spots) else None
+        return self.spots.ranked(
+            self.ctx.target,
+            side,
+            self.ctx.base_pose,
+            occupied,
+            bare,
+            self.human_position(),
+            self.human_hands(),
+            tcp_offset,
+        )
 
     def ik_solve_times(self) -> np.ndarray:
         """Wall-clock seconds of every IK solve since reset (dry runs excluded)."""

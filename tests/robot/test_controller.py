@@ -117,7 +117,7 @@ def test_an_idle_robot_skips_the_ik_only_when_its_answer_is_zero_arm_velocity():
     assert not controller._arms_at_rest(motion, controller.arm_setpoints())
     motion.arm_targets.clear()
     assert controller._arms_at_rest(motion, controller.arm_setpoints())
-    controller.clearance_now = 0.2
+    controller.guard.clearance = 0.2
     assert not controller._arms_at_rest(motion, controller.arm_setpoints())
 
 
@@ -140,18 +140,24 @@ def test_holding_squeezes_just_inside_the_fingers_so_letting_go_starts_at_once()
 
 def test_a_hand_next_to_the_free_spots_is_noticed():
     from hoi_assist_env.robot.bt import HAND_NEAR_SPOTS_M, PlaceObject
+    from hoi_assist_env.robot.delivery_spots import RankedSpots
 
     world = build_world(1, seed=0)
     controller = FetchDeliverController(world, perception="oracle")
     leaf = PlaceObject("place", controller.ctx)
     hand = controller.human_hands()[0]
-    near = np.array([[hand[0] + 0.5 * HAND_NEAR_SPOTS_M, hand[1], 0.1, 0.0]])
-    far = np.array([[hand[0] + 3.0, hand[1] + 3.0, 0.1, 0.0]])
-    assert leaf._hand_near(near)
-    assert not leaf._hand_near(far)
-    assert not leaf._hand_near(np.zeros((0, 4)))
-    assert leaf._hand_near(np.vstack([far] * 10 + [near]), first=11)
-    assert not leaf._hand_near(np.vstack([far] * 10 + [near]), first=10)  # only the best-ranked count
+
+    def spots(xy):
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        return RankedSpots(xy, np.full(len(xy), 0.1), np.zeros(len(xy)))
+
+    near = [[hand[0] + 0.5 * HAND_NEAR_SPOTS_M, hand[1]]]
+    far = [[hand[0] + 3.0, hand[1] + 3.0]]
+    assert leaf._hand_near(spots(near))
+    assert not leaf._hand_near(spots(far))
+    assert not leaf._hand_near(spots(np.zeros((0, 2))))
+    assert leaf._hand_near(spots(far * 10 + near), first=11)
+    assert not leaf._hand_near(spots(far * 10 + near), first=10)  # only the best-ranked count
 
 
 def test_driving_back_after_a_yield_holds_the_hand_where_it_is():
@@ -169,7 +175,7 @@ def test_driving_back_after_a_yield_holds_the_hand_where_it_is():
     leaf.stage, leaf.side = "above", "r"
     leaf.anchor = ctx.base_pose + np.array([0.3, 0.0, 0.0])  # the base backed away 30 cm
     leaf.above = ctx.tcp("r")[0] + np.array([0.0, 0.0, -0.1])
-    controller.backed_away = True
+    controller.guard.backed_away = True
     ctx.cart.clear()
     ctx.reset_motion()
     leaf.run()
@@ -189,15 +195,16 @@ def test_a_yield_while_letting_go_finishes_opening_and_keeps_the_hand_over_the_o
     for letting_go in (False, True):
         ctx.letting_go = letting_go
         ctx.reset_motion()
-        controller._retreat = {}
-        controller._back_off()
+        controller.guard.reset()
+        held_at = {"r": 0.0165, "l": GRIPPER_OPEN_M}
+        controller.guard.back_off(ctx, np.zeros(3), held_at)
         grip = ctx.motion.gripper["r"]
         if letting_go:
             assert grip == GRIPPER_OPEN_M and ctx.motion.ignore_objects == ctx.target_objects
         else:
-            assert grip == pytest.approx(float(world.data.act[controller._grip_act["r"]]))  # holds
+            assert grip == pytest.approx(held_at["r"])  # holds
         # Backed off up and, unless letting go, toward the base (not sideways out of the grasp).
-        base = ctx.base_rot().T @ (controller._retreat["r"][0] - ctx.tcp("r")[0])
+        base = ctx.base_rot().T @ (controller.guard._retreat["r"][0] - ctx.tcp("r")[0])
         assert base[2] == pytest.approx(0.05)
         assert (base[0] == pytest.approx(0.0)) == letting_go
 
@@ -231,13 +238,15 @@ def test_the_arm_whose_part_of_the_reach_zone_has_more_room_fetches_first():
     world = build_world(1, seed=0)
     controller = FetchDeliverController(world, perception="oracle", first_arm="r")
     zone = world.reach_zone
-    empty = {side: controller.zone_room(side, "can") for side in ("r", "l")}
+    empty = {side: controller.spots.zone_room(side, "can") for side in ("r", "l")}
     assert empty["r"] == empty["l"] > 0  # the zone is symmetric about the table's long axis
     # The right arm delivers from the +y side: an object it set down there leaves less room.
-    controller.placed["mug"] = np.array([zone.centre[0], zone.centre[1] + 0.3])
-    room = {side: controller.zone_room(side, "can") for side in ("r", "l")}
+    controller.spots.remember("mug", np.array([zone.centre[0], zone.centre[1] + 0.3]))
+    room = {side: controller.spots.zone_room(side, "can") for side in ("r", "l")}
     assert room["l"] == empty["l"] and room["r"] < empty["r"]
-    assert controller.zone_room("r", "biscuit_box") < controller.zone_room("r", "can")  # a bigger spot radius
+    assert controller.spots.zone_room("r", "biscuit_box") < controller.spots.zone_room(
+        "r", "can"
+    )  # a bigger spot radius
     assert controller.request(("pick_up", "can")).accepted
     assert controller.ctx.first_arm == "l"
     # With equal room the preferred arm goes first.

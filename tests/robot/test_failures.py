@@ -12,8 +12,8 @@ from .test_controller import assert_delivered_upright, run_until_idle
 def test_failed_delivery_keeps_the_object_and_the_next_request_delivers_it():
     world = build_world(1, seed=0)
     controller = FetchDeliverController(world, perception="oracle")
-    free_spot = controller.free_spot
-    controller.free_spot = lambda *args, **kwargs: None  # staged: no free spot in the zone
+    best = controller.spots.best
+    controller.spots.best = lambda *args, **kwargs: None  # staged: no free spot in the zone
     assert controller.request(("pick_up", "can")).accepted
     run_until_idle(world, controller)
     assert controller.status == ControllerStatus.FAILED and controller.reason == "unreachable"
@@ -27,7 +27,7 @@ def test_failed_delivery_keeps_the_object_and_the_next_request_delivers_it():
     assert len(controller.events) == n_events + 1
     assert not controller.busy
     # The can again: only the delivery is retried (no new grasp), and it succeeds.
-    controller.free_spot = free_spot
+    controller.spots.best = best
     result = controller.request(("pick_up", "can"))
     assert result.accepted, result.reason
     run_until_idle(world, controller)
