@@ -33,6 +33,7 @@ whole-body IK. A leaf that fails sets ``ctx.cause`` (``not_found``, ``unreachabl
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import mink
@@ -42,7 +43,7 @@ from py_trees.common import Status
 
 from hoi_assist_env.robot.behaviours.base import Leaf
 from hoi_assist_env.robot.behaviours.grasp import BASE_COST, grasp_with
-from hoi_assist_env.robot.delivery_spots import RankedSpots
+from hoi_assist_env.robot.delivery_spots import DeliverySpots, RankedSpots
 from hoi_assist_env.robot.grasp import (
     GraspPlan,
     delivery_pose,
@@ -50,7 +51,12 @@ from hoi_assist_env.robot.grasp import (
     park_pose,
     surface_of,
 )
-from hoi_assist_env.robot.navigation import ROBOT_RADIUS_M, PathFollower, approach, plan, wrap
+from hoi_assist_env.robot.human_guard import HumanGuard
+from hoi_assist_env.robot.human_watch import HumanWatch
+from hoi_assist_env.robot.ik import WholeBodyIK
+from hoi_assist_env.robot.navigation import ROBOT_RADIUS_M, OccupancyGrid, PathFollower, approach, plan, wrap
+from hoi_assist_env.robot.perception import Perception
+from hoi_assist_env.world.builder import World
 from hoi_assist_env.world.geometry import rot_z
 from hoi_assist_env.world.objects import OBJECTS
 from hoi_assist_env.world.yumi import BASE_VELOCITY_LIMITS, GRIPPER_OPEN_M, SIDES
@@ -132,12 +138,49 @@ class Motion:
 _DOWN = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 
 
-class FetchContext:
-    """State shared by the tree's leaves (one fetch at a time). See :mod:`hoi_assist_env.robot.controller`."""
+@dataclass
+class RobotParts:
+    """What the tree's leaves act through besides the world, handed in by the controller.
 
-    def __init__(self, controller) -> None:
-        self.c = controller
-        self.world = controller.world
+    Attributes:
+        perception: the robot's own perception (head camera, localisation).
+        ik: the whole-body IK (dry runs, furniture clearance of straight legs).
+        grid: the navigation grid of this episode.
+        spots: the reach zone's delivery spots and the memory of set-down objects.
+        guard: the safety yield (whether the base backed away from the human).
+        watch: the perceived human.
+        recoveries: recovery name -> times used this episode (the leaves count theirs).
+        log: ``log(kind, object, detail, position)`` appends to the controller's event log.
+        base_cmd: the base velocity (3,) commanded last step.
+        arm_setpoints: the arms' joint setpoints now, per side (7,) rad.
+    """
+
+    perception: Perception
+    ik: WholeBodyIK
+    grid: OccupancyGrid
+    spots: DeliverySpots
+    guard: HumanGuard
+    watch: HumanWatch
+    recoveries: dict[str, int]
+    log: Callable[[str, str | None, str, np.ndarray | None], None]
+    base_cmd: Callable[[], np.ndarray]
+    arm_setpoints: Callable[[], dict[str, np.ndarray]]
+
+
+class FetchContext:
+    """State shared by the tree's leaves (one fetch at a time). See :mod:`hoi_assist_env.robot.controller`.
+
+    Args:
+        world: the world.
+        parts: what the leaves act through (:class:`RobotParts`).
+        first_arm: the arm tried first.
+    """
+
+    def __init__(self, world: World, parts: RobotParts, first_arm: str) -> None:
+        self.world = world
+        self.parts = parts
+        self.perception, self.ik, self.grid = parts.perception, parts.ik, parts.grid
+        self.spots, self.guard, self.recoveries = parts.spots, parts.guard, parts.recoveries
         self.motion = Motion()
         self.target: str | None = None
         self.pose = None  # ObjectPose estimate
@@ -147,7 +190,7 @@ class FetchContext:
         self.carry_rot: np.ndarray | None = None  # TCP rotation in the base frame while carrying
         self.grasp_offset = np.zeros(3)  # grasp point minus object origin, base frame
         self.cart: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-        self.first_arm = controller.first_arm
+        self.first_arm = first_arm
         self.tried: list[str] = []
         self.phase = "approach"
         self.hold: np.ndarray | None = None  # base pose held while manipulating
@@ -167,7 +210,7 @@ class FetchContext:
     @property
     def base_cmd(self) -> np.ndarray:
         """The base velocity commanded last step (acceleration limits apply to commands)."""
-        return self.c.last_base_cmd.copy()
+        return self.parts.base_cmd().copy()
 
     @property
     def base_vel(self) -> np.ndarray:
@@ -211,8 +254,52 @@ class FetchContext:
 
     def human_distance(self) -> float:
         """Horizontal distance (m) from the base origin to the human's torso."""
-        torso = self.c.human_position()
+        torso = self.human_position()
         return float(np.linalg.norm(self.base_pose[:2] - torso[:2]))
+
+    def human_position(self) -> np.ndarray:
+        """The human's torso (3,), world metres, as the robot perceives it."""
+        return self.parts.watch.human.torso()
+
+    def human_hands(self) -> np.ndarray:
+        """The human's right and left hands (2, 3), world metres, as the robot perceives them."""
+        return self.parts.watch.human.hands()
+
+    def arm_setpoints(self) -> dict[str, np.ndarray]:
+        """The arms' joint setpoints now, per side (7,) rad."""
+        return self.parts.arm_setpoints()
+
+    def within_reach(self, position: np.ndarray) -> bool:
+        """Whether an object at ``position`` is already in front of an arm (no need to drive)."""
+        pose = self.base_pose
+        fwd = np.array([np.cos(pose[2]), np.sin(pose[2])])
+        body = pose[:2] + 0.285 * fwd
+        rel = np.asarray(position[:2]) - body
+        ahead = rel @ fwd
+        lateral = rel @ np.array([-fwd[1], fwd[0]])
+        return bool(0.3 <= ahead <= 0.5 and abs(lateral) <= 0.4 and np.linalg.norm(self.base_vel) < 0.05)
+
+    def holding_ok(self) -> bool:
+        """Proprioceptive grip check: the held object still keeps the fingers apart."""
+        if self.held is None or self.target is None:
+            return False
+        return self.opening(self.held) > 0.5 * OBJECTS[self.target].grasp_width_m - 0.004
+
+    def free_spots(self, side: str, tcp_offset: np.ndarray | None = None) -> RankedSpots:
+        """The free delivery spots for the target held by ``side``, best first, from one look at
+        the table (a head-camera render) and the perceived human
+        (:meth:`~hoi_assist_env.robot.delivery_spots.DeliverySpots.ranked`)."""
+        occupied, bare = self.perception.table_occupancy(exclude=self.target)
+        return self.spots.ranked(
+            self.target,
+            side,
+            self.base_pose,
+            occupied,
+            bare,
+            self.human_position(),
+            self.human_hands(),
+            tcp_offset,
+        )
 
     def speed_scale(self) -> float:
         """Base speed factor: 1 beyond 2.0 m from the human's torso, down to 0.3 within 1.0 m.
@@ -222,7 +309,7 @@ class FetchContext:
         return float(np.clip((self.human_distance() - 1.0) / 1.43 + 0.3, 0.3, 1.0))
 
     def event(self, kind: str, detail: str, position: np.ndarray | None = None) -> None:
-        self.c._event(kind, self.target, detail, position)
+        self.parts.log(kind, self.target, detail, position)
 
     # ------------------------------------------------------------- straight legs
     def leg_clearances(self, start_xy: np.ndarray, goal_xy: np.ndarray, yaw: float) -> np.ndarray:
@@ -232,8 +319,8 @@ class FetchContext:
         start, goal = np.asarray(start_xy, dtype=float)[:2], np.asarray(goal_xy, dtype=float)[:2]
         n = max(2, int(np.ceil(np.linalg.norm(goal - start) / LEG_SAMPLE_M)) + 1)
         xy = np.linspace(start, goal, n)
-        ik = self.c.ik
-        ik.sync(self.c.arm_setpoints())
+        ik = self.ik
+        ik.sync(self.arm_setpoints())
         return ik.furniture_clearance(np.column_stack([xy, np.full(n, float(yaw))]))
 
     def leg_clearance(self, start_xy: np.ndarray, goal_xy: np.ndarray, yaw: float) -> float:
@@ -398,7 +485,7 @@ class Localise(Leaf):
         ctx.tuck()
         if self.fine and self.k < 10:  # let the base and camera settle first
             return Status.RUNNING
-        pose = ctx.c.perception.locate(ctx.target, fine=self.fine)
+        pose = ctx.perception.locate(ctx.target, fine=self.fine)
         if pose is None:
             return self.fail("not_found")
         ctx.pose = pose
@@ -420,13 +507,13 @@ class SpinSearch(Leaf):
     def run(self) -> Status:
         ctx = self.ctx
         if not self.counted:
-            ctx.c.recoveries["spin_search"] += 1
+            ctx.recoveries["spin_search"] += 1
             ctx.event("recovery", "spin_search")
             self.counted = True
         ctx.hold = None
         ctx.tuck()
         pose = ctx.base_pose
-        grid = ctx.c.grid
+        grid = ctx.grid
         radius = ROBOT_RADIUS_M + 0.02
         if self.clear_goal is None and not grid.free(pose[:2], radius):
             spot = grid.nearest_free(pose[:2], radius)
@@ -445,7 +532,7 @@ class SpinSearch(Leaf):
         )
         ctx.motion.base_velocity[:2] = 0.0
         if self.k % 5 == 0:
-            found = ctx.c.perception.locate(ctx.target)
+            found = ctx.perception.locate(ctx.target)
             if found is not None:
                 ctx.pose = found
                 return Status.SUCCESS
@@ -472,15 +559,15 @@ class DriveToTarget(Leaf):
                 ctx.event("failed", "the object stands on no known surface (tipped over or fallen)")
                 return self.fail("fallen")
             ctx.surface = surface
-            if ctx.c.within_reach(ctx.pose.position):
+            if ctx.within_reach(ctx.pose.position):
                 ctx.hold = ctx.base_pose
                 return Status.SUCCESS  # already standing at it
             goal = self._park(surface)
-            route = plan(ctx.c.grid, ctx.base_pose, goal, leg_clear=ctx.leg_clear)
+            route = plan(ctx.grid, ctx.base_pose, goal, leg_clear=ctx.leg_clear)
             if route is None:
                 ctx.event("failed", "no path to the parking pose")
                 return self.fail("unreachable")
-            self.follower = PathFollower(route[0], goal[2], grid=ctx.c.grid)
+            self.follower = PathFollower(route[0], goal[2], grid=ctx.grid)
             ctx.hold = None
         pose, vel = ctx.base_pose, ctx.base_vel
         if not self.leg_checked and self.follower.on_last_leg(pose, vel):
@@ -520,7 +607,7 @@ class DriveToTarget(Leaf):
         """
         ctx = self.ctx
         target = ctx.pose.position[:2]
-        seen = ctx.c.perception.object_points(ctx.target_objects, target)
+        seen = ctx.perception.object_points(ctx.target_objects, target)
         if not len(seen):
             return park_pose(ctx.world, surface, target, ctx.first_arm)
         other = "l" if ctx.first_arm == "r" else "r"
@@ -530,7 +617,7 @@ class DriveToTarget(Leaf):
             free = park_pose(ctx.world, surface, target, side)
             poses[side] = park_pose(ctx.world, surface, target, side, obstacles=seen)
             short[side] = float(np.linalg.norm(free[:2] - poses[side][:2]))
-        room = ctx.c.spots.zone_room
+        room = ctx.spots.zone_room
         roomier = room(ctx.first_arm, ctx.target) > room(other, ctx.target)
         if short[ctx.first_arm] > NEIGHBOUR_SHORT_M and short[other] < short[ctx.first_arm] and not roomier:
             ctx.event(
@@ -565,8 +652,8 @@ class LocateHuman(Leaf):
         ctx.tuck()
         if (lost := self.lost_object("carrying")) is not None:
             return lost
-        if ctx.c.perception.mode == "oracle" or self.glance:
-            ctx.human = ctx.c.perception.locate_human()
+        if ctx.perception.mode == "oracle" or self.glance:
+            ctx.human = ctx.perception.locate_human()
             return Status.SUCCESS
         if ctx.human is not None:
             return Status.SUCCESS
@@ -576,8 +663,8 @@ class LocateHuman(Leaf):
         want = float(np.arctan2(table[1] - pose[1], table[0] - pose[0]))
         err = wrap(want - pose[2])
         if abs(err) > 0.15 and self.turned < 2 * np.pi:
-            if not ctx.c.grid.free(pose[:2], ROBOT_RADIUS_M):
-                spot = ctx.c.grid.nearest_free(pose[:2], ROBOT_RADIUS_M + 0.02)
+            if not ctx.grid.free(pose[:2], ROBOT_RADIUS_M):
+                spot = ctx.grid.nearest_free(pose[:2], ROBOT_RADIUS_M + 0.02)
                 follower = PathFollower([spot], pose[2])
                 ctx.motion.base_velocity = follower.command(pose, ctx.base_cmd, ctx.world.control_dt, 0.5)
                 return Status.RUNNING
@@ -591,7 +678,7 @@ class LocateHuman(Leaf):
             self.last = pose[2]
             return Status.RUNNING
         if self.k % 5 == 0:
-            found = ctx.c.perception.locate_human()
+            found = ctx.perception.locate_human()
             if found is not None:
                 ctx.human = found
                 return Status.SUCCESS
@@ -619,7 +706,7 @@ class DriveToHuman(Leaf):
         self.follower = None
         self.leg_checked = False
         if self.where == "end" and not self.ctx.lost:  # no recovery for an object already lost
-            self.ctx.c.recoveries["other_pose"] += 1
+            self.ctx.recoveries["other_pose"] += 1
             self.ctx.event("recovery", "other_pose")
 
     def run(self) -> Status:
@@ -632,10 +719,10 @@ class DriveToHuman(Leaf):
                 goal = delivery_pose(ctx.world, ctx.held)
             else:
                 goal = park_pose(ctx.world, "table", ctx.world.reach_zone.centre[:2], ctx.held)
-            route = plan(ctx.c.grid, ctx.base_pose, goal, leg_clear=ctx.leg_clear)
+            route = plan(ctx.grid, ctx.base_pose, goal, leg_clear=ctx.leg_clear)
             if route is None:
                 return self.fail("unreachable")
-            self.follower = PathFollower(route[0], goal[2], tolerance_m=0.01, grid=ctx.c.grid)
+            self.follower = PathFollower(route[0], goal[2], tolerance_m=0.01, grid=ctx.grid)
             ctx.hold = None
         pose, vel = ctx.base_pose, ctx.base_vel
         if not self.leg_checked and self.follower.on_last_leg(pose, vel):
@@ -645,7 +732,7 @@ class DriveToHuman(Leaf):
             pose, ctx.base_cmd, ctx.world.control_dt, ctx.speed_scale()
         )
         if ctx.human is None and self.k % 10 == 0:
-            ctx.human = ctx.c.perception.locate_human()  # looking while driving
+            ctx.human = ctx.perception.locate_human()  # looking while driving
         if self.follower.arrived(pose, vel):
             ctx.hold = self.follower.goal
             return Status.SUCCESS
@@ -688,7 +775,7 @@ class PlaceObject(Leaf):
         ``first`` best-ranked ``spots`` (``free_spots``)."""
         if not len(spots):
             return False
-        hands = self.ctx.c.human_hands()[:, :2]
+        hands = self.ctx.human_hands()[:, :2]
         gaps = np.linalg.norm(spots.xy[:first, None, :] - hands[None, :, :], axis=-1)
         return bool(gaps.min() < HAND_NEAR_SPOTS_M)
 
@@ -711,7 +798,7 @@ class PlaceObject(Leaf):
         pose = ctx.base_pose
         goal = pose.copy()
         goal[:2] += lateral * np.array([-np.sin(pose[2]), np.cos(pose[2])])
-        if np.linalg.norm(goal[:2] - ctx.c.human_position()[:2]) < SHIFT_HUMAN_M:
+        if np.linalg.norm(goal[:2] - ctx.human_position()[:2]) < SHIFT_HUMAN_M:
             return None
         return goal
 
@@ -724,7 +811,7 @@ class PlaceObject(Leaf):
         height left far spots out of reach).
         """
         if self.clutter_top is None:
-            self.clutter_top = self.ctx.c.perception.table_clutter_top(exclude=self.ctx.target)
+            self.clutter_top = self.ctx.perception.table_clutter_top(exclude=self.ctx.target)
         z = max(float(spot[2] + offset[2]) + 0.05, self.clutter_top + 0.04 + float(offset[2]))
         return np.array([*(start[:2] + 0.6 * (spot[:2] - start[:2])), min(z, float(start[2]))])
 
@@ -783,12 +870,12 @@ class PlaceObject(Leaf):
     def _look(self, side: str) -> Status | None:
         """Look at the table, maybe shift, and choose a spot by IK dry runs; None once a spot is
         chosen (the stage is then "over")."""
-        ctx, c = self.ctx, self.ctx.c
+        ctx = self.ctx
         ctx.tuck([side])
         if self.stage_k < 10:
             return Status.RUNNING
         # One look at the table (a head-camera render) serves the shift and the spot search.
-        spots = c.free_spots(side, ctx.base_rot() @ ctx.grasp_offset)
+        spots = ctx.free_spots(side, ctx.base_rot() @ ctx.grasp_offset)
         if not self.shifted:
             self.shifted = True
             goal = self._shift_goal(spots)
@@ -831,8 +918,8 @@ class PlaceObject(Leaf):
                     (p + offset + [0.0, 0.0, 0.05], 0.01),
                     (p + offset + [0.0, 0.0, 0.003], 0.006),
                 ):
-                    c.ik.sync(c.arm_setpoints())
-                    ok, cause = c.ik.reachable({side: (goal, goal_rot)}, tolerance_m=tol, **kw)
+                    ctx.ik.sync(ctx.arm_setpoints())
+                    ok, cause = ctx.ik.reachable({side: (goal, goal_rot)}, tolerance_m=tol, **kw)
                     if not ok:
                         break
                 if cause == "reached":
@@ -844,7 +931,7 @@ class PlaceObject(Leaf):
 
         for scale in PLACE_POSTURE_SCALES:  # the dry runs read self.posture_scale
             self.posture_scale = scale
-            spot = c.spots.best(spots, reachable, tries=10)
+            spot = ctx.spots.best(spots, reachable, tries=10)
             if chosen or spot is None:
                 break
         if spot is None:
@@ -888,11 +975,11 @@ class PlaceObject(Leaf):
             ctx.motion.base_velocity = None
             ctx.motion.base_cost = BASE_COST
             ctx.motion.base_anchor = self.anchor
-            if ctx.c.guard.backed_away:
+            if ctx.guard.backed_away:
                 # The base backed away from a human reaching in while it yielded: drive back to
                 # the anchor, the hand holding where it is, then go on.
                 if np.linalg.norm(ctx.base_pose[:2] - self.anchor[:2]) < 0.02 or self.drive_back_k > 150:
-                    ctx.c.guard.returned()
+                    ctx.guard.returned()
                     self.drive_back_k = 0
                 else:
                     self.drive_back_k += 1
@@ -1037,11 +1124,11 @@ class Retreat(Leaf):
         ctx.tuck()
         if self.follower is None:
             ctx.hold = None
-            route = plan(ctx.c.grid, ctx.base_pose, PARK_SPOT, leg_clear=ctx.leg_clear)
+            route = plan(ctx.grid, ctx.base_pose, PARK_SPOT, leg_clear=ctx.leg_clear)
             if route is None:
                 return Status.SUCCESS
             self.follower = PathFollower(
-                route[0], PARK_SPOT[2], tolerance_m=0.05, tolerance_rad=0.05, grid=ctx.c.grid
+                route[0], PARK_SPOT[2], tolerance_m=0.05, tolerance_rad=0.05, grid=ctx.grid
             )
         pose, vel = ctx.base_pose, ctx.base_vel
         ctx.motion.base_velocity = self.follower.command(
@@ -1077,7 +1164,7 @@ class Regrasp(py_trees.decorators.Decorator):
             and self.used < self.attempts
         ):
             self.used += 1
-            self.ctx.c.recoveries["regrasp"] += 1
+            self.ctx.recoveries["regrasp"] += 1
             self.ctx.event("recovery", "regrasp")
             self.ctx.held = None
             self.ctx.lost = False

@@ -45,8 +45,8 @@ import numpy as np
 import py_trees
 from py_trees.common import Status
 
-from hoi_assist_env.robot.bt import PARK_SPOT, FetchContext, build_tree
-from hoi_assist_env.robot.delivery_spots import DeliverySpots, RankedSpots
+from hoi_assist_env.robot.bt import PARK_SPOT, FetchContext, RobotParts, build_tree
+from hoi_assist_env.robot.delivery_spots import DeliverySpots
 from hoi_assist_env.robot.grasp import ROUND, fetch_target, surface_of
 from hoi_assist_env.robot.human_guard import HumanGuard
 from hoi_assist_env.robot.human_watch import HumanWatch
@@ -213,7 +213,7 @@ class FetchDeliverController:
         self._released: str | None = None  # the target last set down and let go of
         self._failed: dict[str, tuple[np.ndarray, str, float]] = {}
         self._tree: py_trees.behaviour.Behaviour | None = None
-        self.ctx = FetchContext(self)
+        self.ctx = FetchContext(self.world, self._parts(), self.first_arm)
         self._started = 0.0
         self._idle_follower: PathFollower | None = None
         self._idle_planned = False
@@ -342,7 +342,7 @@ class FetchDeliverController:
 
     def _start(self, obj: str) -> None:
         old = self.ctx
-        self.ctx = FetchContext(self)
+        self.ctx = FetchContext(self.world, self._parts(), self.first_arm)
         self.ctx.target = obj
         self.target = obj
         self._released = None
@@ -526,44 +526,29 @@ class FetchDeliverController:
     # ------------------------------------------------------------- queries
     def human_position(self) -> np.ndarray:
         """The human's torso (3,), world metres, as the robot perceives it (:attr:`watch`)."""
-        return self.watch.human.torso()
+        return self.ctx.human_position()
 
     def human_hands(self) -> np.ndarray:
         """The human's right and left hands (2, 3), world metres, as the robot perceives them."""
-        return self.watch.human.hands()
-
-    def within_reach(self, position: np.ndarray) -> bool:
-        """Whether an object at ``position`` is already in front of an arm (no need to drive)."""
-        pose = self.ctx.base_pose
-        fwd = np.array([np.cos(pose[2]), np.sin(pose[2])])
-        body = pose[:2] + 0.285 * fwd
-        rel = np.asarray(position[:2]) - body
-        ahead = rel @ fwd
-        lateral = rel @ np.array([-fwd[1], fwd[0]])
-        return bool(0.3 <= ahead <= 0.5 and abs(lateral) <= 0.4 and np.linalg.norm(self.ctx.base_vel) < 0.05)
+        return self.ctx.human_hands()
 
     def holding_ok(self) -> bool:
         """Proprioceptive grip check: the held object still keeps the fingers apart."""
-        side = self.ctx.held
-        if side is None or self.ctx.target is None:
-            return False
-        width = OBJECTS[self.ctx.target].grasp_width_m
-        return self.ctx.opening(side) > 0.5 * width - 0.004
+        return self.ctx.holding_ok()
 
-    def free_spots(self, side: str, tcp_offset: np.ndarray | None = None) -> RankedSpots:
-        """The free delivery spots for the target held by ``side``, best first, from one look at
-        the table (a head-camera render) and the perceived human
-        (:meth:`DeliverySpots.ranked <hoi_assist_env.robot.delivery_spots.DeliverySpots.ranked>`)."""
-        occupied, bare = self.perception.table_occupancy(exclude=self.ctx.target)
-        return self.spots.ranked(
-            self.ctx.target,
-            side,
-            self.ctx.base_pose,
-            occupied,
-            bare,
-            self.human_position(),
-            self.human_hands(),
-            tcp_offset,
+    def _parts(self) -> RobotParts:
+        """What the tree's leaves act through (:class:`~hoi_assist_env.robot.bt.RobotParts`)."""
+        return RobotParts(
+            perception=self.perception,
+            ik=self.ik,
+            grid=self.grid,
+            spots=self.spots,
+            guard=self.guard,
+            watch=self.watch,
+            recoveries=self.recoveries,
+            log=self._event,
+            base_cmd=lambda: self.last_base_cmd,
+            arm_setpoints=self.arm_setpoints,
         )
 
     def ik_solve_times(self) -> np.ndarray:

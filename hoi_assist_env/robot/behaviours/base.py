@@ -33,7 +33,7 @@ class Leaf(py_trees.behaviour.Behaviour):
 
         Logged once per loss: the delivery's fallback (``FromTheEnd``) checks again on its first
         tick, and each check logged a drop (every drop was counted twice)."""
-        if not self.ctx.lost and self.ctx.c.holding_ok():
+        if not self.ctx.lost and self.ctx.holding_ok():
             return None
         if not self.ctx.lost:
             self.ctx.lost = True

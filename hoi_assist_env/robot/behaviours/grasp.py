@@ -118,7 +118,7 @@ class ChooseArm(GraspStep):
         ctx.tried.append(a.side)
         if a.which == "first":
             return Status.SUCCESS
-        ctx.c.recoveries["other_arm"] += 1
+        ctx.recoveries["other_arm"] += 1
         ctx.event("recovery", "other_arm")
         ctx.cart.clear()
         return self.finish(Status.SUCCESS)  # the first arm goes home first (Rehome)
@@ -132,7 +132,7 @@ class Rehome(GraspStep):
         ctx.tuck()
         if self.k < 25:
             return Status.RUNNING
-        pose = ctx.c.perception.locate(ctx.target, fine=True)
+        pose = ctx.perception.locate(ctx.target, fine=True)
         if pose is None:
             return self.fail("not_found")
         ctx.pose = pose
@@ -143,7 +143,7 @@ class PlanGrasp(GraspStep):
     """The first candidate grasp both poses of which the arm reaches (dry runs)."""
 
     def run(self) -> Status:
-        ctx, a, c = self.ctx, self.attempt, self.ctx.c
+        ctx, a = self.ctx, self.attempt
         self.keep_other_tucked()
         surface = surface_of(ctx.world, ctx.pose.position)
         plans = grasp_plan(
@@ -163,13 +163,13 @@ class PlanGrasp(GraspStep):
         a.plan = None
         a.anchor = ctx.base_pose if ctx.hold is None else ctx.hold
         for candidate in plans:
-            c.ik.sync(c.arm_setpoints())
-            ok_pre, cause = c.ik.reachable(
+            ctx.ik.sync(ctx.arm_setpoints())
+            ok_pre, cause = ctx.ik.reachable(
                 {a.side: (candidate.pre, candidate.rotation)}, base_cost=BASE_COST, base_anchor=a.anchor
             )
             if ok_pre:
-                c.ik.sync(c.arm_setpoints())
-                ok, cause = c.ik.reachable(
+                ctx.ik.sync(ctx.arm_setpoints())
+                ok, cause = ctx.ik.reachable(
                     {a.side: (candidate.grasp, candidate.rotation)},
                     ignore_objects=ctx.target_objects,
                     base_cost=BASE_COST,
@@ -283,7 +283,7 @@ class BackOut(GraspStep):
         if err > 0.01 and self.k <= 45:
             return Status.RUNNING
         cause, detail = a.miss
-        pose = ctx.c.perception.locate(ctx.target, fine=True) if a.retries < GRASP_RETRIES else None
+        pose = ctx.perception.locate(ctx.target, fine=True) if a.retries < GRASP_RETRIES else None
         if pose is None or surface_of(ctx.world, pose.position) is None:
             ctx.event("failed", detail)
             return self.fail(cause)
