@@ -415,7 +415,7 @@ class FetchDeliverController:
             self._status = ControllerStatus.FAILED
             self.reason = cause
             self._event("failed", self.target, cause)
-            if cause in ("dropped", "slipped") or (self.ctx.held is not None and not self.holding_ok()):
+            if cause in ("dropped", "slipped") or (self.ctx.held is not None and not self.ctx.holding_ok()):
                 self.ctx.held = None  # not in hand any more: a later request fetches it afresh
             if self.ctx.held is None and self.target is not None:
                 self._failed[self.target] = (
@@ -496,7 +496,7 @@ class FetchDeliverController:
             self.ik_skipped += 1
             base = commanded
         else:
-            held = self.ctx.held if self.holding_ok() else None
+            held = self.ctx.held if self.ctx.holding_ok() else None
             self.ik.hold(held, self.ctx.target if held is not None else None)
             self.ik.sync(setpoints)
             near = self.ctx.human_distance() < 1.6
@@ -531,10 +531,6 @@ class FetchDeliverController:
     def human_hands(self) -> np.ndarray:
         """The human's right and left hands (2, 3), world metres, as the robot perceives them."""
         return self.ctx.human_hands()
-
-    def holding_ok(self) -> bool:
-        """Proprioceptive grip check: the held object still keeps the fingers apart."""
-        return self.ctx.holding_ok()
 
     def _parts(self) -> RobotParts:
         """What the tree's leaves act through (:class:`~hoi_assist_env.robot.bt.RobotParts`)."""

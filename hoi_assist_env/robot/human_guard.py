@@ -62,13 +62,7 @@ class HumanGuard:
         self.reset()
 
     def reset(self) -> None:
-        """Not yielding, nothing seen (call with the controller's reset)."""
-        #: the robot-human distance this step (m) and its direction (from the human to the robot)
-        self.clearance = np.inf
-        self.normal = np.zeros(3)
-        self.min_clearance = np.inf
-        #: the fastest body capsule near the robot (m/s)
-        self.speed_near = 0.0
+        """Not yielding (call with the controller's reset, after the watch's)."""
         self.yielding = False
         self.yield_count = 0
         #: whether the base backed away from the human during a yield (the placing behaviour
@@ -83,6 +77,21 @@ class HumanGuard:
         self.ik.set_clearance(self.clearance_m)
 
     @property
+    def clearance(self) -> float:
+        """The robot-human distance this step (m): the watch's measurement."""
+        return self.watch.clearance
+
+    @property
+    def normal(self) -> np.ndarray:
+        """Its direction (3,), from the human toward the robot."""
+        return self.watch.normal
+
+    @property
+    def min_clearance(self) -> float:
+        """The smallest robot-human distance measured this episode (m)."""
+        return self.watch.min_clearance
+
+    @property
     def band(self) -> float:
         """The guard band's outer distance (m): clearance plus guard."""
         return self.clearance_m + self.guard_m
@@ -93,13 +102,10 @@ class HumanGuard:
         ``busy``: a fetch runs), else None."""
         self.watch.measure(self.clearance_m + 3.0 * self.guard_m)
         dist = self.watch.clearance
-        self.clearance, self.normal = dist, self.watch.normal
-        self.min_clearance = self.watch.min_clearance
-        self.speed_near = self.watch.speed_near
         self._human_moving = self.watch.approach_speed > YIELD_APPROACH_MPS
         # A moving human nearby widens the IK's clearance (the arm backs off to it): the human
         # moves between control steps and the arm needs room to react.
-        moving_near = self.speed_near > HUMAN_MOVING_MPS
+        moving_near = self.watch.speed_near > HUMAN_MOVING_MPS
         if moving_near:
             self._human_active_at = now
         self.ik.set_clearance(self.clearance_m + (MOVING_HUMAN_MARGIN_M if moving_near else 0.0))

@@ -117,7 +117,7 @@ def test_an_idle_robot_skips_the_ik_only_when_its_answer_is_zero_arm_velocity():
     assert not controller._arms_at_rest(motion, controller.arm_setpoints())
     motion.arm_targets.clear()
     assert controller._arms_at_rest(motion, controller.arm_setpoints())
-    controller.guard.clearance = 0.2
+    controller.watch.clearance = 0.2  # the guard reads the watch's measurement
     assert not controller._arms_at_rest(motion, controller.arm_setpoints())
 
 
