@@ -62,7 +62,7 @@ def single(episodes: int, subject: int, seed: int, perception: str) -> None:
             if terminated or truncated:
                 break
         wall += time.perf_counter() - start
-        skipped += env.session.controller.ik_skipped  # reset with each episode
+        skipped += env.session.controller.body.ik_skipped  # reset with each episode
         s = info["scores"]
         print(
             f"  episode {i}: {s['duration_s']:.1f} s simulated, wait {s['human_wait_s']:.1f} s, "

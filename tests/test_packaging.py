@@ -42,10 +42,26 @@ def test_wheel_contains_assets_and_builds_the_world(tmp_path):
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
     env = {**os.environ, "PYTHONPATH": str(target)}
-    code = "import hoi_assist_env.world as w, sys; world = w.build_world(1); print(world.model.nbody, w.__file__)"
+    code = (
+        "import hoi_assist_env.world as w, hoi_assist_env.robot as r; world = w.build_world(1); "
+        'r.FetchDeliverController(world, perception="oracle"); print(world.model.nbody, w.__file__)'
+    )
     result = subprocess.run(
         [sys.executable, "-c", code], cwd=elsewhere, env=env, capture_output=True, text=True, check=True
     )
     nbody, location = result.stdout.split()
     assert int(nbody) > 40
     assert location.startswith(str(target))
+
+
+def test_every_package_directory_is_listed_for_the_wheel():
+    """``[tool.setuptools] packages`` is an explicit list: a subpackage left off it (the robot's
+    behaviours and IK were) is missing from a plain install, though an editable one finds it."""
+    import tomllib
+
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {
+        ".".join(init.parent.relative_to(ROOT).parts)
+        for init in (ROOT / "hoi_assist_env").rglob("__init__.py")
+    }
+    assert found - listed == set(), f"not in pyproject.toml's packages: {sorted(found - listed)}"

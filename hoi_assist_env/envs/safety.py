@@ -15,6 +15,7 @@ import numpy as np
 
 from hoi_assist_env.world.builder import World
 from hoi_assist_env.world.collision import HUMAN, ROBOT, geoms_in
+from hoi_assist_env.world.distance import closest_pair, sphere_gaps
 
 
 class SafetyMonitor:
@@ -37,6 +38,7 @@ class SafetyMonitor:
         self._is_human = np.zeros(m.ngeom, dtype=bool)
         self._is_human[self.human_geoms] = True
         self._rbound = m.geom_rbound
+        self._human_pairs = self._pairs(self.human_geoms)
         self.exact_within_m = float(exact_within_m)
         self._fromto = np.zeros(6)
         self._wrench = np.zeros(6)
@@ -70,30 +72,27 @@ class SafetyMonitor:
     def robot_distance(self, geoms: np.ndarray, limit: float) -> float:
         """Smallest distance (m, at most ``limit``) between any robot collision geom and any of
         ``geoms`` (ids), exact for pairs whose bounding spheres come within ``limit``."""
-        geoms = np.asarray(geoms, dtype=np.int64)
-        return self._exact_min(geoms, self._sphere_gaps(geoms), limit)
+        pairs = self._pairs(np.asarray(geoms, dtype=np.int64))
+        return self._exact_min(pairs, self._sphere_gaps(pairs), limit)
 
-    def _sphere_gaps(self, geoms: np.ndarray) -> np.ndarray:
-        """(R, G) bounding-sphere gaps (m) between the robot geoms and ``geoms``: lower bounds."""
-        d = self.world.data
-        return (
-            np.linalg.norm(d.geom_xpos[self.robot_geoms][:, None, :] - d.geom_xpos[geoms][None, :, :], axis=2)
-            - self._rbound[self.robot_geoms][:, None]
-            - self._rbound[geoms][None, :]
+    def _pairs(self, geoms: np.ndarray) -> np.ndarray:
+        """(R * G, 2) pairs of every robot geom with each of ``geoms``, robot-major."""
+        return np.column_stack(
+            [np.repeat(self.robot_geoms, len(geoms)), np.tile(geoms, len(self.robot_geoms))]
         )
 
-    def _exact_min(self, geoms: np.ndarray, gap: np.ndarray, limit: float) -> float:
+    def _sphere_gaps(self, pairs: np.ndarray) -> np.ndarray:
+        """(P,) bounding-sphere gaps (m) of ``pairs``: lower bounds of their distances."""
+        return sphere_gaps(self.world.data, pairs, self._rbound[pairs])
+
+    def _exact_min(self, pairs: np.ndarray, gap: np.ndarray, limit: float) -> float:
         """The exact smallest distance (m, capped at ``limit``, at least 0) over the pairs whose
         sphere ``gap`` is below ``limit``."""
-        m, d = self.world.model, self.world.data
-        best = float(limit)
-        for i, j in np.argwhere(gap < limit):
-            dist = mujoco.mj_geomDistance(m, d, int(self.robot_geoms[i]), int(geoms[j]), limit, self._fromto)
-            best = min(best, float(dist))
+        best = closest_pair(self.world.model, self.world.data, pairs[gap < limit], limit)[0]
         return max(best, 0.0)
 
     def _clearance(self) -> float:
-        gap = self._sphere_gaps(self.human_geoms)
+        gap = self._sphere_gaps(self._human_pairs)
         if not np.any(gap < self.exact_within_m):
             return max(float(gap.min()), 0.0)
-        return self._exact_min(self.human_geoms, gap, self.exact_within_m)
+        return self._exact_min(self._human_pairs, gap, self.exact_within_m)

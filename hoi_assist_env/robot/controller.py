@@ -21,7 +21,7 @@ After a failure the state stays clean and refusals are cheap (no tree is started
 whose *delivery* failed stays in the hand (tucked); asking for it again retries only the
 delivery, and other requests are refused until then (the hand is not free). An object that lies
 on no surface (dropped on the floor) is refused; one whose fetch failed and has not moved since
-is refused for :data:`RETRY_AFTER_S`. A refusal repeated back to back is logged once.
+is refused for :data:`~hoi_assist_env.robot.requests.RETRY_AFTER_S`. A refusal repeated back to back is logged once.
 
 Safety: the IK keeps every robot geom ``clearance_m`` from every capsule of the perceived human (and, since the
 human moves kinematically and can move into the robot, makes a pair inside the clearance
@@ -45,40 +45,25 @@ import numpy as np
 import py_trees
 from py_trees.common import Status
 
-from hoi_assist_env.robot.bt import PARK_SPOT, FetchContext, RobotParts, build_tree
+from hoi_assist_env.robot.behaviours.drive import PARK_SPOT, RouteDrive
+from hoi_assist_env.robot.body import RobotBody
+from hoi_assist_env.robot.bt import build_tree
+from hoi_assist_env.robot.context import FetchContext, RobotParts
 from hoi_assist_env.robot.delivery_spots import DeliverySpots
-from hoi_assist_env.robot.grasp import ROUND, fetch_target, surface_of
 from hoi_assist_env.robot.human_guard import HumanGuard
 from hoi_assist_env.robot.human_watch import HumanWatch
 from hoi_assist_env.robot.ik import WholeBodyIK
-from hoi_assist_env.robot.navigation import OccupancyGrid, PathFollower, plan
+from hoi_assist_env.robot.legs import StraightLegs
+from hoi_assist_env.robot.navigation import OccupancyGrid
 from hoi_assist_env.robot.perception import Perception
-from hoi_assist_env.vocabulary import LABELS
+from hoi_assist_env.robot.requests import RequestRules
 from hoi_assist_env.world.builder import World
-from hoi_assist_env.world.objects import OBJECTS
 from hoi_assist_env.world.yumi import (
-    BASE_ACCELERATION_LIMITS,
-    GRIPPER_SPEED_MPS,
-    HOME_POSE,
     SIDES,
 )
 
 #: Largest ``clearance_m`` and ``guard_m`` (m) the controller accepts.
 MAX_CLEARANCE_M = 0.3
-#: Seconds after a failed fetch before the same object, unmoved, is tried again.
-RETRY_AFTER_S = 20.0
-#: Base yaw rate (rad/s) and yaw acceleration (rad/s^2) limits while an object is in hand: the
-#: held object is ~0.6 m from the turning axis, and turning at the base's 4 rad/s (or 25 rad/s^2)
-#: flung a tube rack out of the pinch (9.6 m/s^2 centripetal); 1.5 rad/s and 5 rad/s^2 keep it
-#: near 1.4 m/s^2 centripetal, 3 m/s^2 tangential.
-CARRY_YAW_RATE = 1.5
-CARRY_YAW_ACCEL = 5.0
-#: The IK solve is skipped while both arms' setpoints are this close to home (rad) and nothing
-#: asks them to move (see ``FetchDeliverController._arms_at_rest``).
-REST_TOLERANCE_RAD = 1e-4
-#: ... and the human is this much (m) beyond the IK's robot-human detection distance (the IK
-#: model holds the fingers closed and integrates setpoints, not measured angles).
-REST_HUMAN_MARGIN_M = 0.05
 
 
 class ControllerStatus(str, enum.Enum):
@@ -191,9 +176,12 @@ class FetchDeliverController:
         self.watch = HumanWatch(world, self.ik, perception, seed)
         #: the safety yield (pauses for a human moving close, backs off)
         self.guard = HumanGuard(self.ik, self.watch, clearance_m, guard_m)
-        m = world.model
-        self._arm_act = {s: m.actuator_actadr[world.index.arm_actuators[s]] for s in SIDES}
-        self._grip_act = {s: int(m.actuator_actadr[world.index.gripper_actuator[s]]) for s in SIDES}
+        #: motion -> actuator commands
+        self.body = RobotBody(world, self.ik, self.guard)
+        #: furniture clearance of straight base legs (the arms as they stand)
+        self.legs = StraightLegs(self.ik, self.body.arm_setpoints)
+        #: which requests are taken (label -> object, refusals, retries)
+        self.rules = RequestRules(world)
         self.reset()
 
     # ------------------------------------------------------------- lifecycle
@@ -211,16 +199,14 @@ class FetchDeliverController:
         self.target: str | None = None
         self._queued: str | None = None
         self._released: str | None = None  # the target last set down and let go of
-        self._failed: dict[str, tuple[np.ndarray, str, float]] = {}
         self._tree: py_trees.behaviour.Behaviour | None = None
         self.ctx = FetchContext(self.world, self._parts(), self.first_arm)
         self._started = 0.0
-        self._idle_follower: PathFollower | None = None
+        self._idle_drive: RouteDrive | None = None
         self._idle_planned = False
-        self.last_base_cmd = self.world.data.qvel[self.world.index.base_dof].copy()
+        self.rules.reset()
+        self.body.reset()
         self.ik.solve_times.clear()
-        #: Control steps on which the IK solve was skipped (arms at rest, see ``_arms_at_rest``).
-        self.ik_skipped = 0
         self.guard.reset()
 
     @property
@@ -260,12 +246,7 @@ class FetchDeliverController:
     # -------------------------------------------------------------- requests
     def request(self, label) -> RequestResult:
         """Ask for the object of ``label`` (a vocabulary id or an ``(action, object)`` tuple)."""
-        named, bad = self._object_of(label)
-        obj = None
-        if bad is None:
-            obj, bad = fetch_target(named)
-        if bad is None and obj not in self.world.index.object_body:
-            bad = f"{obj} is not in this world; present: {list(self.world.index.object_names)}"
+        named, obj, bad = self.rules.carried(label)
         if bad is not None:
             self._event("refused", named, bad)
             if not self.busy:
@@ -273,7 +254,8 @@ class FetchDeliverController:
             return RequestResult(False, bad)
         if self.busy and obj == self.target:
             return RequestResult(True, "already fetching")
-        bad = self._cannot_retry(obj)
+        held = self.ctx.target if self.ctx.held is not None and not self.busy else None
+        bad = self.rules.cannot_retry(obj, held, self.reason)
         if bad is not None:
             # Cheap and logged once: the human (or a policy) may ask many times a second.
             last = self.events[-1] if self.events else None
@@ -295,51 +277,6 @@ class FetchDeliverController:
         self._start(obj)
         return RequestResult(True, "accepted")
 
-    def _object_of(self, label) -> tuple[str | None, str | None]:
-        if isinstance(label, (int, np.integer)) and not isinstance(label, bool):
-            if not 0 <= int(label) < len(LABELS):
-                return None, f"label id {label} out of range 0..{len(LABELS) - 1}"
-            return LABELS[int(label)][1], None
-        if isinstance(label, tuple) and len(label) == 2:
-            if tuple(label) not in LABELS:
-                return None, f"unknown label {tuple(label)!r}; valid labels: {list(LABELS)}"
-            return label[1], None
-        return None, f"a request is a label id (int) or an (action, object) tuple, got {label!r}"
-
-    def _cannot_retry(self, obj: str) -> str | None:
-        """Why a new fetch of ``obj`` would fail at once (None: it may be tried).
-
-        - The robot still holds another object whose delivery failed: it is delivered first
-          (ask for it again) -- the hand is not free.
-        - ``obj`` lies on no surface the robot picks from (dropped on the floor).
-        - Its last fetch failed less than :data:`RETRY_AFTER_S` ago and it has not moved since.
-        """
-        held = self.ctx.target if self.ctx.held is not None and not self.busy else None
-        if held is not None and held != obj:
-            return f"holding {held}, whose delivery failed ({self.reason}); ask for {held} again to retry it"
-        if held == obj:
-            return None
-        position = self.world.object_position(obj)
-        surface = surface_of(self.world, position)
-        if surface is None:
-            return f"{obj} is not on the table, the counter or a shelf (dropped?); it cannot be picked up"
-        if surface.startswith("shelf") and obj not in ROUND:
-            return (
-                f"{obj} is on the {surface}: the board above leaves no room for a grasp from above and "
-                f"only round objects ({', '.join(r for r in ROUND if OBJECTS[r].holder is None)}) "
-                "are grasped from the side there"
-            )
-        failed = self._failed.get(obj)
-        if failed is not None:
-            where, cause, when = failed
-            now = float(self.world.data.time)
-            if now - when < RETRY_AFTER_S and np.linalg.norm(position - where) < 0.02:
-                return (
-                    f"the fetch of {obj} failed ({cause}) {now - when:.0f} s ago and it has not moved; "
-                    f"retry after {RETRY_AFTER_S:.0f} s"
-                )
-        return None
-
     def _start(self, obj: str) -> None:
         old = self.ctx
         self.ctx = FetchContext(self.world, self._parts(), self.first_arm)
@@ -349,7 +286,7 @@ class FetchDeliverController:
         self.reason = None
         deliver_only = old.held is not None and old.target == obj
         if deliver_only:  # still in hand from a failed delivery: deliver it again
-            for name in ("held", "carry_rot", "grasp_offset", "pose", "plan", "surface"):
+            for name in ("held", "carry_rot", "grasp_offset", "pose", "plan"):
                 if hasattr(old, name):
                     setattr(self.ctx, name, getattr(old, name))
         else:
@@ -378,8 +315,7 @@ class FetchDeliverController:
         ctx.reset_motion()
         if self.busy and self.guard.yielding:
             self._started += self.world.control_dt  # a pause for the human is not the robot's time
-            grips = {s: float(self.world.data.act[self._grip_act[s]]) for s in SIDES}
-            self.guard.back_off(ctx, self._brake(), grips)
+            self.guard.back_off(ctx, self.body.brake(), self.body.grip_setpoints())
         elif self.busy:
             if float(self.world.data.time) - self._started > self.timeout_s:
                 if self.released:  # set down and let go: only the retreat ran over, the fetch is done
@@ -396,7 +332,11 @@ class FetchDeliverController:
                     self._finish(False, ctx.cause or "unreachable")
         if not self.busy:
             self._idle()
-        return self._compose(ctx.motion)
+        now = self.ctx  # a new fetch's context, when the last one finished and a queued one began
+        gripped = now.held if now.holding_ok() else None
+        return self.body.command(
+            ctx.motion, now.held is not None, gripped, now.target, now.human_distance() < 1.6
+        )
 
     # ---------------------------------------------------------------- safety
     def human_clearance(self, limit: float = 1.0) -> tuple[float, int, np.ndarray]:
@@ -418,12 +358,8 @@ class FetchDeliverController:
             if cause in ("dropped", "slipped") or (self.ctx.held is not None and not self.ctx.holding_ok()):
                 self.ctx.held = None  # not in hand any more: a later request fetches it afresh
             if self.ctx.held is None and self.target is not None:
-                self._failed[self.target] = (
-                    self.world.object_position(self.target),
-                    cause,
-                    float(self.world.data.time),
-                )
-        self._idle_follower = None
+                self.rules.failed(self.target, cause)
+        self._idle_drive = None
         self._idle_planned = False
         self.ctx.cart.clear()
         if self._queued is not None:
@@ -438,90 +374,14 @@ class FetchDeliverController:
             ctx.tuck([ctx.held])
         if not self._idle_planned:
             self._idle_planned = True
-            pose = ctx.base_pose
-            if np.linalg.norm(pose[:2] - PARK_SPOT[:2]) > 0.1:
-                route = plan(self.grid, pose, PARK_SPOT, leg_clear=ctx.leg_clear)
-                if route is not None:
-                    self._idle_follower = PathFollower(route[0], PARK_SPOT[2], 0.05, 0.05, grid=self.grid)
-        if self._idle_follower is not None:
-            pose, vel = ctx.base_pose, ctx.base_vel
-            ctx.motion.base_velocity = self._idle_follower.command(
-                pose, ctx.base_cmd, self.world.control_dt, ctx.speed_scale()
-            )
-            if self._idle_follower.arrived(pose, vel):
-                self._idle_follower = None
+            if np.linalg.norm(ctx.base_pose[:2] - PARK_SPOT[:2]) > 0.1:
+                drive = RouteDrive(ctx, PARK_SPOT, tolerance_m=0.05, tolerance_rad=0.05)
+                self._idle_drive = drive if drive.planned else None
+        if self._idle_drive is not None:
+            if self._idle_drive.step():
+                self._idle_drive = None
         else:
-            ctx.motion.base_velocity = self._brake()
-
-    def _brake(self) -> np.ndarray:
-        v = self.last_base_cmd
-        step = BASE_ACCELERATION_LIMITS * self.world.control_dt
-        return np.clip(np.zeros(3), v - step, v + step)
-
-    def arm_setpoints(self) -> dict[str, np.ndarray]:
-        return {s: self.world.data.act[self._arm_act[s]].copy() for s in SIDES}
-
-    def _arms_at_rest(self, motion, setpoints: dict[str, np.ndarray]) -> bool:
-        """Whether this step's IK would only hold the arms at home: no TCP target, the base's
-        velocity given (the IK would freeze it), both arms' setpoints within
-        :data:`REST_TOLERANCE_RAD` of home and the human beyond the IK's collision detection
-        distance plus :data:`REST_HUMAN_MARGIN_M` (so no separation row could act)."""
-        if motion.arm_targets or motion.base_velocity is None:
-            return False
-        if self.guard.clearance < self.ik.human_limit.collision_detection_distance + REST_HUMAN_MARGIN_M:
-            return False
-        return all(np.max(np.abs(setpoints[s] - HOME_POSE[s])) < REST_TOLERANCE_RAD for s in SIDES)
-
-    def _limit_base(self, base: np.ndarray) -> np.ndarray:
-        """``base`` (3,) world-frame rates within the acceleration limits from the last command
-        (and, with an object in hand, the carrying yaw limits)."""
-        step = BASE_ACCELERATION_LIMITS * self.world.control_dt
-        if self.ctx.held is not None:
-            step = step.copy()
-            step[2] = CARRY_YAW_ACCEL * self.world.control_dt
-            base = base.copy()
-            base[2] = np.clip(base[2], -CARRY_YAW_RATE, CARRY_YAW_RATE)
-        return np.clip(base, self.last_base_cmd - step, self.last_base_cmd + step)
-
-    def _compose(self, motion) -> np.ndarray:
-        world, idx = self.world, self.world.index
-        ctrl = np.zeros(world.model.nu)
-        setpoints = self.arm_setpoints()
-        base_free = motion.base_velocity is None
-        commanded = None if base_free else self._limit_base(np.asarray(motion.base_velocity, dtype=float))
-        if self._arms_at_rest(motion, setpoints):
-            # Driving or standing with the arms home and nobody near: the IK's answer is
-            # zero arm velocity (posture error below tolerance, no active collision row);
-            # skipping the solve saves ~1 ms (most of the step while the robot waits).
-            self.ik_skipped += 1
-            base = commanded
-        else:
-            held = self.ctx.held if self.ctx.holding_ok() else None
-            self.ik.hold(held, self.ctx.target if held is not None else None)
-            self.ik.sync(setpoints)
-            near = self.ctx.human_distance() < 1.6
-            result = self.ik.solve(
-                motion.arm_targets,
-                base_cost=motion.base_cost if base_free else np.inf,
-                base_speed_scale=0.3 if near else 1.0,
-                ignore_objects=motion.ignore_objects,
-                arm_speed_scale=1.0
-                if self.guard.yielding
-                else (0.5 if near else 1.0) * self.guard.margin_scale(),
-                base_anchor=motion.base_anchor,
-                posture_scale=motion.posture_scale,
-            )
-            for s in SIDES:
-                ctrl[idx.arm_actuators[s]] = result.arm_velocity[s]
-            base = self._limit_base(result.base_velocity) if base_free else commanded
-        self.last_base_cmd = base.copy()
-        ctrl[idx.base_actuators] = base
-        for s in SIDES:
-            target = motion.gripper.get(s, float(world.data.act[self._grip_act[s]]))
-            rate = (target - world.data.act[self._grip_act[s]]) / world.control_dt
-            ctrl[idx.gripper_actuator[s]] = float(np.clip(rate, -GRIPPER_SPEED_MPS, GRIPPER_SPEED_MPS))
-        lo, hi = world.model.actuator_ctrlrange.T
-        return np.clip(ctrl, lo, hi)
+            ctx.motion.base_velocity = self.body.brake()
 
     # ------------------------------------------------------------- queries
     def human_position(self) -> np.ndarray:
@@ -533,18 +393,19 @@ class FetchDeliverController:
         return self.ctx.human_hands()
 
     def _parts(self) -> RobotParts:
-        """What the tree's leaves act through (:class:`~hoi_assist_env.robot.bt.RobotParts`)."""
+        """What the tree's leaves act through (:class:`~hoi_assist_env.robot.context.RobotParts`)."""
         return RobotParts(
             perception=self.perception,
             ik=self.ik,
+            legs=self.legs,
             grid=self.grid,
             spots=self.spots,
             guard=self.guard,
             watch=self.watch,
             recoveries=self.recoveries,
             log=self._event,
-            base_cmd=lambda: self.last_base_cmd,
-            arm_setpoints=self.arm_setpoints,
+            base_cmd=lambda: self.body.last_base_cmd,
+            arm_setpoints=self.body.arm_setpoints,
         )
 
     def ik_solve_times(self) -> np.ndarray:

@@ -2,6 +2,7 @@
 
 import mujoco
 import numpy as np
+import py_trees
 import pytest
 
 from hoi_assist_env.envs.safety import SafetyMonitor
@@ -102,11 +103,11 @@ def test_an_idle_robot_skips_the_ik_only_when_its_answer_is_zero_arm_velocity():
     controller = FetchDeliverController(world, perception="oracle")
     for _ in range(90):  # settle at rest: the arms' setpoints reach home
         world.step(controller.step())
-    skipped = controller.ik_skipped
+    skipped = controller.body.ik_skipped
     ctrl = controller.step()
-    assert controller.ik_skipped == skipped + 1, "an idle robot with its arms home skips the solve"
+    assert controller.body.ik_skipped == skipped + 1, "an idle robot with its arms home skips the solve"
     # The IK's own answer for that step: zero arm velocity (to the solver's precision).
-    controller.ik.sync(controller.arm_setpoints())
+    controller.ik.sync(controller.body.arm_setpoints())
     result = controller.ik.solve({}, base_cost=np.inf)
     for s in ("r", "l"):
         np.testing.assert_allclose(ctrl[world.index.arm_actuators[s]], 0.0)
@@ -114,11 +115,11 @@ def test_an_idle_robot_skips_the_ik_only_when_its_answer_is_zero_arm_velocity():
     # A TCP target, or a human within reach of the IK's collision rows, brings the solve back.
     motion = controller.ctx.motion
     motion.arm_targets["r"] = controller.ctx.tcp("r")
-    assert not controller._arms_at_rest(motion, controller.arm_setpoints())
+    assert not controller.body.arms_at_rest(motion, controller.body.arm_setpoints())
     motion.arm_targets.clear()
-    assert controller._arms_at_rest(motion, controller.arm_setpoints())
+    assert controller.body.arms_at_rest(motion, controller.body.arm_setpoints())
     controller.watch.clearance = 0.2  # the guard reads the watch's measurement
-    assert not controller._arms_at_rest(motion, controller.arm_setpoints())
+    assert not controller.body.arms_at_rest(motion, controller.body.arm_setpoints())
 
 
 def test_holding_squeezes_just_inside_the_fingers_so_letting_go_starts_at_once():
@@ -139,13 +140,13 @@ def test_holding_squeezes_just_inside_the_fingers_so_letting_go_starts_at_once()
 
 
 def test_a_hand_next_to_the_free_spots_is_noticed():
-    from hoi_assist_env.robot.bt import HAND_NEAR_SPOTS_M, PlaceObject
+    from hoi_assist_env.robot.behaviours.find_spot import HAND_NEAR_SPOTS_M, hand_near
     from hoi_assist_env.robot.delivery_spots import RankedSpots
 
     world = build_world(1, seed=0)
     controller = FetchDeliverController(world, perception="oracle")
-    leaf = PlaceObject("place", controller.ctx)
-    hand = controller.human_hands()[0]
+    hands = controller.human_hands()
+    hand = hands[0]
 
     def spots(xy):
         xy = np.asarray(xy, dtype=float).reshape(-1, 2)
@@ -153,32 +154,33 @@ def test_a_hand_next_to_the_free_spots_is_noticed():
 
     near = [[hand[0] + 0.5 * HAND_NEAR_SPOTS_M, hand[1]]]
     far = [[hand[0] + 3.0, hand[1] + 3.0]]
-    assert leaf._hand_near(spots(near))
-    assert not leaf._hand_near(spots(far))
-    assert not leaf._hand_near(spots(np.zeros((0, 2))))
-    assert leaf._hand_near(spots(far * 10 + near), first=11)
-    assert not leaf._hand_near(spots(far * 10 + near), first=10)  # only the best-ranked count
+    assert hand_near(spots(near), hands)
+    assert not hand_near(spots(far), hands)
+    assert not hand_near(spots(np.zeros((0, 2))), hands)
+    assert hand_near(spots(far * 10 + near), hands, first=11)
+    assert not hand_near(spots(far * 10 + near), hands, first=10)  # only the best-ranked count
 
 
 def test_driving_back_after_a_yield_holds_the_hand_where_it_is():
     """The yield's end clears the straight-line setpoints; driving back to the placing pose, the
     holding arm must keep its hand in place, not drop its target (it then swung home, flinging
     a mug)."""
-    from hoi_assist_env.robot.bt import PlaceObject
+    from hoi_assist_env.robot.behaviours.place import StraightOverTable
+    from hoi_assist_env.robot.behaviours.place_attempt import PlaceAttempt
 
     world = build_world(1, seed=0)
     controller = FetchDeliverController(world, perception="oracle")
     ctx = controller.ctx
     ctx.target, ctx.held, ctx.carry_rot = "can", "r", np.eye(3)
-    leaf = PlaceObject("place", ctx)
-    leaf.initialise()
-    leaf.stage, leaf.side = "above", "r"
-    leaf.anchor = ctx.base_pose + np.array([0.3, 0.0, 0.0])  # the base backed away 30 cm
-    leaf.above = ctx.tcp("r")[0] + np.array([0.0, 0.0, -0.1])
+    attempt = PlaceAttempt(vetted_only=False, side="r")
+    attempt.anchor = ctx.base_pose + np.array([0.3, 0.0, 0.0])  # the base backed away 30 cm
+    attempt.above = ctx.tcp("r")[0] + np.array([0.0, 0.0, -0.1])
+    above = StraightOverTable("above", ctx, attempt, "above")
+    above.initialise()
     controller.guard.backed_away = True
     ctx.cart.clear()
     ctx.reset_motion()
-    leaf.run()
+    assert above.update() == py_trees.common.Status.RUNNING
     assert ctx.motion.base_velocity is not None, "the base drives back"
     target = ctx.motion.arm_targets["r"]
     np.testing.assert_allclose(target[0], ctx.tcp("r")[0])
@@ -294,3 +296,66 @@ def test_grasping_is_a_subtree_of_small_behaviours():
     ):
         assert name in drawn, name
     assert drawn.count("Rehome") == 1  # only the other arm lets the first go home
+
+
+def test_placing_is_a_subtree_of_small_behaviours():
+    """Placing is drawn as a tree too: the look, the shift and the spot's choice under the look
+    again, then the arm's stages; both delivery poses place with their own subtree."""
+    from hoi_assist_env.robot.bt import build_tree
+
+    world = build_world(1, seed=0)
+    controller = FetchDeliverController(world, perception="oracle")
+    drawn = py_trees.display.ascii_tree(build_tree(controller.ctx))
+    for name in (
+        "StartPlacing",
+        "LookAgain",
+        "LookAtTable",
+        "ShiftAlongTable",
+        "ChooseSpot",
+        "OverTable",
+        "LowerAgainAfterPause",
+        "AboveSpot",
+        "DownOnSpot",
+        "Release",
+        "LiftAway",
+    ):
+        assert drawn.count(name) == 2, name
+
+
+def test_a_pause_during_the_descent_starts_it_again_from_above():
+    """The tree not ticked for a while (the robot yielded, the arm backed off): the descent
+    starts again from the point above the spot, in the step the tree resumes."""
+    from hoi_assist_env.robot.behaviours.place import DownOnSpot, LowerAgainAfterPause, StraightOverTable
+    from hoi_assist_env.robot.behaviours.place_attempt import PlaceAttempt
+
+    world = build_world(1, seed=0)
+    controller = FetchDeliverController(world, perception="oracle")
+    ctx = controller.ctx
+    ctx.target, ctx.held, ctx.carry_rot = "can", "r", np.eye(3)
+    attempt = PlaceAttempt(vetted_only=False, side="r", anchor=ctx.base_pose)
+    tcp = ctx.tcp("r")[0]
+    attempt.spot = tcp - np.array([0.0, 0.0, 0.3])
+    attempt.above, attempt.down = tcp, tcp - np.array([0.0, 0.0, 0.25])  # above reached already
+    above, down = (
+        StraightOverTable("AboveSpot", ctx, attempt, "above"),
+        DownOnSpot("DownOnSpot", ctx, attempt),
+    )
+    lower = LowerAgainAfterPause(
+        "LowerAgainAfterPause",
+        py_trees.composites.Sequence("Lower", memory=True, children=[above, down]),
+        attempt,
+    )
+
+    def tick():
+        ctx.reset_motion()
+        lower.tick_once()
+        world.data.time += world.control_dt
+
+    for _ in range(2):  # above reached; its end reported a step late, the descent begins then
+        tick()
+    assert down.status == py_trees.common.Status.RUNNING and down.k == 1
+    world.data.time += 20 * world.control_dt  # paused for the human
+    tick()
+    assert lower.status == py_trees.common.Status.RUNNING
+    assert above.status == py_trees.common.Status.RUNNING and above.k == 1, "again from above"
+    assert down.status == py_trees.common.Status.INVALID

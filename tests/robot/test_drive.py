@@ -4,7 +4,7 @@ import mujoco
 import numpy as np
 
 from hoi_assist_env.robot import FetchDeliverController
-from hoi_assist_env.robot.bt import LEG_CLEARANCE_M
+from hoi_assist_env.robot.legs import LEG_CLEARANCE_M
 from hoi_assist_env.robot.navigation import PathFollower
 from hoi_assist_env.world import build_world
 
@@ -25,17 +25,17 @@ def _controller_at(base) -> FetchDeliverController:
 def test_a_leg_past_the_pole_steps_aside_and_the_new_path_is_clear():
     controller = _controller_at((*STAGE, np.pi))
     ctx = controller.ctx
-    direct = ctx.leg_clearance(STAGE, FAR_END[:2], np.pi)
+    direct = controller.legs.clearance(STAGE, FAR_END[:2], np.pi)
     assert direct < LEG_CLEARANCE_M  # the right arm passes the pole too close
     follower = PathFollower([STAGE, FAR_END[:2]], np.pi, grid=controller.grid)
-    stepped = ctx.side_step(follower)
+    stepped = controller.legs.side_step(follower, ctx.base_pose, ctx.event)
     assert stepped is not None
     side = stepped.waypoints[1]
     # Stepped to the robot's left (-y when facing -x), away from the pole (+y), ends at the goal.
     assert side[1] < STAGE[1] - 0.04 and abs(side[0] - STAGE[0]) < 1e-9
     np.testing.assert_allclose(stepped.goal, FAR_END)
     path = stepped.waypoints
-    clear = min(ctx.leg_clearance(a, b, np.pi) for a, b in zip(path[:-1], path[1:]))
+    clear = min(controller.legs.clearance(a, b, np.pi) for a, b in zip(path[:-1], path[1:]))
     assert clear >= LEG_CLEARANCE_M
     # The slanted line's waypoints are evenly spaced, so the follower steers straight along it.
     gaps = np.linalg.norm(np.diff(np.array(path[1:]), axis=0), axis=1)
@@ -48,9 +48,10 @@ def test_a_clear_leg_is_kept_unchanged():
     start = np.array([1.8, -1.4])
     controller = _controller_at((*start, 0.0))
     follower = PathFollower([start, start + np.array([0.5, 0.0])], 0.0, grid=controller.grid)
-    controller.ik.sync(controller.arm_setpoints())
+    controller.ik.sync(controller.body.arm_setpoints())
     q0 = controller.ik.configuration.q.copy()
-    assert controller.ctx.side_step(follower) is None
+    ctx = controller.ctx
+    assert controller.legs.side_step(follower, ctx.base_pose, ctx.event) is None
     assert not controller.events
     np.testing.assert_array_equal(controller.ik.configuration.q, q0)
 

@@ -4,11 +4,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from hoi_assist_env.robot.bt import _DOWN
+from hoi_assist_env.robot.context import _DOWN
 from hoi_assist_env.robot.grasp import robot_boxes
-from hoi_assist_env.robot.ik import TCP_SITES, WholeBodyIK
+from hoi_assist_env.robot.ik import WholeBodyIK
 from hoi_assist_env.world import build_world
-from hoi_assist_env.world.yumi import ARM_VELOCITY_LIMITS, BASE_VELOCITY_LIMITS, SIDES
+from hoi_assist_env.world.yumi import ARM_VELOCITY_LIMITS, BASE_VELOCITY_LIMITS, SIDES, TCP_SITES
 
 
 def _world_at(base):
@@ -29,7 +29,7 @@ def test_ik_respects_joint_and_velocity_limits():
     ik = WholeBodyIK(world)
     ik.sync()
     rng = np.random.default_rng(3)
-    lo, hi = ik._lo, ik._hi
+    lo, hi = ik.ik_model.lo, ik.ik_model.hi
     base = world.data.qpos[world.index.base_qpos]
     for _ in range(4):  # far targets, some out of reach, both arms, base free
         targets = {
@@ -76,7 +76,7 @@ def _true_clearance(world, ik) -> float:
     from hoi_assist_env.world.collision import HUMAN, ROBOT, geoms_in
 
     m, d = world.model, world.data
-    d.qpos[ik._world_qpos] = ik.configuration.q[ik._ik_qpos]
+    d.qpos[ik.ik_model.world_qpos] = ik.configuration.q[ik.ik_model.ik_qpos]
     mujoco.mj_kinematics(m, d)
     fromto = np.zeros(6)
     return min(
@@ -198,15 +198,15 @@ def test_a_held_object_is_stood_in_for_on_the_gripper_and_kept_off_the_other_arm
         ik.hold("r", "biscuit_box") if held else ik.hold(None, None)
         ik.sync()
         m, d = ik.model, ik.configuration.data
-        stand_in = ik._held_proxy["r"][int(mujoco.mjtGeom.mjGEOM_BOX)]
+        stand_in = ik.ik_model.held_proxy["r"][int(mujoco.mjtGeom.mjGEOM_BOX)]
         if held:  # the stand-in is the box where it is; the other shapes are parked
             assert np.allclose(d.geom_xpos[stand_in], world.data.geom_xpos[box_geom], atol=1e-9)
             assert np.allclose(d.geom_xmat[stand_in], world.data.geom_xmat[box_geom], atol=1e-9)
             assert np.allclose(m.geom_size[stand_in], world.model.geom_size[box_geom])
-            parked = d.geom_xpos[ik._held_proxy["r"][int(mujoco.mjtGeom.mjGEOM_CYLINDER)]]
+            parked = d.geom_xpos[ik.ik_model.held_proxy["r"][int(mujoco.mjtGeom.mjGEOM_CYLINDER)]]
             assert np.linalg.norm(parked - d.geom_xpos[stand_in]) > 50.0
         # The box: the stand-in moving with the right hand, else the world's box where it is.
-        box = stand_in if held else ik._mirror_ik_geom[box_geom]
+        box = stand_in if held else ik.ik_model.mirror_geom[box_geom]
         end = d.geom_xpos[box] + 0.08 * d.geom_xmat[box].reshape(3, 3)[:, 0]  # 8 cm along it
         left_arm = [  # the left arm's links and gripper, by body name
             g

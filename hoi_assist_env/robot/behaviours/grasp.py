@@ -12,9 +12,9 @@ Grasp<arm>              Sequence
 ```
 
 A behaviour's ``update`` does one step of its motion and decides its status. Where the step that
-ends one stage must not also start the next (the next starts at the following control step),
-the behaviour reports its end one tick late (:meth:`GraspStep.finish`, no work on that tick),
-and the next behaviour starts in it. :class:`GraspAttempt` is the state the arm's behaviours
+ends one stage must not also start the next, the behaviour reports its end one tick late
+(``StageLeaf.finish``, no work on that tick), and the next behaviour starts in it.
+``RetryAfterMiss`` is a ``RestartWhenAsked`` on the attempt's ``retry_pending``. :class:`GraspAttempt` is the state the arm's behaviours
 share (passed in, not looked up).
 """
 
@@ -26,7 +26,7 @@ import numpy as np
 import py_trees
 from py_trees.common import Status
 
-from hoi_assist_env.robot.behaviours.base import Leaf
+from hoi_assist_env.robot.behaviours.base import RestartWhenAsked, StageLeaf
 from hoi_assist_env.robot.grasp import GraspPlan, grasp_plan, surface_of
 from hoi_assist_env.world.geometry import rot_z
 from hoi_assist_env.world.objects import OBJECTS
@@ -65,26 +65,12 @@ class GraspAttempt:
         self.bias, self.retries, self.insert_track, self.retry_pending = np.zeros(3), 0, [], False
 
 
-class GraspStep(Leaf):
+class GraspStep(StageLeaf):
     """A grasp behaviour: the arm's shared :class:`GraspAttempt` and a late finish."""
 
     def __init__(self, name: str, ctx, attempt: GraspAttempt) -> None:
         super().__init__(name, ctx)
         self.attempt = attempt
-
-    def initialise(self) -> None:
-        super().initialise()
-        self._finished: Status | None = None
-
-    def update(self) -> Status:
-        if self._finished is not None:  # the end reported one control step late: no work now
-            return self._finished
-        return super().update()
-
-    def finish(self, status: Status) -> Status:
-        """End with ``status`` at the next control step (the next stage starts then)."""
-        self._finished = status
-        return Status.RUNNING
 
     def keep_other_tucked(self) -> None:
         self.ctx.tuck([self.attempt.other])
@@ -297,22 +283,6 @@ class BackOut(GraspStep):
         return Status.FAILURE
 
 
-class RetryAfterMiss(py_trees.decorators.Decorator):
-    """Restart the attempt at the next control step when its BackOut chose to retry."""
-
-    def __init__(self, name: str, child: py_trees.behaviour.Behaviour, attempt: GraspAttempt) -> None:
-        super().__init__(name=name, child=child)
-        self.attempt = attempt
-
-    def update(self) -> Status:
-        status = self.decorated.status
-        if status == Status.FAILURE and self.attempt.retry_pending:
-            self.attempt.retry_pending = False
-            self.decorated.stop(Status.INVALID)
-            return Status.RUNNING
-        return status
-
-
 class Lift(GraspStep):
     """Lift to the plan's lift pose; the object is then held (a slip on the way fails)."""
 
@@ -373,7 +343,7 @@ def grasp_with(name: str, ctx, which: str) -> py_trees.behaviour.Behaviour:
         memory=True,
         children=[
             *first,
-            RetryAfterMiss("RetryAfterMiss", attempt_once, attempt),
+            RestartWhenAsked("RetryAfterMiss", attempt_once, attempt, "retry_pending"),
             Lift("Lift", ctx, attempt),
         ],
     )

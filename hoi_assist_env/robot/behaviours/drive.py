@@ -1,0 +1,370 @@
+"""The fetch tree's behaviours that look and drive: finding the target, driving to it and to
+the human, looking for the human, and the retreat after a delivery.
+
+Each ``update`` does one control step of its motion (written into the shared
+:class:`~hoi_assist_env.robot.context.FetchContext`) and decides its status; a failure sets
+``ctx.cause`` first.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from py_trees.common import Status
+
+from hoi_assist_env.robot.behaviours.base import Leaf
+from hoi_assist_env.robot.context import FetchContext
+from hoi_assist_env.robot.grasp import delivery_pose, park_pose, surface_of
+from hoi_assist_env.robot.navigation import ROBOT_RADIUS_M, PathFollower, plan, wrap
+
+#: Where the base parks when idle and after delivery: the default start, clear of the human.
+PARK_SPOT = np.array([1.8, -1.4, 2.3])
+#: A parking pose stopped this far (m) short by other objects makes the other arm go first
+#: when its pose is stopped less (:meth:`DriveToTarget._park`).
+NEIGHBOUR_SHORT_M = 0.03
+#: Posture weight factor while the arms return from the table after a delivery.
+RETREAT_POSTURE_SCALE = 0.1
+
+
+class RouteDrive:
+    """A drive to ``goal`` (x, y, yaw; world m, rad) along a route planned on the occupancy grid
+    from where the base stands now: one control step of it per :meth:`step` (the base command
+    written into the context's motion). Every drive of the robot is one of these.
+
+    Args:
+        ctx: the fetch context (base pose, grid, straight-leg checks, speed near the human).
+        goal: the goal pose.
+        tolerance_m, tolerance_rad: arrival tolerances of the follower.
+        side_step: on the last leg, step sideways first when furniture beside it is too near
+            (:meth:`~hoi_assist_env.robot.legs.StraightLegs.side_step`).
+    """
+
+    def __init__(
+        self,
+        ctx: FetchContext,
+        goal: np.ndarray,
+        tolerance_m: float = 0.01,
+        tolerance_rad: float = 0.01,
+        side_step: bool = False,
+    ) -> None:
+        self.ctx = ctx
+        route = plan(ctx.grid, ctx.base_pose, goal, leg_clear=ctx.legs.clear)
+        self.follower = (
+            None
+            if route is None
+            else PathFollower(
+                route[0], goal[2], tolerance_m=tolerance_m, tolerance_rad=tolerance_rad, grid=ctx.grid
+            )
+        )
+        self.leg_checked = not side_step
+
+    @property
+    def planned(self) -> bool:
+        """Whether the planner found a route."""
+        return self.follower is not None
+
+    @property
+    def goal(self) -> np.ndarray:
+        return self.follower.goal
+
+    def step(self) -> bool:
+        """Command one control step; whether the base has arrived (within the tolerances, at rest)."""
+        ctx = self.ctx
+        pose, vel = ctx.base_pose, ctx.base_vel
+        if not self.leg_checked and self.follower.on_last_leg(pose, vel):
+            self.leg_checked = True
+            self.follower = ctx.legs.side_step(self.follower, pose, ctx.event) or self.follower
+        ctx.motion.base_velocity = self.follower.command(
+            pose, ctx.base_cmd, ctx.world.control_dt, ctx.speed_scale()
+        )
+        return self.follower.arrived(pose, vel)
+
+
+class SetPhase(Leaf):
+    def __init__(self, name: str, ctx: FetchContext, phase: str) -> None:
+        super().__init__(name, ctx)
+        self.phase = phase
+
+    def run(self) -> Status:
+        self.ctx.phase = self.phase
+        return Status.SUCCESS
+
+
+class Localise(Leaf):
+    """Look with the head camera (one image); SUCCESS with ``ctx.pose`` when the target is seen."""
+
+    def __init__(self, name: str, ctx: FetchContext, fine: bool = False) -> None:
+        super().__init__(name, ctx)
+        self.fine = fine
+
+    def run(self) -> Status:
+        ctx = self.ctx
+        ctx.tuck()
+        if self.fine and self.k < 10:  # let the base and camera settle first
+            return Status.RUNNING
+        pose = ctx.perception.locate(ctx.target, fine=self.fine)
+        if pose is None:
+            return self.fail("not_found")
+        ctx.pose = pose
+        return Status.SUCCESS
+
+
+class SpinSearch(Leaf):
+    """Recovery: turn on the spot (after moving clear of furniture), looking every 5 steps."""
+
+    RATE = 1.2  # rad/s
+
+    def initialise(self) -> None:
+        super().initialise()
+        self.turned = 0.0
+        self.last_yaw = None
+        self.clear_goal = None
+        self.counted = False
+
+    def run(self) -> Status:
+        ctx = self.ctx
+        if not self.counted:
+            ctx.recoveries["spin_search"] += 1
+            ctx.event("recovery", "spin_search")
+            self.counted = True
+        ctx.hold = None
+        ctx.tuck()
+        pose = ctx.base_pose
+        grid = ctx.grid
+        radius = ROBOT_RADIUS_M + 0.02
+        if self.clear_goal is None and not grid.free(pose[:2], radius):
+            spot = grid.nearest_free(pose[:2], radius)
+            self.clear_goal = spot if spot is not None else pose[:2]
+        if self.clear_goal is not None and np.linalg.norm(self.clear_goal - pose[:2]) > 0.03:
+            follower = PathFollower([self.clear_goal], pose[2])
+            ctx.motion.base_velocity = follower.command(pose, ctx.base_cmd, ctx.world.control_dt, 0.5)
+            return Status.RUNNING
+        if self.last_yaw is not None:
+            self.turned += abs(wrap(pose[2] - self.last_yaw))
+        self.last_yaw = pose[2]
+        ctx.motion.base_velocity = np.clip(
+            np.array([0.0, 0.0, self.RATE]),
+            ctx.base_cmd - [0.05, 0.05, 0.8],
+            ctx.base_cmd + [0.05, 0.05, 0.8],
+        )
+        ctx.motion.base_velocity[:2] = 0.0
+        if self.k % 5 == 0:
+            found = ctx.perception.locate(ctx.target)
+            if found is not None:
+                ctx.pose = found
+                return Status.SUCCESS
+        if self.turned > 2 * np.pi + 0.3:
+            return self.fail("not_found")
+        return Status.RUNNING
+
+
+class DriveToTarget(Leaf):
+    """Plan to the parking pose for the first arm and drive there (arms tucked)."""
+
+    def initialise(self) -> None:
+        super().initialise()
+        self.drive: RouteDrive | None = None
+        self.stalled = 0
+
+    def run(self) -> Status:
+        ctx = self.ctx
+        ctx.tuck()
+        if self.drive is None:
+            surface = surface_of(ctx.world, ctx.pose.position, lowest_z=ctx.pose.lowest_z)
+            if surface is None:
+                ctx.event("failed", "the object stands on no known surface (tipped over or fallen)")
+                return self.fail("fallen")
+            if ctx.within_reach(ctx.pose.position):
+                ctx.hold = ctx.base_pose
+                return Status.SUCCESS  # already standing at it
+            self.drive = RouteDrive(ctx, self._park(surface), tolerance_m=0.01, side_step=True)
+            if not self.drive.planned:
+                ctx.event("failed", "no path to the parking pose")
+                return self.fail("unreachable")
+            ctx.hold = None
+        if self.drive.step():
+            ctx.hold = self.drive.goal
+            return Status.SUCCESS
+        # Blocked short of the parking pose (the base pressing on furniture or on an object the
+        # tucked arm touches): stalled for 1.5 s within 6 cm of it, grasp from where it stands
+        # (reaching is whole-body); stalled farther away, give up.
+        pose = ctx.base_pose
+        if np.linalg.norm(ctx.base_vel) < 0.01 and self.k > 30:
+            self.stalled += 1
+        else:
+            self.stalled = 0
+        if self.stalled > 45:
+            short = float(np.linalg.norm(self.drive.goal[:2] - pose[:2]))
+            if short < 0.06:
+                ctx.event("parked", f"blocked {short * 100:.0f} cm short of the parking pose")
+                ctx.hold = pose
+                return Status.SUCCESS
+            ctx.event("failed", f"base blocked {short * 100:.0f} cm short of the parking pose")
+            return self.fail("unreachable")
+        return Status.RUNNING
+
+    def _park(self, surface: str) -> np.ndarray:
+        """The parking pose, clear of other objects seen near the target (``grasp.park_pose``).
+
+        When they stop the first arm's pose more than :data:`NEIGHBOUR_SHORT_M` short of where
+        it would park without them and the other arm's pose less so, the other arm goes first
+        for this fetch (a mug beside the target in the way of one tucked elbow only) -- unless
+        the first arm's part of the reach zone has more room (``zone_room``): the holding arm
+        delivers from its own side of the table, and a crowded side was a dead end.
+        """
+        ctx = self.ctx
+        target = ctx.pose.position[:2]
+        seen = ctx.perception.object_points(ctx.target_objects, target)
+        if not len(seen):
+            return park_pose(ctx.world, surface, target, ctx.first_arm)
+        other = "l" if ctx.first_arm == "r" else "r"
+        short = {}
+        poses = {}
+        for side in (ctx.first_arm, other):
+            free = park_pose(ctx.world, surface, target, side)
+            poses[side] = park_pose(ctx.world, surface, target, side, obstacles=seen)
+            short[side] = float(np.linalg.norm(free[:2] - poses[side][:2]))
+        room = ctx.spots.zone_room
+        roomier = room(ctx.first_arm, ctx.target) > room(other, ctx.target)
+        if short[ctx.first_arm] > NEIGHBOUR_SHORT_M and short[other] < short[ctx.first_arm] and not roomier:
+            ctx.event(
+                "parked",
+                f"{other} arm first: another object keeps the {ctx.first_arm} arm's parking pose "
+                f"{short[ctx.first_arm] * 100:.0f} cm short ({short[other] * 100:.0f} cm for the {other} arm)",
+            )
+            ctx.first_arm = other
+        return poses[ctx.first_arm]
+
+
+class LocateHuman(Leaf):
+    """Find the human with the head camera.
+
+    ``glance=True`` (before driving): one look; the leaf succeeds whether or not the human is
+    in view, and :class:`DriveToHuman` keeps looking while it drives toward the table (turning
+    on the spot first to look cost ~4 s of every delivery). Otherwise (at the table): succeed at
+    once if the human has been seen, else turn toward the table and spin until they are.
+    """
+
+    def __init__(self, name: str, ctx: FetchContext, glance: bool = False) -> None:
+        super().__init__(name, ctx)
+        self.glance = glance
+
+    def initialise(self) -> None:
+        super().initialise()
+        self.turned = 0.0
+        self.last = None
+
+    def run(self) -> Status:
+        ctx = self.ctx
+        ctx.tuck()
+        if (lost := self.lost_object("carrying")) is not None:
+            return lost
+        if ctx.perception.mode == "oracle" or self.glance:
+            ctx.human = ctx.perception.locate_human()
+            return Status.SUCCESS
+        if ctx.human is not None:
+            return Status.SUCCESS
+        ctx.hold = None
+        pose = ctx.base_pose
+        table = ctx.world.reach_zone.centre
+        want = float(np.arctan2(table[1] - pose[1], table[0] - pose[0]))
+        err = wrap(want - pose[2])
+        if abs(err) > 0.15 and self.turned < 2 * np.pi:
+            if not ctx.grid.free(pose[:2], ROBOT_RADIUS_M):
+                spot = ctx.grid.nearest_free(pose[:2], ROBOT_RADIUS_M + 0.02)
+                follower = PathFollower([spot], pose[2])
+                ctx.motion.base_velocity = follower.command(pose, ctx.base_cmd, ctx.world.control_dt, 0.5)
+                return Status.RUNNING
+            rate = float(np.clip(2.0 * err, -1.5, 1.5))
+            ctx.motion.base_velocity = np.clip(
+                np.array([0.0, 0.0, rate]), ctx.base_cmd - 0.8, ctx.base_cmd + 0.8
+            )
+            ctx.motion.base_velocity[:2] = 0.0
+            if self.last is not None:
+                self.turned += abs(wrap(pose[2] - self.last))
+            self.last = pose[2]
+            return Status.RUNNING
+        if self.k % 5 == 0:
+            found = ctx.perception.locate_human()
+            if found is not None:
+                ctx.human = found
+                return Status.SUCCESS
+        ctx.motion.base_velocity = np.array([0.0, 0.0, 1.0])
+        self.turned += 1.0 * ctx.world.control_dt
+        if self.turned > 4 * np.pi:
+            return self.fail("not_found")
+        return Status.RUNNING
+
+
+class DriveToHuman(Leaf):
+    """Plan and drive to a delivery pose at the table, carrying the object high.
+
+    ``where``: ``"side"`` (the table's side, :func:`~hoi_assist_env.robot.grasp.delivery_pose`)
+    or ``"end"`` (the table's far end, facing the human: the fallback when no free spot was in
+    reach from the side).
+    """
+
+    def __init__(self, name: str, ctx: FetchContext, where: str = "side") -> None:
+        super().__init__(name, ctx)
+        self.where = where
+
+    def initialise(self) -> None:
+        super().initialise()
+        self.drive: RouteDrive | None = None
+        if self.where == "end" and not self.ctx.lost:  # no recovery for an object already lost
+            self.ctx.recoveries["other_pose"] += 1
+            self.ctx.event("recovery", "other_pose")
+
+    def run(self) -> Status:
+        ctx = self.ctx
+        ctx.tuck()
+        if (lost := self.lost_object("carrying")) is not None:
+            return lost
+        if self.drive is None:
+            if self.where == "side":
+                goal = delivery_pose(ctx.world, ctx.held)
+            else:
+                goal = park_pose(ctx.world, "table", ctx.world.reach_zone.centre[:2], ctx.held)
+            self.drive = RouteDrive(ctx, goal, tolerance_m=0.01, side_step=True)
+            if not self.drive.planned:
+                return self.fail("unreachable")
+            ctx.hold = None
+        arrived = self.drive.step()
+        if ctx.human is None and self.k % 10 == 0:
+            ctx.human = ctx.perception.locate_human()  # looking while driving
+        if arrived:
+            ctx.hold = self.drive.goal
+            return Status.SUCCESS
+        return Status.RUNNING
+
+
+class Retreat(Leaf):
+    """Arms home, then drive to the parking spot out of the human's way."""
+
+    def initialise(self) -> None:
+        super().initialise()
+        self.drive: RouteDrive | None = None
+        self.tucked = False
+
+    def run(self) -> Status:
+        ctx = self.ctx
+        if not self.tucked:
+            # Arms back along straight lines while the base stands, hands not yet turning
+            # (handed the end pose, the IK swung the open hand down through the object just
+            # placed; a hand turning by pi next to a mug caught it).
+            err = ctx.tuck(world_fixed=True, speed=0.5, keep_rotation=True)
+            ctx.motion.posture_scale = RETREAT_POSTURE_SCALE
+            self.tucked = err < 0.03 or self.k > 60
+            return Status.RUNNING
+        ctx.cart.clear()
+        ctx.tuck()
+        if self.drive is None:
+            ctx.hold = None
+            self.drive = RouteDrive(ctx, PARK_SPOT, tolerance_m=0.05, tolerance_rad=0.05)
+            if not self.drive.planned:
+                return Status.SUCCESS
+        if self.drive.step() or np.linalg.norm(ctx.base_pose[:2] - PARK_SPOT[:2]) < 0.05:
+            return Status.SUCCESS
+        # Delivery counts as done once the robot is clear of the table (1.2 m from the human).
+        if ctx.human_distance() > 1.6 and self.k > 40:
+            return Status.SUCCESS
+        return Status.RUNNING
