@@ -1,6 +1,7 @@
 # hoi-assist-env: set up and run. `make demo` is the main job, `make test` the test suite.
 # Both create .venv, install torch (CPU build, torch==2.13.0) first, then the package with its
-# dev and ray extras (the test suite runs the benchmark's Ray path on a local cluster).
+# dev, ray and docs extras (the test suite runs the benchmark's Ray path on a local cluster and
+# builds the documentation site with --strict).
 
 PYTHON ?= python3
 VENV   ?= .venv
@@ -8,7 +9,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 export MUJOCO_GL ?= egl
 
-.PHONY: setup demo test lint benchmarks clean
+.PHONY: setup demo test lint docs benchmarks clean
 
 setup: $(STAMP)
 
@@ -20,7 +21,7 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet torch==2.13.0
-	$(PY) -m pip install --quiet -e ".[dev,ray]"
+	$(PY) -m pip install --quiet -e ".[dev,ray,docs]"
 	@touch $(STAMP)
 
 demo: $(STAMP)
@@ -28,6 +29,9 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest
+
+docs: $(STAMP)
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --site-dir site
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
@@ -39,4 +43,4 @@ benchmarks: $(STAMP)
 	$(PY) benchmarks/env_speed.py
 
 clean:
-	rm -rf $(VENV) outputs build *.egg-info .pytest_cache .ruff_cache
+	rm -rf $(VENV) outputs build site *.egg-info .pytest_cache .ruff_cache

@@ -362,6 +362,26 @@ def cmd_benchmark_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_benchmark_report(args: argparse.Namespace) -> int:
+    from hoi_assist_env.evaluation.files import write_atomic
+    from hoi_assist_env.evaluation.report import headline, replace_headline, report
+
+    command = " ".join(["hoi-assist benchmark report", *args.results, "--out", args.out])
+    with refusing():  # reads only the results it is given; writes --out (and --readme) at the end
+        writable_file(args.out)
+        readme = None
+        if args.readme:
+            writable_file(args.readme, "--readme")
+            readme = replace_headline(Path(args.readme).read_text(), headline(args.results))
+        page = report(args.results, command)
+    write_atomic(Path(args.out), page)
+    print(f"wrote {args.out}")
+    if readme is not None:
+        write_atomic(Path(args.readme), readme)
+        print(f"wrote the headline table into {args.readme}")
+    return 0
+
+
 RESUME_FOLDS_HELP = (
     "complete an interrupted run in --out: only the folds it did not finish run (the same "
     "predictor, options, dataset, protocol and settings; refused otherwise)"
@@ -472,6 +492,18 @@ def add_benchmark_parsers(sub) -> None:
         "--figures", metavar="DIR", help="also draw every anticipation result in one pair of figures in DIR"
     )
     p.set_defaults(func=cmd_benchmark_compare)
+    p = bench_sub.add_parser(
+        "report",
+        help="write the results page (Markdown) from results directories; --readme also rewrites the README's headline table",
+    )
+    p.add_argument("results", nargs="+", help="results directories (each with a results.json)")
+    p.add_argument("--out", required=True, help="the page to write, e.g. docs/results.md")
+    p.add_argument(
+        "--readme",
+        metavar="FILE",
+        help="also replace the headline table between the markers in FILE (README.md)",
+    )
+    p.set_defaults(func=cmd_benchmark_report)
 
     p = sub.add_parser(
         "scenarios",

@@ -69,7 +69,8 @@ class HOIAssistEnv(gym.Env):
         max_episode_seconds: time limit, simulated seconds (None: the scenario's default,
             300 s in ``v0``; in ``v1`` 600 s daily, 900 s lab).
         camera: the camera :meth:`render` uses (``overview``, ``observer``, ``robot_head``).
-        width, height: render size, pixels.
+        width: render width, pixels.
+        height: render height, pixels.
         controller_factory: builds the controller (tests swap in doubles; default: the product's).
         object_appearance: render the observer image at reset for ``info["object_appearance"]``
             (needed by predictors with ``uses_appearance``, e.g. ``gwr``); False gives None.
@@ -95,7 +96,7 @@ class HOIAssistEnv(gym.Env):
         height: int = 480,
         controller_factory: ControllerFactory | None = None,
         object_appearance: bool = True,
-        **config,
+        **config: object,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(

@@ -21,17 +21,16 @@ with the predictor's name and the problem) and scored as ``design/metrics.md`` d
 from __future__ import annotations
 
 import json
-import platform
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from hoi_assist_env import __version__
 from hoi_assist_env.data.storage import Dataset
 from hoi_assist_env.evaluation.files import write_atomic
 from hoi_assist_env.evaluation.folds import dataset_id, fold_store, run_folds
+from hoi_assist_env.evaluation.provenance import provenance
 from hoi_assist_env.metrics import need_targets, summarise_lead_times
 from hoi_assist_env.metrics.long_term import OBSERVED, PREDICTED, class_counts, mean_over_classes, windows
 from hoi_assist_env.metrics.need_forecast import interpolate_within, need_forecast_scores, need_lead_times
@@ -258,8 +257,7 @@ def benchmark_anticipation(
             "subjects": dataset.subjects,
             "episodes": len(dataset.episodes),
         },
-        "package_version": __version__,
-        "machine": f"{platform.processor() or platform.machine()}, Python {platform.python_version()}",
+        **provenance(),
         "overall": score_forecasts(all_runs, lead_s, predictor.commit_threshold),
         "folds": fold_results,
         "conventions": {

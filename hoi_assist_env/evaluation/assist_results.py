@@ -16,6 +16,7 @@ from pathlib import Path
 
 from hoi_assist_env.evaluation.assistance import BASELINES
 from hoi_assist_env.evaluation.files import write_atomic
+from hoi_assist_env.evaluation.provenance import provenance
 from hoi_assist_env.metrics.assistance import paired_difference, summarise_assistance, summarise_by_subject
 
 FORMAT_VERSION = 2
@@ -74,6 +75,7 @@ def summarise_run(
         "paired": paired,
         "complete": finished == expected and not errors,
         "errors": errors,
+        **provenance(),
     }
 
 

@@ -24,7 +24,6 @@ the object is not upright in the zone).
 from __future__ import annotations
 
 import json
-import platform
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -33,6 +32,7 @@ import numpy as np
 
 from hoi_assist_env.envs.scenario import OFF_TABLE, footprint_radii
 from hoi_assist_env.evaluation.files import write_atomic
+from hoi_assist_env.evaluation.provenance import provenance
 from hoi_assist_env.perception.modes import check_perception_mode
 from hoi_assist_env.world import build_world
 from hoi_assist_env.world.layout import ObjectLayout, Placement, default_layout
@@ -245,7 +245,7 @@ def summarise(records: list[dict], perception: str, seed: int, timeout_s: float)
         "simulated_s": sim,
         "wall_s": wall,
         "real_time_factor": sim / wall if wall > 0 else None,
-        "machine": f"{platform.processor() or platform.machine()}, Python {platform.python_version()}",
+        **provenance(),
         "trials_detail": [{k: v for k, v in r.items() if k != "ik_solve_ms"} for r in records],
     }
 

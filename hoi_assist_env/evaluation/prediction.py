@@ -20,17 +20,16 @@ figures are also reported with their mean and standard deviation over folds.
 from __future__ import annotations
 
 import json
-import platform
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from hoi_assist_env import __version__
 from hoi_assist_env.data.storage import Dataset
 from hoi_assist_env.evaluation.files import write_atomic
 from hoi_assist_env.evaluation.folds import dataset_id, fold_store, run_folds
+from hoi_assist_env.evaluation.provenance import provenance
 from hoi_assist_env.metrics import (
     confusion_matrix,
     edit_score,
@@ -236,8 +235,7 @@ def benchmark_prediction(
             "subjects": dataset.subjects,
             "episodes": len(dataset.episodes),
         },
-        "package_version": __version__,
-        "machine": f"{platform.processor() or platform.machine()}, Python {platform.python_version()}",
+        **provenance(),
         "train_time_s": {
             "per_fold": [f["train_time_s"] for f in fold_results],
             "mean": float(np.mean([f["train_time_s"] for f in fold_results])),
@@ -301,17 +299,12 @@ def compare(directories: list[str | Path], figures: str | Path | None = None) ->
     """Markdown tables from several results directories (prediction, anticipation and
     assistance kept apart); ``figures``: a directory for the anticipation results' figures,
     every predictor in one pair."""
-    rows = []
-    for d in directories:
-        path = Path(d) / "results.json"
-        if not path.is_file():
-            raise FileNotFoundError(
-                f"{d} has no results.json (run `hoi-assist benchmark prediction` or `benchmark assist` first)"
-            )
-        rows.append(json.loads(path.read_text()))
+    from hoi_assist_env.evaluation.report import load_results
+
+    rows = [results for _, results in load_results(directories)]
     assist = [r for r in rows if r.get("benchmark") == "assist"]
     forecasts = [r for r in rows if r.get("benchmark") == "anticipation"]
-    prediction = [r for r in rows if r.get("benchmark") not in ("assist", "anticipation")]
+    prediction = [r for r in rows if r.get("benchmark", "prediction") == "prediction"]
     tables = []
     if prediction:
         ids = {r["dataset"]["id"] for r in prediction}
@@ -323,7 +316,7 @@ def compare(directories: list[str | Path], figures: str | Path | None = None) ->
         prediction.sort(key=lambda r: (not r.get("privileged"), r["predictor"]))
         tables.append(MARKDOWN_HEADER + "\n" + "\n".join(markdown_row(r) for r in prediction) + note)
     if forecasts:
-        tables.append(_anticipation_table(forecasts, figures))
+        tables.append(anticipation_table(forecasts, figures))
     elif figures is not None:
         raise ValueError("--figures draws anticipation results; none of the directories holds one")
     if forecasts and assist:
@@ -338,20 +331,14 @@ def compare(directories: list[str | Path], figures: str | Path | None = None) ->
                     f"{', '.join(agreement['predictors'])}"
                 )
     if assist:
-        from hoi_assist_env.evaluation.assist_results import FORMAT_VERSION, markdown_table, table_note
+        from hoi_assist_env.evaluation.assist_results import markdown_table, table_note
 
-        for r in assist:
-            if r.get("format_version") != FORMAT_VERSION:
-                raise ValueError(
-                    f"an assistance results.json of format {r.get('format_version', 1)}: this version reads "
-                    f"format {FORMAT_VERSION}; rerun `hoi-assist benchmark assist` (the v0 table's command "
-                    "is in the README)"
-                )
+        for r in assist:  # format checked by load_results
             tables.append(markdown_table(r) + "\n\n" + table_note(r))
     return "\n\n".join(tables)
 
 
-def _anticipation_table(rows: list[dict], figures: str | Path | None) -> str:
+def anticipation_table(rows: list[dict], figures: str | Path | None) -> str:
     """The anticipation results ``rows`` as one table (oracle first), refusing mixed settings."""
     from hoi_assist_env.evaluation.anticipation import markdown_header, markdown_row
 

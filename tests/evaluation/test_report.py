@@ -1,0 +1,112 @@
+"""The results page and the README's headline table come from results.json files alone."""
+
+import json
+
+import pytest
+
+from hoi_assist_env.cli import main
+from hoi_assist_env.evaluation.assist_results import summarise_run
+from hoi_assist_env.evaluation.report import HEADLINE_BEGIN, HEADLINE_END, report
+
+
+def _episode(subject: int, wait: float) -> dict:
+    return {
+        "subject_id": subject,
+        "human_wait_s": wait,
+        "deliveries": 1,
+        "delivery_margins_s": [2.0],
+        "drops": 0,
+        "failed_fetches": 0,
+        "failure_causes": {},
+        "fetch_times_s": [30.0],
+        "human_asks": 1,
+        "human_contact_peak_n": 0.0,
+        "human_contacts": 0,
+        "min_clearance_m": 0.3,
+        "recoveries": {},
+        "truncated": False,
+        "wrong_fetches": 0,
+    }
+
+
+def _assist_results(tmp_path):
+    rows = ("oracle", "reactive", "fetch_all", "prior")
+    manifest = {
+        "row_names": list(rows),
+        "episodes": 6,
+        "seed": 0,
+        "env": {
+            "scenario": "v1",
+            "activity_set": "daily",
+            "perception": "camera",
+            "noise": "default",
+            "max_episode_seconds": 600.0,
+        },
+    }
+    specs = {r: {"kind": "policy", "config": {}, "training": None} for r in rows}
+    episodes = {r: {i: _episode(1 + i, 10.0 * k + i) for i in range(6)} for k, r in enumerate(rows)}
+    out = tmp_path / "assist"
+    out.mkdir()
+    (out / "results.json").write_text(json.dumps(summarise_run(manifest, specs, episodes, [])))
+    return out
+
+
+def _fetch_results(tmp_path):
+    out = tmp_path / "fetch"
+    out.mkdir()
+    results = {
+        "benchmark": "fetch",
+        "trials": 10,
+        "seed": 200,
+        "perception": "camera",
+        "success_rate": 0.9,
+        "time_per_fetch_s": {"median": 28.6},
+        "human_contacts": 0,
+        "human_contact_peak_n": 0.0,
+        "machine": "x86_64, Python 3.11.7",
+        "package_version": "0.1.0",
+        "measured_utc": "2026-12-22",
+    }
+    (out / "results.json").write_text(json.dumps(results))
+    return out
+
+
+def test_the_page_is_generated_from_the_results_alone_and_stamped(tmp_path, capsys):
+    assist, fetch = _assist_results(tmp_path), _fetch_results(tmp_path)
+    page = tmp_path / "docs" / "results.md"
+    assert main(["benchmark", "report", str(assist), str(fetch), "--out", str(page)]) == 0
+    text = page.read_text()
+    assert "## Closed loop: hoi_assist_env/HOIAssist-v1, `daily`" in text
+    assert "| oracle (privileged) | 2.5 [" in text  # the mean of waits 0..5
+    assert "## Fetch benchmark" in text and "| 10 | camera | 90% | 28.6 | 0 (0) |" in text
+    assert "seeds 200..209, machine x86_64, Python 3.11.7, measured 2026-12-22" in text
+    assert main(["benchmark", "report", str(assist), str(fetch), "--out", str(page)]) == 0
+    assert page.read_text() == text, "rerunning on the same results writes the same bytes"
+
+
+def test_the_readme_headline_is_replaced_between_its_markers_only(tmp_path):
+    assist = _assist_results(tmp_path)
+    readme = tmp_path / "README.md"
+    readme.write_text(f"# Title\n\nbefore\n\n{HEADLINE_BEGIN}\nold table\n{HEADLINE_END}\n\nafter\n")
+    page = tmp_path / "results.md"
+    assert main(["benchmark", "report", str(assist), "--out", str(page), "--readme", str(readme)]) == 0
+    text = readme.read_text()
+    assert text.startswith("# Title\n\nbefore\n\n" + HEADLINE_BEGIN + "\n| policy |")
+    assert "old table" not in text and text.endswith(HEADLINE_END + "\n\nafter\n")
+    assert report([assist], "cmd").count("| oracle (privileged) |") == 1
+
+
+def test_bad_input_is_refused_naming_the_problem(tmp_path, capsys):
+    page = tmp_path / "results.md"
+    assert main(["benchmark", "report", str(tmp_path / "none"), "--out", str(page)]) == 2
+    assert "has no results.json" in capsys.readouterr().err
+    readme = tmp_path / "README.md"
+    readme.write_text("no markers here\n")
+    assist = _assist_results(tmp_path)
+    assert main(["benchmark", "report", str(assist), "--out", str(page), "--readme", str(readme)]) == 2
+    assert "must hold the lines" in capsys.readouterr().err
+    assert readme.read_text() == "no markers here\n" and not page.exists(), "nothing is written"
+    with pytest.raises(ValueError, match="unknown benchmark"):
+        (tmp_path / "odd").mkdir()
+        (tmp_path / "odd" / "results.json").write_text(json.dumps({"benchmark": "poetry"}))
+        report([tmp_path / "odd"], "cmd")
