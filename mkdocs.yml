@@ -18,6 +18,7 @@ nav:
   - Benchmarks: benchmarks.md
   - Results: results.md
   - The robot: robot.md
+  - The papers: papers.md
   - The world: world.md
   - Guarantees: guarantees.md
   - Status: status.md
