@@ -39,7 +39,7 @@ from hoi_assist_env.human.subjects import subject_profile
 from hoi_assist_env.perception.frame import Frame, Truth
 from hoi_assist_env.perception.noise import NoiseModel
 from hoi_assist_env.perception.stream import PerceptionStream
-from hoi_assist_env.robot.controller import FAILURE_CAUSES
+from hoi_assist_env.robot.controller import FAILURE_CAUSES, ControllerStatus
 from hoi_assist_env.vocabulary import LABELS, label_of, required_in_reach, wait_label
 from hoi_assist_env.world.builder import ROBOT_START_REGION, World, build_world
 from hoi_assist_env.world.objects import BRINGS, FETCHED_FOR
@@ -49,7 +49,8 @@ from hoi_assist_env.world.objects import OBJECTS as OBJECT_CATALOGUE
 #: human reaches for it.
 HAND_OFF_M = 0.35
 
-CONTROLLER_STATUSES: tuple[str, ...] = ("idle", "approaching", "grasping", "delivering", "done", "failed")
+#: The controller's statuses in observation order (``obs["controller_status"]`` indexes it).
+CONTROLLER_STATUSES: tuple[str, ...] = tuple(status.value for status in ControllerStatus)
 
 
 class Controller(Protocol):

@@ -91,6 +91,17 @@ def build_tree(ctx: FetchContext, deliver_only: bool = False) -> py_trees.behavi
     ``deliver_only``: the object is already in hand (its last delivery failed): only
     ``DeliverObject``.
     """
+    deliver = _deliver_object(ctx)
+    if deliver_only:
+        return Regrasp(
+            "Regrasp", py_trees.composites.Sequence("Redeliver", memory=True, children=[deliver]), ctx, 0
+        )
+    fetch = py_trees.composites.Sequence("FetchAndDeliver", memory=True, children=[_get_object(ctx), deliver])
+    return Regrasp("Regrasp", fetch, ctx)
+
+
+def _get_object(ctx: FetchContext) -> py_trees.behaviour.Behaviour:
+    """``GetObject``: find the target, drive to it, look again closely, grasp it."""
     find = py_trees.composites.Selector(
         "FindTarget", memory=True, children=[Localise("Localise", ctx), SpinSearch("SpinSearch", ctx)]
     )
@@ -124,43 +135,45 @@ def build_tree(ctx: FetchContext, deliver_only: bool = False) -> py_trees.behavi
             ),
         ],
     )
-    get = py_trees.composites.Sequence("GetObject", memory=True, children=[approach, grasp])
-    deliver = py_trees.composites.Sequence(
+    return py_trees.composites.Sequence("GetObject", memory=True, children=[approach, grasp])
+
+
+def _deliver_object(ctx: FetchContext) -> py_trees.behaviour.Behaviour:
+    """``DeliverObject``: to the table's side (or, failing that, its far end), place, retreat."""
+
+    def deliver_from(name: str, where: str, drive: str, locate: str, place: str, vetted: bool):
+        return py_trees.composites.Sequence(
+            name,
+            memory=True,
+            children=[
+                DriveToHuman(drive, ctx, where=where),
+                LocateHuman(locate, ctx),
+                place_object(place, ctx, vetted_only=vetted),
+            ],
+        )
+
+    at_table = py_trees.composites.Selector(
+        "DeliverAtTable",
+        memory=True,
+        children=[
+            deliver_from("FromTheSide", "side", "DriveToHuman", "LocateHumanAtTable", "PlaceObject", True),
+            deliver_from(
+                "FromTheEnd",
+                "end",
+                "DriveToTableEnd",
+                "LocateHumanAtTableEnd",
+                "PlaceObjectFromTheEnd",
+                False,
+            ),
+        ],
+    )
+    return py_trees.composites.Sequence(
         "DeliverObject",
         memory=True,
         children=[
             SetPhase("Delivering", ctx, "deliver"),
             LocateHuman("LocateHuman", ctx, glance=True),
-            py_trees.composites.Selector(
-                "DeliverAtTable",
-                memory=True,
-                children=[
-                    py_trees.composites.Sequence(
-                        "FromTheSide",
-                        memory=True,
-                        children=[
-                            DriveToHuman("DriveToHuman", ctx),
-                            LocateHuman("LocateHumanAtTable", ctx),
-                            place_object("PlaceObject", ctx, vetted_only=True),
-                        ],
-                    ),
-                    py_trees.composites.Sequence(
-                        "FromTheEnd",
-                        memory=True,
-                        children=[
-                            DriveToHuman("DriveToTableEnd", ctx, where="end"),
-                            LocateHuman("LocateHumanAtTableEnd", ctx),
-                            place_object("PlaceObjectFromTheEnd", ctx),
-                        ],
-                    ),
-                ],
-            ),
+            at_table,
             Retreat("Retreat", ctx),
         ],
     )
-    if deliver_only:
-        return Regrasp(
-            "Regrasp", py_trees.composites.Sequence("Redeliver", memory=True, children=[deliver]), ctx, 0
-        )
-    fetch = py_trees.composites.Sequence("FetchAndDeliver", memory=True, children=[get, deliver])
-    return Regrasp("Regrasp", fetch, ctx)

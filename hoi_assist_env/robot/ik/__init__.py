@@ -14,9 +14,14 @@
 """
 
 from hoi_assist_env.robot.ik.dry_run import DRY_RUN_MIN_ITERATIONS, DRY_RUN_STALL_WINDOW
-from hoi_assist_env.robot.ik.limits import HUMAN_PUSH_SPEED_MPS, ActiveRowsCollisionLimit, SeparatingLimit
+from hoi_assist_env.robot.ik.limits import (
+    HELD_CLEARANCE_M,
+    HUMAN_PUSH_SPEED_MPS,
+    ActiveRowsCollisionLimit,
+    SeparatingLimit,
+)
 from hoi_assist_env.robot.ik.model import HUMAN_MARGIN_M
-from hoi_assist_env.robot.ik.solver import HELD_CLEARANCE_M, IKResult, WholeBodyIK
+from hoi_assist_env.robot.ik.solver import IKResult, WholeBodyIK
 
 __all__ = [
     "DRY_RUN_MIN_ITERATIONS",

@@ -8,15 +8,24 @@ Both act on geom pairs of the IK's robot-only model (:mod:`hoi_assist_env.robot.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import mink
 import mujoco
 import numpy as np
 from mink.limits.collision_avoidance_limit import compute_contact_normal_jacobian
 from mink.limits.limit import Constraint
 
+from hoi_assist_env.robot.human_model import MOVING_CAPSULES
+from hoi_assist_env.robot.ik.model import HUMAN_MARGIN_M, IKModel
+from hoi_assist_env.world.yumi import SIDES
+
 #: Separation speed (m/s) the IK demands of a robot-human pair closer than the clearance (the
 #: human moves kinematically and can move into the robot; see :class:`SeparatingLimit`).
 HUMAN_PUSH_SPEED_MPS = 0.5
+#: Distance (m) a held object keeps from the robot bodies of
+#: :data:`~hoi_assist_env.robot.ik.model.HELD_CLEAR_OF` (``WholeBodyIK.hold``).
+HELD_CLEARANCE_M = 0.01
 
 
 class _CollisionRows:
@@ -90,3 +99,75 @@ class SeparatingLimit(_CollisionRows, mink.CollisionAvoidanceLimit):
                 upper[idx] = -min(0.5 * (need - dist), self.push_speed * dt)
             coefficients[idx] = (-1.0 if dist >= 0 else 1.0) * row
         return self._finish(Constraint(G=coefficients, h=upper))
+
+
+@dataclass
+class CollisionLimits:
+    """The IK's collision limits over one IK model.
+
+    Attributes:
+        held: per side, the held object's stand-in against the other robot bodies.
+        human: every robot geom against the perceived human's capsules (restoring).
+        finger_pairs: per side, a mask over ``human``'s pairs: that gripper's fingers against the
+            human's arms and head (they get the fingers' opening as extra distance).
+        furniture: the arms (no pads), chassis and torso against the furniture.
+        arms: the arms against each other and against the chassis and torso.
+    """
+
+    held: dict[str, ActiveRowsCollisionLimit]
+    human: SeparatingLimit
+    finger_pairs: dict[str, np.ndarray]
+    furniture: ActiveRowsCollisionLimit
+    arms: ActiveRowsCollisionLimit
+
+
+def build_collision_limits(km: IKModel, clearance_m: float) -> CollisionLimits:
+    """The limits of :class:`CollisionLimits` on ``km``, keeping ``clearance_m`` (m) from the human."""
+    m = km.model
+    robot_all, base_geoms, human = km.robot_geoms, km.base_geoms, km.human_geoms.tolist()
+    held = {
+        s: ActiveRowsCollisionLimit(
+            m,
+            [(list(km.held_proxy[s].values()), km.held_clear[s])],
+            minimum_distance_from_collisions=HELD_CLEARANCE_M,
+            collision_detection_distance=0.06,
+        )
+        for s in SIDES
+    }
+    # The velocity damper acts on a linearised distance: a margin and a gentler gain keep the true
+    # distance above the clearance (tested).
+    human_limit = SeparatingLimit(
+        m,
+        [(robot_all, human)],
+        gain=0.5,
+        minimum_distance_from_collisions=clearance_m + HUMAN_MARGIN_M,
+        collision_detection_distance=clearance_m + 0.15,
+    )
+    # The IK model's fingers are fixed closed; the real ones stand open by the gripper's opening
+    # (up to 25 mm each, more around a held object): pairs of a finger and the human's arms or
+    # head (what moves toward the robot) keep that much more distance.
+    moving = {int(km.human_geoms[k]) for k in MOVING_CAPSULES}
+    finger_pairs = {
+        s: np.array(
+            [
+                f"gripper_{s}_finger" in km.body_name(g1) and g2 in moving
+                for g1, g2 in human_limit.geom_id_pairs
+            ],
+            dtype=bool,
+        )
+        for s in SIDES
+    }
+    human_limit.pair_extra = np.zeros(len(human_limit.geom_id_pairs))
+    furniture = ActiveRowsCollisionLimit(
+        m,
+        [(km.arm_no_pads["r"] + km.arm_no_pads["l"] + base_geoms, km.furniture_geoms)],
+        minimum_distance_from_collisions=0.01,
+        collision_detection_distance=0.08,
+    )
+    arms = ActiveRowsCollisionLimit(
+        m,
+        [(km.arm_geoms["r"], km.arm_geoms["l"]), (km.arm_geoms["r"] + km.arm_geoms["l"], base_geoms)],
+        minimum_distance_from_collisions=0.01,
+        collision_detection_distance=0.06,
+    )
+    return CollisionLimits(held, human_limit, finger_pairs, furniture, arms)

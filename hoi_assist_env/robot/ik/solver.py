@@ -21,10 +21,13 @@ from dataclasses import dataclass
 import mink
 import numpy as np
 
-from hoi_assist_env.robot.human_model import MOVING_CAPSULES
 from hoi_assist_env.robot.ik.clearance import IKClearance
 from hoi_assist_env.robot.ik.dry_run import dry_run
-from hoi_assist_env.robot.ik.limits import HUMAN_PUSH_SPEED_MPS, ActiveRowsCollisionLimit, SeparatingLimit
+from hoi_assist_env.robot.ik.limits import (
+    HUMAN_PUSH_SPEED_MPS,
+    ActiveRowsCollisionLimit,
+    build_collision_limits,
+)
 from hoi_assist_env.robot.ik.model import HUMAN_MARGIN_M, build_ik_model
 from hoi_assist_env.robot.ik.scene import IKScene
 from hoi_assist_env.world.builder import World
@@ -39,9 +42,6 @@ from hoi_assist_env.world.yumi import (
 
 #: Factor on the base velocity limits when the IK moves the base (whole-body reaching).
 REACH_BASE_SPEED = 0.2
-#: Distance (m) a held object keeps from the robot bodies of :data:`~hoi_assist_env.robot.ik.model.HELD_CLEAR_OF`
-#: (:meth:`WholeBodyIK.hold`).
-HELD_CLEARANCE_M = 0.01
 
 
 @dataclass(frozen=True)
@@ -112,67 +112,19 @@ class WholeBodyIK:
         names = [n for s in SIDES for n in ARM_JOINTS[s]] + list(BASE_JOINTS)
         self.velocity_limit = mink.VelocityLimit(m, {n: 1.0 for n in names})
 
-        robot_all, base_geoms, human = km.robot_geoms, km.base_geoms, self._human_ik_geoms.tolist()
-        self.held_limits = {
-            s: ActiveRowsCollisionLimit(
-                m,
-                [(list(self._held_proxy[s].values()), km.held_clear[s])],
-                minimum_distance_from_collisions=HELD_CLEARANCE_M,
-                collision_detection_distance=0.06,
-            )
-            for s in SIDES
-        }
-        # The velocity damper acts on a linearised distance: a margin and a gentler gain
-        # keep the true distance above the clearance (tested).
-        self.human_limit = SeparatingLimit(
-            m,
-            [(robot_all, human)],
-            gain=0.5,
-            minimum_distance_from_collisions=self.clearance_m + HUMAN_MARGIN_M,
-            collision_detection_distance=self.clearance_m + 0.15,
-        )
-
-        # The IK model's fingers are fixed closed; the real ones stand open by the gripper's
-        # opening (up to 25 mm each, more around a held object): pairs of a finger and the
-        # human's arms or head (what moves toward the robot) keep that much more distance.
-        def body(g: int) -> str:
-            return m.body(m.geom_bodyid[g]).name
-
-        moving = {int(self._human_ik_geoms[k]) for k in MOVING_CAPSULES}
-        self._finger_pairs = {
-            s: np.array(
-                [
-                    f"gripper_{s}_finger" in body(g1) and g2 in moving
-                    for g1, g2 in self.human_limit.geom_id_pairs
-                ],
-                dtype=bool,
-            )
-            for s in SIDES
-        }
-        self.human_limit.pair_extra = np.zeros(len(self.human_limit.geom_id_pairs))
+        limits = build_collision_limits(km, self.clearance_m)
+        self.held_limits, self.human_limit = limits.held, limits.human
+        self.furniture_limit, self.self_limit = limits.furniture, limits.arms
+        self._finger_pairs = limits.finger_pairs
         #: Whether the finger pairs get the extra distance (the controller sets it while the
         #: human's arms are active near the robot; a still human is kept at the plain clearance).
         self.finger_margin = False
-        self.furniture_limit = ActiveRowsCollisionLimit(
-            m,
-            [(km.arm_no_pads["r"] + km.arm_no_pads["l"] + base_geoms, km.furniture_geoms)],
-            minimum_distance_from_collisions=0.01,
-            collision_detection_distance=0.08,
-        )
-        self.self_limit = ActiveRowsCollisionLimit(
-            m,
-            [
-                (self._arm_geoms["r"], self._arm_geoms["l"]),
-                (self._arm_geoms["r"] + self._arm_geoms["l"], base_geoms),
-            ],
-            minimum_distance_from_collisions=0.01,
-            collision_detection_distance=0.06,
-        )
         # Pairs of :meth:`furniture_clearance`: the furniture limit's, without furniture lying
         # wholly below the chassis' ground clearance (the tripod's foot).
         pairs = np.asarray(self.furniture_limit.geom_id_pairs, dtype=np.int64).reshape(-1, 2)
         sweep = pairs[~np.isin(pairs, km.low_furniture).any(axis=1)]
-        human_pairs = np.array([(r, h) for r in robot_all for h in human], dtype=np.int64)
+        human = self._human_ik_geoms.tolist()
+        human_pairs = np.array([(r, h) for r in km.robot_geoms for h in human], dtype=np.int64)
         #: distance queries (perceived human, furniture along a straight leg)
         self.clearance = IKClearance(
             km, self.scene, world, human_pairs, sweep, self.furniture_limit.collision_detection_distance
@@ -304,61 +256,12 @@ class WholeBodyIK:
         """
         start = time.perf_counter()
         cfg = self.configuration
-        tasks: list = []
-        pos_err, rot_err = 0.0, 0.0
-        active = list(targets)
-        for side, (pos, rot) in targets.items():
-            task = self.tasks[side]
-            task.set_orientation_cost(orientation_cost)
-            target = mink.SE3.from_rotation_and_translation(
-                mink.SO3.from_matrix(np.asarray(rot)), np.asarray(pos)
-            )
-            task.set_target(target)
-            tasks.append(task)
-            current = self.tcp_pose(side)
-            pos_err = max(pos_err, float(np.linalg.norm(current.translation() - pos)))
-            rel = current.rotation().inverse() @ target.rotation()
-            rot_err = max(rot_err, float(np.linalg.norm(rel.log())))
-        cost = self._posture_cost.copy()
+        tasks, pos_err, rot_err = self._frame_tasks(targets, orientation_cost)
         frozen_base = not np.isfinite(base_cost)
-        cost[self._base_dof] = 0.0 if frozen_base else 0.02 * base_cost * np.array([1.0, 1.0, 10.0])
-        for s in SIDES:
-            if s not in targets:
-                cost[self._arm_dof[s]] = 1.0  # idle arm: back home firmly
-            elif posture_scale != 1.0:
-                cost[self._arm_dof[s]] *= posture_scale
-        self.posture.cost[:] = cost
-        target_q = cfg.q.copy()
-        target_q[self._ik_qpos[3:]] = self._home[self._ik_qpos[3:]]
-        if base_anchor is not None:
-            anchor = np.asarray(base_anchor, dtype=float).copy()
-            yaw = target_q[self._ik_qpos[2]]
-            anchor[2] = yaw + (anchor[2] - yaw + np.pi) % (2.0 * np.pi) - np.pi  # same branch as q
-            target_q[self._ik_qpos[:3]] = anchor
-        self.posture.set_target(target_q)
-        tasks.append(self.posture)
-        arm_limits = self._arm_velocity_limits
-        if arm_speed_scale != 1.0:
-            arm_limits = arm_limits * arm_speed_scale
-        base_limits = [
-            1e-6 if frozen_base else float(v) * base_speed_scale * REACH_BASE_SPEED
-            for v in BASE_VELOCITY_LIMITS
-        ]
-        self.velocity_limit.limit = np.concatenate([arm_limits, base_limits])
-        limits = [
-            self.config_limit,
-            self.velocity_limit,
-            self.human_limit,
-            self.self_limit,
-        ]
-        if furniture:
-            limits.append(self.furniture_limit)
-        for side in active:
-            obj_limit = self._object_limit(ignore_objects, side)
-            if obj_limit is not None:
-                limits.append(obj_limit)
-        if self.held is not None:
-            limits.append(self.held_limits[self.held[0]])
+        tasks.append(self._posture_task(targets, base_cost, base_anchor, posture_scale))
+        limits = self._limits(
+            list(targets), frozen_base, base_speed_scale, arm_speed_scale, furniture, ignore_objects
+        )
         feasible = True
         try:
             v = mink.solve_ik(cfg, tasks, self.dt, "daqp", damping=1e-3, limits=limits)
@@ -385,6 +288,85 @@ class WholeBodyIK:
             solve_time_s=elapsed,
             feasible=feasible,
         )
+
+    def _frame_tasks(
+        self, targets: dict[str, tuple[np.ndarray, np.ndarray]], orientation_cost: float
+    ) -> tuple[list, float, float]:
+        """The TCP frame tasks of ``targets``, and the largest position (m) and rotation (rad)
+        errors of the TCPs before the step."""
+        tasks: list = []
+        pos_err, rot_err = 0.0, 0.0
+        for side, (pos, rot) in targets.items():
+            task = self.tasks[side]
+            task.set_orientation_cost(orientation_cost)
+            target = mink.SE3.from_rotation_and_translation(
+                mink.SO3.from_matrix(np.asarray(rot)), np.asarray(pos)
+            )
+            task.set_target(target)
+            tasks.append(task)
+            current = self.tcp_pose(side)
+            pos_err = max(pos_err, float(np.linalg.norm(current.translation() - pos)))
+            rel = current.rotation().inverse() @ target.rotation()
+            rot_err = max(rot_err, float(np.linalg.norm(rel.log())))
+        return tasks, pos_err, rot_err
+
+    def _posture_task(
+        self,
+        targets: dict[str, tuple[np.ndarray, np.ndarray]],
+        base_cost: float,
+        base_anchor: np.ndarray | None,
+        posture_scale: float,
+    ) -> mink.PostureTask:
+        """The posture task toward home: idle arms firmly, the base by ``base_cost`` (frozen when
+        infinite) pulled to ``base_anchor``, the arms with a target scaled by ``posture_scale``."""
+        cost = self._posture_cost.copy()
+        frozen_base = not np.isfinite(base_cost)
+        cost[self._base_dof] = 0.0 if frozen_base else 0.02 * base_cost * np.array([1.0, 1.0, 10.0])
+        for s in SIDES:
+            if s not in targets:
+                cost[self._arm_dof[s]] = 1.0  # idle arm: back home firmly
+            elif posture_scale != 1.0:
+                cost[self._arm_dof[s]] *= posture_scale
+        self.posture.cost[:] = cost
+        target_q = self.configuration.q.copy()
+        target_q[self._ik_qpos[3:]] = self._home[self._ik_qpos[3:]]
+        if base_anchor is not None:
+            anchor = np.asarray(base_anchor, dtype=float).copy()
+            yaw = target_q[self._ik_qpos[2]]
+            anchor[2] = yaw + (anchor[2] - yaw + np.pi) % (2.0 * np.pi) - np.pi  # same branch as q
+            target_q[self._ik_qpos[:3]] = anchor
+        self.posture.set_target(target_q)
+        return self.posture
+
+    def _limits(
+        self,
+        active: list[str],
+        frozen_base: bool,
+        base_speed_scale: float,
+        arm_speed_scale: float,
+        furniture: bool,
+        ignore_objects: tuple[str, ...],
+    ) -> list:
+        """The step's limits: joint ranges, velocities (scaled), human, self, furniture, the
+        ``active`` arms' objects (less ``ignore_objects``) and the held object."""
+        arm_limits = self._arm_velocity_limits
+        if arm_speed_scale != 1.0:
+            arm_limits = arm_limits * arm_speed_scale
+        base_limits = [
+            1e-6 if frozen_base else float(v) * base_speed_scale * REACH_BASE_SPEED
+            for v in BASE_VELOCITY_LIMITS
+        ]
+        self.velocity_limit.limit = np.concatenate([arm_limits, base_limits])
+        limits = [self.config_limit, self.velocity_limit, self.human_limit, self.self_limit]
+        if furniture:
+            limits.append(self.furniture_limit)
+        for side in active:
+            obj_limit = self._object_limit(ignore_objects, side)
+            if obj_limit is not None:
+                limits.append(obj_limit)
+        if self.held is not None:
+            limits.append(self.held_limits[self.held[0]])
+        return limits
 
     def reachable(
         self,
