@@ -45,7 +45,9 @@ class _Timed:
 
 
 def single(episodes: int, subject: int, seed: int, perception: str) -> None:
-    env = HOIAssistEnv(subject=subject, perception=perception)
+    env = HOIAssistEnv(
+        subject=subject, perception=perception, privileged_info=True
+    )  # the oracle reads the script
     policy = PredictorPolicy(make_predictor("oracle"))
     world_step = _Timed(env.session.world.step)
     env.session.world.step = world_step

@@ -70,7 +70,7 @@ def main() -> None:
     if args.episodes < 1 or args.seed < 0:
         parser.error("--episodes must be >= 1 and --seed >= 0")
     print(machine_description())
-    env = HOIAssistEnv(max_episode_seconds=150.0)
+    env = HOIAssistEnv(max_episode_seconds=150.0, privileged_info=True)  # run_assist_episode reads the truth
     policy = PredictorPolicy(make_predictor(args.predictor))
     total_steps, touched = 0, 0
     for i in range(args.episodes):

@@ -10,9 +10,9 @@ Reward per step: ``-wait_cost_per_s * dt`` while the human waits, ``-wrong_fetch
 wrong delivery, ``-contact_penalty`` per robot-human contact onset (weights in
 :class:`~hoi_assist_env.envs.session.AssistConfig`; defaults 1 per second, 5, 10).
 
-``info`` (every step): ``truth`` (**privileged**: current label, planned and next planned labels,
-the script, what the human waits for, which objects started away and which of them are
-distractors), ``controller_status``, ``controller_target``, ``events`` (requests, human asks,
+``info`` (every step): ``truth`` only when the env was made with ``privileged_info=True``
+(**privileged**: current label, planned and next planned labels, the script, what the human waits
+for, which objects started away and which of them are distractors), ``controller_status``, ``controller_target``, ``events`` (requests, human asks,
 deliveries, failures, contacts of this step), ``waiting``, ``scores`` (the episode's
 :class:`EpisodeScores` so far, as a dict) and, when truncated, ``truncation_reason``. The reset
 ``info`` adds ``episode_seed`` and ``object_appearance``: (O, 17) appearance features of each
@@ -74,6 +74,11 @@ class HOIAssistEnv(gym.Env):
         controller_factory: builds the controller (tests swap in doubles; default: the product's).
         object_appearance: render the observer image at reset for ``info["object_appearance"]``
             (needed by predictors with ``uses_appearance``, e.g. ``gwr``); False gives None.
+        privileged_info: put ``info["truth"]`` (the script, the current and next planned label,
+            what the human waits for, which objects started away) in every step's info --
+            **privileged**, for the oracle policy, the benchmarks' timelines and the demo's
+            captions; False (default): no truth in ``info``, so a wrapper that feeds ``info`` to an
+            agent cannot leak the answer.
         **config: any other :class:`AssistConfig` field (``scenario``, ``activity_set``,
             ``n_activities``, ``p_away``, ``perception``, ``ask_after_s``, reward weights,
             ``clearance_m``). ``gym.make("hoi_assist_env/HOIAssist-v1")`` sets ``scenario="v1"``.
@@ -96,6 +101,7 @@ class HOIAssistEnv(gym.Env):
         height: int = 480,
         controller_factory: ControllerFactory | None = None,
         object_appearance: bool = True,
+        privileged_info: bool = False,
         **config: object,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -117,6 +123,7 @@ class HOIAssistEnv(gym.Env):
         self.width, self.height = int(width), int(height)
         self._factory = controller_factory
         self.object_appearance = bool(object_appearance)
+        self.privileged_info = bool(privileged_info)
         self._sessions: dict[int, AssistSession] = {}
         self.session = self._session(subject or 1)
         self.action_space = action_space()
@@ -201,8 +208,8 @@ class HOIAssistEnv(gym.Env):
     def _info(self, events: list[dict], waiting: bool) -> dict:
         session = self.session
         controller = session.controller
-        return {
-            "truth": session.truth(),
+        info = {"truth": session.truth()} if self.privileged_info else {}
+        return info | {
             "controller_status": str(getattr(controller.status, "value", controller.status)),
             "controller_target": controller.target,
             "events": events,

@@ -211,6 +211,11 @@ class PredictorPolicy:
         self.ledger.update(info)
         now = float(obs["time_s"][0])
         if self.privileged:
+            if "truth" not in info:
+                raise ValueError(
+                    "the oracle policy reads the script from info['truth'] (privileged): make the env with "
+                    "privileged_info=True, e.g. gym.make('hoi_assist_env/HOIAssist-v1', privileged_info=True)"
+                )
             return self._oracle(info["truth"], now)
         pred = self.predictor.observe(frame_from_observation(obs, self.appearance))
         self.last_prediction = pred

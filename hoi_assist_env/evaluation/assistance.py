@@ -238,10 +238,12 @@ def make_policy(
 
 def make_env(config: AssistConfig, policy, **kwargs) -> HOIAssistEnv:
     """The benchmark's env for ``config``: the observer render at reset only for a predictor
-    that reads object appearance."""
+    that reads object appearance; ``info["truth"]`` (privileged) on, for the episode's label
+    timeline and script in the scores and for the oracle row -- the other rows never read it."""
     predictor = getattr(policy, "predictor", None)
     fields = {k: getattr(config, k) for k in AssistConfig.__dataclass_fields__}
     kwargs.setdefault("object_appearance", bool(getattr(predictor, "uses_appearance", False)))
+    kwargs.setdefault("privileged_info", True)
     return HOIAssistEnv(**fields, **kwargs)
 
 
@@ -259,6 +261,11 @@ def run_assist_episode(
     """
     options = {"subject": subject} if subject is not None else None
     obs, info = env.reset(seed=seed, options=options)
+    if "truth" not in info:
+        raise ValueError(
+            "run_assist_episode scores the episode against its script (info['truth']): make the env with "
+            "privileged_info=True (make_env does)"
+        )
     policy.reset(info)
     timeline = {"time_s": [], "true": [], "predicted_next": [], "status": []}
     step_s = []

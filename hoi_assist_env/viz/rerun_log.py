@@ -125,6 +125,8 @@ class AssistRecording:
         self._poses.append(np.concatenate([d.xpos[self._moving], d.xquat[self._moving]], axis=1))
         self._joints.append(d.site_xpos[idx.skeleton_sites].copy())
         pred = policy.last_prediction if policy is not None else None
+        if "truth" not in info:
+            raise ValueError("the recording logs the true labels: make the env with privileged_info=True")
         self._scalars["labels/true_id"].append(float(info["truth"]["label"]))
         self._scalars["labels/predicted_next_id"].append(-1.0 if pred is None else float(pred.next))
         lead_s = getattr(policy, "lead_s", None)

@@ -22,7 +22,7 @@ def _run(env, policy, seed):
 
 @pytest.mark.slow
 def test_oracle_fetch_shortens_the_wait_against_reactive(small_dataset):
-    env = HOIAssistEnv(subject=1, max_episode_seconds=120)
+    env = HOIAssistEnv(subject=1, max_episode_seconds=120, privileged_info=True)
     oracle = _run(env, PredictorPolicy(make_predictor("oracle")), seed=4)
     assert oracle["truth"]["away"] == ["can"]
     s = oracle["scores"]

@@ -55,7 +55,13 @@ def test_every_fetchable_object_is_delivered(activity_set, obj):
     )
     fetched = FETCHED_FOR.get(obj, obj)
     assert fetched in scenario.away and (fetched in scenario.distractors) != needed
-    env = HOIAssistEnv(subject=subject, scenario="v1", activity_set=activity_set, object_appearance=False)
+    env = HOIAssistEnv(
+        subject=subject,
+        scenario="v1",
+        activity_set=activity_set,
+        object_appearance=False,
+        privileged_info=True,
+    )
     obs, info = env.reset(seed=3, options={"scenario": scenario})
     oracle = PredictorPolicy(make_predictor("oracle"))
     oracle.reset(info)

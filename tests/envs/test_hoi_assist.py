@@ -21,6 +21,7 @@ from tests.envs.doubles import teleport_factory
 def _env(**kw):
     kw.setdefault("subject", 1)
     kw.setdefault("controller_factory", teleport_factory)
+    kw.setdefault("privileged_info", True)  # the tests read the script and what was away
     return HOIAssistEnv(**kw)
 
 
@@ -36,10 +37,27 @@ def _episode(env, policy, seed):
 
 
 def test_registered_and_made_by_id():
-    env = gym.make("hoi_assist_env/HOIAssist-v0", subject=2, controller_factory=teleport_factory)
+    env = gym.make(
+        "hoi_assist_env/HOIAssist-v0", subject=2, controller_factory=teleport_factory, privileged_info=True
+    )
     obs, info = env.reset(seed=1)
     assert env.observation_space.contains(obs)
     assert info["subject"] == 2 and info["truth"]["away"]
+    env.close()
+
+
+def test_the_truth_is_in_info_only_when_asked_for():
+    """By default ``info`` carries no truth (a wrapper feeding ``info`` to an agent cannot leak the
+    script); the oracle policy, which reads it, says what to turn on."""
+    env = gym.make("hoi_assist_env/HOIAssist-v1", subject=2, controller_factory=teleport_factory)
+    obs, info = env.reset(seed=1)
+    assert "truth" not in info
+    obs, _, _, _, info = env.step(NO_REQUEST)
+    assert "truth" not in info
+    oracle = PredictorPolicy(make_predictor("oracle"))
+    oracle.reset(info)
+    with pytest.raises(ValueError, match="privileged_info=True"):
+        oracle.act(obs, info)
     env.close()
 
 

@@ -25,6 +25,7 @@ def _run(env, policy, seed):
 
 def _env(**kw):
     return HOIAssistEnv(
+        privileged_info=True,  # the oracle rows read the script; the tests read what was away
         subject=kw.pop("subject", 2),
         scenario="v1",
         controller_factory=teleport_factory,

@@ -65,7 +65,9 @@ def test_record_video_writes_a_file(tmp_path):
 def test_rerun_recording_is_written(tmp_path):
     from hoi_assist_env.viz.rerun_log import AssistRecording
 
-    env = HOIAssistEnv(subject=1, controller_factory=teleport_factory, max_episode_seconds=1.0)
+    env = HOIAssistEnv(
+        subject=1, controller_factory=teleport_factory, max_episode_seconds=1.0, privileged_info=True
+    )
     recording = AssistRecording(tmp_path / "episode.rrd", cameras=("overview",), image_size=(64, 48))
     run_assist_episode(env, PredictorPolicy(make_predictor("oracle")), seed=0, on_step=recording)
     recording.close()

@@ -50,7 +50,9 @@ def test_benchmark_scenarios_are_the_episodes_the_env_plays():
 
     config = AssistConfig(scenario="v1")
     (scenario, _), (second, _) = benchmark_scenarios(2, 7, config)
-    env = HOIAssistEnv(scenario="v1", controller_factory=teleport_factory, object_appearance=False)
+    env = HOIAssistEnv(
+        scenario="v1", controller_factory=teleport_factory, object_appearance=False, privileged_info=True
+    )
     _, info = env.reset(seed=8, options={"subject": 2})
     assert info["episode_seed"] == episode_seed(8)
     assert info["truth"]["script"] == list(second.script) and info["truth"]["away"] == list(second.away)
