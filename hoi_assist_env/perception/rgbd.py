@@ -17,6 +17,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from hoi_assist_env.gl_fork import before_context
+
 
 class _OwnedGLContext(mujoco.GLContext):
     """A GL context freed only by its renderer, after the renderer's ``MjrContext`` and with
@@ -45,6 +47,7 @@ class DepthSegmentationRenderer:
         self.model = model
         self.width, self.height = int(width), int(height)
         self._context = None
+        before_context()  # a clear error, not a hang, in a process forked after its parent rendered
         self._gl = _OwnedGLContext(self.width, self.height)
         self._gl.make_current()
         self._scene = mujoco.MjvScene(model, maxgeom=max_geom)

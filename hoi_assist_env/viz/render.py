@@ -11,6 +11,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from hoi_assist_env.gl_fork import before_context
 from hoi_assist_env.world.builder import World
 
 CAMERAS: tuple[str, ...] = ("observer", "robot_head", "overview")
@@ -30,6 +31,7 @@ class SceneRenderer:
             raise ValueError(f"image size {width}x{height} must be within 1x1..{max_w}x{max_h}")
         self.world = world
         self.width, self.height = width, height
+        before_context()  # a clear error, not a hang, in a process forked after its parent rendered
         self._renderer = mujoco.Renderer(world.model, height=height, width=width)
         self._option = mujoco.MjvOption()
         self._option.sitegroup[:] = 0  # sites are markers for code, not for pictures
