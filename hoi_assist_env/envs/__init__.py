@@ -1,9 +1,11 @@
-"""Environments: ``HOIAssist-v0`` (Gymnasium), its dm_control twin, and the predictor policy.
+"""Environments: ``HOIAssist-v1`` and ``-v0`` (Gymnasium), the dm_control twin, the predictor
+policy and the ``ForecastObservation`` wrapper.
 
-``import hoi_assist_env`` registers ``hoi_assist_env/HOIAssist-v0``.
+``import hoi_assist_env`` registers ``hoi_assist_env/HOIAssist-v1`` and ``-v0``.
 """
 
 from hoi_assist_env.envs.config import AssistConfig
+from hoi_assist_env.envs.forecast_observation import ForecastObservation
 from hoi_assist_env.envs.hoi_assist import HOIAssistEnv
 from hoi_assist_env.envs.scenario import Scenario, sample_scenario
 from hoi_assist_env.envs.session import AssistSession, EpisodeScores
@@ -14,6 +16,7 @@ __all__ = [
     "AssistConfig",
     "AssistSession",
     "EpisodeScores",
+    "ForecastObservation",
     "HOIAssistEnv",
     "Scenario",
     "decode_action",

@@ -17,7 +17,8 @@ from hoi_assist_env.envs import NO_REQUEST, HOIAssistEnv
 from hoi_assist_env.envs.dm_control_env import load
 from hoi_assist_env.envs.policy import PredictorPolicy
 from hoi_assist_env.evaluation.assistance import run_assist_episode
-from hoi_assist_env.predictors import make_predictor
+from hoi_assist_env.predictors import NEED_HORIZONS_S, BasePredictor, Prediction, make_predictor
+from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS
 from tests.envs.doubles import teleport_factory
 
 
@@ -108,3 +109,43 @@ def test_dm_control_pixels_wrapper_works():
     assert step.observation["pixels"].shape == (48, 64, 3)
     step = wrapped.step(np.zeros(2, np.int64))
     assert step.reward == pytest.approx(0.0) and step.observation["robot_qpos"].shape == (19,)
+
+
+class _ConstantHazard(BasePredictor):
+    """Every object needed at a constant rate; counts its frames (the wrapper feeds it each step)."""
+
+    name = "constant_hazard_test"
+    forecasts_needs = True
+
+    def reset(self) -> None:
+        super().reset()
+        self.frames = 0
+
+    def _observe(self, frame):
+        self.frames += 1
+        within = 1.0 - np.exp(-np.asarray(NEED_HORIZONS_S) / 120.0)
+        probs = np.tile(within, (len(FETCHABLE_OBJECTS), 1)).astype(np.float32)
+        return Prediction(current=-1, next=-1, confidence=0.0, need_probs=probs)
+
+
+def test_forecast_observation_adds_the_predictors_forecast():
+    from hoi_assist_env.envs import ForecastObservation
+
+    base = HOIAssistEnv(
+        scenario="v1", subject=1, controller_factory=teleport_factory, max_episode_seconds=2.0
+    )
+    predictor = _ConstantHazard()
+    env = ForecastObservation(base, predictor)
+    assert env.observation_space["need_probs"].shape == (len(FETCHABLE_OBJECTS), len(NEED_HORIZONS_S))
+    obs, info = env.reset(seed=0)
+    assert "truth" not in info and env.observation_space.contains(obs)
+    for _ in range(3):
+        obs, *_ = env.step(NO_REQUEST)
+    assert env.observation_space.contains(obs) and predictor.frames == 4
+    np.testing.assert_allclose(
+        obs["need_probs"][0], 1.0 - np.exp(-np.asarray(NEED_HORIZONS_S) / 120.0), rtol=1e-6
+    )
+    with pytest.raises(ValueError, match="privileged"):
+        ForecastObservation(base, make_predictor("oracle"))
+    with pytest.raises(ValueError, match="no need forecast"):
+        ForecastObservation(base, make_predictor("reactive"))
