@@ -3,6 +3,7 @@
 The physical controller's end-to-end episodes are in ``test_assist_physical.py``.
 """
 
+import re
 import warnings
 
 import gymnasium as gym
@@ -182,3 +183,19 @@ def test_object_appearance_only_when_asked():
     _, info = _env(object_appearance=False).reset(seed=3)
     assert info["object_appearance"] is None
     assert make_predictor("gwr").uses_appearance and not make_predictor("markov").uses_appearance
+
+
+def test_stable_baselines3_check_env_warns_only_about_the_2d_keys():
+    """SB3's checker (the `rl` extra) passes; its only warnings are the four documented ones: 2-D
+    Box keys, which its MultiInputPolicy flattens."""
+    sb3_checker = pytest.importorskip(
+        "stable_baselines3.common.env_checker", reason="the rl extra is not installed"
+    )
+    env = _env(scenario="v1", max_episode_seconds=2.0)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sb3_checker.check_env(env, warn=True)
+    keys = sorted(
+        re.search(r"observation (\w+) has an unconventional shape", str(w.message)).group(1) for w in caught
+    )
+    assert keys == ["object_boxes", "object_positions", "skeleton_2d", "skeleton_3d"]
