@@ -6,9 +6,9 @@ Streams (Section III-A): GWR_p learns body poses ``p`` (the 11 joints in the tor
 ``perception.appearance``), labelled with object classes by majority vote of the samples each
 neuron wins -- a unit that won none takes the class of its nearest voted unit, or an unseen
 subject's object could come out as no object at all. Eq. 1: the best-unit
-weights of GWR_p and GWR_m are delay-embedded over a window of ``window`` = 15 frames with lag
-``lag`` = 3 (components at t, t-3, ..., t-12: five per stream, 15 frames per action-object
-segment as the paper states). Eq. 2: the two embeddings and the one-hot of the GWR_o class of
+weights of GWR_p and GWR_m are delay-embedded with lag ``lag`` = 3 over the components that fit
+in ``window`` = 15 frames: t, t-3, ..., t-12, five per stream, so the embedding spans 13 frames
+(the paper states segments of 15 video frames; ``window`` is also the majority vote's length). Eq. 2: the two embeddings and the one-hot of the GWR_o class of
 the *involved* object -- the object in a hand, else the visible object nearest to a hand within
 0.35 m, else none -- form the action-object segment that GWR_a learns with temporal and label
 links (Algorithm 1, Eqs. 3, 5).
