@@ -8,7 +8,7 @@ import numpy as np
 from gymnasium import spaces
 
 from hoi_assist_env.envs.policy import frame_from_observation
-from hoi_assist_env.predictors import NEED_HORIZONS_S
+from hoi_assist_env.predictors import NEED_HORIZONS_S, BasePredictor
 from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS
 
 
@@ -28,7 +28,7 @@ class ForecastObservation(gym.Wrapper):
             privileged one (the oracle reads the script) is refused.
     """
 
-    def __init__(self, env: gym.Env, predictor) -> None:
+    def __init__(self, env: gym.Env, predictor: BasePredictor) -> None:
         super().__init__(env)
         if getattr(predictor, "privileged", False):
             raise ValueError(
