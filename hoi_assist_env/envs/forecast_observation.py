@@ -41,7 +41,9 @@ class ForecastObservation(gym.Wrapper):
                 "(forecasts_needs is False); the forecasting predictors say forecasts_needs = True"
             )
         if not isinstance(env.observation_space, spaces.Dict):
-            raise ValueError(f"ForecastObservation needs a Dict observation space, got {env.observation_space}")
+            raise ValueError(
+                f"ForecastObservation needs a Dict observation space, got {env.observation_space}"
+            )
         self.predictor = predictor
         self._appearance = None
         shape = (len(FETCHABLE_OBJECTS), len(NEED_HORIZONS_S))

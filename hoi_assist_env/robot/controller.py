@@ -28,7 +28,8 @@ human moves kinematically and can move into the robot, makes a pair inside the c
 separate again), the planner keeps the base's footprint the same distance from the human's, and
 base speed drops to 30% near the human. On top of that the controller *yields*: when any part of
 the human's body comes within ``clearance_m + guard_m`` of any robot geom, the task pauses (its
-timers and the fetch timeout stop), the grippers hold their opening, the base brakes and the arms
+timers and the fetch timeout stop; an idle robot's return home and to the parking spot waits
+too), the grippers hold their opening, the base brakes and the arms
 back off (toward the base and up); the task resumes 0.5 s after the human has left the band by
 3 cm. Arm speed falls with the remaining margin inside ``guard_m`` (to half at the clearance).
 The human is the one the robot perceives (:class:`~hoi_assist_env.robot.human_watch.HumanWatch`:
@@ -307,7 +308,7 @@ class FetchDeliverController:
     def step(self, frame=None) -> np.ndarray:
         """The (nu,) control vector for this control step (``frame``: optional perception Frame)."""
         self.watch.observe(frame)
-        change = self.guard.update(float(self.world.data.time), self.busy)
+        change = self.guard.update(float(self.world.data.time))
         if change is not None:  # the straight-line setpoints start afresh after a pause
             self.ctx.cart.clear()
             self._event(change[0], self.target, change[1])
@@ -331,7 +332,10 @@ class FetchDeliverController:
                 elif self._tree.status == Status.FAILURE:
                     self._finish(False, ctx.cause or "unreachable")
         if not self.busy:
-            self._idle()
+            if self.guard.yielding:  # idle too: arms home or a drive to the parking spot waits
+                self.guard.back_off(ctx, self.body.brake(), self.body.grip_setpoints())
+            else:
+                self._idle()
         now = self.ctx  # a new fetch's context, when the last one finished and a queued one began
         gripped = now.held if now.holding_ok() else None
         return self.body.command(

@@ -96,10 +96,13 @@ class HumanGuard:
         """The guard band's outer distance (m): clearance plus guard."""
         return self.clearance_m + self.guard_m
 
-    def update(self, now: float, busy: bool) -> tuple[str, str] | None:
+    def update(self, now: float) -> tuple[str, str] | None:
         """Measure the human at time ``now`` (s) and update the yield; returns ``("yield",
-        detail)`` or ``("resumed", detail)`` when it starts or ends this step (only while
-        ``busy``: a fetch runs), else None."""
+        detail)`` or ``("resumed", detail)`` when it starts or ends this step, else None.
+
+        The yield holds whether a fetch runs or not: after a failed delivery the idle robot's arms
+        went home and its base drove off beside a human still reaching into the zone (HOIAssist-v1
+        `lab`, `markov`, seed 24: 4 contacts, 838 N)."""
         self.watch.measure(self.clearance_m + 3.0 * self.guard_m)
         dist = self.watch.clearance
         self._human_moving = self.watch.approach_speed > YIELD_APPROACH_MPS
@@ -110,9 +113,6 @@ class HumanGuard:
             self._human_active_at = now
         self.ik.set_clearance(self.clearance_m + (MOVING_HUMAN_MARGIN_M if moving_near else 0.0))
         self.ik.finger_margin = now - self._human_active_at < FINGER_MARGIN_S
-        if not busy:
-            self.yielding = False
-            return None
         if not self.yielding:
             # Only a human moving toward the robot makes it yield: the robot's own approach to a
             # still human is bounded by the IK's clearance.
