@@ -123,13 +123,13 @@ class StraightOverTable(ArmOverTable):
         if self.waypoint == "over":
             self.k = -1  # it starts in the control step the spot was chosen
 
-    def update(self) -> Status:
-        a = self.attempt
-        a.observe(float(self.ctx.world.data.time), self.ctx.world.control_dt)
-        if self._finished is None and a.paused and self.ticked:
-            self.k, self.errs, self.direct = 0, [], False  # afresh: the arm backed off meanwhile
+    def after_pause(self) -> None:
+        if self.ticked:  # afresh: the arm backed off meanwhile
+            self.k, self.errs, self.direct = 0, [], False
+
+    def run(self) -> Status:
         self.ticked = True
-        return super().update()
+        return super().run()
 
     def stage(self, rot: np.ndarray) -> Status:
         ctx, a = self.ctx, self.attempt
@@ -176,13 +176,9 @@ class DownOnSpot(ArmOverTable):
         super().initialise()
         self.heights: list[float] = []  # TCP height per step, the last 6
 
-    def update(self) -> Status:
-        a = self.attempt
-        a.observe(float(self.ctx.world.data.time), self.ctx.world.control_dt)
-        if self._finished is None and a.paused:
-            a.lower_again = True
-            return Status.FAILURE
-        return super().update()
+    def after_pause(self) -> Status:
+        self.attempt.lower_again = True
+        return Status.FAILURE
 
     def stage(self, rot: np.ndarray) -> Status:
         ctx, a = self.ctx, self.attempt

@@ -84,8 +84,16 @@ class PlaceStep(StageLeaf):
         self.attempt = attempt
 
     def update(self) -> Status:
-        self.attempt.observe(float(self.ctx.world.data.time), self.ctx.world.control_dt)
+        a = self.attempt
+        a.observe(float(self.ctx.world.data.time), self.ctx.world.control_dt)
+        if self._finished is None and a.paused and (status := self.after_pause()) is not None:
+            return status
         return super().update()
+
+    def after_pause(self) -> Status | None:
+        """Called when the tree resumes after a pause, before this step's work: a status to
+        report instead of working, or None to go on (the default: nothing changes)."""
+        return None
 
     def tuck_other(self) -> None:
         self.ctx.tuck([self.attempt.other])

@@ -94,7 +94,7 @@ class WholeBodyIK:
         self._base_dof = self._ik_dof[:3]
         self._arm_dof = {s: self._ik_dof[3 + 7 * k : 10 + 7 * k] for k, s in enumerate(SIDES)}
         self._lo, self._hi, self._home = km.lo, km.hi, km.home
-        self._arm_geoms, self._held_proxy = km.arm_geoms, km.held_proxy
+        self._arm_geoms = km.arm_geoms
         self._object_ik_geoms = km.object_geoms
         self.tasks = {
             s: mink.FrameTask(TCP_SITES[s], "site", position_cost=1.0, orientation_cost=0.5, lm_damping=1e-3)
@@ -368,27 +368,6 @@ class WholeBodyIK:
             limits.append(self.held_limits[self.held[0]])
         return limits
 
-    def reachable(
-        self,
-        targets: dict[str, tuple[np.ndarray, np.ndarray]],
-        iterations: int = 150,
-        tolerance_m: float = 0.005,
-        tolerance_rad: float = 0.05,
-        ignore_objects: tuple[str, ...] = (),
-        base_cost: float = np.inf,
-        base_anchor: np.ndarray | None = None,
-        posture_scale: float = 1.0,
-    ) -> tuple[bool, str]:
-        """Dry run from the last :meth:`sync`: can the arms reach ``targets``? (ok, cause);
-        see :func:`~hoi_assist_env.robot.ik.dry_run.dry_run`."""
-        return dry_run(
-            self,
-            targets,
-            iterations=iterations,
-            tolerance_m=tolerance_m,
-            tolerance_rad=tolerance_rad,
-            ignore_objects=ignore_objects,
-            base_cost=base_cost,
-            base_anchor=base_anchor,
-            posture_scale=posture_scale,
-        )
+    #: Dry run from the last :meth:`sync`: can the arms reach ``targets``? ``(ok, cause)``
+    #: (:func:`~hoi_assist_env.robot.ik.dry_run.dry_run`, with this IK as its first argument).
+    reachable = dry_run
