@@ -20,7 +20,12 @@
     Gravity is compensated through the actuators (as the real controller does).
   - gripper_r / gripper_l: integrated-velocity servo on the mean finger opening (a fixed
     tendon), |v| <= 25 mm/s, setpoint 0..25 mm per finger; tendon force limit 40 N, i.e.
-    20 N on each finger.
+    20 N on each finger. Each finger's origin is 6.5 mm off the gripper's centre line (the
+    URDF's (0, -+0.0065, 0.0837)); its pad is shifted back by those 6.5 mm in the finger's
+    frame, so the two 19 mm pads face each other across the centre line, as the real fingers'
+    L-shaped bodies put them. Pads at the finger origins overlapped by 6 mm only: a cup held
+    5 mm off centre touched one pad's edge and was squeezed out over ~20 s of carrying and
+    placing (the fingers closed 4.6 mm on it) until the grip check took it for lost.
 
   Collision bits: robot geoms contype 2, conaffinity 15 (world 1, robot 2, objects 4, human 8).
 -->
@@ -164,13 +169,13 @@
                         <body name="gripper_r_finger_r" gravcomp="1" pos="0 -0.0065 0.0837" childclass="finger">
                           <joint name="gripper_r_joint"/>
                           <geom name="gripper_r_pad_r" type="box" size="0.004 0.0095 0.0235"
-                                pos="-0.004 0 0.0235" mass="0.01"/>
+                                pos="-0.004 0.0065 0.0235" mass="0.01"/>
                         </body>
                         <body name="gripper_r_finger_l" gravcomp="1" pos="0 0.0065 0.0837" quat="0 0 0 1"
                               childclass="finger">
                           <joint name="gripper_r_joint_m"/>
                           <geom name="gripper_r_pad_l" type="box" size="0.004 0.0095 0.0235"
-                                pos="-0.004 0 0.0235" mass="0.01"/>
+                                pos="-0.004 0.0065 0.0235" mass="0.01"/>
                         </body>
                       </body>
                     </body>
@@ -221,13 +226,13 @@
                         <body name="gripper_l_finger_r" gravcomp="1" pos="0 -0.0065 0.0837" childclass="finger">
                           <joint name="gripper_l_joint"/>
                           <geom name="gripper_l_pad_r" type="box" size="0.004 0.0095 0.0235"
-                                pos="-0.004 0 0.0235" mass="0.01"/>
+                                pos="-0.004 0.0065 0.0235" mass="0.01"/>
                         </body>
                         <body name="gripper_l_finger_l" gravcomp="1" pos="0 0.0065 0.0837" quat="0 0 0 1"
                               childclass="finger">
                           <joint name="gripper_l_joint_m"/>
                           <geom name="gripper_l_pad_l" type="box" size="0.004 0.0095 0.0235"
-                                pos="-0.004 0 0.0235" mass="0.01"/>
+                                pos="-0.004 0.0065 0.0235" mass="0.01"/>
                         </body>
                       </body>
                     </body>

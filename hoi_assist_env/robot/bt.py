@@ -51,9 +51,16 @@ from hoi_assist_env.robot.behaviours.grasp import grasp_with
 from hoi_assist_env.robot.behaviours.place import place_object
 from hoi_assist_env.robot.context import FetchContext
 
+#: After a slip or a drop the fetch restarts this long (s) later: the object first comes to rest.
+#: Restarted at once, the search saw a cup dropped over the table's side still falling (8 cm
+#: above the table top), "on no known surface" -- the fetch failed as ``fallen``, and the cup,
+#: which came to rest upright on the table in front of the robot, was never picked up again.
+REGRASP_SETTLE_S = 1.5
+
 
 class Regrasp(py_trees.decorators.Decorator):
-    """Restart the fetch once when the object slipped or dropped (recovery ``"regrasp"``)."""
+    """Restart the fetch once when the object slipped or dropped (recovery ``"regrasp"``),
+    :data:`REGRASP_SETTLE_S` after it (the arms and the base hold meanwhile)."""
 
     def __init__(
         self, name: str, child: py_trees.behaviour.Behaviour, ctx: FetchContext, attempts: int = 1
@@ -62,9 +69,22 @@ class Regrasp(py_trees.decorators.Decorator):
         self.ctx = ctx
         self.attempts = attempts
         self.used = 0
+        self.settle_steps = 0
 
     def initialise(self) -> None:
         self.used = 0
+        self.settle_steps = 0
+
+    def tick(self):
+        """While the object settles, do not tick the child (it restarts afterwards)."""
+        if self.settle_steps > 0:
+            self.settle_steps -= 1
+            if self.settle_steps == 0:
+                self.decorated.stop(Status.INVALID)
+            self.status = Status.RUNNING
+            yield self
+            return
+        yield from super().tick()
 
     def update(self) -> Status:
         status = self.decorated.status
@@ -80,7 +100,7 @@ class Regrasp(py_trees.decorators.Decorator):
             self.ctx.lost = False
             self.ctx.cart.clear()
             self.ctx.tried.clear()
-            self.decorated.stop(Status.INVALID)
+            self.settle_steps = max(1, int(round(REGRASP_SETTLE_S / self.ctx.world.control_dt)))
             return Status.RUNNING
         return status
 

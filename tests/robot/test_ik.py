@@ -64,8 +64,9 @@ def test_ik_keeps_the_clearance_to_the_human_even_when_asked_to_touch():
         closest_true = min(closest_true, _true_clearance(world, ik))
     # The IK keeps its clearance from the perceived body's capsules to within the velocity
     # damper's linearisation error against a gripper's box corners (the pair's nearest features
-    # jump as the gripper turns: 1 cm here); the avatar's own geoms lie inside the capsules.
-    assert closest >= 0.15 - 0.012, f"robot came {closest:.3f} m from the body's capsules"
+    # jump as the gripper turns: 1.3 cm here, with the finger pads centred between the fingers); the
+    # avatar's own geoms lie inside the capsules.
+    assert closest >= 0.15 - 0.014, f"robot came {closest:.3f} m from the body's capsules"
     assert closest_true >= 0.15, f"robot came {closest_true:.3f} m from the avatar's geoms"
     tcp = ik.tcp_pose("l").translation()
     assert np.linalg.norm(tcp - hand) > 0.1, "the TCP stopped short of the hand"

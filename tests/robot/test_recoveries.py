@@ -55,3 +55,29 @@ def test_other_arm_when_the_first_cannot_reach():
     assert grasped and grasped[0].detail.startswith("l arm"), controller.events
     assert any(e.kind == "failed" and e.detail.startswith("r arm") for e in controller.events)
     assert world.object_position("can")[2] > 0.95, "the can is lifted off the counter"
+
+
+def test_other_arm_drives_to_its_own_parking_pose_first():
+    # The cup at the low shelf's right end, the robot parked for its left arm: the left arm
+    # cannot reach it from there (the tucked right elbow meets the shelf's side), and the right
+    # arm, 0.4 m beside where it would work, could not either until the base moved over for it.
+    layout = {
+        "cup": Placement("shelf_low", dx=0.134, dy=-0.054),
+        "biscuit_box": Placement("shelf_high", dx=0.25, dy=0.0),  # where scenario v1 stores it
+    }
+    world = staged(layout, (2.2, 1.0, np.pi / 2))
+    controller = FetchDeliverController(world, perception="camera", first_arm="l")
+    controller.request(("wait", "cup"))
+    step_until(
+        world,
+        controller,
+        lambda: any(e.kind == "grasped" for e in controller.events) or not controller.busy,
+        30.0,
+    )
+    assert controller.recoveries["other_arm"] == 1, controller.events
+    assert any(e.kind == "failed" and e.detail.startswith("l arm") for e in controller.events)
+    parked = [e for e in controller.events if e.kind == "parked" and e.detail.startswith("other arm")]
+    assert parked, controller.events
+    grasped = [e for e in controller.events if e.kind == "grasped"]
+    assert grasped and grasped[0].detail.startswith("r arm"), controller.events
+    assert world.object_position("cup")[2] > 0.78, "the cup is lifted off the shelf"

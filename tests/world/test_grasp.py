@@ -109,3 +109,20 @@ def test_open_gripper_releases_the_can():
     hold_and_step(world, {"r": path[-1]}, {"r": 0.025}, ctrl, steps=45)
     assert _finger_normal_forces(world, "r", "can") == {"r": 0.0, "l": 0.0}
     np.testing.assert_allclose(d.qpos[world.index.gripper_qpos["r"]], 0.025, atol=1e-3)
+
+
+@pytest.mark.parametrize("side", ["r", "l"])
+def test_the_finger_pads_face_each_other_across_the_tcp_axis(side):
+    """Each finger's origin is 6.5 mm off the centre line (the URDF's); its pad is not: the two
+    pads overlap over their whole 19 mm width, centred on the TCP's axis, at any opening."""
+    world = build_world(1, seed=0)
+    m, d = world.model, world.data
+    for opening in (0.0, 0.012, 0.025):
+        d.qpos[world.index.gripper_qpos[side]] = opening
+        mujoco.mj_kinematics(m, d)
+        tcp = d.site(f"gripper_{side}_tcp")
+        rot, origin = tcp.xmat.reshape(3, 3), tcp.xpos
+        pads = [rot.T @ (d.geom(f"gripper_{side}_pad_{p}").xpos - origin) for p in ("r", "l")]
+        # In the TCP frame the fingers close along x: the pads differ along x only, mirrored.
+        np.testing.assert_allclose([pads[0][1], pads[1][1]], 0.0, atol=1e-6)
+        np.testing.assert_allclose(pads[0][[0, 2]] * [-1, 1], pads[1][[0, 2]], atol=1e-6)

@@ -21,6 +21,9 @@ PARK_SPOT = np.array([1.8, -1.4, 2.3])
 #: A parking pose stopped this far (m) short by other objects makes the other arm go first
 #: when its pose is stopped less (:meth:`DriveToTarget._park`).
 NEIGHBOUR_SHORT_M = 0.03
+#: The other-arm recovery drives to that arm's parking pose unless it lies this near the first
+#: arm's (m; :class:`OtherArmParksHere`).
+REPARK_SKIP_M = 0.05
 #: Posture weight factor while the arms return from the table after a delivery.
 RETREAT_POSTURE_SCALE = 0.1
 
@@ -157,8 +160,54 @@ class SpinSearch(Leaf):
         return Status.RUNNING
 
 
+def other_arm(side: str) -> str:
+    return "l" if side == "r" else "r"
+
+
+def arm_park_pose(ctx: FetchContext, surface: str, side: str) -> np.ndarray:
+    """The parking pose (x, y, yaw; world m, rad) for grasping the target on ``surface`` with
+    arm ``side``, clear of the other objects seen near it (``grasp.park_pose``)."""
+    target = ctx.pose.position[:2]
+    seen = ctx.perception.object_points(ctx.target_objects, target)
+    return park_pose(ctx.world, surface, target, side, obstacles=seen if len(seen) else None)
+
+
+class OtherArmParksHere(Leaf):
+    """Condition of the other-arm recovery: SUCCESS when both arms park alike for the target
+    (within :data:`REPARK_SKIP_M`; on the table, where the base stands between the legs and the
+    arm reaches sideways), so the other arm grasps from where the base stands; FAILURE (no
+    cause) when it must drive to its own pose first (:class:`DriveToTarget` ``arm="other"``).
+
+    Why: the first arm's pose for an object at an end of the low shelf keeps the chassis off
+    the shelf's side panel, 0.4 m sideways of where the other arm would work; the other arm
+    reaching from there failed ("pre-grasp not reached", 0.5 m off), and the policy retried the
+    fetch to the episode's end.
+    """
+
+    def run(self) -> Status:
+        ctx = self.ctx
+        surface = surface_of(ctx.world, ctx.pose.position, lowest_z=ctx.pose.lowest_z)
+        if surface is None:
+            return Status.SUCCESS  # nothing to park for: the grasp plan reports it
+        other = arm_park_pose(ctx, surface, other_arm(ctx.first_arm))
+        first = arm_park_pose(ctx, surface, ctx.first_arm)
+        return Status.SUCCESS if np.linalg.norm(other[:2] - first[:2]) < REPARK_SKIP_M else Status.FAILURE
+
+
 class DriveToTarget(Leaf):
-    """Plan to the parking pose for the first arm and drive there (arms tucked)."""
+    """Plan to the parking pose for an arm and drive there (arms tucked).
+
+    ``arm="first"``: the fetch's first arm (or the other one, when a neighbour blocks the first
+    arm's pose, :meth:`_park`); an object already in front of an arm needs no drive.
+    ``arm="other"`` (the other-arm recovery, after :class:`OtherArmParksHere` failed): the pose
+    of the arm the first did not fetch with (:func:`arm_park_pose`).
+    """
+
+    def __init__(self, name: str, ctx: FetchContext, arm: str = "first") -> None:
+        super().__init__(name, ctx)
+        if arm not in ("first", "other"):
+            raise ValueError(f"arm must be 'first' or 'other', got {arm!r}")
+        self.arm = arm
 
     def initialise(self) -> None:
         super().initialise()
@@ -173,10 +222,18 @@ class DriveToTarget(Leaf):
             if surface is None:
                 ctx.event("failed", "the object stands on no known surface (tipped over or fallen)")
                 return self.fail("fallen")
-            if ctx.within_reach(ctx.pose.position):
+            if self.arm == "other":
+                goal = arm_park_pose(ctx, surface, other_arm(ctx.first_arm))
+                ctx.event(
+                    "parked",
+                    f"other arm: {np.linalg.norm(goal[:2] - ctx.base_pose[:2]) * 100:.0f} cm to its parking pose",
+                )
+            elif ctx.within_reach(ctx.pose.position):
                 ctx.hold = ctx.base_pose
                 return Status.SUCCESS  # already standing at it
-            self.drive = RouteDrive(ctx, self._park(surface), tolerance_m=0.01, side_step=True)
+            else:
+                goal = self._park(surface)
+            self.drive = RouteDrive(ctx, goal, tolerance_m=0.01, side_step=True)
             if not self.drive.planned:
                 ctx.event("failed", "no path to the parking pose")
                 return self.fail("unreachable")

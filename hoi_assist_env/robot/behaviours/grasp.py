@@ -4,6 +4,8 @@
 Grasp<arm>              Sequence
   ChooseArm             the arm; the other arm first lets the first go home (recovery "other_arm")
   Rehome                (other arm only) tuck for 25 steps, look again at full resolution
+  ParkOtherArm          (other arm only) Selector: OtherArmParksHere | Repark (drive to the
+                        other arm's parking pose, look again)
   RetryAfterMiss        a miss at the object -> back out, look again, once more (GRASP_RETRIES)
     GraspAttempt        Selector
       Reach             Sequence: PlanGrasp -> PreGrasp -> Hover -> Insert -> Close
@@ -27,6 +29,7 @@ import py_trees
 from py_trees.common import Status
 
 from hoi_assist_env.robot.behaviours.base import RestartWhenAsked, StageLeaf
+from hoi_assist_env.robot.behaviours.drive import DriveToTarget, Localise, OtherArmParksHere
 from hoi_assist_env.robot.grasp import GraspPlan, grasp_plan, surface_of
 from hoi_assist_env.world.geometry import rot_z
 from hoi_assist_env.world.objects import OBJECTS
@@ -35,8 +38,10 @@ from hoi_assist_env.world.yumi import GRIPPER_OPEN_M
 #: Posture weight of the base (relative to the arms) while reaching: it moves where that helps.
 BASE_COST = 10.0
 #: A lift that stalls this near its pose (m) once its time is up carries the object on: failing
-#: there opened the fingers over the shelf edge and dropped the object out of reach.
-LIFT_STALL_OK_M = 0.025
+#: there opened the fingers over the shelf edge and dropped the object out of reach (on the
+#: floor, where nothing picks it up: the episode was lost). 25 mm let a cup lifted by the left
+#: arm at the low shelf's right end, 26 mm short, fall to the floor.
+LIFT_STALL_OK_M = 0.05
 #: Retries of one arm after a miss at the object (re-localised each time).
 GRASP_RETRIES = 1
 
@@ -337,7 +342,20 @@ def grasp_with(name: str, ctx, which: str) -> py_trees.behaviour.Behaviour:
     )
     first = [ChooseArm("ChooseArm", ctx, attempt)]
     if which == "other":
-        first.append(Rehome("Rehome", ctx, attempt))
+        repark = py_trees.composites.Sequence(
+            "Repark",
+            memory=True,
+            children=[
+                DriveToTarget("DriveToOtherArmPose", ctx, arm="other"),
+                Localise("LocaliseForOtherArm", ctx, fine=True),
+            ],
+        )
+        first += [
+            Rehome("Rehome", ctx, attempt),
+            py_trees.composites.Selector(
+                "ParkOtherArm", memory=True, children=[OtherArmParksHere("OtherArmParksHere", ctx), repark]
+            ),
+        ]
     return py_trees.composites.Sequence(
         name,
         memory=True,
