@@ -8,9 +8,12 @@ robot's ctrl; the physics advances 16 substeps; ``after_step``: perception and s
 dm_control's wrappers (for example ``dm_control.suite.wrappers.pixels``, which renders through
 ``physics.render``) and ``dm_env`` agents work unchanged.
 
-Specs mirror :mod:`hoi_assist_env.envs.spaces`: the action is an int64 ``BoundedArray`` of
-shape (2,) (0 = no request), observations the same keys, shapes and bounds as the Gymnasium
-``Dict`` (discrete entries as int64 bounded arrays). Reward as in ``HOIAssist-v0``. The
+Specs mirror :mod:`hoi_assist_env.envs.spaces` for the config's scenario: the action is an
+int64 ``BoundedArray`` -- a scalar 0..6 in ``v1`` (0 = no request, k = fetch object k - 1), shape
+(2,) in ``v0`` -- observations the same keys, shapes and bounds as the Gymnasium ``Dict``
+(discrete entries as int64 bounded arrays). One ``step`` is one 30 Hz control step (the twin
+has no decision interval: a dm_env agent that wants one repeats its action, or acts on every
+step). Reward as in ``HOIAssist-v0``. The
 episode ends with discount 0 when the script ends, and with discount 1 at the time limit or
 on a physics warning (truncation).
 """
@@ -26,7 +29,7 @@ from gymnasium import spaces as gym_spaces
 
 from hoi_assist_env.envs.config import AssistConfig
 from hoi_assist_env.envs.session import AssistSession, ControllerFactory
-from hoi_assist_env.envs.spaces import ObservationEncoder, action_space, decode_action
+from hoi_assist_env.envs.spaces import ObservationEncoder, action_space, decode
 
 
 def _spec(name: str, space) -> specs.Array:
@@ -53,7 +56,7 @@ class AssistTask(control.Task):
         self.session = session
         self._random = random if isinstance(random, np.random.RandomState) else np.random.RandomState(random)
         self.encoder = ObservationEncoder(session.world, session.config.max_episode_seconds, (640, 480))
-        self._action_space = action_space()
+        self._action_space = action_space(session.config.scenario)
         self._reward = 0.0
         self._result = None
         self.last_info: dict = {}
@@ -68,7 +71,7 @@ class AssistTask(control.Task):
         self._reward = 0.0
 
     def before_step(self, action, physics) -> None:
-        label, refusal = decode_action(np.asarray(action))
+        label, refusal = decode(self.session.config.scenario, np.asarray(action))
         ctrl, events = self.session.before_physics(label)
         if refusal is not None:
             events.insert(0, {"kind": "request", "by": "agent", "accepted": False, "reason": refusal})
@@ -80,8 +83,10 @@ class AssistTask(control.Task):
         self.last_info = {"events": self._result.events, "truth": self.session.truth()}
 
     def action_spec(self, physics) -> specs.BoundedArray:
-        nvec = self._action_space.nvec
-        return specs.BoundedArray((2,), np.int64, np.zeros(2, np.int64), nvec - 1, name="request")
+        """The Gymnasium env's action space as a dm_env spec (``v1``: a scalar 0..6, ``v0``: (2,))."""
+        return _spec(
+            "fetch" if isinstance(self._action_space, gym_spaces.Discrete) else "request", self._action_space
+        )
 
     def observation_spec(self, physics) -> dict:
         return {k: _spec(k, s) for k, s in self.encoder.space.spaces.items()}

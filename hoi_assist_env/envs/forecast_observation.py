@@ -7,7 +7,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from hoi_assist_env.envs.policy import frame_from_observation
+from hoi_assist_env.envs.policy import check_every_frame, frames_of_step
 from hoi_assist_env.predictors import NEED_HORIZONS_S, BasePredictor
 from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS
 
@@ -53,6 +53,7 @@ class ForecastObservation(gym.Wrapper):
 
     def reset(self, *, seed=None, options=None):
         obs, info = self.env.reset(seed=seed, options=options)
+        check_every_frame(info, f"ForecastObservation's predictor {self.predictor.name!r}")
         self.predictor.reset()
         self._appearance = info.get("object_appearance")
         if getattr(self.predictor, "uses_appearance", False) and self._appearance is None:
@@ -64,10 +65,11 @@ class ForecastObservation(gym.Wrapper):
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
-        return self._with_forecast(obs), reward, terminated, truncated, info
+        return self._with_forecast(obs, info), reward, terminated, truncated, info
 
-    def _with_forecast(self, obs: dict) -> dict:
-        prediction = self.predictor.observe(frame_from_observation(obs, self._appearance))
+    def _with_forecast(self, obs: dict, info: dict | None = None) -> dict:
+        for frame in frames_of_step(obs, info or {}, self._appearance):
+            prediction = self.predictor.observe(frame)
         if prediction.need_probs is None:
             raise ValueError(f"predictor {self.predictor.name!r} returned no need forecast for this frame")
         return {**obs, "need_probs": np.asarray(prediction.need_probs, dtype=np.float32)}

@@ -1,12 +1,14 @@
 """``hoi_assist_env/HOIAssist-v0`` and ``HOIAssist-v1``: the Gymnasium environment.
 
 A thin front end over :class:`~hoi_assist_env.envs.session.AssistSession`: the agent is the
-decision maker of the robot -- each step it may send one ``<action, object>`` request to the
-fetch-and-deliver controller (spaces in :mod:`hoi_assist_env.envs.spaces`). One step is one
-30 Hz control step (16 physics substeps). The two versions differ in the episode set-up
-(``scenario``, :mod:`hoi_assist_env.envs.scenario`) and nothing else.
+decision maker of the robot -- each step it may send one request to the fetch-and-deliver
+controller (spaces in :mod:`hoi_assist_env.envs.spaces`): in ``v1`` which object to fetch
+(``Discrete(7)``), in ``v0`` an ``<action, object>`` label. One step is one decision interval
+(``decision_interval_s``: 0.5 s, 15 control steps, in ``v1``; one 30 Hz control step of 16 physics
+substeps in ``v0``). The versions differ in the episode set-up (``scenario``,
+:mod:`hoi_assist_env.envs.scenario`), the action and the decision interval.
 
-Reward per step: ``-wait_cost_per_s * dt`` while the human waits, ``-wrong_fetch_penalty`` per
+Reward per control step (summed over a decision interval): ``-wait_cost_per_s * dt`` while the human waits, ``-wrong_fetch_penalty`` per
 wrong delivery, ``-contact_penalty`` per robot-human contact onset (weights in
 :class:`~hoi_assist_env.envs.session.AssistConfig`; defaults 1 per second, 5, 10).
 
@@ -15,11 +17,15 @@ wrong delivery, ``-contact_penalty`` per robot-human contact onset (weights in
 for, which objects started away and which of them are distractors), ``controller_status``, ``controller_target``, ``events`` (requests, human asks,
 deliveries, failures, contacts of this step), ``waiting``, ``scores`` (the episode's
 :class:`EpisodeScores` so far, as a dict) and, when truncated, ``truncation_reason``. The reset
-``info`` adds ``episode_seed`` and ``object_appearance``: (O, 17) appearance features of each
+``info`` adds ``episode_seed``, ``scenario`` (which action the env takes: policies read it),
+``decision_interval_s``, ``step_observations`` (whether steps carry every control step's
+observation, ``info["step_observations"]``) and ``object_appearance``: (O, 17) appearance features of each
 object in one observer image of the first state (what the ``gwr`` predictor's object network
 reads), or None when the env was made with ``object_appearance=False`` (saves one off-screen
-render per reset). Terminates when the script ends; truncates at ``max_episode_seconds`` or on a
-MuJoCo physics warning.
+render per reset). Terminates when the script ends; truncates at ``max_episode_seconds``, on a
+MuJoCo physics warning, or (made by ``gym.make``) at ``spec.max_episode_steps`` -- 1800 decisions
+in ``v1`` (900 s, the longest default episode), 9000 in ``v0`` (300 s) -- each with its
+``truncation_reason`` (the step limit's from :class:`~hoi_assist_env.envs.truncation.TruncationReason`).
 
 Version history:
 
@@ -27,7 +33,9 @@ Version history:
   activities (15-90 s) that need nothing the robot fetches; the kitchen holds every fetchable
   object of the set that is not on the table, at least two of them distractors the script never
   needs (fetching one is a wrong fetch); ``max_episode_seconds`` 600 s (daily) or 900 s (lab)
-  by default. Same spaces and reward as v0.
+  by default. The action names the object to fetch (``Discrete(1 + 6)``, every action a valid
+  request); the agent decides every 0.5 s; ``spec.max_episode_steps`` 1800. Same observation
+  space and reward as v0.
 - v0: initial version (scenario ``v0``: 3 activities drawn from start weights; every away object
   is needed).
 """
@@ -41,10 +49,17 @@ from hoi_assist_env.data.record import observe_appearance
 from hoi_assist_env.envs.config import AssistConfig
 from hoi_assist_env.envs.scenario import Scenario
 from hoi_assist_env.envs.session import AssistSession, ControllerFactory
-from hoi_assist_env.envs.spaces import ObservationEncoder, action_space, decode_action
+from hoi_assist_env.envs.spaces import ObservationEncoder, action_space, decode
 from hoi_assist_env.world.anthropometry import DEFAULT_BODIES
+from hoi_assist_env.world.builder import CONTROL_HZ
 
 CAMERAS = ("overview", "observer", "robot_head")
+#: The control step (s): the controller, the human and the perception run at 30 Hz.
+CONTROL_DT_S = 1.0 / CONTROL_HZ
+#: Default seconds between the agent's decisions, per scenario: ``v1`` acts every 0.5 s (15
+#: control steps, their rewards summed): a fetch takes ~30 s, and one decision per control step
+#: put the decision that matters ~900 steps before its reward. ``v0``: every control step.
+DECISION_INTERVAL_S: dict[str, float] = {"v0": CONTROL_DT_S, "v1": 0.5}
 
 
 def episode_seed(reset_seed: int) -> int:
@@ -57,6 +72,18 @@ def episode_seed(reset_seed: int) -> int:
 
 def _draw_episode_seed(rng: np.random.Generator) -> int:
     return int(rng.integers(0, 2**31 - 1))
+
+
+def control_steps_per_decision(decision_interval_s: float) -> int:
+    """Control steps in one decision interval; ValueError unless it is a positive multiple of
+    the control step (1/30 s)."""
+    steps = float(decision_interval_s) / CONTROL_DT_S if np.isfinite(decision_interval_s) else np.nan
+    if not (steps >= 1.0 - 1e-9 and abs(steps - round(steps)) < 1e-6):
+        raise ValueError(
+            f"decision_interval_s must be a positive multiple of the control step (1/{CONTROL_HZ} s), "
+            f"e.g. {CONTROL_DT_S:.6f}, 0.1 or 0.5; got {decision_interval_s!r}"
+        )
+    return int(round(steps))
 
 
 class HOIAssistEnv(gym.Env):
@@ -74,6 +101,17 @@ class HOIAssistEnv(gym.Env):
         controller_factory: builds the controller (tests swap in doubles; default: the product's).
         object_appearance: render the observer image at reset for ``info["object_appearance"]``
             (needed by predictors with ``uses_appearance``, e.g. ``gwr``); False gives None.
+        decision_interval_s: seconds between the agent's decisions, a multiple of the 1/30 s
+            control step (None: :data:`DECISION_INTERVAL_S`, 0.5 s in ``v1``, one control step
+            in ``v0``). One :meth:`step` runs that many control steps: the action's request goes
+            to the controller in the first, the rewards are summed, ``info["events"]`` holds
+            all of them, the observation is the last one's; an episode's end stops it early.
+            The benchmarks act every control step (their predictors read every frame).
+        step_observations: also put every control step's observation of the interval in
+            ``info["step_observations"]`` (a list, the last one the step's observation): what
+            a predictor that reads every frame needs when the agent decides less often
+            (:class:`~hoi_assist_env.envs.policy.PredictorPolicy`,
+            :class:`~hoi_assist_env.envs.forecast_observation.ForecastObservation`).
         privileged_info: put ``info["truth"]`` (the script, the current and next planned label,
             what the human waits for, which objects started away) in every step's info --
             **privileged**, for the oracle policy, the benchmarks' timelines and the demo's
@@ -102,6 +140,8 @@ class HOIAssistEnv(gym.Env):
         controller_factory: ControllerFactory | None = None,
         object_appearance: bool = True,
         privileged_info: bool = False,
+        decision_interval_s: float | None = None,
+        step_observations: bool = False,
         **config: object,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -117,6 +157,11 @@ class HOIAssistEnv(gym.Env):
         if unknown:
             raise TypeError(f"unknown option(s) {unknown}; valid options: {sorted(valid)}")
         self.config = AssistConfig(noise=noise, max_episode_seconds=max_episode_seconds, **config)
+        if decision_interval_s is None:
+            decision_interval_s = DECISION_INTERVAL_S[self.config.scenario]
+        self.control_steps_per_decision = control_steps_per_decision(decision_interval_s)
+        self.decision_interval_s = self.control_steps_per_decision * CONTROL_DT_S
+        self.step_observations = bool(step_observations)
         self.render_mode = render_mode
         self.fixed_subject = subject
         self.camera = camera
@@ -126,7 +171,7 @@ class HOIAssistEnv(gym.Env):
         self.privileged_info = bool(privileged_info)
         self._sessions: dict[int, AssistSession] = {}
         self.session = self._session(subject or 1)
-        self.action_space = action_space()
+        self.action_space = action_space(self.config.scenario)
         self.observation_space = self._encoder.space
         self._renderer = None
         #: the 320 x 240 observer renderer of ``object_appearance``, kept across resets
@@ -167,6 +212,9 @@ class HOIAssistEnv(gym.Env):
         obs = self._encoder(frame, self.session.controller, self.session.time)
         info = self._info([], waiting=False)
         info["episode_seed"] = session_seed
+        info["scenario"] = self.config.scenario
+        info["decision_interval_s"] = self.decision_interval_s
+        info["step_observations"] = self.step_observations
         info["object_appearance"] = self._appearance() if self.object_appearance else None
         return obs, info
 
@@ -180,12 +228,19 @@ class HOIAssistEnv(gym.Env):
     def step(self, action):
         if self._needs_reset:
             raise RuntimeError("call reset() before step(), and again after an episode ends")
-        label, refusal = decode_action(action)
+        label, refusal = decode(self.config.scenario, action)
         session = self.session
-        ctrl, _ = session.before_physics(label)
-        session.world.step(ctrl)
-        result = session.after_physics()
-        events = result.events
+        reward, events, step_obs = 0.0, [], []
+        for k in range(self.control_steps_per_decision):
+            ctrl, _ = session.before_physics(label if k == 0 else None)
+            session.world.step(ctrl)
+            result = session.after_physics()
+            reward += float(result.reward)
+            events.extend(result.events)
+            if self.step_observations:
+                step_obs.append(self._encoder(result.frame, session.controller, session.time))
+            if result.terminated or result.truncated:
+                break
         if refusal is not None:
             events.insert(
                 0,
@@ -197,13 +252,16 @@ class HOIAssistEnv(gym.Env):
                     "reason": refusal,
                 },
             )
-        obs = self._encoder(result.frame, session.controller, session.time)
+        truncated, reason = bool(result.truncated), result.truncation_reason
+        obs = step_obs[-1] if step_obs else self._encoder(result.frame, session.controller, session.time)
         info = self._info(events, result.waiting)
-        if result.truncation_reason is not None:
-            info["truncation_reason"] = result.truncation_reason
-        if result.terminated or result.truncated:
+        if self.step_observations:
+            info["step_observations"] = step_obs
+        if reason is not None:
+            info["truncation_reason"] = reason
+        if result.terminated or truncated:
             self._needs_reset = True
-        return obs, float(result.reward), bool(result.terminated), bool(result.truncated), info
+        return obs, reward, bool(result.terminated), truncated, info
 
     def _info(self, events: list[dict], waiting: bool) -> dict:
         session = self.session

@@ -15,6 +15,9 @@ Two commit rules (``rule``):
 - ``"auto"`` (default): ``forecast`` for a prediction that carries a forecast, else
   ``next_segment``.
 
+Actions follow the env's scenario, read from the reset ``info["scenario"]`` (``v1``: the object to
+fetch; ``v0``: a label; :func:`~hoi_assist_env.envs.spaces.request_action`); without it, ``v1``.
+
 Each object is requested once, and again only ``retry_after_s`` (5 s) after a fetch of it
 failed or dropped it, so the agent does not flood the controller; an object the environment
 reports within reach (a refused request, at no cost) is not requested again.
@@ -42,8 +45,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from hoi_assist_env.envs.hoi_assist import CONTROL_DT_S
 from hoi_assist_env.envs.session import CONTROLLER_STATUSES
-from hoi_assist_env.envs.spaces import NO_REQUEST, encode_request
+from hoi_assist_env.envs.spaces import no_request, request_action
 from hoi_assist_env.perception.frame import Frame
 from hoi_assist_env.predictors.base import (
     DEFAULT_LEAD_S,
@@ -79,6 +83,25 @@ def frame_from_observation(obs: dict, appearance: np.ndarray | None = None, imag
         held=np.asarray(obs["held"], dtype=np.int64) - 1,
         object_appearance=appearance,
     )
+
+
+def check_every_frame(reset_info: dict, who: str) -> None:
+    """ValueError unless a predictor fed from this env sees every control step's frame: the env
+    decides every control step, or its steps carry ``info["step_observations"]``."""
+    interval = float(reset_info.get("decision_interval_s", CONTROL_DT_S))
+    if interval > CONTROL_DT_S + 1e-9 and not reset_info.get("step_observations", False):
+        raise ValueError(
+            f"{who} reads every 1/30 s frame, but this env decides every {interval:g} s: make it with "
+            "step_observations=True (each step's info then holds every control step's observation) "
+            "or decision_interval_s=1/30"
+        )
+
+
+def frames_of_step(obs: dict, info: dict, appearance: np.ndarray | None = None) -> list[Frame]:
+    """The frames one env step covers, oldest first: those of ``info["step_observations"]`` when
+    the env gives them, else the observation's."""
+    observations = info.get("step_observations") or [obs]
+    return [frame_from_observation(o, appearance) for o in observations]
 
 
 def request_label_for(label: int) -> tuple[int, str] | None:
@@ -203,11 +226,14 @@ class PredictorPolicy:
         if not self.privileged:
             self.predictor.reset()
         self.appearance = info.get("object_appearance")
+        self.scenario = info.get("scenario", "v1")
+        if not self.privileged and info:
+            check_every_frame(info, f"predictor {self.predictor.name!r}")
         self.ledger.reset()
         self.last_prediction = None
 
-    def act(self, obs: dict, info: dict) -> np.ndarray:
-        """The action for this step: a request (2,) or :data:`NO_REQUEST`."""
+    def act(self, obs: dict, info: dict):
+        """The action for this step: a request, or the scenario's no-request action."""
         self.ledger.update(info)
         now = float(obs["time_s"][0])
         if self.privileged:
@@ -217,14 +243,15 @@ class PredictorPolicy:
                     "privileged_info=True, e.g. gym.make('hoi_assist_env/HOIAssist-v1', privileged_info=True)"
                 )
             return self._oracle(info["truth"], now)
-        pred = self.predictor.observe(frame_from_observation(obs, self.appearance))
+        for frame in frames_of_step(obs, info, self.appearance):
+            pred = self.predictor.observe(frame)
         self.last_prediction = pred
         forecast = self.rule == "forecast" or (self.rule == "auto" and pred.need_probs is not None)
         obj, label = self._forecast(pred, obs, now) if forecast else self._next_segment(pred, now)
         if obj is None:
-            return NO_REQUEST
+            return no_request(self.scenario)
         self.ledger.requested.add(obj)
-        return encode_request(label)
+        return request_action(self.scenario, obj, label)
 
     def _next_segment(self, pred: Prediction, now: float) -> tuple[str | None, int]:
         if pred.next == NO_PREDICTION or pred.confidence < self.commit_threshold:
@@ -252,7 +279,7 @@ class PredictorPolicy:
             return None, -1
         return best, wait_label(best)  # "wait <object>" requests the object
 
-    def _oracle(self, truth: dict, now: float) -> np.ndarray:
+    def _oracle(self, truth: dict, now: float):
         script, i = truth["script"], truth["script_index"]
         away = set(truth["away"])
         delivered = self.ledger.delivered
@@ -261,11 +288,11 @@ class PredictorPolicy:
                 fetched = FETCHED_FOR.get(obj, obj)
                 if fetched in away and fetched not in delivered and obj not in delivered:
                     if obj in self.ledger.requested or now < self.ledger.retry_at.get(obj, -np.inf):
-                        return NO_REQUEST  # one fetch at a time, in the order of need
+                        return no_request(self.scenario)  # one fetch at a time, in the order of need
                     self.ledger.requested.add(obj)
                     self.last_prediction = Prediction(int(truth["label"]), int(label), 1.0)
-                    return encode_request(label if label_of(label)[1] == obj else wait_label(obj))
-        return NO_REQUEST
+                    return request_action(self.scenario, obj, label if label_of(label)[1] == obj else None)
+        return no_request(self.scenario)
 
 
 class FetchAllPolicy:
@@ -294,6 +321,7 @@ class FetchAllPolicy:
         self.order: tuple[str, ...] = self.fixed_order or FETCHABLE_OBJECTS
         self.ledger = RequestLedger(retry_after_s)
         self.last_prediction: Prediction | None = None
+        self.scenario = "v1"
 
     def config(self) -> dict:
         return {
@@ -305,6 +333,7 @@ class FetchAllPolicy:
     def reset(self, info: dict) -> None:
         """Start an episode: clear the requests; draw this episode's order (unless fixed)."""
         self.ledger.reset()
+        self.scenario = info.get("scenario", "v1")
         if self.fixed_order is None:
             episode_seed = info.get("episode_seed")
             if episode_seed is None:
@@ -315,16 +344,16 @@ class FetchAllPolicy:
             rng = np.random.default_rng([self.seed, int(episode_seed)])
             self.order = tuple(FETCHABLE_OBJECTS[i] for i in rng.permutation(len(FETCHABLE_OBJECTS)))
 
-    def act(self, obs: dict, info: dict) -> np.ndarray:
+    def act(self, obs: dict, info: dict):
         self.ledger.update(info)
         if not robot_free(obs):
-            return NO_REQUEST
+            return no_request(self.scenario)
         now = float(obs["time_s"][0])
         for obj in self.order:
             if self.ledger.may_request(obj, now):
                 self.ledger.requested.add(obj)
-                return encode_request(wait_label(obj))
-        return NO_REQUEST
+                return request_action(self.scenario, obj)
+        return no_request(self.scenario)
 
 
 #: Policies that are not a predictor, by name (the benchmark's ``--policy``).

@@ -1,9 +1,18 @@
-"""Action and observation spaces of ``HOIAssist-v0``, and the encoders between them and the session.
+"""Action and observation spaces of ``HOIAssist-v0`` and ``-v1``, and the encoders between them
+and the session.
 
-Action: ``MultiDiscrete([len(ACTIONS) + 1, len(OBJECTS) + 1])``. ``(0, *)`` is "no request";
-``(a + 1, o + 1)`` requests the label ``(ACTIONS[a], OBJECTS[o])`` and ``(a + 1, 0)`` the label
-``(ACTIONS[a], None)``. The controller fetches the label's object; a pair that is not a
-vocabulary label, or a label without an object, is refused (reported in ``info``), not an error.
+Actions (:func:`action_space`, by scenario):
+
+- ``v1``: ``Discrete(1 + len(FETCHABLE_OBJECTS))``. ``0`` is "no request" (:data:`NO_FETCH`), ``k``
+  fetches ``FETCHABLE_OBJECTS[k - 1]`` (:func:`encode_fetch`; the test tube comes in its rack).
+  What an assistant chooses is which object to bring: every action is a valid request.
+- ``v0``: ``MultiDiscrete([len(ACTIONS) + 1, len(OBJECTS) + 1])``. ``(0, *)`` is "no request"
+  (:data:`NO_REQUEST`); ``(a + 1, o + 1)`` requests the label ``(ACTIONS[a], OBJECTS[o])`` and
+  ``(a + 1, 0)`` the label ``(ACTIONS[a], None)`` (:func:`encode_request`). The controller fetches
+  the label's object; a pair that is not a vocabulary label, or a label without an object, is
+  refused (reported in ``info``), not an error.
+
+Policies that serve both build their actions with :func:`request_action` and :func:`no_request`.
 
 Observation (a ``Dict``; O = 9 objects in :data:`hoi_assist_env.vocabulary.OBJECTS` order,
 K = 11 joints in :data:`hoi_assist_env.skeleton.SKELETON_JOINTS` order), all float32:
@@ -34,7 +43,7 @@ from gymnasium import spaces
 from hoi_assist_env.envs.session import CONTROLLER_STATUSES
 from hoi_assist_env.perception.frame import Frame
 from hoi_assist_env.skeleton import SKELETON_JOINTS
-from hoi_assist_env.vocabulary import ACTIONS, LABELS, OBJECTS
+from hoi_assist_env.vocabulary import ACTIONS, FETCHABLE_OBJECTS, LABELS, OBJECTS, wait_label
 from hoi_assist_env.world.builder import World
 from hoi_assist_env.world.objects import BRINGS
 
@@ -44,8 +53,75 @@ ROOM_X = (-2.6, 4.6)
 ROOM_Y = (-3.1, 3.1)
 
 
-def action_space() -> spaces.MultiDiscrete:
+#: What an action names, per scenario: a vocabulary label (``v0``) or an object to fetch (``v1``).
+ACTION_KINDS: dict[str, str] = {"v0": "label", "v1": "fetch"}
+#: The ``v1`` action that requests nothing.
+NO_FETCH = np.int64(0)
+
+
+def _kind(scenario: str) -> str:
+    if scenario not in ACTION_KINDS:
+        raise ValueError(f"unknown scenario {scenario!r}; valid: {list(ACTION_KINDS)}")
+    return ACTION_KINDS[scenario]
+
+
+def action_space(scenario: str = "v0") -> spaces.Space:
+    """The action space of scenario ``scenario``'s env (see the module docstring)."""
+    if _kind(scenario) == "fetch":
+        return spaces.Discrete(1 + len(FETCHABLE_OBJECTS))
     return spaces.MultiDiscrete([len(ACTIONS) + 1, len(OBJECTS) + 1])
+
+
+def encode_fetch(obj: str) -> np.int64:
+    """The ``v1`` action that fetches ``obj`` (one of :data:`FETCHABLE_OBJECTS`)."""
+    if obj not in FETCHABLE_OBJECTS:
+        raise ValueError(f"{obj!r} is not a fetchable object; valid: {list(FETCHABLE_OBJECTS)}")
+    return np.int64(FETCHABLE_OBJECTS.index(obj) + 1)
+
+
+def decode_fetch(action) -> str | None:
+    """The object a ``v1`` action fetches, or None for :data:`NO_FETCH`; bad input raises ValueError.
+
+    Accepts an integer (Python or NumPy, or an integral float) or an array of one.
+    """
+    arr = np.asarray(action)
+    if arr.size != 1 or arr.ndim > 1:
+        raise ValueError(
+            f"a v1 action is one integer in 0..{len(FETCHABLE_OBJECTS)} (0 = no request, k = fetch "
+            f"FETCHABLE_OBJECTS[k - 1]), got shape {arr.shape}"
+        )
+    value = arr.reshape(())[()]
+    if arr.dtype.kind == "f" and not (np.isfinite(value) and value == np.round(value)):
+        raise ValueError(f"a v1 action must be an integer, got {float(value)!r}")
+    if arr.dtype.kind not in "iuf":
+        raise ValueError(f"a v1 action must be an integer, got dtype {arr.dtype}")
+    k = int(value)
+    if not 0 <= k <= len(FETCHABLE_OBJECTS):
+        choices = ", ".join(f"{i + 1} = {o}" for i, o in enumerate(FETCHABLE_OBJECTS))
+        raise ValueError(f"action {k} out of range 0..{len(FETCHABLE_OBJECTS)} (0 = no request, {choices})")
+    return None if k == 0 else FETCHABLE_OBJECTS[k - 1]
+
+
+def decode(scenario: str, action) -> tuple[int | None, str | None]:
+    """``(label id to request or None, refusal reason or None)`` for an action of ``scenario``'s
+    env. A ``v1`` fetch requests ``wait <object>``, the label the human asks with."""
+    if _kind(scenario) == "fetch":
+        obj = decode_fetch(action)
+        return (None if obj is None else wait_label(obj)), None
+    return decode_action(action)
+
+
+def request_action(scenario: str, obj: str, label: int | None = None):
+    """The action of ``scenario``'s env that requests ``obj``: ``v1`` fetches it; ``v0`` requests
+    ``label`` (a label naming ``obj``) or, when None, ``wait <obj>``."""
+    if _kind(scenario) == "fetch":
+        return encode_fetch(obj)
+    return encode_request(wait_label(obj) if label is None else label)
+
+
+def no_request(scenario: str):
+    """The action of ``scenario``'s env that requests nothing."""
+    return NO_FETCH if _kind(scenario) == "fetch" else NO_REQUEST
 
 
 def decode_action(action) -> tuple[int | None, str | None]:

@@ -9,7 +9,8 @@ requested by the agent while the human is busy, and count as wrong fetches.
 import numpy as np
 import pytest
 
-from hoi_assist_env.envs import HOIAssistEnv, encode_request
+from hoi_assist_env.envs import NO_FETCH, HOIAssistEnv, encode_fetch
+from hoi_assist_env.envs.hoi_assist import CONTROL_DT_S
 from hoi_assist_env.envs.policy import PredictorPolicy
 from hoi_assist_env.envs.scenario import KITCHEN, v1_scenario
 from hoi_assist_env.human.grammar import IDLE
@@ -61,15 +62,16 @@ def test_every_fetchable_object_is_delivered(activity_set, obj):
         activity_set=activity_set,
         object_appearance=False,
         privileged_info=True,
+        decision_interval_s=CONTROL_DT_S,
     )
     obs, info = env.reset(seed=3, options={"scenario": scenario})
     oracle = PredictorPolicy(make_predictor("oracle"))
     oracle.reset(info)
     events = []
-    action = encode_request(L("wait", obj))  # distractors: the agent asks at once
+    action = encode_fetch(obj)  # distractors: the agent asks at once
     while True:
         obs, _, terminated, truncated, info = env.step(oracle.act(obs, info) if needed else action)
-        action = np.zeros(2, dtype=np.int64)
+        action = NO_FETCH
         events += info["events"]
         if terminated or truncated or (not needed and info["scores"]["deliveries"]):
             break

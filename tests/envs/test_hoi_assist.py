@@ -12,7 +12,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import hoi_assist_env  # noqa: F401 - registers the env
-from hoi_assist_env.envs import NO_REQUEST, HOIAssistEnv, encode_request
+from hoi_assist_env.envs import NO_FETCH, NO_REQUEST, HOIAssistEnv, encode_fetch, encode_request
+from hoi_assist_env.envs.hoi_assist import CONTROL_DT_S, DECISION_INTERVAL_S
 from hoi_assist_env.envs.policy import PredictorPolicy
 from hoi_assist_env.predictors import make_predictor
 from hoi_assist_env.vocabulary import LABELS, label_id
@@ -53,7 +54,7 @@ def test_the_truth_is_in_info_only_when_asked_for():
     env = gym.make("hoi_assist_env/HOIAssist-v1", subject=2, controller_factory=teleport_factory)
     obs, info = env.reset(seed=1)
     assert "truth" not in info
-    obs, _, _, _, info = env.step(NO_REQUEST)
+    obs, _, _, _, info = env.step(NO_FETCH)
     assert "truth" not in info
     oracle = PredictorPolicy(make_predictor("oracle"))
     oracle.reset(info)
@@ -199,3 +200,114 @@ def test_stable_baselines3_check_env_warns_only_about_the_2d_keys():
         re.search(r"observation (\w+) has an unconventional shape", str(w.message)).group(1) for w in caught
     )
     assert keys == ["object_boxes", "object_positions", "skeleton_2d", "skeleton_3d"]
+
+
+def test_v1_actions_name_the_object_to_fetch():
+    """v1: Discrete(1 + 6), 0 no request, k fetches FETCHABLE_OBJECTS[k - 1] (every action a valid
+    request); v0 keeps its label action."""
+    from gymnasium import spaces
+
+    from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS
+
+    env = _env(scenario="v1", subject=1)
+    assert env.action_space == spaces.Discrete(1 + len(FETCHABLE_OBJECTS))
+    assert isinstance(_env().action_space, spaces.MultiDiscrete)
+    assert [int(encode_fetch(o)) for o in FETCHABLE_OBJECTS] == list(range(1, 7))
+    _, info = env.reset(seed=0)
+    assert info["scenario"] == "v1"
+    _, _, _, _, info = env.step(encode_fetch("bottle"))  # a daily distractor, on the shelf
+    request = info["events"][0]
+    assert request["kind"] == "request" and request["by"] == "agent" and request["object"] == "bottle"
+    assert request["accepted"] is True
+    with pytest.raises(ValueError, match=r"out of range 0\.\.6 \(0 = no request, 1 = mug"):
+        env.step(7)
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.array([1, 2]))
+    with pytest.raises(ValueError, match="not a fetchable object"):
+        encode_fetch("laptop")
+
+
+def test_a_decision_spans_the_interval_with_its_rewards_summed():
+    """v1 decides every 0.5 s: one step is 15 control steps, the request sent in the first, the
+    rewards summed, the events of all of them in info; the same episode as 15 one-step decisions."""
+    assert DECISION_INTERVAL_S == {"v0": CONTROL_DT_S, "v1": 0.5}
+    coarse = _env(scenario="v1", subject=2)
+    fine = _env(scenario="v1", subject=2, decision_interval_s=CONTROL_DT_S)
+    assert coarse.control_steps_per_decision == 15 and fine.control_steps_per_decision == 1
+    _, info_c = coarse.reset(seed=4)
+    _, info_f = fine.reset(seed=4)
+    assert info_c["decision_interval_s"] == 0.5
+    for action in (encode_fetch("bottle"), NO_FETCH, NO_FETCH):
+        obs_c, reward_c, _, _, step_c = coarse.step(action)
+        rewards, events = 0.0, []
+        for k in range(15):
+            obs_f, reward_f, _, _, step_f = fine.step(action if k == 0 else NO_FETCH)
+            rewards += reward_f
+            events += step_f["events"]
+        assert reward_c == pytest.approx(rewards, abs=1e-12)
+        assert step_c["events"] == events
+        for key in obs_c:
+            np.testing.assert_array_equal(obs_c[key], obs_f[key])
+
+
+@pytest.mark.parametrize("interval", [0.0, -0.5, 0.05, float("nan")])
+def test_a_bad_decision_interval_names_the_control_step(interval):
+    with pytest.raises(ValueError, match="multiple of the control step"):
+        _env(scenario="v1", decision_interval_s=interval)
+
+
+def test_step_observations_hold_every_control_step_for_frame_readers():
+    env = _env(scenario="v1", subject=1, step_observations=True)
+    _, info = env.reset(seed=0)
+    assert info["step_observations"] is True
+    obs, _, _, _, info = env.step(NO_FETCH)
+    steps = info["step_observations"]
+    assert len(steps) == 15
+    np.testing.assert_array_equal(steps[-1]["time_s"], obs["time_s"])
+    times = [float(o["time_s"][0]) for o in steps]
+    assert np.allclose(np.diff(times), CONTROL_DT_S)
+    # a predictor that reads every frame refuses an env that skips them
+    from hoi_assist_env.envs import ForecastObservation
+
+    skipping = ForecastObservation(_env(scenario="v1", subject=1), make_predictor("prior"))
+    with pytest.raises(ValueError, match="step_observations=True"):
+        skipping.reset(seed=0)
+    policy = PredictorPolicy(make_predictor("prior"))
+    _, info = _env(scenario="v1", subject=1).reset(seed=0)
+    with pytest.raises(ValueError, match="decision_interval_s=1/30"):
+        policy.reset(info)
+
+
+def test_step_limit_of_gym_make_matches_the_longest_default_episode_and_says_so():
+    from hoi_assist_env.envs.config import SCENARIO_DEFAULTS
+
+    for version in ("v0", "v1"):
+        spec = gym.spec(f"hoi_assist_env/HOIAssist-{version}")
+        longest = max(SCENARIO_DEFAULTS[version]["max_episode_seconds"].values())
+        assert spec.max_episode_steps == round(longest / DECISION_INTERVAL_S[version])
+    with pytest.warns(UserWarning, match="max_episode_steps=3 steps of 0.5 s end episodes at 1.5 s"):
+        env = gym.make(
+            "hoi_assist_env/HOIAssist-v1", subject=1, controller_factory=teleport_factory, max_episode_steps=3
+        )
+    env.reset(seed=0)
+    for _ in range(3):
+        _, _, terminated, truncated, info = env.step(NO_FETCH)
+    assert truncated and not terminated
+    assert info["truncation_reason"] == "step limit (3 steps: max_episode_steps of gym.make)"
+    env.close()
+    # the env's own limit, in simulated seconds, names itself
+    env = gym.make(
+        "hoi_assist_env/HOIAssist-v1", subject=1, controller_factory=teleport_factory, max_episode_seconds=1.0
+    )
+    env.reset(seed=0)
+    _, _, _, truncated, info = env.step(NO_FETCH)
+    _, _, _, truncated, info = env.step(NO_FETCH)
+    assert truncated and info["truncation_reason"] == "time limit (1 s)"
+    env.close()
+    with pytest.warns(UserWarning, match="max_episode_steps=1800 steps of 0.1 s end episodes at 180 s"):
+        gym.make(
+            "hoi_assist_env/HOIAssist-v1",
+            subject=1,
+            controller_factory=teleport_factory,
+            decision_interval_s=0.1,
+        )

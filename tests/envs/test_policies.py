@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from hoi_assist_env.envs import HOIAssistEnv
+from hoi_assist_env.envs.hoi_assist import CONTROL_DT_S
 from hoi_assist_env.envs.policy import FetchAllPolicy, PredictorPolicy
 from hoi_assist_env.predictors import NEED_HORIZONS_S, make_predictor
 from hoi_assist_env.predictors.base import BasePredictor, Prediction
@@ -31,6 +32,7 @@ def _env(**kw):
         controller_factory=teleport_factory,
         object_appearance=False,
         max_episode_seconds=kw.pop("max_episode_seconds", 120.0),
+        decision_interval_s=kw.pop("decision_interval_s", CONTROL_DT_S),  # the predictors read every frame
         **kw,
     )
 

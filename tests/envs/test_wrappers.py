@@ -13,7 +13,7 @@ import pytest
 from dm_env import test_utils
 
 import hoi_assist_env  # noqa: F401 - registers the env
-from hoi_assist_env.envs import NO_REQUEST, HOIAssistEnv
+from hoi_assist_env.envs import NO_FETCH, NO_REQUEST, HOIAssistEnv
 from hoi_assist_env.envs.dm_control_env import load
 from hoi_assist_env.envs.policy import PredictorPolicy
 from hoi_assist_env.evaluation.assistance import run_assist_episode
@@ -132,7 +132,11 @@ def test_forecast_observation_adds_the_predictors_forecast():
     from hoi_assist_env.envs import ForecastObservation
 
     base = HOIAssistEnv(
-        scenario="v1", subject=1, controller_factory=teleport_factory, max_episode_seconds=2.0
+        scenario="v1",
+        subject=1,
+        controller_factory=teleport_factory,
+        max_episode_seconds=2.0,
+        step_observations=True,  # the agent decides every 0.5 s, the predictor reads every frame
     )
     predictor = _ConstantHazard()
     env = ForecastObservation(base, predictor)
@@ -140,8 +144,8 @@ def test_forecast_observation_adds_the_predictors_forecast():
     obs, info = env.reset(seed=0)
     assert "truth" not in info and env.observation_space.contains(obs)
     for _ in range(3):
-        obs, *_ = env.step(NO_REQUEST)
-    assert env.observation_space.contains(obs) and predictor.frames == 4
+        obs, *_ = env.step(NO_FETCH)
+    assert env.observation_space.contains(obs) and predictor.frames == 1 + 3 * 15
     np.testing.assert_allclose(
         obs["need_probs"][0], 1.0 - np.exp(-np.asarray(NEED_HORIZONS_S) / 120.0), rtol=1e-6
     )

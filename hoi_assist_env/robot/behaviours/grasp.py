@@ -3,9 +3,9 @@
 ```
 Grasp<arm>              Sequence
   ChooseArm             the arm; the other arm first lets the first go home (recovery "other_arm")
-  Rehome                (other arm only) tuck for 25 steps, look again at full resolution
-  ParkOtherArm          (other arm only) Selector: OtherArmParksHere | Repark (drive to the
-                        other arm's parking pose, look again)
+  Rehome                (other arm only) both arms tucked (25-60 steps)
+  ParkOtherArm          (other arm only) Sequence: OtherArmParksHere | DriveToOtherArmPose
+                        (a Selector), then look again at full resolution
   RetryAfterMiss        a miss at the object -> back out, look again, once more (GRASP_RETRIES)
     GraspAttempt        Selector
       Reach             Sequence: PlanGrasp -> PreGrasp -> Hover -> Insert -> Close
@@ -91,6 +91,16 @@ class GraspStep(StageLeaf):
             ctx.tuck([self.attempt.other])
         ctx.motion.ignore_objects = ctx.target_objects
 
+    def correct_lateral(self, target: np.ndarray) -> float:
+        """Integrate the TCP's lateral (across the approach axis) error to ``target`` into the
+        attempt's ``bias`` (gain 0.1 per step, at most 15 mm); returns that error (m)."""
+        a = self.attempt
+        axis = a.plan.rotation[:, 2]
+        e = target - self.ctx.tcp(a.side)[0]
+        e_lat = e - (e @ axis) * axis
+        a.bias = np.clip(a.bias + 0.1 * e_lat, -0.015, 0.015)
+        return float(np.linalg.norm(e_lat))
+
     def miss(self, cause: str, detail: str) -> Status:
         """A miss with the fingers at the object: back the open hand up (BackOut), then retry or fail."""
         a = self.attempt
@@ -115,18 +125,21 @@ class ChooseArm(GraspStep):
         return self.finish(Status.SUCCESS)  # the first arm goes home first (Rehome)
 
 
+#: Rehome ends once both TCPs are this near their tuck poses (m), after 25 control steps at least
+#: and :data:`REHOME_MAX_STEPS` at most.
+REHOME_TUCKED_M = 0.03
+REHOME_MAX_STEPS = 60
+
+
 class Rehome(GraspStep):
-    """Let the first arm go home and look again: the object may have moved."""
+    """Let the first arm go home (both arms tucked). The look again comes after, from where the
+    other arm works (``ParkOtherArm``): looked for 25 steps after a failed reach, a cup on the low
+    shelf was still hidden by the first arm on its way home, and the fetch failed ``not_found``."""
 
     def run(self) -> Status:
-        ctx = self.ctx
-        ctx.tuck()
-        if self.k < 25:
+        worst = self.ctx.tuck()
+        if self.k < 25 or (worst > REHOME_TUCKED_M and self.k < REHOME_MAX_STEPS):
             return Status.RUNNING
-        pose = ctx.perception.locate(ctx.target, fine=True)
-        if pose is None:
-            return self.fail("not_found")
-        ctx.pose = pose
         return Status.SUCCESS
 
 
@@ -208,11 +221,11 @@ class Hover(GraspStep):
         ctx, a, p = self.ctx, self.attempt, self.attempt.plan
         self.hold_base()
         hover = p.grasp - 0.045 * p.rotation[:, 2]
-        e = hover - ctx.tcp(a.side)[0]
-        e_lat = e - (e @ p.rotation[:, 2]) * p.rotation[:, 2]
-        lateral = float(np.linalg.norm(e_lat))
         if self.k > 15:
-            a.bias = np.clip(a.bias + 0.1 * e_lat, -0.015, 0.015)
+            lateral = self.correct_lateral(hover)
+        else:
+            e = hover - ctx.tcp(a.side)[0]
+            lateral = float(np.linalg.norm(e - (e @ p.rotation[:, 2]) * p.rotation[:, 2]))
         ctx.move(a.side, hover + a.bias, p.rotation, speed=0.12)
         err = float(np.linalg.norm(hover - ctx.tcp(a.side)[0]))
         if err < 0.01 and (lateral < 0.0015 or (self.k > 45 and lateral < 0.003) or self.k > 90):
@@ -224,19 +237,25 @@ class Hover(GraspStep):
 
 
 class Insert(GraspStep):
-    """In slowly to the grasp pose; stalled on the object's top (< 2 mm in 0.5 s) is a miss."""
+    """In slowly to the grasp pose, the lateral correction of :class:`Hover` going on; stalled on
+    the object's top (< 2 mm in 0.5 s) is a miss.
+
+    Without the correction the tracking error across the approach grew from 0.4 to 2.6 mm on the
+    way down, more than the 2 mm a 46 mm cup leaves each open finger: a pad landed flat on the
+    cup's rim, stalled, and dragged the cup 2 cm toward the counter's edge."""
 
     def run(self) -> Status:
         ctx, a, p = self.ctx, self.attempt, self.attempt.plan
         self.hold_base()
+        self.correct_lateral(p.grasp)
         ctx.move(a.side, p.grasp + a.bias, p.rotation, speed=0.05)
         tcp = ctx.tcp(a.side)[0]
         err = float(np.linalg.norm(p.grasp - tcp))
         a.insert_track.append(float(tcp @ p.rotation[:, 2]))
-        progress = a.insert_track[-1] - a.insert_track[-16] if len(a.insert_track) > 15 else 1.0
+        progress = a.insert_track[-1] - a.insert_track[-9] if len(a.insert_track) > 8 else 1.0
         if err < 0.004:
             return self.finish(Status.SUCCESS)
-        if (self.k > 30 and progress < 0.002 and err > 0.008) or self.k > 150:
+        if (self.k > 10 and progress < 0.001 and err > 0.008) or self.k > 150:
             return self.miss("unreachable", f"{a.side} arm: grasp pose not reached ({err * 1e3:.0f} mm off)")
         return Status.RUNNING
 
@@ -342,18 +361,20 @@ def grasp_with(name: str, ctx, which: str) -> py_trees.behaviour.Behaviour:
     )
     first = [ChooseArm("ChooseArm", ctx, attempt)]
     if which == "other":
-        repark = py_trees.composites.Sequence(
-            "Repark",
+        repark = py_trees.composites.Selector(
+            "WhereTheOtherArmWorks",
             memory=True,
             children=[
+                OtherArmParksHere("OtherArmParksHere", ctx),
                 DriveToTarget("DriveToOtherArmPose", ctx, arm="other"),
-                Localise("LocaliseForOtherArm", ctx, fine=True),
             ],
         )
         first += [
             Rehome("Rehome", ctx, attempt),
-            py_trees.composites.Selector(
-                "ParkOtherArm", memory=True, children=[OtherArmParksHere("OtherArmParksHere", ctx), repark]
+            py_trees.composites.Sequence(
+                "ParkOtherArm",
+                memory=True,
+                children=[repark, Localise("LocaliseForOtherArm", ctx, fine=True)],
             ),
         ]
     return py_trees.composites.Sequence(
