@@ -1,7 +1,7 @@
 # hoi-assist-env: set up and run. `make demo` is the main job, `make test` the test suite.
 # Both create .venv, install torch (CPU build, torch==2.13.0) first, then the package with its
-# dev, ray and docs extras (the test suite runs the benchmark's Ray path on a local cluster and
-# builds the documentation site with --strict).
+# dev, ray, docs and rl extras (the test suite runs the benchmark's Ray path on a local cluster,
+# trains a few PPO steps with Stable-Baselines3 and builds the documentation site with --strict).
 
 PYTHON ?= python3
 VENV   ?= .venv
@@ -21,7 +21,7 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet torch==2.13.0
-	$(PY) -m pip install --quiet -e ".[dev,ray,docs]"
+	$(PY) -m pip install --quiet -e ".[dev,ray,docs,rl]"
 	@touch $(STAMP)
 
 demo: $(STAMP)

@@ -10,6 +10,7 @@ theme:
 nav:
   - Getting started: index.md
   - The environments: environment.md
+  - Agents (reinforcement learning): agents.md
   - The scripted human and the scenarios: scenarios.md
   - Predictors:
       - The interface and the baselines: predictors.md

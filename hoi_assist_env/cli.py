@@ -158,7 +158,7 @@ def _forecast_panel(frame, policy):
 
 def _check_demo_options(args: argparse.Namespace) -> None:
     """Refuse (:class:`Refused`) a demo option out of range, or a checkpoint that does not load."""
-    from hoi_assist_env.envs.policy import POLICIES
+    from hoi_assist_env.envs.policies import POLICIES
     from hoi_assist_env.evaluation.assistance import check_rows
     from hoi_assist_env.predictors import available_predictors
 

@@ -25,16 +25,26 @@ def nonneg_seed(seed: int) -> int:
 
 
 def _checkpoint_args(values: list[str], predictors: list[str]) -> dict[str, str]:
-    """``--checkpoint FILE`` (one --predictor) or ``--checkpoint NAME=FILE`` (any) -> name: file."""
+    """``--checkpoint FILE`` (one row that takes one: a --predictor or ``--policy ppo``) or
+    ``--checkpoint NAME=FILE`` (any) -> name: file."""
     out = {}
     for value in values:
         name, sep, file = value.partition("=")
         if not sep:
             if len(predictors) != 1:
-                raise Refused("with several --predictor, name each checkpoint: --checkpoint NAME=FILE")
+                raise Refused(
+                    "with several rows that take a checkpoint (or none), name each: --checkpoint NAME=FILE"
+                )
             name, file = predictors[0], value
         out[name] = file
     return out
+
+
+def _trained_policies(policies: list[str] | None) -> list[str]:
+    """The ``--policy`` rows that play a checkpoint (``ppo``); unknown names are refused later."""
+    from hoi_assist_env.envs.policies import POLICIES, needs_checkpoint
+
+    return [p for p in policies or [] if p in POLICIES and needs_checkpoint(p)]
 
 
 def _option_args(path: str | None, predictors: list[str]) -> dict[str, dict]:
@@ -141,7 +151,9 @@ def _assist_request(args: argparse.Namespace):
         "policies": args.policy or [],
         "episodes": 60 if args.episodes is None else args.episodes,
         "seed": 0 if args.seed is None else args.seed,
-        "checkpoints": _checkpoint_args(args.checkpoint or [], predictors),
+        "checkpoints": _checkpoint_args(
+            args.checkpoint or [], [*predictors, *_trained_policies(args.policy)]
+        ),
         "options": _option_args(args.config, predictors),
         "workers": args.workers or 1,
     }
@@ -165,6 +177,7 @@ def cmd_benchmark_assist(args: argparse.Namespace) -> int:
             run_args["workers"],
             args.ray,
             args.resume,
+            config,
         )
     recording = None
     if args.rerun:
@@ -418,7 +431,10 @@ def add_benchmark_parsers(sub) -> None:
         "reactive, fetch_all and prior always run too",
     )
     p.add_argument(
-        "--policy", action="append", help="a policy that is not a predictor: fetch_all (repeatable)"
+        "--policy",
+        action="append",
+        help="a policy that is not a predictor: fetch_all, or ppo (a trained agent: with --checkpoint "
+        "DIR written by benchmarks/train_ppo.py); repeatable",
     )
     p.add_argument(
         "--checkpoint",

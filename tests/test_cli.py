@@ -139,6 +139,12 @@ def test_benchmark_assist_writes_results(tmp_path, capsys):
         (["--scenario", "v9"], "error: unknown scenario 'v9'; valid: v0, v1"),
         (["--workers", "0"], "error: --workers must be a positive integer, got 0"),
         (["--ray", "127.0.0.1:9"], "error: cannot reach a Ray cluster at 127.0.0.1:9"),
+        (["--policy", "dqn"], "error: unknown policy 'dqn'; available policies: ['fetch_all', 'ppo']"),
+        (
+            ["--policy", "ppo"],
+            "error: policy 'ppo' plays a trained agent: give its checkpoint (--checkpoint ppo=DIR",
+        ),
+        (["--policy", "ppo", "--checkpoint", "."], "error: . holds no trained PPO agent (missing ppo.zip"),
     ],
 )
 def test_benchmark_assist_refuses_bad_input_in_one_line(tmp_path, capsys, extra, message):

@@ -354,7 +354,3 @@ class FetchAllPolicy:
                 self.ledger.requested.add(obj)
                 return request_action(self.scenario, obj)
         return no_request(self.scenario)
-
-
-#: Policies that are not a predictor, by name (the benchmark's ``--policy``).
-POLICIES: dict[str, type] = {"fetch_all": FetchAllPolicy}

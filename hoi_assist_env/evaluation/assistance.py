@@ -2,7 +2,8 @@
 
 A *row* is one policy run on every episode: a registered predictor driven by
 :class:`~hoi_assist_env.envs.policy.PredictorPolicy`, or a policy that is not a predictor
-(:data:`~hoi_assist_env.envs.policy.POLICIES`: ``fetch_all``). Every run includes the blind
+(:data:`~hoi_assist_env.envs.policies.POLICIES`: the blind ``fetch_all``; ``ppo``, a trained
+agent played from its checkpoint). Every run includes the blind
 baselines :data:`BASELINES` (``reactive``, ``fetch_all``, ``prior``), so that every row has its
 paired difference against them. Episode ``i`` is subject ``1 + i % 6`` reset with seed
 ``seed + i`` -- the same for every row (paired).
@@ -27,7 +28,8 @@ from tqdm import tqdm
 
 from hoi_assist_env.envs.config import AssistConfig
 from hoi_assist_env.envs.hoi_assist import CONTROL_DT_S, HOIAssistEnv
-from hoi_assist_env.envs.policy import POLICIES, PredictorPolicy
+from hoi_assist_env.envs.policies import POLICIES, needs_checkpoint
+from hoi_assist_env.envs.policy import PredictorPolicy
 from hoi_assist_env.predictors.registry import available_predictors, make_predictor, predictor_class
 from hoi_assist_env.vocabulary import label_name
 
@@ -64,8 +66,8 @@ def episode_subject(index: int) -> int:
 def row_names(predictors: Sequence[str] = (), policies: Sequence[str] = ()) -> list[str]:
     """The rows of a run, in table order, with :data:`BASELINES` added.
 
-    No predictor and no policy: every registered predictor and policy. Unknown names raise
-    ``ValueError`` listing the valid ones.
+    No predictor and no policy: every registered predictor and every policy that needs no
+    checkpoint. Unknown names raise ``ValueError`` listing the valid ones.
     """
     known_predictors, known_policies = available_predictors(), sorted(POLICIES)
     for name in predictors:
@@ -74,7 +76,10 @@ def row_names(predictors: Sequence[str] = (), policies: Sequence[str] = ()) -> l
     for name in policies:
         if name not in known_policies:
             raise ValueError(f"unknown policy {name!r}; available policies: {known_policies}")
-    names = [*predictors, *policies] if (predictors or policies) else [*known_predictors, *known_policies]
+    if not (predictors or policies):
+        policies = [p for p in known_policies if not needs_checkpoint(p)]
+        predictors = known_predictors
+    names = [*predictors, *policies]
     return table_order([*names, *BASELINES])
 
 
@@ -127,19 +132,31 @@ def check_rows(
     names: Sequence[str],
     checkpoints: dict[str, str | Path] | None = None,
     options: dict[str, dict] | None = None,
+    config: AssistConfig | None = None,
 ) -> None:
     """Refuse (``ValueError``) rows that cannot be built, before any training: a checkpoint or
-    options for a name that is not a row, a policy given a checkpoint, options a row refuses,
-    a checkpoint that does not load into its predictor."""
+    options for a name that is not a row, a checkpoint for a policy that takes none (or none for
+    one that needs it: ``ppo``), options a row refuses, a checkpoint that does not load, a
+    trained agent that did not learn on ``config``'s scenario and activity set."""
     checkpoints, options = dict(checkpoints or {}), dict(options or {})
     for name in [*checkpoints, *options]:
         if name not in names:
             raise ValueError(f"a checkpoint or options given for {name!r}, which is not a row: {list(names)}")
     for name in names:
         if name in POLICIES:
-            if name in checkpoints:
+            if needs_checkpoint(name):
+                if name not in checkpoints:
+                    raise ValueError(
+                        f"policy {name!r} plays a trained agent: give its checkpoint "
+                        f"(--checkpoint {name}=DIR, a folder written by benchmarks/train_ppo.py)"
+                    )
+                policy = POLICIES[name](checkpoints[name], **options.get(name, {}))  # loads, validates
+                if config is not None:
+                    policy.check_env_config(config.scenario, config.activity_set)
+            elif name in checkpoints:
                 raise ValueError(f"{name} is a policy, not a predictor: it takes no checkpoint")
-            POLICIES[name](**options.get(name, {}))  # validates the options
+            else:
+                POLICIES[name](**options.get(name, {}))  # validates the options
             continue
         model = make_predictor(name, **options.get(name, {}))
         if name in checkpoints:
@@ -160,16 +177,14 @@ def prepare_rows(
     ``checkpoints``: row name -> checkpoint file; ``options``: row name -> predictor options.
     """
     n_train = check_count(train_episodes_per_subject, "train_episodes_per_subject")
-    check_rows(names, checkpoints, options)  # every row's options and checkpoint before any fit
+    check_rows(names, checkpoints, options, config)  # every row's options and checkpoint before any fit
     checkpoints, options = dict(checkpoints or {}), dict(options or {})
     shared: list | None = None
     generate_s = 0.0
     rows = []
     for name in names:
         if name in POLICIES:
-            rows.append(
-                RowSpec(name, "policy", dict(options.get(name, {})), None, {"source": "none (a policy)"})
-            )
+            rows.append(_policy_row(name, config, checkpoints.get(name), options.get(name, {})))
             continue
         model = make_predictor(name, **options.get(name, {}))
         if name in checkpoints:
@@ -198,16 +213,35 @@ def prepare_rows(
     return rows
 
 
+def _policy_row(name: str, config: AssistConfig, checkpoint, options: dict) -> RowSpec:
+    """A policy's row: a trained agent's files travel as its checkpoint bytes."""
+    if not needs_checkpoint(name):
+        return RowSpec(name, "policy", dict(options), None, {"source": "none (a policy)"})
+    from hoi_assist_env.envs.ppo_policy import agent_files
+
+    policy = POLICIES[name](checkpoint, **options)
+    policy.check_env_config(config.scenario, config.activity_set)
+    training = {"source": f"checkpoint {checkpoint}", **policy.meta.get("training", {})}
+    return RowSpec(name, "policy", dict(options), agent_files(checkpoint), training)
+
+
+def _unpacked(files: dict[str, bytes], tmp: str) -> Path:
+    for file, data in files.items():
+        (Path(tmp) / file).write_bytes(data)
+    return Path(tmp)
+
+
 def policy_from_spec(spec: RowSpec):
-    """The policy of a row (a predictor restored from its checkpoint bytes)."""
+    """The policy of a row (a predictor or a trained agent restored from its checkpoint bytes)."""
     if spec.kind == "policy":
+        if spec.checkpoint is not None:
+            with tempfile.TemporaryDirectory() as tmp:
+                return POLICIES[spec.name](_unpacked(spec.checkpoint, tmp), **spec.config)
         return POLICIES[spec.name](**spec.config)
     model = make_predictor(spec.name, **spec.config)
     if spec.checkpoint is not None:
         with tempfile.TemporaryDirectory() as tmp:
-            for file, data in spec.checkpoint.items():
-                (Path(tmp) / file).write_bytes(data)
-            model.load(Path(tmp) / spec.name)
+            model.load(_unpacked(spec.checkpoint, tmp) / spec.name)
     return PredictorPolicy(model)
 
 

@@ -260,13 +260,14 @@ def check_assist_run(
     workers: int = 1,
     ray_address: str | None = None,
     resume: bool = False,
+    config: AssistConfig | None = None,
 ) -> None:
     """Everything :func:`benchmark_assist` refuses, checked before any training or episode: a
     ``ValueError`` naming the problem. Writes nothing.
 
     A new run: the counts, the Ray address, ``out`` new or empty, every row buildable (names,
-    options, checkpoints that load). ``resume``: ``out`` holds a run whose rows load, and the
-    rows to add are buildable.
+    options, checkpoints that load and fit ``config``, default v1 daily). ``resume``: ``out``
+    holds a run whose rows load, and the rows to add are buildable for its environment.
     """
     from hoi_assist_env.evaluation.assistance import check_count, check_rows, row_names
 
@@ -279,19 +280,21 @@ def check_assist_run(
         _ray()
         check_ray_address(ray_address)
     if resume:
-        names = store.manifest()["row_names"]
-        store.load_rows(names)
+        manifest = store.manifest()
+        store.load_rows(manifest["row_names"])
         added = (
-            [n for n in row_names(predictors, policies) if n not in names] if predictors or policies else []
+            [n for n in row_names(predictors, policies) if n not in manifest["row_names"]]
+            if predictors or policies
+            else []
         )
-        check_rows(added, checkpoints, options)
+        check_rows(added, checkpoints, options, AssistConfig(**manifest["env"]))
         return
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
     store.check_new()
-    check_rows(row_names(predictors, policies), checkpoints, options)
+    check_rows(row_names(predictors, policies), checkpoints, options, config or AssistConfig(scenario="v1"))
 
 
 def benchmark_assist(
@@ -340,6 +343,7 @@ def benchmark_assist(
         workers,
         ray_address,
         resume,
+        config,
     )
     store = RunStore(out)
     if resume:
