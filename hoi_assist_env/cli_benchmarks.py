@@ -42,9 +42,9 @@ def _checkpoint_args(values: list[str], predictors: list[str]) -> dict[str, str]
 
 def _trained_policies(policies: list[str] | None) -> list[str]:
     """The ``--policy`` rows that play a checkpoint (``ppo``); unknown names are refused later."""
-    from hoi_assist_env.envs.policies import POLICIES, needs_checkpoint
+    from hoi_assist_env.envs.policies import is_policy, needs_checkpoint
 
-    return [p for p in policies or [] if p in POLICIES and needs_checkpoint(p)]
+    return [p for p in policies or [] if is_policy(p) and needs_checkpoint(p)]
 
 
 def _option_args(path: str | None, predictors: list[str]) -> dict[str, dict]:

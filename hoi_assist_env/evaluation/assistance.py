@@ -28,7 +28,7 @@ from tqdm import tqdm
 
 from hoi_assist_env.envs.config import AssistConfig
 from hoi_assist_env.envs.hoi_assist import CONTROL_DT_S, HOIAssistEnv
-from hoi_assist_env.envs.policies import POLICIES, needs_checkpoint
+from hoi_assist_env.envs.policies import POLICIES, is_policy, needs_checkpoint, policy_class
 from hoi_assist_env.envs.policy import PredictorPolicy
 from hoi_assist_env.predictors.registry import available_predictors, make_predictor, predictor_class
 from hoi_assist_env.vocabulary import label_name
@@ -74,8 +74,11 @@ def row_names(predictors: Sequence[str] = (), policies: Sequence[str] = ()) -> l
         if name not in known_predictors:
             raise ValueError(f"unknown predictor {name!r}; available predictors: {known_predictors}")
     for name in policies:
-        if name not in known_policies:
-            raise ValueError(f"unknown policy {name!r}; available policies: {known_policies}")
+        if not is_policy(name):
+            raise ValueError(
+                f"unknown policy {name!r}; available policies: {known_policies} "
+                "(a trained agent's row may carry a label: ppo-LABEL)"
+            )
     if not (predictors or policies):
         policies = [p for p in known_policies if not needs_checkpoint(p)]
         predictors = known_predictors
@@ -143,20 +146,20 @@ def check_rows(
         if name not in names:
             raise ValueError(f"a checkpoint or options given for {name!r}, which is not a row: {list(names)}")
     for name in names:
-        if name in POLICIES:
+        if is_policy(name):
             if needs_checkpoint(name):
                 if name not in checkpoints:
                     raise ValueError(
                         f"policy {name!r} plays a trained agent: give its checkpoint "
                         f"(--checkpoint {name}=DIR, a folder written by benchmarks/train_ppo.py)"
                     )
-                policy = POLICIES[name](checkpoints[name], **options.get(name, {}))  # loads, validates
+                policy = policy_class(name)(checkpoints[name], **options.get(name, {}))  # loads, validates
                 if config is not None:
                     policy.check_env_config(config.scenario, config.activity_set)
             elif name in checkpoints:
                 raise ValueError(f"{name} is a policy, not a predictor: it takes no checkpoint")
             else:
-                POLICIES[name](**options.get(name, {}))  # validates the options
+                policy_class(name)(**options.get(name, {}))  # validates the options
             continue
         model = make_predictor(name, **options.get(name, {}))
         if name in checkpoints:
@@ -183,7 +186,7 @@ def prepare_rows(
     generate_s = 0.0
     rows = []
     for name in names:
-        if name in POLICIES:
+        if is_policy(name):
             rows.append(_policy_row(name, config, checkpoints.get(name), options.get(name, {})))
             continue
         model = make_predictor(name, **options.get(name, {}))
@@ -219,7 +222,7 @@ def _policy_row(name: str, config: AssistConfig, checkpoint, options: dict) -> R
         return RowSpec(name, "policy", dict(options), None, {"source": "none (a policy)"})
     from hoi_assist_env.envs.ppo_policy import agent_files
 
-    policy = POLICIES[name](checkpoint, **options)
+    policy = policy_class(name)(checkpoint, **options)
     policy.check_env_config(config.scenario, config.activity_set)
     training = {"source": f"checkpoint {checkpoint}", **policy.meta.get("training", {})}
     return RowSpec(name, "policy", dict(options), agent_files(checkpoint), training)
@@ -236,8 +239,8 @@ def policy_from_spec(spec: RowSpec):
     if spec.kind == "policy":
         if spec.checkpoint is not None:
             with tempfile.TemporaryDirectory() as tmp:
-                return POLICIES[spec.name](_unpacked(spec.checkpoint, tmp), **spec.config)
-        return POLICIES[spec.name](**spec.config)
+                return policy_class(spec.name)(_unpacked(spec.checkpoint, tmp), **spec.config)
+        return policy_class(spec.name)(**spec.config)
     model = make_predictor(spec.name, **spec.config)
     if spec.checkpoint is not None:
         with tempfile.TemporaryDirectory() as tmp:
@@ -256,7 +259,7 @@ def make_policy(
 ) -> tuple[object, dict]:
     """One policy by name (a predictor's or :data:`POLICIES`'), trained as :func:`prepare_rows`
     trains a row; returns it and how it was trained."""
-    if name not in POLICIES:
+    if not is_policy(name):
         predictor_class(name)  # unknown names list the available predictors
     spec = prepare_rows(
         [name],

@@ -15,21 +15,25 @@ return, human wait, wrong fetches, deliveries, dropped requests, truncated), ``t
 (SB3's losses plus the episode figures) and ``learning_curve.png`` (human wait per training
 episode against env steps, with a running mean). Training stops at ``total_steps`` decisions or
 ``max_hours`` of wall time, whichever comes first, or at Ctrl-C (the model learnt so far is
-saved all the same; ``ppo.json`` says which).
+saved all the same; ``ppo.json`` says which). The agent is saved every ten minutes of training
+as well, so a training cut off loses at most that much: :func:`resume_ppo` (``train_ppo.py
+--resume``) continues it from the last save, counting both limits over all its parts.
 """
 
 from __future__ import annotations
 
 import csv
+import json
 import math
 import time
-from dataclasses import dataclass, field
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from hoi_assist_env.envs.agent import AgentSetup, make_agent_env
-from hoi_assist_env.envs.ppo_policy import FORECAST_CHECKPOINT, import_sb3, save_agent
+from hoi_assist_env.envs.ppo_policy import FORECAST_CHECKPOINT, META_FILE, MODEL_FILE, import_sb3, save_agent
 
 #: First training-episode seed (see the module docstring).
 TRAIN_EPISODE_SEED = 1_000_000
@@ -74,6 +78,11 @@ class PPOSettings:
             raise ValueError(f"learning_rate must be positive, got {self.learning_rate}")
         if not self.ent_coef >= 0.0:
             raise ValueError(f"ent_coef must be >= 0, got {self.ent_coef}")
+
+    @classmethod
+    def from_dict(cls, values: dict) -> PPOSettings:
+        """The settings saved in ``ppo.json`` (``asdict`` of an instance)."""
+        return cls(**{**values, "net_arch": tuple(values["net_arch"])})
 
     def ppo_kwargs(self) -> dict:
         return {
@@ -131,22 +140,34 @@ def fit_forecast(setup: AgentSetup, out: Path, progress: bool = True) -> dict:
     }
 
 
-def _episode_logger(csv_path: Path, max_hours: float | None):
-    """SB3 callback: one CSV row and TensorBoard scalars per finished episode; stops at ``max_hours``."""
+def _episode_logger(
+    csv_path: Path,
+    wall_budget_s: float | None,
+    save: Callable[[int, float], None],
+    save_every_s: float | None,
+    first_episode: int = 0,
+    wall_offset_s: float = 0.0,
+):
+    """SB3 callback: one CSV row (appended) and TensorBoard scalars per finished episode; calls
+    ``save(env_steps, wall_s)`` every ``save_every_s``; stops after ``wall_budget_s`` seconds.
+    ``first_episode`` and ``wall_offset_s`` continue a resumed training's numbering and clock."""
     from stable_baselines3.common.callbacks import BaseCallback
 
     class EpisodeLog(BaseCallback):
         def _on_training_start(self) -> None:
-            self.start = time.perf_counter()
-            self.episodes = 0
+            self.start = self.last_save = time.perf_counter()
+            self.episodes = first_episode
             self.dropped = np.zeros(self.training_env.num_envs, dtype=np.int64)
             self.stopped_by_time = False
-            self.file = open(csv_path, "w", newline="")  # noqa: SIM115  (closed at training end)
+            new_file = not csv_path.is_file() or csv_path.stat().st_size == 0
+            self.file = open(csv_path, "a", newline="")  # noqa: SIM115  (closed at training end)
             self.writer = csv.writer(self.file)
-            self.writer.writerow(EPISODE_COLUMNS)
+            if new_file:
+                self.writer.writerow(EPISODE_COLUMNS)
 
         def _on_step(self) -> bool:
-            wall = time.perf_counter() - self.start
+            now = time.perf_counter()
+            wall = now - self.start
             for i, (info, done) in enumerate(zip(self.locals["infos"], self.locals["dones"], strict=True)):
                 self.dropped[i] += int(info.get("request_dropped", False))
                 if not done:
@@ -155,7 +176,7 @@ def _episode_logger(csv_path: Path, max_hours: float | None):
                 row = (
                     self.episodes,
                     self.num_timesteps,
-                    round(wall, 1),
+                    round(wall_offset_s + wall, 1),
                     round(float(info["episode"]["r"]), 3),
                     round(float(scores["human_wait_s"]), 3),
                     int(scores["wrong_fetches"]),
@@ -169,7 +190,10 @@ def _episode_logger(csv_path: Path, max_hours: float | None):
                     self.logger.record_mean(f"episode/{key}", float(scores[key]))
                 self.episodes += 1
                 self.dropped[i] = 0
-            if max_hours is not None and wall > 3600.0 * max_hours:
+            if save_every_s is not None and now - self.last_save >= save_every_s:
+                save(self.num_timesteps, wall_offset_s + wall)
+                self.last_save = now
+            if wall_budget_s is not None and wall > wall_budget_s:
                 self.stopped_by_time = True
                 return False
             return True
@@ -178,6 +202,16 @@ def _episode_logger(csv_path: Path, max_hours: float | None):
             self.file.close()
 
     return EpisodeLog()
+
+
+def _check_budget(total_steps: int, envs: int, max_hours: float | None, save_every_s: float | None) -> None:
+    for name, value in (("total_steps", total_steps), ("envs", envs)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    if max_hours is not None and not (math.isfinite(max_hours) and max_hours > 0):
+        raise ValueError(f"max_hours must be a positive number of hours, got {max_hours}")
+    if save_every_s is not None and not (math.isfinite(save_every_s) and save_every_s > 0):
+        raise ValueError(f"save_every_s must be a positive number of seconds, got {save_every_s}")
 
 
 def train_ppo(
@@ -190,81 +224,196 @@ def train_ppo(
     settings: PPOSettings | None = None,
     device: str = "cpu",
     progress: bool = True,
+    save_every_s: float | None = 600.0,
 ) -> dict:
-    """Train the PPO baseline (see the module docstring); returns ``ppo.json``'s content."""
-    sb3 = import_sb3()
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
+    """Train the PPO baseline (see the module docstring); returns ``ppo.json``'s content.
 
-    from hoi_assist_env.evaluation.provenance import provenance
-
-    for name, value in (("total_steps", total_steps), ("envs", envs)):
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-            raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    The agent is also saved every ``save_every_s`` seconds of training (``None``: only at the
+    end), so a training cut off (a killed process, a machine shut down) loses at most that much:
+    :func:`resume_ppo` continues it. ``out`` must not hold a trained agent already."""
+    import_sb3()
+    _check_budget(total_steps, envs, max_hours, save_every_s)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-    if max_hours is not None and not (math.isfinite(max_hours) and max_hours > 0):
-        raise ValueError(f"max_hours must be a positive number of hours, got {max_hours}")
     settings = settings or PPOSettings()
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    forecast = fit_forecast(setup, out, progress) if setup.forecast is not None else None
-    factory = AgentEnvFactory(setup, str(out / FORECAST_CHECKPOINT) if forecast else None)
-    if envs == 1:
-        venv = DummyVecEnv([factory])
-    else:
-        venv = SubprocVecEnv([factory] * envs, start_method="spawn")
-    venv = VecMonitor(venv)
-    try:
-        model = sb3.PPO(
-            "MultiInputPolicy",
-            venv,
-            seed=seed,
-            device=device,
-            verbose=0,
-            tensorboard_log=str(out / "tensorboard"),
-            **settings.ppo_kwargs(),
+    if (out / META_FILE).exists() or (out / MODEL_FILE).exists():
+        raise ValueError(
+            f"{out} already holds a trained agent: resume it (--resume) or choose another folder"
         )
-        venv.seed(TRAIN_EPISODE_SEED + 1000 * seed)  # the episodes' seeds, apart from the network's
-        logger = _episode_logger(out / "episodes.csv", max_hours)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "episodes.csv").unlink(missing_ok=True)
+    forecast = fit_forecast(setup, out, progress) if setup.forecast is not None else None
+    plan = {"total_steps": total_steps, "max_hours": max_hours, "seed": seed, "forecast": forecast}
+    return _train(out, setup, settings, plan, [], envs, device, save_every_s)
+
+
+def resume_ppo(
+    out: str | Path,
+    total_steps: int | None = None,
+    max_hours: float | None = None,
+    envs: int | None = None,
+    device: str = "cpu",
+    save_every_s: float | None = 600.0,
+) -> dict:
+    """Continue the training saved in ``out`` (by :func:`train_ppo`, finished or cut off) from its
+    last saved model, with its setup and hyper-parameters, up to ``total_steps`` decisions and
+    ``max_hours`` of training wall time counted over all its parts (``None``: the limits it was
+    started with). The episodes logged after the last save are dropped from ``episodes.csv``; the
+    new part's episodes are seeded apart from every earlier part's. A resumed training is not
+    the same run as an uninterrupted one (the rollout in progress and the random streams start
+    afresh), and ``ppo.json`` lists its parts."""
+    import_sb3()
+    out = Path(out)
+    try:
+        meta = json.loads((out / META_FILE).read_text())
+        setup, settings = AgentSetup(**meta["setup"]), PPOSettings.from_dict(meta["settings"])
+        done = meta["training"]
+        parts = list(done["parts"])
+    except FileNotFoundError:
+        raise ValueError(f"{out} holds no training to resume (no {META_FILE})") from None
+    except (OSError, json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
+        raise ValueError(f"{out / META_FILE}: not a resumable training's metadata ({err!r})") from None
+    if not (out / MODEL_FILE).is_file():
+        raise ValueError(f"{out} holds no saved model ({MODEL_FILE}) to resume from")
+    plan = {
+        "total_steps": done["total_steps"] if total_steps is None else total_steps,
+        "max_hours": done["max_hours"] if max_hours is None else max_hours,
+        "seed": done["seed"],
+        "forecast": done["forecast"],
+    }
+    envs = done["envs"] if envs is None else envs
+    _check_budget(plan["total_steps"], envs, plan["max_hours"], save_every_s)
+    if done["env_steps"] >= plan["total_steps"]:
+        raise ValueError(
+            f"{out} has trained {done['env_steps']} decisions already, total_steps is {plan['total_steps']}: "
+            "nothing to resume (raise --steps)"
+        )
+    if plan["max_hours"] is not None and done["wall_s"] >= 3600.0 * plan["max_hours"]:
+        raise ValueError(
+            f"{out} has trained for {done['wall_s'] / 3600:.2f} h already, max_hours is {plan['max_hours']}: "
+            "nothing to resume (raise --max-hours)"
+        )
+    _keep_logged_episodes(out / "episodes.csv", done["env_steps"])
+    return _train(out, setup, settings, plan, parts, envs, device, save_every_s)
+
+
+def _keep_logged_episodes(csv_path: Path, env_steps: int) -> None:
+    """Drop the episodes logged after the saved model (``env_steps``): they are replayed afresh."""
+    if not csv_path.is_file():
+        return
+    with open(csv_path, newline="") as f:
+        rows = list(csv.reader(f))
+    kept = [rows[0]] + [r for r in rows[1:] if int(r[1]) <= env_steps] if rows else []
+    with open(csv_path, "w", newline="") as f:
+        csv.writer(f).writerows(kept)
+
+
+def _train(
+    out: Path,
+    setup: AgentSetup,
+    settings: PPOSettings,
+    plan: dict,
+    parts: list[dict],
+    envs: int,
+    device: str,
+    save_every_s: float | None,
+) -> dict:
+    """One part of a training (the first, or a resumed one): builds the envs, learns, saves."""
+    sb3 = import_sb3()
+    from stable_baselines3.common.utils import set_random_seed
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
+
+    seed, part = plan["seed"], len(parts)
+    before_steps = parts[-1]["env_steps_at_end"] if parts else 0
+    before_wall = sum(p["wall_s"] for p in parts)
+    before_episodes = parts[-1]["episodes_at_end"] if parts else 0
+    factory = AgentEnvFactory(setup, str(out / FORECAST_CHECKPOINT) if plan["forecast"] else None)
+    venv = DummyVecEnv([factory]) if envs == 1 else SubprocVecEnv([factory] * envs, start_method="spawn")
+    venv = VecMonitor(venv)
+    ppo = {**settings.ppo_kwargs(), "policy": "MultiInputPolicy", "device": device}
+    # the episodes' seeds, apart from the network's and from every earlier part's
+    episode_seed = TRAIN_EPISODE_SEED + 1000 * seed + sum(p["envs"] for p in parts)
+    this_part = {
+        "part": part,
+        "envs": envs,
+        "episode_seeds_from": episode_seed,
+        "env_steps_at_start": before_steps,
+    }
+
+    def summary(env_steps: int, wall_s: float, episodes: int, stopped_by: str) -> dict:
+        import stable_baselines3
+        import torch
+
+        from hoi_assist_env.evaluation.provenance import provenance
+
+        current = {**this_part, "env_steps_at_end": env_steps, "episodes_at_end": episodes}
+        current.update(wall_s=round(wall_s - before_wall, 1), stopped_by=stopped_by)
+        return {
+            "env_steps": int(env_steps),
+            "episodes": int(episodes),
+            "wall_s": round(wall_s, 1),
+            "envs": envs,
+            "seed": seed,
+            "total_steps": plan["total_steps"],
+            "max_hours": plan["max_hours"],
+            "stopped_by": stopped_by,
+            "episode_seeds_from": TRAIN_EPISODE_SEED + 1000 * seed,
+            "parts": [*parts, current],
+            "forecast": plan["forecast"],
+            "stable_baselines3": stable_baselines3.__version__,
+            "torch": torch.__version__,
+            **provenance(),
+        }
+
+    try:
+        if part == 0:
+            model = sb3.PPO(
+                "MultiInputPolicy",
+                venv,
+                seed=seed,
+                device=device,
+                verbose=0,
+                tensorboard_log=str(out / "tensorboard"),
+                **settings.ppo_kwargs(),
+            )
+        else:
+            model = sb3.PPO.load(out / MODEL_FILE, env=venv, device=device)
+            set_random_seed(seed + 7919 * part)
+        venv.seed(episode_seed)
+
+        def checkpoint(env_steps: int, wall_s: float) -> None:
+            training = summary(env_steps, wall_s, logger.episodes, "cut off (saved while training)")
+            save_agent(out, model, setup, ppo, training, settings=asdict(settings))
+
+        budget = None if plan["max_hours"] is None else 3600.0 * plan["max_hours"] - before_wall
+        logger = _episode_logger(
+            out / "episodes.csv", budget, checkpoint, save_every_s, before_episodes, before_wall
+        )
         start, interrupted = time.perf_counter(), False
         try:
-            model.learn(total_timesteps=total_steps, callback=logger, progress_bar=False, tb_log_name="ppo")
+            model.learn(
+                total_timesteps=plan["total_steps"] - model.num_timesteps,
+                callback=logger,
+                progress_bar=False,
+                tb_log_name="ppo",
+                reset_num_timesteps=part == 0,
+            )
         except KeyboardInterrupt:  # keep what was learnt: the model is saved below
             interrupted = True
-        wall_s = time.perf_counter() - start
+        wall_s = before_wall + time.perf_counter() - start
     finally:
         try:
             venv.close()
         except (EOFError, BrokenPipeError, ConnectionResetError):  # workers gone after an interrupt
             pass
-    import stable_baselines3
-    import torch
-
-    ppo = {**settings.ppo_kwargs(), "policy": "MultiInputPolicy", "device": device}
-    training = {
-        "env_steps": int(model.num_timesteps),
-        "episodes": int(logger.episodes),
-        "wall_s": round(wall_s, 1),
-        "envs": envs,
-        "seed": seed,
-        "total_steps": total_steps,
-        "max_hours": max_hours,
-        "stopped_by": "interrupted"
-        if interrupted
-        else "max_hours"
-        if logger.stopped_by_time
-        else "total_steps",
-        "episode_seeds_from": TRAIN_EPISODE_SEED + 1000 * seed,
-        "forecast": forecast,
-        "stable_baselines3": stable_baselines3.__version__,
-        "torch": torch.__version__,
-        **provenance(),
-    }
-    save_agent(out, model, setup, ppo, training)
+    stopped_by = "interrupted" if interrupted else "max_hours" if logger.stopped_by_time else "total_steps"
+    training = summary(model.num_timesteps, wall_s, logger.episodes, stopped_by)
+    save_agent(out, model, setup, ppo, training, settings=asdict(settings))
     from hoi_assist_env.viz.agent_figures import learning_curve
 
     learning_curve(out / "episodes.csv", out / "learning_curve.png", title=_title(setup))
-    return {"setup": setup.as_dict(), "ppo": ppo, "training": training}
+    return {"setup": setup.as_dict(), "ppo": ppo, "settings": asdict(settings), "training": training}
 
 
 def _title(setup: AgentSetup) -> str:

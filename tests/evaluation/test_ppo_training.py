@@ -61,18 +61,21 @@ def test_the_trained_agent_is_a_paired_row_of_the_assistance_benchmark(trained, 
         baselines[name] = tmp_path / f"{name}.npz"
     results = benchmark_assist(
         tmp_path / "run",
-        policies=["ppo"],
+        policies=["ppo", "ppo-again"],
         episodes=2,
         config=AssistConfig(scenario="v1", max_episode_seconds=10.0),
-        checkpoints={"ppo": out, **baselines},
+        checkpoints={"ppo": out, "ppo-again": out, **baselines},
         progress=False,
         figures=False,
         scenario_statistics=False,
         env_options={"controller_factory": teleport_factory},
     )
-    assert results["row_names"] == ["ppo", "reactive", "fetch_all", "prior"] and results["complete"]
+    assert results["row_names"] == ["ppo", "ppo-again", "reactive", "fetch_all", "prior"]
+    assert results["complete"]
     seeds = {name: [e["seed"] for e in row["per_episode"]] for name, row in results["rows"].items()}
-    assert seeds["ppo"] == seeds["reactive"] and len(seeds["ppo"]) == 2
+    assert seeds["ppo"] == seeds["reactive"] == seeds["ppo-again"] and len(seeds["ppo"]) == 2
+    waits = {n: [e["human_wait_s"] for e in results["rows"][n]["per_episode"]] for n in ("ppo", "ppo-again")}
+    assert waits["ppo"] == waits["ppo-again"], "a labelled row plays its own checkpoint: here the same agent"
     assert results["paired"]["ppo"]["reactive"]["n"] == 2
     saved = json.loads((tmp_path / "run" / "checkpoints" / "ppo" / "row.json").read_text())
     assert saved["training"]["env_steps"] == 64 and saved["kind"] == "policy"
@@ -98,3 +101,80 @@ def test_the_ppo_row_needs_a_checkpoint_and_is_no_default_row(tmp_path):
         check_rows(["fetch_all"], {"fetch_all": tmp_path})
     with pytest.raises(ValueError, match=r"unknown policy 'dqn'; available policies: \['fetch_all', 'ppo'\]"):
         row_names(policies=["dqn"])
+    assert row_names(policies=["ppo-markov"])[0] == "ppo-markov"
+    for bad in ("ppo-", "ppo-a/b", "fetch_all-x", "dqn-x"):  # a label only for a trained agent
+        with pytest.raises(ValueError, match=f"unknown policy '{bad}'.*ppo-LABEL"):
+            row_names(policies=[bad])
+    with pytest.raises(ValueError, match=r"policy 'ppo-markov' plays a trained agent: give its checkpoint"):
+        check_rows(["ppo-markov"])
+
+
+def _episode_rows(folder):
+    with open(folder / "episodes.csv", newline="") as f:
+        return list(csv.DictReader(f))
+
+
+@pytest.mark.slow
+def test_a_training_cut_off_resumes_from_its_last_save(tmp_path):
+    """A training killed (SIGKILL) after a periodic save continues from it; both limits count over
+    all parts, the episodes logged after the save are dropped and the numbering continues."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from hoi_assist_env.evaluation.ppo_training import resume_ppo
+
+    out = tmp_path / "agent"
+    script = (
+        "import hoi_assist_env.viz.gl\n"
+        "from hoi_assist_env.envs.agent import AgentSetup\n"
+        "from hoi_assist_env.evaluation.ppo_training import PPOSettings, train_ppo\n"
+        f"train_ppo({str(out)!r}, AgentSetup(max_episode_seconds=5.0), total_steps=10**6, envs=1, "
+        "max_hours=None, settings=PPOSettings(n_steps=16, batch_size=16, n_epochs=1), progress=False, "
+        "save_every_s=0.5)\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", script], start_new_session=True)
+    try:
+        deadline = time.monotonic() + 240
+        while time.monotonic() < deadline:
+            meta_file = out / "ppo.json"
+            if meta_file.is_file() and json.loads(meta_file.read_text())["training"]["env_steps"] >= 32:
+                break
+            assert proc.poll() is None, "the training ended on its own"
+            time.sleep(0.2)
+        else:
+            pytest.fail("no periodic save within 240 s")
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    saved = json.loads((out / "ppo.json").read_text())["training"]
+    assert saved["stopped_by"] == "cut off (saved while training)"
+    done = saved["env_steps"]
+    meta = resume_ppo(out, total_steps=done + 32, envs=1, save_every_s=None)
+    t = meta["training"]
+    assert t["env_steps"] == done + 32 and t["stopped_by"] == "total_steps"
+    assert [p["part"] for p in t["parts"]] == [0, 1] and t["parts"][1]["env_steps_at_start"] == done
+    assert t["parts"][1]["episode_seeds_from"] != t["parts"][0]["episode_seeds_from"]
+    rows = _episode_rows(out)
+    assert [int(r["episode"]) for r in rows] == list(range(len(rows))) == list(range(t["episodes"]))
+    steps = [int(r["env_steps"]) for r in rows]
+    assert steps == sorted(steps) and steps[-1] <= done + 32
+    assert sum(s > done for s in steps) >= 2, "the resumed part logged its own episodes"
+    with pytest.raises(ValueError, match="nothing to resume"):
+        resume_ppo(out, save_every_s=None)
+
+
+def test_resume_and_a_second_training_in_one_folder_are_refused(tmp_path):
+    from hoi_assist_env.evaluation.ppo_training import resume_ppo, train_ppo
+
+    with pytest.raises(ValueError, match="holds no training to resume"):
+        resume_ppo(tmp_path)
+    (tmp_path / "ppo.json").write_text("{}")
+    with pytest.raises(ValueError, match="already holds a trained agent: resume it"):
+        train_ppo(tmp_path, AgentSetup(), total_steps=8)
+    with pytest.raises(ValueError, match="not a resumable training's metadata"):
+        resume_ppo(tmp_path)
+    with pytest.raises(ValueError, match="save_every_s must be a positive number"):
+        train_ppo(tmp_path / "new", AgentSetup(), total_steps=8, save_every_s=0.0)
