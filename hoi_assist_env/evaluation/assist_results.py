@@ -4,9 +4,9 @@
 (:func:`~hoi_assist_env.metrics.assistance.summarise_assistance`: the mean human wait with its
 95% bootstrap interval, wrong fetches, fetch success, ...), per-subject summaries and every
 episode's scores, and ``paired``: for every row, the paired difference of the human wait against
-each baseline (``reactive``, ``fetch_all``, ``prior``) -- the mean over the episodes both ran of
-``wait_row - wait_baseline`` with its 95% paired bootstrap interval (10,000 resamples, seeded;
-``design/metrics.md``). Negative: the row waits less.
+each baseline (``reactive``, ``fetch_all``, ``prior``) and against the privileged ``oracle`` when
+it ran -- the mean over the episodes both ran of ``wait_row - wait_other`` with its 95% paired
+bootstrap interval (10,000 resamples, seeded; ``design/metrics.md``). Negative: the row waits less.
 """
 
 from __future__ import annotations
@@ -25,6 +25,8 @@ PAIRED_METRIC = "human_wait_s"
 #: Rows that see nothing (marked "blind" in tables) and those that read the truth ("privileged").
 BLIND = ("fetch_all", "prior")
 PRIVILEGED = ("oracle",)
+#: The rows every row is paired against, in table order (those that ran).
+PAIRED_AGAINST = (*BASELINES, *PRIVILEGED)
 
 
 def summarise_run(
@@ -52,7 +54,7 @@ def summarise_run(
     paired = {}
     for name in manifest["row_names"]:
         paired[name] = {}
-        for base in BASELINES:
+        for base in PAIRED_AGAINST:
             if base == name or base not in episodes:
                 continue
             common = sorted(set(episodes.get(name, {})) & set(episodes[base]))
@@ -99,29 +101,43 @@ def row_label(name: str) -> str:
     return name + (" (privileged)" if name in PRIVILEGED else " (blind)" if name in BLIND else "")
 
 
-TABLE_HEADER = (
-    "| policy | human wait (s) | vs reactive | vs fetch_all | vs prior | wrong fetches / episode "
-    "| fetch success | time per fetch (s) | delivery margin (s) | robot-human contacts | episodes |\n"
-    "|---|---|---|---|---|---|---|---|---|---|---|"
-)
+def compared_rows(results: dict) -> list[str]:
+    """The rows of :data:`PAIRED_AGAINST` this run's table has a column for: the baselines always,
+    the oracle when some row is paired against it."""
+    paired = results["paired"].values()
+    return [b for b in PAIRED_AGAINST if b in BASELINES or any(b in p for p in paired)]
+
+
+def table_header(compared: list[str]) -> str:
+    """The results table's header for the paired columns ``compared``."""
+    cells = ["policy", "human wait (s)", *(f"vs {b}" for b in compared), "wrong fetches / episode"]
+    cells += [
+        "fetch success",
+        "time per fetch (s)",
+        "delivery margin (s)",
+        "robot-human contacts",
+        "episodes",
+    ]
+    return "| " + " | ".join(cells) + " |\n" + "|---" * len(cells) + "|"
 
 
 def markdown_table(results: dict) -> str:
     """The results table: one line per row, paired differences in bold where they separate."""
-    lines = [TABLE_HEADER]
+    compared = compared_rows(results)
+    lines = [table_header(compared)]
     for name in results["row_names"]:
         row = results["rows"][name]
         s = row["summary"]
         paired = results["paired"].get(name, {})
         if s is None:
-            lines.append(f"| {row_label(name)} | - | - | - | - | - | - | - | - | - | 0 |")
+            lines.append(f"| {row_label(name)} |" + " - |" * (len(compared) + 6) + " 0 |")
             continue
         rate = s["fetch_success_rate"]
         success = "-" if rate is None or rate != rate else f"{100 * rate:.0f}%"
         cells = [
             row_label(name),
             _interval(s["human_wait_s"]),
-            *(_paired_cell(paired.get(b)) if b != name else "(baseline)" for b in BASELINES),
+            *(_paired_cell(paired.get(b)) if b != name else "(baseline)" for b in compared),
             _interval(s["wrong_fetches"]["per_episode"], 2),
             success,
             _interval(s["time_per_fetch_s"]),

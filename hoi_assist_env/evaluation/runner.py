@@ -22,6 +22,7 @@ run again one at a time, and the one whose process dies again is reported the sa
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import socket
@@ -401,11 +402,23 @@ def benchmark_assist(
         "episodes_per_hour": round(3600 * len(tasks) / wall, 1) if wall > 0 else None,
         "workers": 1 if ray_address else workers,
         "ray": ray_address,
+        "earlier": _earlier_timing(Path(out)),
     }
     if scenario_statistics:
         results["scenario_statistics"] = _scenario_statistics(results, config)
     write_results(results, out, figures)
     return results
+
+
+def _earlier_timing(out: Path) -> list[dict]:
+    """The timings of the earlier invocations that ran episodes of the run in ``out`` (its
+    ``results.json`` before this one replaces it), so that resuming loses none of them."""
+    try:
+        timing = dict(json.loads((out / "results.json").read_text()).get("timing") or {})
+    except (OSError, ValueError):
+        return []
+    earlier = list(timing.pop("earlier", []))
+    return [*earlier, timing] if timing.get("episodes_run") else earlier
 
 
 def _scenario_statistics(results: dict, config: AssistConfig) -> dict:

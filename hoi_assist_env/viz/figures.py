@@ -142,10 +142,10 @@ def assistance_figures(results: dict, out: Path) -> list[Path]:
     """Figures of an assistance benchmark run (``results.json`` format 2).
 
     ``human_wait_by_policy.png``: each row's mean human wait per episode with its 95% interval;
-    ``paired_differences.png``: per baseline, each row's mean paired difference of the wait
-    with its 95% paired interval (left of 0: the row waits less).
+    ``paired_differences.png``: per baseline (and against the oracle when it ran), each row's mean
+    paired difference of the wait with its 95% paired interval (left of 0: the row waits less).
     """
-    from hoi_assist_env.evaluation.assist_results import BASELINES, row_label
+    from hoi_assist_env.evaluation.assist_results import compared_rows, row_label
 
     out = Path(out)
     names = [n for n in results["row_names"] if results["rows"][n]["summary"] is not None]
@@ -165,7 +165,7 @@ def assistance_figures(results: dict, out: Path) -> list[Path]:
     fig.savefig(paths[-1], dpi=120)
     plt.close(fig)
 
-    bases = [b for b in BASELINES if b in results["rows"]]
+    bases = [b for b in compared_rows(results) if b in results["rows"]]
     fig, axes = plt.subplots(1, len(bases), figsize=(3.2 * len(bases), 0.45 * len(names) + 1.2), sharey=True)
     for ax, base in zip(np.atleast_1d(axes), bases):
         for k, name in zip(y, names):

@@ -110,3 +110,23 @@ def test_bad_input_is_refused_naming_the_problem(tmp_path, capsys):
         (tmp_path / "odd").mkdir()
         (tmp_path / "odd" / "results.json").write_text(json.dumps({"benchmark": "poetry"}))
         report([tmp_path / "odd"], "cmd")
+
+
+def test_every_row_is_paired_against_the_oracle_when_it_ran(tmp_path):
+    from hoi_assist_env.evaluation.assist_results import markdown_table
+
+    results = json.loads((_assist_results(tmp_path) / "results.json").read_text())
+    # waits: oracle i, reactive 10 + i, fetch_all 20 + i, prior 30 + i
+    assert results["paired"]["prior"]["oracle"]["mean"] == pytest.approx(30.0)
+    assert "oracle" not in results["paired"]["oracle"]
+    table = markdown_table(results).splitlines()
+    assert table[0].startswith(
+        "| policy | human wait (s) | vs reactive | vs fetch_all | vs prior | vs oracle |"
+    )
+    assert table[2].split(" | ")[5] == "(baseline)" and "**+30.0 [+30.0, +30.0]**" in table[-1]
+    assert {len(line.split("|")) for line in table} == {len(table[0].split("|"))}, "every line has every cell"
+    without = {
+        **results,
+        "paired": {n: {b: p for b, p in v.items() if b != "oracle"} for n, v in results["paired"].items()},
+    }
+    assert "vs oracle" not in markdown_table(without), "a run without the oracle has no oracle column"
