@@ -49,6 +49,8 @@ def stamp(results: dict, where: str) -> str:
     """One line naming what produced ``results``: directory, package, dataset, seeds, machine, date."""
     dataset = results.get("dataset") or {}
     parts = [f"`{where}`", f"package {results.get('package_version', 'not recorded')}"]
+    if results.get("mujoco_version"):
+        parts.append(f"MuJoCo {results['mujoco_version']}")
     if dataset:
         parts.append(
             f"dataset {dataset.get('id')} (seed {dataset.get('seed')}, {dataset.get('episodes')} episodes)"
