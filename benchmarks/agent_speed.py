@@ -25,22 +25,9 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _machine import machine_description  # noqa: E402
+from _timing import Timed  # noqa: E402
 
 import hoi_assist_env.viz.gl  # noqa: E402, F401  (EGL before mujoco)
-
-
-class _Timed:
-    """Wraps a callable and sums its wall time."""
-
-    def __init__(self, fn) -> None:
-        self.fn, self.seconds = fn, 0.0
-
-    def __call__(self, *args, **kwargs):
-        start = time.perf_counter()
-        try:
-            return self.fn(*args, **kwargs)
-        finally:
-            self.seconds += time.perf_counter() - start
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -74,18 +61,18 @@ def main(argv: list[str] | None = None) -> int:
         if setup.activity_set != args.activities:
             print(f"  (the agent learned on {setup.activity_set!r}: timing that set)")
     env = make_agent_env(setup, predictor)
-    world_step = _Timed(None)
+    world_step = Timed(None)
 
     def instrument() -> None:
         """Time the physics of the world the env holds now (a reset may build a new one)."""
         world = env.unwrapped.session.world
-        if not isinstance(world.step, _Timed):
+        if not isinstance(world.step, Timed):
             world_step.fn = world.step
             world.step = world_step
 
     observe = None
     if predictor is not None:
-        observe = _Timed(predictor.observe)
+        observe = Timed(predictor.observe)
         predictor.observe = observe
     rng = np.random.default_rng(args.seed)
     steps_per_decision = int(round(setup.decision_interval_s / CONTROL_DT_S))

@@ -23,25 +23,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
 from _machine import machine_description  # noqa: E402
+from _timing import Timed  # noqa: E402
 
 from hoi_assist_env.envs import HOIAssistEnv  # noqa: E402
 from hoi_assist_env.envs.policy import PredictorPolicy  # noqa: E402
 from hoi_assist_env.predictors import make_predictor  # noqa: E402
-
-
-class _Timed:
-    """Wraps a callable and sums its wall time."""
-
-    def __init__(self, fn) -> None:
-        self.fn, self.seconds, self.calls = fn, 0.0, 0
-
-    def __call__(self, *args, **kwargs):
-        start = time.perf_counter()
-        try:
-            return self.fn(*args, **kwargs)
-        finally:
-            self.seconds += time.perf_counter() - start
-            self.calls += 1
 
 
 def single(episodes: int, subject: int, seed: int, perception: str) -> None:
@@ -49,9 +35,9 @@ def single(episodes: int, subject: int, seed: int, perception: str) -> None:
         subject=subject, perception=perception, privileged_info=True
     )  # the oracle reads the script
     policy = PredictorPolicy(make_predictor("oracle"))
-    world_step = _Timed(env.session.world.step)
+    world_step = Timed(env.session.world.step)
     env.session.world.step = world_step
-    controller_step = _Timed(env.session.controller.step)
+    controller_step = Timed(env.session.controller.step)
     env.session.controller.step = controller_step
     steps, wall, skipped = 0, 0.0, 0
     for i in range(episodes):
