@@ -5,7 +5,7 @@ Usage: python benchmarks/assist_workers.py [--episodes 6] [--workers 2] [--scena
 Runs the rows ``oracle`` and ``fetch_all`` (no training needed) on the benchmark's first
 ``--episodes`` episodes, first in this process, then in a ``--workers`` spawn pool, with the
 physical controller and camera perception, and prints the wall time, episodes per hour, the
-speed-up and whether both gave the same scores. Target (issue 16): >= 1.7x with 2 workers on 2
+speed-up and whether both gave the same scores. Target: >= 1.7x with 2 workers on 2
 cores. Printed, never asserted.
 """
 

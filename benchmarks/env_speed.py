@@ -7,7 +7,7 @@ Prints, without rendering: env steps per second and the multiple of real time (o
 our Python (human, perception, controller, bookkeeping), the controller's share, peak resident
 memory of the process holding one environment, and (``--vector``) the scaling of
 ``AsyncVectorEnv`` over 2 processes (the same episode in each worker, then two different ones).
-Targets (issue 8): >= 20x real time on one core, < 500 MB. Printed, never asserted.
+Targets: >= 20x real time on one core, < 500 MB. Printed, never asserted.
 """
 
 from __future__ import annotations
