@@ -304,7 +304,8 @@ def _keep_logged_episodes(csv_path: Path, env_steps: int) -> None:
         return
     with open(csv_path, newline="") as f:
         rows = list(csv.reader(f))
-    kept = [rows[0]] + [r for r in rows[1:] if int(r[1]) <= env_steps] if rows else []
+    column = EPISODE_COLUMNS.index("env_steps")
+    kept = [rows[0]] + [r for r in rows[1:] if int(r[column]) <= env_steps] if rows else []
     with open(csv_path, "w", newline="") as f:
         csv.writer(f).writerows(kept)
 
