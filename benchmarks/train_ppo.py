@@ -88,19 +88,20 @@ def main(argv: list[str] | None = None) -> int:
             print(machine_description())
             meta = resume_ppo(args.out, args.steps, args.max_hours, args.envs, args.device, save_every_s)
         else:
-            defaults = PPOSettings()
-            settings = PPOSettings(
-                **{k: getattr(defaults, k) if getattr(args, k) is None else getattr(args, k) for k in hyper}
-            )
-            setup = AgentSetup(activity_set=args.activities or "daily", forecast=args.forecast)
+            settings = PPOSettings(**{k: getattr(args, k) for k in hyper if getattr(args, k) is not None})
+            chosen = {"activity_set": args.activities} if args.activities is not None else {}
+            setup = AgentSetup(**chosen, forecast=args.forecast)
+            limits = {
+                "total_steps": args.steps,
+                "envs": args.envs,
+                "seed": args.seed,
+                "max_hours": args.max_hours,
+            }
             print(machine_description())
             meta = train_ppo(
                 args.out,
                 setup,
-                total_steps=200_000 if args.steps is None else args.steps,
-                envs=2 if args.envs is None else args.envs,
-                seed=0 if args.seed is None else args.seed,
-                max_hours=2.0 if args.max_hours is None else args.max_hours,
+                **{k: v for k, v in limits.items() if v is not None},  # the rest: train_ppo's defaults
                 settings=settings,
                 device=args.device,
                 save_every_s=save_every_s,

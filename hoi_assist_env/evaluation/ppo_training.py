@@ -35,6 +35,8 @@ import numpy as np
 from hoi_assist_env.envs.agent import AgentSetup, make_agent_env
 from hoi_assist_env.envs.ppo_policy import FORECAST_CHECKPOINT, META_FILE, MODEL_FILE, import_sb3, save_agent
 
+#: Decisions a training runs for unless told otherwise (all env copies together).
+DEFAULT_TOTAL_STEPS = 200_000
 #: First training-episode seed (see the module docstring).
 TRAIN_EPISODE_SEED = 1_000_000
 #: The forecast predictor's training set: as the assistance benchmark fits its learners.
@@ -217,7 +219,7 @@ def _check_budget(total_steps: int, envs: int, max_hours: float | None, save_eve
 def train_ppo(
     out: str | Path,
     setup: AgentSetup,
-    total_steps: int,
+    total_steps: int = DEFAULT_TOTAL_STEPS,
     envs: int = 2,
     seed: int = 0,
     max_hours: float | None = 2.0,
