@@ -8,7 +8,10 @@ position stands), smooths the joints against the sensor's noise and estimates th
 describes the body the robot keeps its clearance from as capsules along the bones
 (:data:`BODY_CAPSULES`, radii that cover the avatar's limbs as a body model fitted to the
 skeleton would). Seated people's legs are not in the upper-body skeleton: they are assumed under
-the table in front of the hips (:meth:`PerceivedHuman.footprints`, for the navigation grid).
+the table in front of the hips, as far as a person of the perceived stature reaches
+(:meth:`PerceivedHuman.stature_m` from the perceived torso, anthropometric fractions of
+:mod:`hoi_assist_env.world.anthropometry`; :meth:`PerceivedHuman.footprints`, for the navigation
+grid).
 
 ``observe_truth`` reads the avatar's own joints instead: the privileged path of
 ``perception="oracle"``, named as such.
@@ -19,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from hoi_assist_env.skeleton import HAND_L, HAND_R, HEAD, N_JOINTS, NECK, TORSO
+from hoi_assist_env.world.anthropometry import LENGTH_FRACTIONS
 
 _SHOULDER_L, _ELBOW_L, _SHOULDER_R, _ELBOW_R, _HIP_L, _HIP_R = 3, 4, 6, 7, 9, 10
 
@@ -43,8 +47,15 @@ BODY_CAPSULES: tuple[tuple[int, int, float, float | None, float], ...] = (
 #: The capsules that move toward the robot (head, arms, hands): the IK keeps its open fingers
 #: further from them (its model holds the fingers closed).
 MOVING_CAPSULES: tuple[int, ...] = (0, 1, 6, 7, 8, 9)
-#: How far a seated person's legs reach in front of the hips (m): thighs, shanks and feet.
-LEGS_REACH_M = 0.60
+#: How far a seated person's legs reach in front of the hips, as a fraction of stature: the thigh
+#: held level (0.245 H) and the foot's part ahead of the ankle (0.8 of its 0.152 H).
+LEGS_REACH_PER_STATURE = LENGTH_FRACTIONS["thigh"] + 0.8 * LENGTH_FRACTIONS["foot"]
+#: Added to that reach (m): the stature estimate's noise (1 cm joints on a ~0.5 m torso) and shoes.
+LEGS_REACH_MARGIN_M = 0.05
+#: The stature assumed before the torso has been seen (m): the tallest adults.
+STATURE_UNSEEN_M = 2.0
+#: The statures the estimate is held within (m), those the anthropometry models.
+STATURE_RANGE_M = (1.2, 2.2)
 #: Half-width of the legs' footprint about the hips' midpoint (m).
 LEGS_HALF_WIDTH_M = 0.22
 #: Weight of a new sighting in the smoothed joints (exponential smoothing, per frame).
@@ -126,10 +137,25 @@ class PerceivedHuman:
         v = self.velocities()
         return 0.5 * (v[self._a] + v[self._b])
 
+    def stature_m(self) -> float:
+        """The person's standing height (m) from the perceived torso: the distance from the hips'
+        midpoint to the shoulders' over its anthropometric fraction (0.288 H), held within
+        :data:`STATURE_RANGE_M`; :data:`STATURE_UNSEEN_M` before hips and shoulders are seen."""
+        shoulders = 0.5 * (self.joints[_SHOULDER_L] + self.joints[_SHOULDER_R])
+        hips = 0.5 * (self.joints[_HIP_L] + self.joints[_HIP_R])
+        torso = float(np.linalg.norm(shoulders - hips))
+        if not np.isfinite(torso):
+            return STATURE_UNSEEN_M
+        return float(np.clip(torso / LENGTH_FRACTIONS["torso"], *STATURE_RANGE_M))
+
+    def legs_reach_m(self) -> float:
+        """How far the seated legs reach in front of the hips (m), for the perceived stature."""
+        return LEGS_REACH_PER_STATURE * self.stature_m() + LEGS_REACH_MARGIN_M
+
     def footprints(self) -> np.ndarray:
         """(F, 2, 2) the body's floor footprints (x-y boxes, lo and hi, world metres): each
-        capsule's, and the seated legs' (:data:`LEGS_REACH_M` in front of the hips, facing
-        away from the torso's back)."""
+        capsule's, and the seated legs' (:meth:`legs_reach_m` in front of the hips, facing away
+        from the torso's back)."""
         ends, radii = self.capsules()
         lo = ends[:, :, :2].min(axis=1) - radii[:, None]
         hi = ends[:, :, :2].max(axis=1) + radii[:, None]
@@ -138,12 +164,13 @@ class PerceivedHuman:
         facing = np.array([across[1], -across[0]])  # the right-hand normal of right -> left hips
         norm = np.linalg.norm(facing)
         boxes = [np.stack([lo, hi], axis=1)]
+        reach = self.legs_reach_m()
         if norm > 1e-6:
             facing /= norm
             side = np.array([-facing[1], facing[0]])
             corners = np.array(
                 [
-                    hips[:2] + s * LEGS_HALF_WIDTH_M * side + f * LEGS_REACH_M * facing
+                    hips[:2] + s * LEGS_HALF_WIDTH_M * side + f * reach * facing
                     for s in (-1, 1)
                     for f in (0, 1)
                 ]

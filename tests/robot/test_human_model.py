@@ -88,3 +88,25 @@ def test_with_camera_perception_the_controller_reads_the_frames_not_the_avatar(w
     oracle = FetchDeliverController(world, perception="oracle")
     oracle.step(ghost)
     assert np.allclose(oracle.human_position(), true_torso)
+
+
+@pytest.mark.parametrize("subject", [1, 6])
+def test_the_legs_footprint_covers_the_feet_of_short_and_tall_people(subject):
+    """The seated legs are not perceived: their footprint is sized from the perceived stature
+    and must hold the avatar's feet (the tallest reach 0.70 m in front of the hips)."""
+    import mujoco
+
+    from hoi_assist_env.world.anthropometry import DEFAULT_BODIES
+
+    world = build_world(subject, seed=0)
+    human = _perceived(world, PerceptionStream(world, rng=np.random.default_rng(subject)))
+    height = next(b.height_m for b in DEFAULT_BODIES if b.subject_id == subject)
+    assert human.stature_m() == pytest.approx(height, abs=0.04)
+    lo, hi = human.footprints()[-1]
+    m, d = world.model, world.data
+    for side in ("l", "r"):
+        g = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"human_foot_{side}")
+        corners = np.array([[sx, sy, 0.0] for sx in (-1, 1) for sy in (-1, 1)]) * m.geom_size[g]
+        xy = (d.geom_xpos[g] + corners @ d.geom_xmat[g].reshape(3, 3).T)[:, :2]
+        assert np.all(xy >= lo) and np.all(xy <= hi), (side, xy, lo, hi)
+    assert PerceivedHuman(np.zeros(3), np.eye(3), 1 / 30).stature_m() == 2.0, "unseen: the tallest"
