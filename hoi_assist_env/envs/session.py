@@ -349,6 +349,8 @@ class AssistSession:
             event.update(accepted=False, reason="the label names no object to fetch")
             return event
         fetch = FETCHED_FOR.get(obj, obj)
+        # The env's own rule, judged on the true state as the referee judges deliveries (not the
+        # robot's knowledge): a request for an object already within reach asks for no fetch.
         if obj in self.world.index.object_body and self.world.reach_zone.contains(
             self.world.object_position(obj)
         ):

@@ -19,9 +19,12 @@ spot out of the human's way -- and accepts the next request.
 
 After a failure the state stays clean and refusals are cheap (no tree is started): an object
 whose *delivery* failed stays in the hand (tucked); asking for it again retries only the
-delivery, and other requests are refused until then (the hand is not free). An object that lies
-on no surface (dropped on the floor) is refused; one whose fetch failed and has not moved since
-is refused for :data:`~hoi_assist_env.robot.requests.RETRY_AFTER_S`. A refusal repeated back to back is logged once.
+delivery, and other requests are refused until then (the hand is not free). An object last seen
+on no surface (dropped on the floor), or within the human's reach, is refused; one whose fetch
+failed and has not been seen elsewhere since is refused for
+:data:`~hoi_assist_env.robot.requests.RETRY_AFTER_S`. What the robot knows of where an object
+lies is its own last sighting of it (:meth:`~hoi_assist_env.robot.perception.Perception.last_seen`).
+A refusal repeated back to back is logged once.
 
 Safety: the IK keeps every robot geom ``clearance_m`` from every capsule of the perceived human (and, since the
 human moves kinematically and can move into the robot, makes a pair inside the clearance
@@ -182,7 +185,7 @@ class FetchDeliverController:
         #: furniture clearance of straight base legs (the arms as they stand)
         self.legs = StraightLegs(self.ik, self.body.arm_setpoints)
         #: which requests are taken (label -> object, refusals, retries)
-        self.rules = RequestRules(world)
+        self.rules = RequestRules(world, self.perception)
         self.reset()
 
     # ------------------------------------------------------------- lifecycle
@@ -206,6 +209,8 @@ class FetchDeliverController:
         self._idle_drive: RouteDrive | None = None
         self._idle_planned = False
         self.rules.reset()
+        self.perception.forget()
+        self.perception.map_home()
         self.body.reset()
         self.ik.solve_times.clear()
         self.guard.reset()
@@ -263,8 +268,9 @@ class FetchDeliverController:
             if last is None or (last.kind, last.object, last.detail) != ("refused", obj, bad):
                 self._event("refused", obj, bad)
             return RequestResult(False, bad)
-        if self.world.reach_zone.contains(self.world.object_position(obj)) and obj != self.ctx.target:
-            reason = f"{obj} is already within the human's reach"
+        seen = self.perception.last_seen(obj)
+        if seen is not None and self.world.reach_zone.contains(seen[0]) and obj != self.ctx.target:
+            reason = f"{obj} was last seen within the human's reach"
             self._event("refused", named, reason)
             return RequestResult(False, reason)
         self._event("request", obj, "" if obj == named else f"{named} in its {obj}")

@@ -14,6 +14,10 @@ camera's field of view, so the search behaviour stays the same.
 
 The free-spot search for delivery uses the same split: occupancy of the reach zone comes from
 the depth image (camera) or from the objects' true poses (oracle).
+
+What the robot knows of an object between looks is its last sighting (:meth:`Perception.
+last_seen`: where and when :meth:`Perception.locate` last found it), which the request rules read
+(:mod:`hoi_assist_env.robot.requests`) -- never the simulator's object state.
 """
 
 from __future__ import annotations
@@ -100,6 +104,27 @@ class Perception:
             self.top_half[name] = np.abs(top[:, :2]).max(axis=0)
             self._box[name] = (corners.min(axis=0), corners.max(axis=0))
         self.renders = 0
+        self._sightings: dict[str, tuple[np.ndarray, float]] = {}
+
+    def forget(self) -> None:
+        """Forget every sighting (a new episode)."""
+        self._sightings.clear()
+
+    def map_home(self) -> None:
+        """Start the episode with the map of the home: every object where it lies now, as a
+        household robot knows its home's places from surveying it before work. The one read of
+        the simulator's object state outside oracle mode -- at the episode's start only, and
+        exact where a survey would carry a few millimetres of error; every later change the
+        robot learns only by looking (:meth:`locate`)."""
+        now = float(self.world.data.time)
+        for name, body in self.world.index.object_body.items():
+            self._sightings[name] = (self.world.data.xpos[body].copy(), now)
+
+    def last_seen(self, name: str) -> tuple[np.ndarray, float] | None:
+        """Where (origin (3,), world metres) and when (simulated s) :meth:`locate` last found
+        object ``name``; ``None`` if it has not been seen since :meth:`forget`."""
+        seen = self._sightings.get(name)
+        return None if seen is None else (seen[0].copy(), seen[1])
 
     def close(self) -> None:
         for renderer in self._renderers.values():
@@ -143,10 +168,17 @@ class Perception:
 
     # --------------------------------------------------------------- objects
     def locate(self, name: str, fine: bool = False) -> ObjectPose | None:
-        """The pose of object ``name`` if the head camera sees it, else ``None``.
+        """The pose of object ``name`` if the head camera sees it, else ``None`` (a pose found
+        is kept as its last sighting, :meth:`last_seen`).
 
         ``fine`` localises at twice the resolution (for the final grasp pose).
         """
+        pose = self._locate(name, fine)
+        if pose is not None:
+            self._sightings[name] = (pose.position.copy(), float(self.world.data.time))
+        return pose
+
+    def _locate(self, name: str, fine: bool) -> ObjectPose | None:
         idx = self.world.index
         if name not in idx.object_body:
             raise KeyError(f"object {name!r} is not in this world; present: {list(idx.object_names)}")

@@ -38,10 +38,18 @@ def test_failed_delivery_keeps_the_object_and_the_next_request_delivers_it():
 
 def test_object_on_the_floor_is_refused_cheaply():
     world = build_world(1, seed=0)
-    controller = FetchDeliverController(world, perception="oracle")
+    controller = FetchDeliverController(world, perception="camera")
     adr = world.index.object_qpos["can"]
     world.data.qpos[adr : adr + 3] = [1.0, 1.0, 0.05]
     world.step()
+    # The robot knows only what it saw: its map of the home still has the can on the table ...
+    assert np.linalg.norm(controller.perception.last_seen("can")[0][:2] - [1.0, 1.0]) > 0.1
+    result = controller.request(("pick_up", "can"))
+    assert result.accepted, "a can the robot has not seen fall is fetched from where it looks"
+    controller.reset()  # ... a map made with the can on the floor refuses it
+    assert np.allclose(
+        controller.perception.last_seen("can")[0], world.data.xpos[world.index.object_body["can"]]
+    )
     for _ in range(10):
         result = controller.request(("pick_up", "can"))
         assert not result.accepted and "dropped" in result.reason, result.reason
