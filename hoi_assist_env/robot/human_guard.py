@@ -7,8 +7,8 @@ HumanWatch`'s measurements of the perceived human and
   the robot moves faster than :data:`HUMAN_MOVING_MPS`, and for 3 s after that allows for the open
   fingers (the IK model holds them closed);
 - while a fetch runs, **yields** when the human comes within ``clearance_m + guard_m`` moving
-  toward the robot faster than :data:`YIELD_APPROACH_MPS` (or comes inside ``clearance_m``
-  whatever their speed), and resumes once the human has been 3 cm beyond that band for 0.5 s, or
+  toward the robot faster than :data:`YIELD_APPROACH_MPS` (or comes more than
+  :data:`CLEARANCE_SLACK_M` inside ``clearance_m`` whatever their speed), and resumes once the human has been 3 cm beyond that band for 0.5 s, or
   has stood still for 1 s at least 1 cm beyond the clearance.
 
 While yielding, :meth:`HumanGuard.back_off` fills the step's motion: the grippers hold, both arms
@@ -35,6 +35,12 @@ HUMAN_MOVING_MPS = 0.15
 #: band: a resting hand drifts at a few cm/s, and at 2 cm/s the robot yielded to every sway of the
 #: hand next to its delivery spot and never put the object down.
 YIELD_APPROACH_MPS = 0.3
+#: How far (m) inside the clearance a still human must be to make the robot yield: the IK holds
+#: the robot at the clearance as a constraint it meets to within a few millimetres, so the
+#: robot's own approach ends 0-3 mm inside it (0.147-0.150 m at a 0.15 m clearance). Yielding
+#: there backed the robot off, drove it back and yielded again every 3-4 s: on HOIAssist-v1
+#: daily, fetch_all, episode 33, 25 yields to a still human timed the mug's delivery out.
+CLEARANCE_SLACK_M = 0.01
 #: Base speed (m/s) backing away from a human who reaches in while the robot yields.
 BACK_AWAY_SPEED_MPS = 0.4
 #: Seconds after the human's arms were last active near the robot during which the IK allows for
@@ -116,12 +122,14 @@ class HumanGuard:
         if not self.yielding:
             # Only a human moving toward the robot makes it yield: the robot's own approach to a
             # still human is bounded by the IK's clearance.
-            if dist < self.band and (self._human_moving or dist < self.clearance_m):
+            inside = dist < self.clearance_m - CLEARANCE_SLACK_M
+            if dist < self.band and (self._human_moving or inside):
                 self.yielding = True
                 self.yield_count += 1
                 self._clear_steps = self._still_steps = self._yield_k = 0
                 self._retreat = {}
-                return "yield", f"human {dist:.3f} m from the robot, moving closer"
+                why = "moving closer" if self._human_moving else "inside the clearance"
+                return "yield", f"human {dist:.3f} m from the robot, {why}"
             return None
         self._clear_steps = self._clear_steps + 1 if dist > self.band + 0.03 else 0
         self._still_steps = self._still_steps + 1 if not self._human_moving else 0

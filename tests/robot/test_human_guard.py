@@ -5,6 +5,7 @@ import pytest
 
 from hoi_assist_env.robot.human_guard import (
     CLEAR_STEPS,
+    CLEARANCE_SLACK_M,
     FINGER_MARGIN_S,
     MOVING_HUMAN_MARGIN_M,
     STILL_STEPS,
@@ -53,8 +54,13 @@ def test_a_still_human_inside_the_band_is_no_reason_to_yield_but_inside_the_clea
     guard, _, watch = _guard()
     watch.clearance, watch.approach_speed = 0.20, 0.1 * YIELD_APPROACH_MPS
     assert guard.update(0.0) is None  # the IK's clearance bounds the approach
-    watch.clearance = 0.14
-    assert guard.update(0.0)[0] == "yield"
+    # the IK meets its clearance to within millimetres: the robot's own approach ending just
+    # inside it is no intrusion (yielding there livelocked a delivery)
+    watch.clearance = 0.15 - 0.5 * CLEARANCE_SLACK_M
+    assert guard.update(0.0) is None and not guard.yielding
+    watch.clearance = 0.15 - 1.5 * CLEARANCE_SLACK_M
+    change = guard.update(0.0)
+    assert change[0] == "yield" and "inside the clearance" in change[1]
     # standing still 1 cm beyond the clearance for STILL_STEPS steps ends it
     watch.clearance = 0.161
     for _ in range(STILL_STEPS - 1):
