@@ -15,7 +15,8 @@ import time
 from pathlib import Path
 
 import hoi_assist_env.viz.gl  # noqa: F401  (must precede the first mujoco import)
-from hoi_assist_env.cli_benchmarks import add_benchmark_parsers, nonneg_seed, writable_dir, writable_file
+from hoi_assist_env.cli_benchmark_parsers import add_benchmark_parsers
+from hoi_assist_env.cli_benchmarks import nonneg_seed, writable_dir, writable_file
 from hoi_assist_env.cli_errors import (
     EXIT_FAILED,
     EXIT_INTERRUPTED,

@@ -14,7 +14,6 @@ observations and forecasts it saw in training, at the same control steps, throug
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import numpy as np
@@ -64,40 +63,6 @@ def agent_files(checkpoint: str | Path) -> dict[str, bytes]:
     names = [MODEL_FILE, META_FILE]
     names += sorted(p.name for p in folder.glob(f"{FORECAST_CHECKPOINT}.*"))
     return {name: (folder / name).read_bytes() for name in names}
-
-
-def save_agent(
-    folder: str | Path,
-    model,
-    setup: AgentSetup,
-    ppo: dict | None = None,
-    training: dict | None = None,
-    settings: dict | None = None,
-) -> Path:
-    """Write a trained agent: ``folder/ppo.zip`` (``model``, an SB3 PPO) and ``folder/ppo.json``
-    (``setup``, the hyper-parameters ``ppo`` as SB3 takes them and ``settings`` as the trainer
-    keeps them, the ``training`` summary). A forecast predictor's checkpoint goes to
-    ``folder/forecast`` beforehand (:data:`FORECAST_CHECKPOINT`). Each file is replaced atomically:
-    a save cut off leaves the previous one whole."""
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    if setup.forecast is not None and not list(folder.glob(f"{FORECAST_CHECKPOINT}.*")):
-        raise ValueError(
-            f"{folder}: the agent sees {setup.forecast!r}'s forecast, whose checkpoint is missing"
-        )
-    staged = folder / f".{MODEL_FILE}.partial.zip"
-    model.save(staged)
-    os.replace(staged, folder / MODEL_FILE)
-    meta = {
-        "setup": setup.as_dict(),
-        "ppo": ppo or {},
-        "settings": settings or {},
-        "training": training or {},
-    }
-    staged = folder / f".{META_FILE}.partial"
-    staged.write_text(json.dumps(meta, indent=1) + "\n")
-    os.replace(staged, folder / META_FILE)
-    return folder
 
 
 class PPOPolicy:

@@ -22,18 +22,20 @@ as well, so a training cut off loses at most that much: :func:`resume_ppo` (``tr
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 import time
-from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-import numpy as np
-
 from hoi_assist_env.envs.agent import AgentSetup, make_agent_env
-from hoi_assist_env.envs.ppo_policy import FORECAST_CHECKPOINT, META_FILE, MODEL_FILE, import_sb3, save_agent
+from hoi_assist_env.envs.ppo_policy import FORECAST_CHECKPOINT, META_FILE, MODEL_FILE, import_sb3
+from hoi_assist_env.evaluation.ppo_records import (
+    episode_logger,
+    keep_logged_episodes,
+    save_agent,
+    training_summary,
+)
 
 #: Decisions a training runs for unless told otherwise (all env copies together).
 DEFAULT_TOTAL_STEPS = 200_000
@@ -41,17 +43,6 @@ DEFAULT_TOTAL_STEPS = 200_000
 TRAIN_EPISODE_SEED = 1_000_000
 #: The forecast predictor's training set: as the assistance benchmark fits its learners.
 FORECAST_TRAIN_EPISODES, FORECAST_TRAIN_SEED = 3, 1000
-EPISODE_COLUMNS = (
-    "episode",
-    "env_steps",
-    "wall_s",
-    "return",
-    "human_wait_s",
-    "wrong_fetches",
-    "deliveries",
-    "requests_dropped",
-    "truncated",
-)
 
 
 @dataclass(frozen=True)
@@ -140,70 +131,6 @@ def fit_forecast(setup: AgentSetup, out: Path, progress: bool = True) -> dict:
         "dataset_seed": FORECAST_TRAIN_SEED,
         "fit_s": round(time.perf_counter() - start, 2),
     }
-
-
-def _episode_logger(
-    csv_path: Path,
-    wall_budget_s: float | None,
-    save: Callable[[int, float], None],
-    save_every_s: float | None,
-    first_episode: int = 0,
-    wall_offset_s: float = 0.0,
-):
-    """SB3 callback: one CSV row (appended) and TensorBoard scalars per finished episode; calls
-    ``save(env_steps, wall_s)`` every ``save_every_s``; stops after ``wall_budget_s`` seconds.
-    ``first_episode`` and ``wall_offset_s`` continue a resumed training's numbering and clock."""
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    class EpisodeLog(BaseCallback):
-        def _on_training_start(self) -> None:
-            self.start = self.last_save = time.perf_counter()
-            self.episodes = first_episode
-            self.dropped = np.zeros(self.training_env.num_envs, dtype=np.int64)
-            self.stopped_by_time = False
-            new_file = not csv_path.is_file() or csv_path.stat().st_size == 0
-            self.file = open(csv_path, "a", newline="")  # noqa: SIM115  (closed at training end)
-            self.writer = csv.writer(self.file)
-            if new_file:
-                self.writer.writerow(EPISODE_COLUMNS)
-
-        def _on_step(self) -> bool:
-            now = time.perf_counter()
-            wall = now - self.start
-            for i, (info, done) in enumerate(zip(self.locals["infos"], self.locals["dones"], strict=True)):
-                self.dropped[i] += int(info.get("request_dropped", False))
-                if not done:
-                    continue
-                scores = info["scores"]
-                row = (
-                    self.episodes,
-                    self.num_timesteps,
-                    round(wall_offset_s + wall, 1),
-                    round(float(info["episode"]["r"]), 3),
-                    round(float(scores["human_wait_s"]), 3),
-                    int(scores["wrong_fetches"]),
-                    int(scores["deliveries"]),
-                    int(self.dropped[i]),
-                    int(bool(info.get("TimeLimit.truncated", False) or scores.get("truncated", False))),
-                )
-                self.writer.writerow(row)
-                self.file.flush()
-                for key in ("human_wait_s", "wrong_fetches", "deliveries"):
-                    self.logger.record_mean(f"episode/{key}", float(scores[key]))
-                self.episodes += 1
-                self.dropped[i] = 0
-            if save_every_s is not None and now - self.last_save >= save_every_s:
-                save(self.num_timesteps, wall_offset_s + wall)
-                self.last_save = now
-            if wall_budget_s is not None and wall > wall_budget_s:
-                self.stopped_by_time = True
-                return False
-            return True
-
-        def _on_training_end(self) -> None:
-            self.file.close()
-
-    return EpisodeLog()
 
 
 def _check_budget(total_steps: int, envs: int, max_hours: float | None, save_every_s: float | None) -> None:
@@ -296,20 +223,8 @@ def resume_ppo(
             f"{out} has trained for {done['wall_s'] / 3600:.2f} h already, max_hours is {plan['max_hours']}: "
             "nothing to resume (raise --max-hours)"
         )
-    _keep_logged_episodes(out / "episodes.csv", done["env_steps"])
+    keep_logged_episodes(out / "episodes.csv", done["env_steps"])
     return _train(out, setup, settings, plan, parts, envs, device, save_every_s)
-
-
-def _keep_logged_episodes(csv_path: Path, env_steps: int) -> None:
-    """Drop the episodes logged after the saved model (``env_steps``): they are replayed afresh."""
-    if not csv_path.is_file():
-        return
-    with open(csv_path, newline="") as f:
-        rows = list(csv.reader(f))
-    column = EPISODE_COLUMNS.index("env_steps")
-    kept = [rows[0]] + [r for r in rows[1:] if int(r[column]) <= env_steps] if rows else []
-    with open(csv_path, "w", newline="") as f:
-        csv.writer(f).writerows(kept)
 
 
 def _train(
@@ -323,75 +238,36 @@ def _train(
     save_every_s: float | None,
 ) -> dict:
     """One part of a training (the first, or a resumed one): builds the envs, learns, saves."""
-    sb3 = import_sb3()
-    from stable_baselines3.common.utils import set_random_seed
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
-
-    seed, part = plan["seed"], len(parts)
-    before_steps = parts[-1]["env_steps_at_end"] if parts else 0
     before_wall = sum(p["wall_s"] for p in parts)
     before_episodes = parts[-1]["episodes_at_end"] if parts else 0
-    factory = AgentEnvFactory(setup, str(out / FORECAST_CHECKPOINT) if plan["forecast"] else None)
-    venv = DummyVecEnv([factory]) if envs == 1 else SubprocVecEnv([factory] * envs, start_method="spawn")
-    venv = VecMonitor(venv)
-    ppo = {**settings.ppo_kwargs(), "policy": "MultiInputPolicy", "device": device}
-    # the episodes' seeds, apart from the network's and from every earlier part's
-    episode_seed = TRAIN_EPISODE_SEED + 1000 * seed + sum(p["envs"] for p in parts)
     this_part = {
-        "part": part,
+        "part": len(parts),
         "envs": envs,
-        "episode_seeds_from": episode_seed,
-        "env_steps_at_start": before_steps,
+        # the episodes' seeds, apart from the network's and from every earlier part's
+        "episode_seeds_from": TRAIN_EPISODE_SEED + 1000 * plan["seed"] + sum(p["envs"] for p in parts),
+        "env_steps_at_start": parts[-1]["env_steps_at_end"] if parts else 0,
     }
+    ppo = {**settings.ppo_kwargs(), "policy": "MultiInputPolicy", "device": device}
 
-    def summary(env_steps: int, wall_s: float, episodes: int, stopped_by: str) -> dict:
-        import stable_baselines3
-        import torch
+    def save(model, env_steps: int, wall_s: float, episodes: int, stopped_by: str) -> dict:
+        training = training_summary(plan, parts, this_part, env_steps, wall_s, episodes, stopped_by)
+        save_agent(out, model, setup, ppo, training, settings=asdict(settings))
+        return training
 
-        from hoi_assist_env.evaluation.provenance import provenance
-
-        current = {**this_part, "env_steps_at_end": env_steps, "episodes_at_end": episodes}
-        current.update(wall_s=round(wall_s - before_wall, 1), stopped_by=stopped_by)
-        return {
-            "env_steps": int(env_steps),
-            "episodes": int(episodes),
-            "wall_s": round(wall_s, 1),
-            "envs": envs,
-            "seed": seed,
-            "total_steps": plan["total_steps"],
-            "max_hours": plan["max_hours"],
-            "stopped_by": stopped_by,
-            "episode_seeds_from": TRAIN_EPISODE_SEED + 1000 * seed,
-            "parts": [*parts, current],
-            "forecast": plan["forecast"],
-            "stable_baselines3": stable_baselines3.__version__,
-            "torch": torch.__version__,
-            **provenance(),
-        }
-
+    venv = _vector_env(setup, out if plan["forecast"] else None, envs)
     try:
-        if part == 0:
-            model = sb3.PPO(
-                "MultiInputPolicy",
-                venv,
-                seed=seed,
-                device=device,
-                verbose=0,
-                tensorboard_log=str(out / "tensorboard"),
-                **settings.ppo_kwargs(),
-            )
-        else:
-            model = sb3.PPO.load(out / MODEL_FILE, env=venv, device=device)
-            set_random_seed(seed + 7919 * part)
-        venv.seed(episode_seed)
-
-        def checkpoint(env_steps: int, wall_s: float) -> None:
-            training = summary(env_steps, wall_s, logger.episodes, "cut off (saved while training)")
-            save_agent(out, model, setup, ppo, training, settings=asdict(settings))
-
+        model = _model(out, venv, settings, plan["seed"], this_part["part"], device)
+        venv.seed(this_part["episode_seeds_from"])
         budget = None if plan["max_hours"] is None else 3600.0 * plan["max_hours"] - before_wall
-        logger = _episode_logger(
-            out / "episodes.csv", budget, checkpoint, save_every_s, before_episodes, before_wall
+        logger = episode_logger(
+            out / "episodes.csv",
+            budget,
+            lambda env_steps, wall_s: save(
+                model, env_steps, wall_s, logger.episodes, "cut off (saved while training)"
+            ),
+            save_every_s,
+            before_episodes,
+            before_wall,
         )
         start, interrupted = time.perf_counter(), False
         try:
@@ -400,7 +276,7 @@ def _train(
                 callback=logger,
                 progress_bar=False,
                 tb_log_name="ppo",
-                reset_num_timesteps=part == 0,
+                reset_num_timesteps=this_part["part"] == 0,
             )
         except KeyboardInterrupt:  # keep what was learnt: the model is saved below
             interrupted = True
@@ -411,12 +287,42 @@ def _train(
         except (EOFError, BrokenPipeError, ConnectionResetError):  # workers gone after an interrupt
             pass
     stopped_by = "interrupted" if interrupted else "max_hours" if logger.stopped_by_time else "total_steps"
-    training = summary(model.num_timesteps, wall_s, logger.episodes, stopped_by)
-    save_agent(out, model, setup, ppo, training, settings=asdict(settings))
+    training = save(model, model.num_timesteps, wall_s, logger.episodes, stopped_by)
     from hoi_assist_env.viz.agent_figures import learning_curve
 
     learning_curve(out / "episodes.csv", out / "learning_curve.png", title=_title(setup))
     return {"setup": setup.as_dict(), "ppo": ppo, "settings": asdict(settings), "training": training}
+
+
+def _vector_env(setup: AgentSetup, forecast_dir: Path | None, envs: int):
+    """``envs`` monitored copies of the agent's env (one in this process, else spawned workers)."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
+
+    factory = AgentEnvFactory(
+        setup, None if forecast_dir is None else str(forecast_dir / FORECAST_CHECKPOINT)
+    )
+    venv = DummyVecEnv([factory]) if envs == 1 else SubprocVecEnv([factory] * envs, start_method="spawn")
+    return VecMonitor(venv)
+
+
+def _model(out: Path, venv, settings: PPOSettings, seed: int, part: int, device: str):
+    """A fresh PPO (part 0) or the one saved in ``out``, re-seeded apart for a later part."""
+    sb3 = import_sb3()
+    if part == 0:
+        return sb3.PPO(
+            "MultiInputPolicy",
+            venv,
+            seed=seed,
+            device=device,
+            verbose=0,
+            tensorboard_log=str(out / "tensorboard"),
+            **settings.ppo_kwargs(),
+        )
+    from stable_baselines3.common.utils import set_random_seed
+
+    model = sb3.PPO.load(out / MODEL_FILE, env=venv, device=device)
+    set_random_seed(seed + 7919 * part)
+    return model
 
 
 def _title(setup: AgentSetup) -> str:

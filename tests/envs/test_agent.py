@@ -56,7 +56,8 @@ def test_the_setup_and_the_predictor_must_agree():
 def _untrained_agent(folder, setup):
     """An agent as train_ppo saves one, with the network's initial weights."""
     sb3 = pytest.importorskip("stable_baselines3", reason="the rl extra is not installed")
-    from hoi_assist_env.envs.ppo_policy import FORECAST_CHECKPOINT, save_agent
+    from hoi_assist_env.envs.ppo_policy import FORECAST_CHECKPOINT
+    from hoi_assist_env.evaluation.ppo_records import save_agent
 
     predictor = None
     if setup.forecast is not None:
