@@ -65,13 +65,19 @@ def stamp(results: dict, where: str) -> str:
     return "Source: " + ", ".join(parts) + "."
 
 
-def _fetch_table(results: dict) -> str:
+FETCH_HEADER = (
+    "| trials | seeds | perception | success | median time per fetch (s) | robot-human contacts (peak N) |\n"
+    "|---|---|---|---|---|---|"
+)
+
+
+def _fetch_row(results: dict) -> str:
     t = results["time_per_fetch_s"]
     median = "-" if t["median"] is None else f"{t['median']:.1f}"
+    first, count = results["seed"], results["trials"]
     return (
-        "| trials | perception | success | median time per fetch (s) | robot-human contacts (peak N) |\n"
-        "|---|---|---|---|---|\n"
-        f"| {results['trials']} | {results['perception']} | {100 * results['success_rate']:.0f}% | {median} "
+        f"| {count} | {first}..{first + count - 1} | {results['perception']} | "
+        f"{100 * results['success_rate']:.0f}% | {median} "
         f"| {results['human_contacts']} ({results['human_contact_peak_n']:.0f}) |"
     )
 
@@ -113,11 +119,11 @@ def report(directories: list[str | Path], command: str) -> str:
         rows = sorted((r for _, r in group), key=lambda r: (not r.get("privileged"), r["predictor"]))
         parts.append(MARKDOWN_HEADER + "\n" + "\n".join(markdown_row(r) for r in rows))
         parts.extend(stamp(r, w) for w, r in group)
-    for where, results in runs:
-        if results.get("benchmark") == "fetch":
-            parts.append("## Fetch benchmark")
-            parts.append(_fetch_table(results))
-            parts.append(stamp(results, where))
+    fetch = [(w, r) for w, r in runs if r.get("benchmark") == "fetch"]
+    if fetch:
+        parts.append("## Fetch benchmark")
+        parts.append(FETCH_HEADER + "\n" + "\n".join(_fetch_row(r) for _, r in fetch))
+        parts.extend(stamp(r, w) for w, r in fetch)
     if len(parts) == 2:
         raise ValueError("none of the directories holds results this page shows")
     return "\n\n".join(parts) + "\n"

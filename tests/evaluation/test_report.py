@@ -78,10 +78,24 @@ def test_the_page_is_generated_from_the_results_alone_and_stamped(tmp_path, caps
     text = page.read_text()
     assert "## Closed loop: hoi_assist_env/HOIAssist-v1, `daily`" in text
     assert "| oracle (privileged) | 2.5 [" in text  # the mean of waits 0..5
-    assert "## Fetch benchmark" in text and "| 10 | camera | 90% | 28.6 | 0 (0) |" in text
+    assert "## Fetch benchmark" in text and "| 10 | 200..209 | camera | 90% | 28.6 | 0 (0) |" in text
     assert "seeds 200..209, machine x86_64, Python 3.11.7, measured 2026-12-22" in text
     assert main(["benchmark", "report", str(assist), str(fetch), "--out", str(page)]) == 0
     assert page.read_text() == text, "rerunning on the same results writes the same bytes"
+
+
+def test_several_fetch_runs_share_one_table(tmp_path):
+    first = _fetch_results(tmp_path)
+    second = tmp_path / "fetch_5000"
+    second.mkdir()
+    results = json.loads((first / "results.json").read_text())
+    results.update(seed=5000, trials=100, success_rate=1.0)
+    (second / "results.json").write_text(json.dumps(results))
+    page = tmp_path / "results.md"
+    assert main(["benchmark", "report", str(first), str(second), "--out", str(page)]) == 0
+    text = page.read_text()
+    assert text.count("## Fetch benchmark") == 1
+    assert "| 10 | 200..209 | camera | 90% |" in text and "| 100 | 5000..5099 | camera | 100% |" in text
 
 
 def test_the_readme_headline_is_replaced_between_its_markers_only(tmp_path):
