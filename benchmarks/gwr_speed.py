@@ -139,13 +139,14 @@ def time_predictor(data: str, epochs: int, stride: int, loso: bool) -> None:
     from hoi_assist_env.evaluation.prediction import run_episode
     from hoi_assist_env.predictors import make_predictor
     from hoi_assist_env.predictors.gwr import predictor as gwr_module
+    from hoi_assist_env.predictors.gwr import readouts
     from hoi_assist_env.predictors.gwr.associative import AssociativeGWR
 
     timer = StageTimer()
     timer.wrap(gwr_module.GWR, "fit", "GWR_p, GWR_m, GWR_o")
     timer.wrap(gwr_module.GWRPredictor, "_segments", "GWR_a segments")
     timer.wrap(AssociativeGWR, "fit_sequences", "GWR_a")
-    timer.wrap(gwr_module.GWRPredictor, "_precompute_next", "read-out tables")
+    timer.wrap(readouts, "beam_table", "read-out tables")
     folds = leave_one_subject_out(load_dataset(data).episodes)
     total_cpu, total_wall, latencies = 0.0, 0.0, []
     for fold in folds if loso else folds[:1]:
@@ -162,7 +163,9 @@ def time_predictor(data: str, epochs: int, stride: int, loso: bool) -> None:
         total_cpu += train_cpu + test_cpu
         total_wall += train_wall + test_wall
         frames = sum(e.n_frames for e in fold.train)
-        sizes = [n.n_neurons for n in (predictor.gwr_p, predictor.gwr_m, predictor.gwr_o, predictor.gwr_a)]
+        sizes = [
+            n.n_neurons for n in (predictor.gwr_p, predictor.gwr_m, predictor.objects.net, predictor.gwr_a)
+        ]
         print(
             f"fold {fold.test_subject} ({len(fold.train)} training episodes, {frames} frames, {epochs} epochs, "
             f"stride {stride}): training {train_cpu:.1f} s CPU / {train_wall:.1f} s wall, testing "

@@ -5,7 +5,8 @@ Streams (Section III-A): GWR_p learns body poses ``p`` (the 11 joints in the tor
 17 colour/shape features of the object's crop in the observer image, see
 ``perception.appearance``), labelled with object classes by majority vote of the samples each
 neuron wins -- a unit that won none takes the class of its nearest voted unit, or an unseen
-subject's object could come out as no object at all. Eq. 1: the best-unit
+subject's object could come out as no object at all (:mod:`~hoi_assist_env.predictors.gwr.objects`).
+Eq. 1: the best-unit
 weights of GWR_p and GWR_m are delay-embedded with lag ``lag`` = 3 over the components that fit
 in ``window`` = 15 frames: t, t-3, ..., t-12, five per stream, so the embedding spans 13 frames
 (the paper states segments of 15 video frames; ``window`` is also the majority vote's length). Eq. 2: the two embeddings and the one-hot of the GWR_o class of
@@ -15,7 +16,7 @@ links (Algorithm 1, Eqs. 3, 5).
 
 Online (Section III-C/D): the current label is Eq. 6 on GWR_a's best unit, with a majority
 vote over the last ``window`` frames (the paper's vote per sequence, made causal). Read-outs of
-the *next segment* (``readout``):
+the *next segment* (``readout``; :mod:`~hoi_assist_env.predictors.gwr.readouts`):
 
 - ``"strongest"`` -- the paper's rule: follow the strongest outgoing temporal link
   (self-links skipped) until a unit whose Eq. 6 label differs from the current one;
@@ -80,82 +81,18 @@ from collections.abc import Sequence
 import numpy as np
 
 from hoi_assist_env.data.episode import Episode
-from hoi_assist_env.metrics import next_segment_labels, segments_of
-from hoi_assist_env.perception.appearance import N_APPEARANCE
 from hoi_assist_env.perception.frame import Frame
 from hoi_assist_env.predictors.base import NEED_HORIZONS_S, NO_PREDICTION, BasePredictor, Prediction
 from hoi_assist_env.predictors.features import N_OBJECTS
+from hoi_assist_env.predictors.gwr import readouts
 from hoi_assist_env.predictors.gwr.associative import AssociativeGWR
 from hoi_assist_env.predictors.gwr.needs import ChainNeeds
 from hoi_assist_env.predictors.gwr.network import GWR, GWRParams
-from hoi_assist_env.skeleton import HAND_L, HAND_R
+from hoi_assist_env.predictors.gwr.objects import ObjectClasses
 from hoi_assist_env.vocabulary import LABELS
 
 N_LABELS = len(LABELS)
-NEAR_HAND_M = 0.35
 READOUTS = ("strongest", "beam", "next_links")
-
-
-def frames_to_boundary(labels: np.ndarray) -> np.ndarray:
-    """(T,) frames from each frame to the end of its segment (1 on a segment's last frame)."""
-    out = np.zeros(len(labels))
-    for _, start, end in segments_of(np.asarray(labels)):
-        out[start:end] = np.arange(end - start, 0, -1)
-    return out
-
-
-def label_every_unit(net: GWR, votes: np.ndarray) -> np.ndarray:
-    """(size,) class of each unit of ``net``: its majority vote, else its nearest voted unit's.
-
-    A unit that won no training sample would otherwise classify a novel appearance as nothing
-    (-1) -- for an unseen subject's can, the whole episode loses its object context. Holes: -1.
-    """
-    n = net.size
-    voted = votes.sum(axis=1) > 0
-    out = np.where(voted, votes.argmax(axis=1), -1)
-    alive = net.alive[:n]
-    if voted.any():
-        w = net.weights[:n].astype(np.float64)
-        anchors = np.flatnonzero(voted & alive)
-        for u in np.flatnonzero(~voted & alive):
-            d2 = ((w[anchors] - w[u]) ** 2) @ net.feature_weights
-            out[u] = out[anchors[int(np.argmin(d2))]]
-    out[~alive] = -1
-    return out
-
-
-def involved_objects(
-    held: np.ndarray, skeleton_3d: np.ndarray, object_positions: np.ndarray, object_visible: np.ndarray
-) -> np.ndarray:
-    """(T,) vocabulary index of the object the hands deal with in each frame (-1: none).
-
-    The object in a hand (the first hand holding one), else the visible object nearest to a hand
-    within ``NEAR_HAND_M``. Inputs: ``held`` (T, 2), ``skeleton_3d`` (T, 11, 3) and
-    ``object_positions`` (T, 9, 3) in m, ``object_visible`` (T, 9).
-    """
-    held = np.asarray(held).reshape(-1, 2)
-    t = len(held)
-    hands = np.asarray(skeleton_3d).reshape(t, -1, 3)[:, [HAND_R, HAND_L]]
-    positions = np.asarray(object_positions).reshape(t, -1, 3)
-    distances = np.linalg.norm(hands[:, :, None, :] - positions[:, None, :, :], axis=3).min(axis=1)
-    visible = np.asarray(object_visible).reshape(t, -1)
-    distances = np.where(visible & np.isfinite(distances), distances, np.inf)
-    best = np.argmin(distances, axis=1)
-    near = np.where(distances[np.arange(t), best] <= NEAR_HAND_M, best, -1)
-    first_held = np.where(held[:, 0] >= 0, held[:, 0], held[:, 1])
-    return np.where(first_held >= 0, first_held, near).astype(np.int64)
-
-
-def involved_object(frame: Frame) -> int:
-    """Vocabulary index of the object the hands deal with in one frame (-1: none)."""
-    return int(
-        involved_objects(
-            np.asarray(frame.held)[None],
-            np.asarray(frame.skeleton_3d)[None],
-            np.asarray(frame.object_positions)[None],
-            np.asarray(frame.object_visible)[None],
-        )[0]
-    )
 
 
 class GWRPredictor(BasePredictor):
@@ -245,9 +182,8 @@ class GWRPredictor(BasePredictor):
         )
         self.gwr_p = GWR(33, GWRParams(**base, max_edge_age=max_edge_age[0]), max_neurons=max_neurons[0])
         self.gwr_m = GWR(33, GWRParams(**base, max_edge_age=max_edge_age[1]), max_neurons=max_neurons[1])
-        self.gwr_o = GWR(
-            N_APPEARANCE, GWRParams(**base, max_edge_age=max_edge_age[1]), max_neurons=max_neurons[2]
-        )
+        #: GWR_o and its units' object classes (:mod:`~hoi_assist_env.predictors.gwr.objects`)
+        self.objects = ObjectClasses(GWRParams(**base, max_edge_age=max_edge_age[1]), max_neurons[2])
         dim_a = 2 * 33 * self.components + N_OBJECTS
         # Body part: the mean squared distance between the 2 x components embedded pose/motion
         # vectors; object part: a mismatch (two one-hot entries) weighs like a body difference
@@ -265,10 +201,6 @@ class GWRPredictor(BasePredictor):
         )
         self.scales = np.ones(3)  # pose, motion (global factors); appearance uses per-feature std
         self.pose_mean = np.zeros(33)
-        self.appearance_mean = np.zeros(N_APPEARANCE)
-        self.appearance_std = np.ones(N_APPEARANCE)
-        self.object_of_unit = np.zeros(0, dtype=np.int64)
-        self._object_classes: dict[bytes, int] = {}  # appearance features -> GWR_o class
         self.dwell = 1.0
         self._beam: tuple[np.ndarray, np.ndarray] | None = None
         self.next_links = np.zeros((0, N_LABELS))  # (GWR_a size, labels) after training
@@ -294,31 +226,6 @@ class GWRPredictor(BasePredictor):
     def _pose(self, skeleton: np.ndarray) -> np.ndarray:
         return (np.asarray(skeleton, dtype=np.float64).reshape(-1) - self.pose_mean) / self.scales[0]
 
-    def _object_class(self, appearance: np.ndarray) -> int:
-        """GWR_o's class for one object's appearance features (-1: none or not finite)."""
-        appearance = np.asarray(appearance, dtype=np.float64)
-        key = appearance.tobytes()  # an episode's appearance features repeat on every frame
-        cls = self._object_classes.get(key)
-        if cls is None:
-            cls = -1
-            if np.all(np.isfinite(appearance)):
-                unit, _ = self.gwr_o.best((appearance - self.appearance_mean) / self.appearance_std)
-                cls = int(self.object_of_unit[unit]) if unit < self.object_of_unit.size else -1
-            if len(self._object_classes) > 4096:
-                self._object_classes.clear()
-            self._object_classes[key] = cls
-        return cls
-
-    def _object_onehot(self, frame: Frame) -> np.ndarray:
-        """Eq. 2's object part: the one-hot of GWR_o's class for the involved object (zeros: none)."""
-        onehot = np.zeros(N_OBJECTS)
-        obj = involved_object(frame)
-        if obj >= 0 and frame.object_appearance is not None:
-            cls = self._object_class(frame.object_appearance[obj])
-            if cls >= 0:
-                onehot[cls] = 1.0
-        return onehot
-
     def _segments(self, episode: Episode) -> tuple[np.ndarray, np.ndarray]:
         """(frames (T',), action-object segments (T', dim)) of an episode, once the window is full.
 
@@ -333,17 +240,7 @@ class GWRPredictor(BasePredictor):
         if not len(frames):
             return frames, np.zeros((0, self.gwr_a.dim))
         rows = frames[:, None] - self.lags[None, :]  # t, t - lag, ..., oldest last
-        objects = involved_objects(
-            episode.held[frames],
-            episode.skeleton_3d[frames],
-            episode.object_positions[frames],
-            episode.object_visible[frames],
-        )
-        classes = np.array([self._object_class(a) for a in episode.object_appearance] + [-1])
-        cls = classes[objects]  # objects == -1 picks the trailing -1
-        onehot = np.zeros((len(frames), N_OBJECTS))
-        has = cls >= 0
-        onehot[np.flatnonzero(has), cls[has]] = 1.0
+        onehot = self.objects.onehots(episode, frames)
         return frames, np.concatenate(
             [wp[rows].reshape(len(frames), -1), wm[rows].reshape(len(frames), -1), onehot], axis=1
         )
@@ -366,22 +263,7 @@ class GWRPredictor(BasePredictor):
         self.gwr_p.fit(poses[::stride], epochs)
         self.gwr_m.fit(motions[::stride], epochs)
 
-        samples, classes = [], []
-        for e in episodes:
-            for obj in range(N_OBJECTS):
-                if np.all(np.isfinite(e.object_appearance[obj])):
-                    samples.append(e.object_appearance[obj])
-                    classes.append(obj)
-        if samples:
-            samples = np.asarray(samples, dtype=np.float64)
-            self.appearance_mean = samples.mean(axis=0)
-            self.appearance_std = np.where(samples.std(axis=0) > 1e-6, samples.std(axis=0), 1.0) / spread
-            z = (samples - self.appearance_mean) / self.appearance_std
-            self.gwr_o.fit(z, epochs)
-            votes = np.zeros((self.gwr_o.size, N_OBJECTS))
-            np.add.at(votes, (self.gwr_o.best_batch(z), classes), 1.0)
-            self.object_of_unit = label_every_unit(self.gwr_o, votes)
-        self._object_classes.clear()
+        self.objects.fit(episodes, epochs, spread)
 
         sequences = [(*self._segments(e), e.labels) for e in episodes]
         training = [
@@ -395,33 +277,7 @@ class GWRPredictor(BasePredictor):
         else:
             self.gwr_a.fit_sequences(training, epochs)
         self.gwr_a.normalise_labels()
-        runs = []
-        n = self.gwr_a.size
-        next_links, next_counts = np.zeros((n, N_LABELS)), np.zeros(N_LABELS)
-        to_boundary, wins = np.zeros(n), np.zeros(n)
-        for frames, data, labels in sequences:
-            if not len(frames):
-                continue
-            units = self.gwr_a.best_batch(data)
-            changes = np.flatnonzero(np.diff(units)) + 1
-            runs.append(np.diff(np.concatenate([[0], changes, [len(units)]])))
-            diff = data - self.gwr_a.weights[units]
-            activity = np.exp(-np.sqrt((diff * diff) @ self.gwr_a.feature_weights))
-            nxt, remaining = next_segment_labels(labels)[frames], frames_to_boundary(labels)[frames]
-            has = nxt >= 0
-            np.add.at(next_links, (units[has], nxt[has]), self.gwr_a.gamma * activity[has])
-            np.add.at(next_counts, nxt[has], 1.0)
-            np.add.at(to_boundary, units, remaining)
-            np.add.at(wins, units, 1.0)
-        self.dwell = float(np.mean(np.concatenate(runs))) if runs else 1.0
-        # Eq. 5's label links for the label of the *next* segment, normalised as Eq. 6's are: by
-        # the inverse frequency of that label and the inverse activation count of the unit.
-        self.next_links = (
-            next_links
-            / np.where(next_counts > 0, next_counts, 1.0)[None, :]
-            / np.where(wins > 0, wins, 1.0)[:, None]
-        )
-        self.frames_to_next = to_boundary / np.where(wins > 0, wins, 1.0)
+        self.next_links, self.frames_to_next, self.dwell = readouts.next_label_links(self.gwr_a, sequences)
         self._beam = None  # the beam read-out's table, computed on first use
         self._chain_needs = None
         self.fitted = True
@@ -449,54 +305,11 @@ class GWRPredictor(BasePredictor):
         return (np.tensordot(wins, table, axes=1) / max(wins.sum(), 1.0)).astype(np.float32)
 
     def beam_table(self) -> tuple[np.ndarray, np.ndarray]:
-        """(size, labels) probability mass and mass-weighted steps of the beam read-out, per unit."""
+        """(size, labels) probability mass and mass-weighted steps of the beam read-out, per unit
+        (:func:`~hoi_assist_env.predictors.gwr.readouts.beam_table`, computed on first use)."""
         if self._beam is None:
-            self._beam = self._precompute_next()
+            self._beam = readouts.beam_table(self.gwr_a)
         return self._beam
-
-    def _precompute_next(
-        self, depth: int = 40, beam: int = 8, branches: int = 3
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Per unit: probability mass and expected steps of each *next* label along its chains.
-
-        A beam search over the temporal links (``branches`` strongest links per unit, the
-        ``beam`` most probable partial paths, up to ``depth`` steps; link probabilities are the
-        normalised outgoing weights, self-links skipped) stops a path at the first unit whose
-        label differs from the start unit's and adds the path's probability to that label.
-        """
-        net = self.gwr_a
-        n = net.size
-        labels = np.array([net.label_of(u) if net.alive[u] else -1 for u in range(n)])
-        temporal = net.temporal[:n, :n].copy()
-        np.fill_diagonal(temporal, 0.0)
-        temporal[:, ~net.alive[:n]] = 0.0
-        totals = temporal.sum(axis=1)
-        next_mass = np.zeros((n, N_LABELS))
-        next_steps = np.zeros((n, N_LABELS))
-        for unit in np.flatnonzero(net.alive[:n]):
-            start = labels[unit]
-            paths = [(int(unit), 1.0)]
-            for step in range(1, depth + 1):
-                grown = []
-                for node, prob in paths:
-                    if totals[node] <= 0:
-                        continue
-                    row = temporal[node]
-                    top = np.argpartition(row, -branches)[-branches:] if n > branches else np.arange(n)
-                    for t in top:
-                        if row[t] <= 0:
-                            continue
-                        p = prob * row[t] / totals[node]
-                        if labels[t] >= 0 and labels[t] != start:
-                            next_mass[unit, labels[t]] += p
-                            next_steps[unit, labels[t]] += p * step
-                        else:
-                            grown.append((int(t), p))
-                if not grown:
-                    break
-                grown.sort(key=lambda item: -item[1])
-                paths = grown[:beam]
-        return next_mass, next_steps
 
     # ------------------------------------------------------------------ online
     def reset(self) -> None:
@@ -535,7 +348,7 @@ class GWRPredictor(BasePredictor):
         wp, wm = list(self._wp), list(self._wm)
         rows = [len(wp) - 1 - lag for lag in self.lags]
         phi = np.concatenate(
-            [np.ravel([wp[r] for r in rows]), np.ravel([wm[r] for r in rows]), self._object_onehot(frame)]
+            [np.ravel([wp[r] for r in rows]), np.ravel([wm[r] for r in rows]), self.objects.onehot(frame)]
         )
         label, unit, _ = self.gwr_a.recognise(phi)
         self._unit = unit
@@ -546,11 +359,15 @@ class GWRPredictor(BasePredictor):
         need_probs = np.mean(self._need_history, axis=0).astype(np.float32)
         readout = self.options["readout"]
         if readout == "beam":
-            nxt, steps, confidence = self._next_from_table(unit, current)
+            nxt, steps, confidence = readouts.next_from_table(self.beam_table(), unit, current)
         elif readout == "next_links":
-            nxt, steps, confidence = self._next_from_links(unit, current)
+            nxt, steps, confidence = readouts.next_from_links(
+                self.next_links, self.frames_to_next, self.dwell, unit, current
+            )
         else:
-            nxt, steps, confidence = self._next_segment(unit, current)
+            nxt, steps, confidence = readouts.next_along_chain(
+                self.gwr_a, unit, current, self.options["max_chain"]
+            )
         # The same causal majority vote over the window smooths the predicted next tuple.
         self._next_votes.append((nxt, steps, confidence))
         candidates = [v[0] for v in self._next_votes if v[0] >= 0 and v[0] != current]
@@ -560,47 +377,6 @@ class GWRPredictor(BasePredictor):
         share = candidates.count(voted) / len(self._next_votes)
         steps = min(v[1] for v in self._next_votes if v[0] == voted)
         return Prediction(current, voted, float(share), steps * self.dwell / 30.0, need_probs)
-
-    def _next_from_table(self, unit: int, current: int) -> tuple[int, int, float]:
-        """(label, steps, confidence) from the precomputed next-label mass of ``unit``."""
-        table, steps = self.beam_table()
-        mass = table[unit].copy()
-        if current >= 0:
-            mass[current] = 0.0
-        total = mass.sum()
-        if total <= 0:
-            return NO_PREDICTION, 0, 0.0
-        label = int(np.argmax(mass))
-        return label, int(round(steps[unit, label] / mass[label])), float(mass[label] / total)
-
-    def _next_from_links(self, unit: int, current: int) -> tuple[int, int, float]:
-        """(label, steps, confidence) from the next-segment label links of ``unit``."""
-        row = self.next_links[unit].copy()
-        if current >= 0:
-            row[current] = 0.0
-        total = row.sum()
-        if total <= 0:
-            return NO_PREDICTION, 0, 0.0
-        label = int(np.argmax(row))
-        return label, int(round(self.frames_to_next[unit] / self.dwell)), float(row[label] / total)
-
-    def _next_segment(self, unit: int, current: int) -> tuple[int, int, float]:
-        """(label, steps, confidence) of the first unit along the chain with another label."""
-        confidence, visited = 1.0, {unit}
-        for step in range(1, self.options["max_chain"] + 1):
-            row = self.gwr_a.temporal[unit, : self.gwr_a.size].copy()
-            row[unit] = 0.0
-            total = row.sum()
-            nxt = self.gwr_a.next_unit(unit)
-            if nxt < 0 or nxt in visited:
-                return NO_PREDICTION, 0, 0.0
-            confidence *= row[nxt] / total
-            label = self.gwr_a.label_of(nxt)
-            if label >= 0 and label != current:
-                return label, step, float(confidence)
-            visited.add(nxt)
-            unit = nxt
-        return NO_PREDICTION, 0, 0.0
 
     def steps_for(self, seconds: float) -> int:
         """Chain steps that span ``seconds``: ``ceil(seconds * 30 / dwell)`` (at least 1)."""
@@ -687,13 +463,10 @@ class GWRPredictor(BasePredictor):
         return {
             **self.gwr_p.state("p_"),
             **self.gwr_m.state("m_"),
-            **self.gwr_o.state("o_"),
+            **self.objects.state(),
             **self.gwr_a.state("a_"),
             "scales": self.scales,
             "pose_mean": self.pose_mean,
-            "appearance_mean": self.appearance_mean,
-            "appearance_std": self.appearance_std,
-            "object_of_unit": self.object_of_unit,
             "dwell": np.array(self.dwell),
             # the beam table when it was computed (else empty: it is recomputed from the links)
             "next_mass": self._beam[0] if self._beam is not None else np.zeros((0, N_LABELS)),
@@ -711,14 +484,11 @@ class GWRPredictor(BasePredictor):
                 f"this gwr checkpoint lacks {missing}: it was written by an older version of the "
                 "predictor; train it again (hoi-assist benchmark prediction or fit) and save"
             )
-        for net, prefix in ((self.gwr_p, "p_"), (self.gwr_m, "m_"), (self.gwr_o, "o_"), (self.gwr_a, "a_")):
+        for net, prefix in ((self.gwr_p, "p_"), (self.gwr_m, "m_"), (self.gwr_a, "a_")):
             net.restore(arrays, prefix)
+        self.objects.restore(arrays)
         self.scales = np.asarray(arrays["scales"], dtype=np.float64)
         self.pose_mean = np.asarray(arrays["pose_mean"], dtype=np.float64)
-        self.appearance_mean = np.asarray(arrays["appearance_mean"], dtype=np.float64)
-        self.appearance_std = np.asarray(arrays["appearance_std"], dtype=np.float64)
-        self.object_of_unit = np.asarray(arrays["object_of_unit"], dtype=np.int64)
-        self._object_classes.clear()
         self.dwell = float(arrays["dwell"])
         mass = np.asarray(arrays["next_mass"], dtype=np.float64)
         steps = np.asarray(arrays["next_steps"], dtype=np.float64)

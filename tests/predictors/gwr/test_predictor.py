@@ -6,12 +6,8 @@ import pytest
 from hoi_assist_env.evaluation.prediction import run_episode
 from hoi_assist_env.predictors import make_predictor
 from hoi_assist_env.predictors.gwr import GWR
-from hoi_assist_env.predictors.gwr.predictor import (
-    frames_to_boundary,
-    involved_object,
-    involved_objects,
-    label_every_unit,
-)
+from hoi_assist_env.predictors.gwr.objects import involved_object, involved_objects, label_every_unit
+from hoi_assist_env.predictors.gwr.readouts import frames_to_boundary
 from hoi_assist_env.vocabulary import LABELS
 
 
@@ -24,7 +20,8 @@ def trained(small_dataset):
 
 def test_hierarchy_is_built_and_bounded(trained):
     assert 2 <= trained.gwr_p.n_neurons <= 600 and 2 <= trained.gwr_m.n_neurons <= 600
-    assert trained.gwr_o.n_neurons >= 2 and np.all(trained.object_of_unit[: trained.gwr_o.size] < 9)
+    objects = trained.objects
+    assert objects.net.n_neurons >= 2 and np.all(objects.object_of_unit[: objects.net.size] < 9)
     assert 2 <= trained.gwr_a.n_neurons <= 1000
     assert trained.components == 5  # window 15, lag 3: t, t-3, ..., t-12
     assert trained.gwr_a.dim == 2 * 33 * 5 + 9
