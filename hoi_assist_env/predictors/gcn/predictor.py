@@ -2,7 +2,8 @@
 
 Inputs are the geometric node features of ``features.py`` (2D skeleton joints and object box
 corners from the observer camera, positions and velocities); the network is ``model.py``
-(Eqs. 1-5); the targets are ``targets.py`` (current tuple, next tuple by the label shift).
+(Eqs. 1-5); the targets are ``targets.py`` (current tuple, next tuple by the label shift); the
+training loop and its losses are ``training.py``.
 
 Training (``fit``): one subject of the training subjects (``validation_subjects``, drawn with
 ``seed``) is held out for early stopping -- never a test subject, the benchmark hands ``fit``
@@ -36,20 +37,17 @@ history) and ``<path>.json`` (configuration, vocabulary, version); no pickle. Ru
 
 from __future__ import annotations
 
-import copy
 import math
 import time
 from collections.abc import Sequence
-from contextlib import contextmanager
 
 import numpy as np
 import torch
-import torch.nn.functional as F
-from tqdm import tqdm
 
 from hoi_assist_env.data.episode import Episode
 from hoi_assist_env.perception.frame import Frame
 from hoi_assist_env.predictors.base import NO_PREDICTION, BasePredictor, Prediction
+from hoi_assist_env.predictors.gcn import training
 from hoi_assist_env.predictors.gcn.features import (
     N_CHANNELS,
     N_NODES,
@@ -57,33 +55,16 @@ from hoi_assist_env.predictors.gcn.features import (
     node_features,
     node_positions,
 )
-from hoi_assist_env.predictors.gcn.model import HEADS, N_NEED_HORIZONS, N_NEED_OBJECTS, GeometricGCN
+from hoi_assist_env.predictors.gcn.model import HEADS, GeometricGCN
 from hoi_assist_env.predictors.gcn.targets import (
     ACTION_OF_LABEL,
-    N_ACTIONS,
-    N_OBJECT_CLASSES,
     OBJECT_OF_LABEL,
-    Targets,
-    need_targets_of,
 )
 from hoi_assist_env.vocabulary import LABELS
 
 FPS = 30.0
 N_LABELS = len(LABELS)
 TEMPORAL = ("causal", "bidirectional")
-#: target key of each head
-_TARGET_OF = {
-    "current_action": "current_action",
-    "current_object": "current_object",
-    "next_action": "next_action",
-    "next_object": "next_object",
-}
-_CLASSES_OF = {
-    "current_action": N_ACTIONS,
-    "current_object": N_OBJECT_CLASSES,
-    "next_action": N_ACTIONS,
-    "next_object": N_OBJECT_CLASSES,
-}
 
 
 def resolve_device(device: str) -> torch.device:
@@ -97,24 +78,6 @@ def resolve_device(device: str) -> torch.device:
             raise ValueError(f"device {device!r} requested but CUDA is not available; use 'auto' or 'cpu'")
         return torch.device(device)
     raise ValueError(f"unknown device {device!r}; valid: 'auto', 'cpu', 'cuda', 'cuda:N'")
-
-
-@contextmanager
-def _torch_threads(n: int):
-    """Run with ``n`` intra-op threads (0: leave PyTorch's setting), restored afterwards.
-
-    The network's operations are small; on a few shared cores, more threads than one mostly
-    spin and wait (7x slower per training step measured on the project's 2-core machine).
-    """
-    before = torch.get_num_threads()
-    change = n > 0 and n != before
-    if change:
-        torch.set_num_threads(n)
-    try:
-        yield
-    finally:
-        if change:
-            torch.set_num_threads(before)
 
 
 def _episode_arrays(frames: Sequence[Frame]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -274,190 +237,25 @@ class GCNPredictor(BasePredictor):
         return self.scaler(raw)
 
     # ------------------------------------------------------------------ training
-    def _split(self, episodes: Sequence[Episode]) -> tuple[list[int], list[int], list[int]]:
-        subjects = sorted({e.subject_id for e in episodes})
-        n_val = min(self.options["validation_subjects"], len(subjects) - 1)
-        rng = np.random.default_rng(self.options["seed"])
-        held = sorted(int(s) for s in rng.choice(subjects, size=n_val, replace=False)) if n_val > 0 else []
-        train = [i for i, e in enumerate(episodes) if e.subject_id not in held]
-        val = [i for i, e in enumerate(episodes) if e.subject_id in held]
-        return train, val, held
-
-    @staticmethod
-    def _target_tensors(episode: Episode) -> dict[str, torch.Tensor]:
-        t = Targets.from_labels(episode.labels, FPS)
-        out = {key: torch.from_numpy(getattr(t, key).astype(np.int64)) for key in _TARGET_OF.values()}
-        out["horizon"] = torch.from_numpy(np.log1p(t.horizon_s).astype(np.float32))  # NaN: masked
-        out["needs"] = torch.from_numpy(need_targets_of(episode.labels))  # (T, K, J), NaN: censored
-        return out
-
-    def _collate(self, items: list[tuple[torch.Tensor, dict[str, torch.Tensor]]]):
-        lengths = torch.tensor([x.shape[0] for x, _ in items])
-        longest = int(lengths.max())
-        x = torch.zeros((len(items), longest, N_NODES, N_CHANNELS))
-        y = {k: torch.full((len(items), longest), -1, dtype=torch.long) for k in _TARGET_OF.values()}
-        y["horizon"] = torch.full((len(items), longest), float("nan"))
-        y["needs"] = torch.full((len(items), longest, N_NEED_OBJECTS, N_NEED_HORIZONS), float("nan"))
-        for b, (xi, yi) in enumerate(items):
-            n = xi.shape[0]
-            x[b, :n] = xi
-            for k, v in yi.items():
-                y[k][b, :n] = v
-        return x.to(self.device), {k: v.to(self.device) for k, v in y.items()}, lengths
-
-    def _forward(self, x: torch.Tensor, lengths: torch.Tensor | None = None, state=None):
-        """The network on a padded batch; padding never reaches a valid frame's output."""
-        if lengths is None or bool(torch.all(lengths == x.shape[1])):
-            return self.model(x, state)
-        frames, _ = self.model.encode_frames(x)
-        packed = torch.nn.utils.rnn.pack_padded_sequence(
-            frames, lengths, batch_first=True, enforce_sorted=False
-        )
-        h, state = self.model.gru(packed, state)
-        h, _ = torch.nn.utils.rnn.pad_packed_sequence(h, batch_first=True, total_length=x.shape[1])
-        return self.model.heads(h), state
-
-    def loss(self, outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor]) -> torch.Tensor:
-        """Eq. 8 (BCE on the softmax outputs vs one-hot targets) per branch + the horizon term."""
-        total = outputs["horizon"].new_zeros(())
-        for head in HEADS:
-            y = targets[_TARGET_OF[head]]
-            mask = y >= 0
-            if not bool(mask.any()):
-                continue
-            prob = torch.softmax(outputs[head][mask], dim=-1).clamp(1e-7, 1.0 - 1e-7)
-            onehot = F.one_hot(y[mask], _CLASSES_OF[head]).to(prob.dtype)
-            total = total + F.binary_cross_entropy(prob, onehot)
-        h = targets["horizon"]
-        mask = torch.isfinite(h)
-        if self.options["horizon_weight"] > 0 and bool(mask.any()):
-            total = total + self.options["horizon_weight"] * F.smooth_l1_loss(
-                outputs["horizon"][mask], h[mask]
-            )
-        return total
-
-    @staticmethod
-    def need_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor]) -> torch.Tensor:
-        """Binary cross-entropy of the need head against "needed within h", censored frames out."""
-        y = targets["needs"]
-        mask = torch.isfinite(y)
-        if not bool(mask.any()):
-            return outputs["needs"].new_zeros(())
-        return F.binary_cross_entropy_with_logits(outputs["needs"][mask], y[mask])
-
-    def _windows(self, data, rng: np.random.Generator):
-        """Random crops of ``crop_s`` seconds, about one pass over every training frame."""
-        crop = max(2, int(round(self.options["crop_s"] * FPS)))
-        items = []
-        for x, y in data:
-            n = x.shape[0]
-            if n <= crop:
-                items.append((x, y))
-                continue
-            for start in np.sort(rng.integers(0, n - crop + 1, size=math.ceil(n / crop))):
-                items.append((x[start : start + crop], {k: v[start : start + crop] for k, v in y.items()}))
-        order = rng.permutation(len(items))
-        return [items[i] for i in order]
-
-    def _augment(self, x: torch.Tensor, rng: np.random.Generator) -> torch.Tensor:
-        """Raw (B, T, D, C) features with one random 2D scale and shift per sequence.
-
-        Our addition for cross-subject generalisation: subjects differ in size and sit at
-        slightly different places in the image, and per-node standardisation makes such
-        offsets look large. Positions scale about the image centre by U(1 - a, 1 + a) and move
-        by U(-c, c) image widths/heights (``augment_scale`` a, ``augment_shift`` c);
-        velocities scale alike; absent nodes stay zero.
-        """
-        a, c = self.options["augment_scale"], self.options["augment_shift"]
-        if a == 0.0 and c == 0.0:
-            return x
-        b = x.shape[0]
-        scale = torch.from_numpy(rng.uniform(1.0 - a, 1.0 + a, size=(b, 1, 1, 1))).to(x)
-        shift = torch.from_numpy(rng.uniform(-c, c, size=(b, 1, 1, 2))).to(x)
-        present = x[..., 4:5]
-        positions = ((x[..., :2] - 0.5) * scale + 0.5 + shift) * present
-        return torch.cat([positions, x[..., 2:4] * scale, present], dim=-1)
-
-    def _standardise(self, x: torch.Tensor) -> torch.Tensor:
-        """:class:`FeatureScaler` on a (B, T, D, C) tensor of raw features."""
-        mean = torch.from_numpy(self.scaler.mean).to(x)
-        std = torch.from_numpy(self.scaler.std).to(x)
-        present = x[..., 4:5]
-        return torch.cat([(x[..., :4] - mean) / std * present, present], dim=-1)
-
-    def _evaluation_loss(self, data) -> float:
-        self.model.eval()
-        with torch.no_grad():
-            losses, weights = [], []
-            for x, y in data:
-                x, y, lengths = self._collate([(x, y)])
-                outputs, _ = self._forward(x, lengths)
-                losses.append(float(self.loss(outputs, y)))
-                weights.append(x.shape[1])
-        return float(np.average(losses, weights=weights))
-
     def fit(self, episodes: Sequence[Episode]) -> None:
         """Train on ``episodes`` (see the module docstring); one subject is held out for early stopping."""
         episodes = list(episodes)
         if not episodes:
             raise ValueError("gcn needs training episodes")
         start_time = time.perf_counter()
-        train_idx, val_idx, held = self._split(episodes)
+        o = self.options
+        train_idx, val_idx, held = training.split_subjects(episodes, o["validation_subjects"], o["seed"])
         raws = [self._raw_features(e.skeleton_2d, e.object_boxes, e.object_visible) for e in episodes]
         self.scaler.fit([raws[i] for i in train_idx])
         seen = np.unique(np.concatenate([e.labels for e in episodes]))
         self.label_mask = np.zeros(N_LABELS, dtype=bool)
         self.label_mask[seen[seen >= 0]] = True
-        targets = [self._target_tensors(e) for e in episodes]
+        targets = [training.target_tensors(e) for e in episodes]
         train = [(torch.from_numpy(raws[i].astype(np.float32)), targets[i]) for i in train_idx]
         val = [(torch.from_numpy(self.scaler(raws[i])), targets[i]) for i in val_idx]
-        o = self.options
-        rng = np.random.default_rng(o["seed"])
-        history = {"train_loss": [], "validation_loss": [], "best_epoch": -1, "validation": held}
-        devices = [self.device.index or 0] if self.device.type == "cuda" else []
-        with torch.random.fork_rng(devices=devices), _torch_threads(o["threads"]):
-            torch.manual_seed(o["seed"])
-            self.model = self._build_model()
-            optimiser = torch.optim.Adam(
-                self.model.parameters(), lr=o["learning_rate"], weight_decay=o["weight_decay"]
-            )
-            best, best_state, stale = math.inf, None, 0
-            bar = tqdm(
-                range(o["epochs"]), desc="gcn epochs", unit="epoch", leave=False, disable=not o["progress"]
-            )
-            for epoch in bar:
-                self.model.train()
-                windows = self._windows(train, rng)
-                total, count = 0.0, 0
-                for b in range(0, len(windows), o["batch_size"]):
-                    x, y, lengths = self._collate(windows[b : b + o["batch_size"]])
-                    outputs, _ = self._forward(self._standardise(self._augment(x, rng)), lengths)
-                    loss = self.loss(outputs, y)
-                    optimiser.zero_grad()
-                    # The need head reads the trunk's output detached: its loss trains it alone.
-                    (loss + o["need_weight"] * self.need_loss(outputs, y)).backward()
-                    torch.nn.utils.clip_grad_norm_(self.model.trunk_parameters(), 5.0)
-                    torch.nn.utils.clip_grad_norm_(self.model.needs.parameters(), 5.0)
-                    optimiser.step()
-                    total, count = total + float(loss.detach()) * x.shape[0], count + x.shape[0]
-                history["train_loss"].append(total / max(count, 1))
-                monitored = self._evaluation_loss(val) if val else history["train_loss"][-1]
-                history["validation_loss"].append(monitored if val else float("nan"))
-                bar.set_postfix(
-                    train=f"{history['train_loss'][-1]:.4f}", val=f"{monitored:.4f}" if val else "-"
-                )
-                if not val:  # nothing held out: keep the last epoch
-                    best_state, history["best_epoch"] = copy.deepcopy(self.model.state_dict()), epoch
-                elif monitored < best - 1e-6:
-                    best, best_state, stale = monitored, copy.deepcopy(self.model.state_dict()), 0
-                    history["best_epoch"] = epoch
-                else:
-                    stale += 1
-                    if stale >= o["patience"]:
-                        break
-            bar.close()
-        self.model.load_state_dict(best_state)
-        self.model.eval()
+        self.model, history = training.train_network(
+            self._build_model, train, val, self.scaler, self.options, self.device, held
+        )
         self.history = history
         self.train_time_s = time.perf_counter() - start_time
         self.fitted = True
@@ -541,7 +339,7 @@ class GCNPredictor(BasePredictor):
         raw = node_features(positions, self._previous)
         self._previous = positions[0]
         x = torch.from_numpy(self.scaler(raw)).to(self.device)[None]
-        with torch.inference_mode(), _torch_threads(self.options["threads"]):
+        with torch.inference_mode(), training.torch_threads(self.options["threads"]):
             outputs, self._hidden = self.model(x, self._hidden)
             probs = self._distributions(outputs)
             horizon = outputs["horizon"][0].double().cpu().numpy()
@@ -558,7 +356,7 @@ class GCNPredictor(BasePredictor):
             return []
         raw = self._raw_features(*_episode_arrays([self._missed(f) for f in frames]))
         x = torch.from_numpy(self.scaler(raw)).to(self.device)[None]
-        with torch.inference_mode(), _torch_threads(self.options["threads"]):
+        with torch.inference_mode(), training.torch_threads(self.options["threads"]):
             outputs, _ = self.model(x)
             probs = self._distributions(outputs)
             horizon = outputs["horizon"][0].double().cpu().numpy()
@@ -568,7 +366,7 @@ class GCNPredictor(BasePredictor):
         """Raw per-frame network outputs for a recorded episode (logits and log1p horizon), (T, ...)."""
         self._require_fitted()
         x = torch.from_numpy(self.episode_features(episode)).to(self.device)[None]
-        with torch.inference_mode(), _torch_threads(self.options["threads"]):
+        with torch.inference_mode(), training.torch_threads(self.options["threads"]):
             outputs, _ = self.model(x)
         return {k: v[0].cpu().numpy() for k, v in outputs.items()}
 
