@@ -22,9 +22,10 @@ from collections.abc import Callable, Mapping
 import mujoco
 import numpy as np
 
+from hoi_assist_env.human.hand_frames import GRASP_HEIGHT
 from hoi_assist_env.human.kinematics import AvatarIK
-from hoi_assist_env.human.motion import (
-    GRASP_HEIGHT,
+from hoi_assist_env.human.motion import SegmentPlanner
+from hoi_assist_env.human.phases import (
     Attach,
     EatBiscuit,
     HandState,
@@ -32,14 +33,12 @@ from hoi_assist_env.human.motion import (
     Phase,
     Release,
     Scene,
-    SegmentPlanner,
     TakeBiscuit,
-    min_jerk,
 )
 from hoi_assist_env.human.subjects import SubjectProfile
 from hoi_assist_env.vocabulary import label_id, required_in_reach, wait_label
 from hoi_assist_env.world.builder import World
-from hoi_assist_env.world.geometry import geom_corners_in_body
+from hoi_assist_env.world.geometry import geom_corners_in_body, min_jerk
 
 IDLE = label_id("idle", None)
 

@@ -1,6 +1,6 @@
 """Motion synthesis: each segment as keyframes solved onto the avatar with mink.
 
-A segment's motion is a list of :class:`Phase` s. Each phase ends at a keyframe -- a full joint
+A segment's motion is a list of :class:`~hoi_assist_env.human.phases.Phase` s. Each phase ends at a keyframe -- a full joint
 configuration solved by :class:`~hoi_assist_env.human.kinematics.AvatarIK` from a hand target
 (reach, grasp, lift, bring to mouth, tilt to pour, hold to the ear, place, return) -- and the
 driver moves between keyframes with a minimum-jerk time profile. Rhythmic parts (sipping,
@@ -18,15 +18,32 @@ Frames: world frame, metres, radians. The avatar faces +x.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
 
 import numpy as np
 
+from hoi_assist_env.human.hand_frames import (
+    FACING_MOUTH,
+    FINGERS_UP,
+    GRASP_HEIGHT,
+    PALM_DOWN,
+    SIDE_GRASP,
+    SIDE_SIGN,
+    TOP_PINCH,
+)
 from hoi_assist_env.human.kinematics import AvatarIK, HandTarget
+from hoi_assist_env.human.phases import (
+    Attach,
+    EatBiscuit,
+    HandState,
+    Phase,
+    Release,
+    Scene,
+    TakeBiscuit,
+)
 from hoi_assist_env.human.subjects import SubjectProfile
 from hoi_assist_env.vocabulary import label_of
 from hoi_assist_env.world.avatar import HUMAN_JOINTS, REST_POSE
-from hoi_assist_env.world.geometry import rot_z
+from hoi_assist_env.world.geometry import rot_x, rot_y, rot_z
 from hoi_assist_env.world.objects import object_info
 
 #: A waiting human watches an object nearer than this (m, horizontally from the head) without
@@ -36,142 +53,6 @@ REST_Q = np.array([REST_POSE.get(name, 0.0) for name in HUMAN_JOINTS])
 _J = {name: i for i, name in enumerate(HUMAN_JOINTS)}
 #: Indices of each arm's seven joints in HUMAN_JOINTS.
 ARM_INDICES = {s: [i for name, i in _J.items() if name.endswith(f"_{s}")] for s in ("r", "l")}
-
-
-# ----------------------------------------------------------------------------- events
-@dataclass(frozen=True)
-class Attach:
-    """The hand ``side`` closes on ``obj``: from now on the object follows the hand."""
-
-    side: str
-    obj: str
-
-
-@dataclass(frozen=True)
-class Release:
-    """The hand ``side`` lets go of ``obj``: physics takes the object back."""
-
-    side: str
-    obj: str
-
-
-@dataclass(frozen=True)
-class TakeBiscuit:
-    """The hand ``side`` takes a biscuit from the box (the box stays where it is)."""
-
-    side: str
-
-
-@dataclass(frozen=True)
-class EatBiscuit:
-    """The biscuit in hand ``side`` has been eaten."""
-
-    side: str
-
-
-Event = Attach | Release | TakeBiscuit | EatBiscuit
-
-
-@dataclass
-class Phase:
-    """Move to ``q`` (19,) over ``duration`` seconds (minimum jerk), then apply ``event``."""
-
-    duration: float
-    q: np.ndarray
-    event: Event | None = None
-
-
-# ----------------------------------------------------------------------------- scene facts
-@dataclass
-class ObjectState:
-    """Pose and extent of one object when a segment is planned (world frame)."""
-
-    position: np.ndarray  # (3,) origin: centre of the bottom face
-    rotation: np.ndarray  # (3, 3)
-    height: float  # m, top above the origin
-
-    @property
-    def top(self) -> np.ndarray:
-        return self.position + self.rotation[:, 2] * self.height
-
-    def at_height(self, fraction: float) -> np.ndarray:
-        """Point on the object's axis at ``fraction`` of its height."""
-        return self.position + self.rotation[:, 2] * (fraction * self.height)
-
-
-@dataclass
-class Scene:
-    """What the planner may read: objects, table height, the human's head."""
-
-    objects: dict[str, ObjectState]
-    table_z: float
-    head: np.ndarray  # (3,) centre of the head
-    torso: np.ndarray  # (3,) torso site
-    shoulders: dict[str, np.ndarray]  # side -> (3,)
-    reach_centre: np.ndarray = field(default_factory=lambda: np.zeros(3))  # (3,) reach zone centre
-    reach_half: np.ndarray = field(default_factory=lambda: np.full(2, np.inf))  # (2,) half extents
-
-    def clip_to_reach(self, point: np.ndarray, margin: float = 0.04) -> np.ndarray:
-        """``point`` with x, y moved inside the reach zone shrunk by ``margin``."""
-        half = np.maximum(self.reach_half - margin, 0.0)
-        out = np.asarray(point, dtype=float).copy()
-        out[:2] = np.clip(out[:2], self.reach_centre[:2] - half, self.reach_centre[:2] + half)
-        return out
-
-
-@dataclass
-class HandState:
-    """What the hands hold: an object name, ``"biscuit"`` or ``None``, per side."""
-
-    held: dict[str, str | None] = field(default_factory=lambda: {"r": None, "l": None})
-    origins: dict[str, np.ndarray] = field(default_factory=dict)  # obj -> grasp point at pick-up
-    grasp_rotations: dict[str, np.ndarray] = field(default_factory=dict)  # obj -> hand rotation then
-
-    def side_holding(self, obj: str) -> str | None:
-        for side, held in self.held.items():
-            if held == obj:
-                return side
-        return None
-
-    def free_side(self, preferred: str) -> str | None:
-        other = "l" if preferred == "r" else "r"
-        for side in (preferred, other):
-            if self.held[side] is None:
-                return side
-        return None
-
-
-# ----------------------------------------------------------------------------- rotations
-
-
-def _rx(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-
-
-def _ry(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-
-
-def _columns(x, y, z) -> np.ndarray:
-    return np.array([x, y, z], dtype=float).T
-
-
-#: Hand frames (columns: hand x, y, z in world axes). The hand's fingers point along -z; the
-#: palm's normal is +y for the right hand and -y for the left.
-SIDE_GRASP = _columns((0, 0, 1), (0, 1, 0), (-1, 0, 0))  # fingers forward, palm inward
-FINGERS_UP = _columns((-1, 0, 0), (0, 1, 0), (0, 0, -1))  # phone at the ear
-TOP_PINCH = {"r": _columns((0, 1, 0), (-1, 0, 0), (0, 0, 1)), "l": _columns((0, -1, 0), (1, 0, 0), (0, 0, 1))}
-FACING_MOUTH = {"r": rot_z(np.pi / 2) @ FINGERS_UP, "l": rot_z(-np.pi / 2) @ FINGERS_UP}  # palm to the face
-PALM_DOWN = {
-    "r": _columns((0, 1, 0), (0, 0, -1), (-1, 0, 0)),
-    "l": _columns((0, -1, 0), (0, 0, 1), (-1, 0, 0)),
-}
-
-#: Fraction of an object's height where the hand holds it.
-GRASP_HEIGHT = {"mug": 0.5, "can": 0.45, "phone": 0.55, "bottle": 0.4, "cup": 0.5, "test_tube": 0.8}
-SIDE_SIGN = {"r": -1.0, "l": 1.0}
 
 
 #: Default (min, max) seconds of the held part of the long actions -- talking, typing,
@@ -404,7 +285,7 @@ class SegmentPlanner:
         height = scene.objects[obj].height
         lip = self.mouth_offset() + np.array([0.02, 0.0, -(1.0 - GRASP_HEIGHT.get(obj, 0.5)) * height])
         mouth = self._to_head(side, q_now, lip, SIDE_GRASP, rng)
-        tilted = _ry(-0.75 * self.subject.amplitude) @ SIDE_GRASP
+        tilted = rot_y(-0.75 * self.subject.amplitude) @ SIDE_GRASP
         tilt = self._to_head(side, mouth, lip + [0.01, 0.0, 0.01], tilted, rng)
         sip_s = float(rng.uniform(1.0, 2.5)) * self.subject.speed
         sip = self._oscillate(tilt, ["human_neck_flex"], 0.04, 0.9, sip_s, rng)
@@ -458,7 +339,7 @@ class SegmentPlanner:
         )
         above = self._solve(q_now, {side: HandTarget(self._jitter(above_point, rng, 0.5), SIDE_GRASP)})
         angle = np.sign(-offset) * 1.75 * min(self.subject.amplitude, 1.05)
-        tilted = self._solve(above, {side: HandTarget(above_point + [0, 0, 0.02], _rx(angle) @ SIDE_GRASP)})
+        tilted = self._solve(above, {side: HandTarget(above_point + [0, 0, 0.02], rot_x(angle) @ SIDE_GRASP)})
         pour = self._oscillate(
             tilted,
             ["human_wrist_dev_" + side],
@@ -581,9 +462,3 @@ class SegmentPlanner:
             *writing,
             Phase(self.duration(0.60, rng), self._rest(write_pose, rng, hands)),
         ]
-
-
-def min_jerk(s: np.ndarray | float) -> np.ndarray | float:
-    """Minimum-jerk profile 10 s^3 - 15 s^4 + 6 s^5 on s in [0, 1]."""
-    s = np.clip(s, 0.0, 1.0)
-    return s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)

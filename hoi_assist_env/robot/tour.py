@@ -16,6 +16,7 @@ import numpy as np
 
 from hoi_assist_env.robot.servo import base_velocity, setpoint_velocity
 from hoi_assist_env.world.builder import World
+from hoi_assist_env.world.geometry import min_jerk
 from hoi_assist_env.world.yumi import (
     ARM_VELOCITY_LIMITS,
     BASE_ACCELERATION_LIMITS,
@@ -71,11 +72,6 @@ def default_tour() -> list[Waypoint]:
     ]
 
 
-def _min_jerk(s: float) -> float:
-    s = min(max(s, 0.0), 1.0)
-    return s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
-
-
 def run_tour(
     world: World,
     tour: list[Waypoint] | None = None,
@@ -102,7 +98,7 @@ def run_tour(
             base_goal = np.asarray(wp.base, dtype=float)
         n = max(1, int(round(wp.duration_s / dt)))
         for k in range(1, n + 1):
-            s = _min_jerk(k / n)
+            s = float(min_jerk(k / n))
             for side in SIDES:
                 target = start[side] + s * (goal[side] - start[side])
                 ctrl[index.arm_actuators[side]] = setpoint_velocity(
