@@ -32,3 +32,24 @@ def test_agent_speed_prints_the_time_per_decision_and_the_mj_step_ratio():
 def test_agent_speed_refuses_a_bad_budget():
     done = _run("agent_speed.py", "--decisions", "0")
     assert done.returncode == 2 and "--decisions and --envs-for-budget must be positive" in done.stderr
+
+
+def test_readme_figures_write_the_scene_and_a_demo_frame(tmp_path):
+    import imageio.v3 as iio
+    import numpy as np
+
+    scene = tmp_path / "scene.png"
+    done = _run("readme_figures.py", "scene", "--out", str(scene))
+    assert done.returncode == 0, done.stderr
+    assert iio.imread(scene).shape == (300, 1200, 3)
+    video = tmp_path / "clip.mp4"
+    frames = np.zeros((3, 32, 48, 3), dtype=np.uint8)
+    frames[2] = 200
+    iio.imwrite(video, frames, fps=30)
+    frame = tmp_path / "frame.png"
+    done = _run("readme_figures.py", "demo-frame", "--video", str(video), "--frame", "2", "--out", str(frame))
+    assert done.returncode == 0, done.stderr
+    image = iio.imread(frame)
+    assert image.shape == (32, 48, 3) and image.mean() > 150  # the third frame, not the first
+    done = _run("readme_figures.py", "demo-frame", "--video", str(tmp_path / "none.mp4"), "--out", str(frame))
+    assert done.returncode != 0 and "run `make demo`" in done.stderr
