@@ -92,8 +92,9 @@ class DeliverySpots:
         hi = zone.centre[:2] + zone.half_extents - SPOT_EDGE_MARGIN_M
         xs = np.arange(hi[0], lo[0] - 1e-9, -SPOT_GRID_M)
         ys = np.arange(lo[1], hi[1] + 1e-9, SPOT_GRID_M)
+        self.lattice = SpotLattice(xs, ys)
         #: (N, 2) the candidate spots, world xy: x from the zone's far edge down, y up
-        self.grid = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1).reshape(-1, 2)
+        self.grid = self.lattice.spots
         #: each object's footprint radius about its origin (m), from its geoms
         self.footprint = {
             name: float(
@@ -151,11 +152,9 @@ class DeliverySpots:
         grid = self.grid
         free = np.ones(len(grid), dtype=bool)
         if len(occupied):
-            free &= np.min(_distances(grid, occupied), axis=1) >= radius
+            free &= self.lattice.count_within(occupied, radius) == 0
         # Only where bare table was actually seen (what the arm hides is not free).
-        free &= np.count_nonzero(
-            _distances(grid, np.asarray(bare).reshape(-1, 2)) < 0.5 * radius, axis=1
-        ) >= (MIN_BARE_POINTS)
+        free &= self.lattice.count_within(np.asarray(bare).reshape(-1, 2), 0.5 * radius) >= MIN_BARE_POINTS
         spots = grid[free]
         rel = spots + offset - working
         human = np.linalg.norm(spots - torso[:2], axis=1)
@@ -216,6 +215,49 @@ class DeliverySpots:
         part stayed empty, and a third object found no spot within reach."""
         other = "l" if first_arm == "r" else "r"
         return other if self.zone_room(other, target) > self.zone_room(first_arm, target) else first_arm
+
+
+class SpotLattice:
+    """The spots' regular lattice: ``xs`` (I,) by ``ys`` (J,), world m, spot ``i * J + j`` at
+    (``xs[i]``, ``ys[j]``); equally spaced (either may run down).
+
+    :meth:`count_within` counts points near each spot looking only at the spots a few lattice
+    steps around each point, with the same distance expression as the full (spots, points)
+    table: the counts are identical, at a fraction of the cost (a head-camera view holds tens
+    of thousands of bare-table points).
+    """
+
+    def __init__(self, xs: np.ndarray, ys: np.ndarray) -> None:
+        self.xs, self.ys = np.asarray(xs, dtype=float), np.asarray(ys, dtype=float)
+        self.spots = np.stack(np.meshgrid(self.xs, self.ys, indexing="ij"), axis=-1).reshape(-1, 2)
+        self.step = np.array([_spacing(self.xs), _spacing(self.ys)])
+
+    def count_within(self, points: np.ndarray, radius: float) -> np.ndarray:
+        """(I * J,) per spot, the number of ``points`` (N, 2) closer than ``radius`` (m)."""
+        points = np.asarray(points, dtype=float).reshape(-1, 2)
+        counts = np.zeros(len(self.spots), dtype=np.int64)
+        if not len(points):
+            return counts
+        n_x, n_y = len(self.xs), len(self.ys)
+        # a point's nearest lattice index per axis, and how many steps ``radius`` spans (+1 for
+        # the lattice's rounding): every spot closer than ``radius`` lies in that window
+        near_i = np.rint((points[:, 0] - self.xs[0]) / self.step[0]).astype(np.int64)
+        near_j = np.rint((points[:, 1] - self.ys[0]) / self.step[1]).astype(np.int64)
+        reach = np.ceil(radius / np.abs(self.step)).astype(np.int64) + 1
+        di = np.arange(-reach[0], reach[0] + 1)
+        dj = np.arange(-reach[1], reach[1] + 1)
+        i = (near_i[:, None, None] + di[None, :, None]).repeat(len(dj), axis=2)
+        j = (near_j[:, None, None] + dj[None, None, :]).repeat(len(di), axis=1)
+        inside = (i >= 0) & (i < n_x) & (j >= 0) & (j < n_y)
+        which = np.broadcast_to(np.arange(len(points))[:, None, None], inside.shape)[inside]
+        spot = i[inside] * n_y + j[inside]
+        close = np.linalg.norm(self.spots[spot] - points[which], axis=-1) < radius
+        return np.bincount(spot[close], minlength=len(self.spots)).astype(np.int64)
+
+
+def _spacing(values: np.ndarray) -> float:
+    """The step of an equally spaced axis (1.0 for a single value)."""
+    return float(values[1] - values[0]) if len(values) > 1 else 1.0
 
 
 def _distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -93,3 +93,26 @@ def test_a_placed_object_reserves_its_footprint_and_the_roomier_arm_fetches(worl
     assert np.min(np.linalg.norm(ranked.xy - spots.placed["mug"], axis=1)) >= spot_radius("can") - 1e-9
     spots.reset(0)
     assert spots.placed == {} and spots.delivering_arm("r", "can") == "r"
+
+
+def test_the_lattice_counts_exactly_what_the_full_distance_table_counts():
+    """SpotLattice.count_within looks at a window of spots around each point; the counts must
+    equal the full (spots, points) table's, boundary cases (points at the radius) included."""
+    from hoi_assist_env.robot.delivery_spots import SPOT_GRID_M, SpotLattice, _distances
+
+    rng = np.random.default_rng(3)
+    for _ in range(40):
+        lo = rng.uniform(-1, 1, 2)
+        hi = lo + rng.uniform(0.0, 0.5, 2)
+        lattice = SpotLattice(
+            np.arange(hi[0], lo[0] - 1e-9, -SPOT_GRID_M), np.arange(lo[1], hi[1] + 1e-9, SPOT_GRID_M)
+        )
+        points = rng.uniform(lo - 0.2, hi + 0.2, size=(int(rng.integers(0, 800)), 2))
+        k = rng.integers(0, len(lattice.spots), 30)
+        angle = rng.uniform(0, 2 * np.pi, 30)
+        ring = lattice.spots[k] + 0.03 * np.stack([np.cos(angle), np.sin(angle)], axis=1)
+        points = np.vstack([points, ring, lattice.spots[k]])
+        for radius in (0.03, 0.06, 0.11):
+            full = np.count_nonzero(_distances(lattice.spots, points) < radius, axis=1)
+            assert np.array_equal(lattice.count_within(points, radius), full)
+    assert not lattice.count_within(np.zeros((0, 2)), 0.06).any()
