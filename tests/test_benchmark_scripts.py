@@ -53,3 +53,12 @@ def test_readme_figures_write_the_scene_and_a_demo_frame(tmp_path):
     assert image.shape == (32, 48, 3) and image.mean() > 150  # the third frame, not the first
     done = _run("readme_figures.py", "demo-frame", "--video", str(tmp_path / "none.mp4"), "--out", str(frame))
     assert done.returncode != 0 and "run `make demo`" in done.stderr
+
+
+def test_readme_figures_take_a_subject_in_its_activity(tmp_path):
+    import imageio.v3 as iio
+
+    tile = tmp_path / "subject.png"
+    done = _run("readme_figures.py", "subjects", "--only", "2", "--out", str(tile))
+    assert done.returncode == 0, done.stderr
+    assert iio.imread(tile).shape == (270, 300, 3)
