@@ -3,15 +3,29 @@
 from __future__ import annotations
 
 import datetime
+import os
 import platform
 from importlib import metadata
 
 from hoi_assist_env import __version__
 
 
+def cpu_model() -> str:
+    """The CPU's model name (``/proc/cpuinfo``), else the processor or the architecture."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
 def machine() -> str:
-    """The processor (or architecture) and the Python version, e.g. ``x86_64, Python 3.11.7``."""
-    return f"{platform.processor() or platform.machine()}, Python {platform.python_version()}"
+    """The CPU model, its core count and the Python version, e.g.
+    ``AMD EPYC 7B13, 2 cores, Python 3.11.7`` (speeds differ by 3x between machines)."""
+    return f"{cpu_model()}, {os.cpu_count()} cores, Python {platform.python_version()}"
 
 
 def mujoco_version() -> str | None:
