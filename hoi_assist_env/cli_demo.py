@@ -36,7 +36,7 @@ def _episode_caption(info: dict, policy, wait_s: float) -> list[str]:
     ]
 
 
-def _forecast_panel(frame, policy):
+def forecast_panel(frame, policy):
     """The frame with the policy's last need forecast drawn as bars (``need_within(obj, lead_s)``
     per fetchable object, the commit threshold ticked), when its prediction carries one."""
     from hoi_assist_env.viz.overlay import forecast_bars
@@ -115,7 +115,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
         def on_step(env, obs, info, policy):
             lines = _episode_caption(info, policy, info["scores"]["human_wait_s"])
-            video.append(_forecast_panel(caption(env.render(), lines), policy))
+            video.append(forecast_panel(caption(env.render(), lines), policy))
             if recording is not None:
                 recording(env, obs, info, policy)
 

@@ -28,7 +28,7 @@ def test_caption_writes_a_band_at_the_top():
 def test_the_demo_draws_the_policy_s_forecast_when_it_has_one():
     from types import SimpleNamespace
 
-    from hoi_assist_env.cli import _forecast_panel
+    from hoi_assist_env.cli_demo import forecast_panel
     from hoi_assist_env.predictors import NEED_HORIZONS_S, Prediction
     from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS
 
@@ -39,6 +39,6 @@ def test_the_demo_draws_the_policy_s_forecast_when_it_has_one():
     policy = SimpleNamespace(
         last_prediction=Prediction(0, -1, 0.0, need_probs=probs), lead_s=30.0, commit_threshold=0.5
     )
-    assert not np.array_equal(_forecast_panel(frame, policy), frame)
+    assert not np.array_equal(forecast_panel(frame, policy), frame)
     policy.last_prediction = Prediction(0, 1, 0.9)  # no forecast (the oracle's, the next-segment rule)
-    assert _forecast_panel(frame, policy) is frame
+    assert forecast_panel(frame, policy) is frame
