@@ -62,3 +62,9 @@ def test_readme_figures_take_a_subject_in_its_activity(tmp_path):
     done = _run("readme_figures.py", "subjects", "--only", "2", "--out", str(tile))
     assert done.returncode == 0, done.stderr
     assert iio.imread(tile).shape == (270, 300, 3)
+
+
+def test_spots_speed_checks_the_counts_and_prints_the_ratio():
+    done = _run("spots_speed.py", "--points", "500", "--repeats", "1")
+    assert done.returncode == 0, done.stderr
+    assert "counts identical" in done.stdout and "x" in done.stdout.splitlines()[-1]
