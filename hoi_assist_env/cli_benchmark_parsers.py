@@ -126,6 +126,12 @@ def add_benchmark_parsers(sub) -> None:
     p.add_argument(
         "--figures", metavar="DIR", help="also draw every anticipation result in one pair of figures in DIR"
     )
+    p.add_argument(
+        "--details",
+        action="store_true",
+        help="under each closed-loop table: deliveries before the need, failed fetches by cause, episodes at "
+        "the time limit, contacts, and per compared pair the episodes with less and longer waits",
+    )
     p.set_defaults(func=cmd_benchmark_compare)
     p = bench_sub.add_parser(
         "report",

@@ -370,7 +370,7 @@ def cmd_benchmark_compare(args: argparse.Namespace) -> int:
     with refusing():  # compare only reads the results it is given (and draws into --figures)
         if args.figures:
             writable_dir(args.figures, "--figures")
-        table = compare(args.results, figures=args.figures)
+        table = compare(args.results, figures=args.figures, details=args.details)
     print(table)
     return 0
 

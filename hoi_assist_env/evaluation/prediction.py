@@ -295,10 +295,11 @@ def write_results(results: dict, runs: list[EpisodeRun], out: str | Path, figure
     return out
 
 
-def compare(directories: list[str | Path], figures: str | Path | None = None) -> str:
+def compare(directories: list[str | Path], figures: str | Path | None = None, details: bool = False) -> str:
     """Markdown tables from several results directories (prediction, anticipation and
     assistance kept apart); ``figures``: a directory for the anticipation results' figures,
-    every predictor in one pair."""
+    every predictor in one pair; ``details``: under each closed-loop table, its per-episode figures
+    (:mod:`~hoi_assist_env.evaluation.assist_details`)."""
     from hoi_assist_env.evaluation.report import load_results
 
     rows = [results for _, results in load_results(directories)]
@@ -335,6 +336,10 @@ def compare(directories: list[str | Path], figures: str | Path | None = None) ->
 
         for r in assist:  # format checked by load_results
             tables.append(markdown_table(r) + "\n\n" + table_note(r))
+            if details:
+                from hoi_assist_env.evaluation.assist_details import details_text
+
+                tables.append(details_text(r))
     return "\n\n".join(tables)
 
 
