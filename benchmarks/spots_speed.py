@@ -23,7 +23,7 @@ import numpy as np  # noqa: E402
 from _machine import machine_description  # noqa: E402
 
 import hoi_assist_env.viz.gl  # noqa: E402, F401  (EGL before mujoco)
-from hoi_assist_env.robot.delivery_spots import DeliverySpots, _distances  # noqa: E402
+from hoi_assist_env.robot.delivery_spots import DeliverySpots, pairwise_distances  # noqa: E402
 from hoi_assist_env.world import build_world  # noqa: E402
 
 
@@ -49,13 +49,13 @@ def main() -> int:
     points = rng.uniform(lo, hi, size=(args.points, 2))
     radius = 0.03
     lattice = spots.lattice.count_within(points, radius)
-    full = np.count_nonzero(_distances(spots.grid, points) < radius, axis=1)
+    full = np.count_nonzero(pairwise_distances(spots.grid, points) < radius, axis=1)
     if not np.array_equal(lattice, full):
         print("error: the lattice and the full table count differently", file=sys.stderr)
         return 1
     lattice_ms = per_call_ms(lambda: spots.lattice.count_within(points, radius), args.repeats)
     full_ms = per_call_ms(
-        lambda: np.count_nonzero(_distances(spots.grid, points) < radius, axis=1), args.repeats
+        lambda: np.count_nonzero(pairwise_distances(spots.grid, points) < radius, axis=1), args.repeats
     )
     print(machine_description())
     print(f"{len(spots.grid)} spots x {args.points} points, radius {radius} m: counts identical")

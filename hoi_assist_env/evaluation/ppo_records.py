@@ -121,13 +121,13 @@ def training_summary(
 def episode_logger(
     csv_path: Path,
     wall_budget_s: float | None,
-    save: Callable[[int, float], None],
+    save: Callable[[int, float, int], None],
     save_every_s: float | None,
     first_episode: int = 0,
     wall_offset_s: float = 0.0,
 ):
     """SB3 callback: one CSV row (appended) and TensorBoard scalars per finished episode; calls
-    ``save(env_steps, wall_s)`` every ``save_every_s``; stops after ``wall_budget_s`` seconds.
+    ``save(env_steps, wall_s, episodes)`` every ``save_every_s``; stops after ``wall_budget_s`` seconds.
     ``first_episode`` and ``wall_offset_s`` continue a resumed training's numbering and clock."""
     from stable_baselines3.common.callbacks import BaseCallback
 
@@ -169,7 +169,7 @@ def episode_logger(
                 self.episodes += 1
                 self.dropped[i] = 0
             if save_every_s is not None and now - self.last_save >= save_every_s:
-                save(self.num_timesteps, wall_offset_s + wall)
+                save(self.num_timesteps, wall_offset_s + wall, self.episodes)
                 self.last_save = now
             if wall_budget_s is not None and wall > wall_budget_s:
                 self.stopped_by_time = True

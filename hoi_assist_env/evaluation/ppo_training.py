@@ -262,8 +262,8 @@ def _train(
         logger = episode_logger(
             out / "episodes.csv",
             budget,
-            lambda env_steps, wall_s: save(
-                model, env_steps, wall_s, logger.episodes, "cut off (saved while training)"
+            lambda env_steps, wall_s, episodes: save(
+                model, env_steps, wall_s, episodes, "cut off (saved while training)"
             ),
             save_every_s,
             before_episodes,

@@ -158,7 +158,7 @@ class DeliverySpots:
         spots = grid[free]
         rel = spots + offset - working
         human = np.linalg.norm(spots - torso[:2], axis=1)
-        hand = np.min(_distances(spots, hands[:, :2]), axis=1)
+        hand = np.min(pairwise_distances(spots, hands[:, :2]), axis=1)
         key = (
             np.linalg.norm(rel, axis=1)
             - 0.2 * np.minimum(human, 0.8)
@@ -205,7 +205,7 @@ class DeliverySpots:
         grid = self.grid[mine < theirs]
         reserved = self.reserved(target)
         if len(reserved):
-            grid = grid[np.min(_distances(grid, reserved), axis=1) >= spot_radius(target)]
+            grid = grid[np.min(pairwise_distances(grid, reserved), axis=1) >= spot_radius(target)]
         return len(grid)
 
     def delivering_arm(self, first_arm: str, target: str) -> str:
@@ -260,6 +260,6 @@ def _spacing(values: np.ndarray) -> float:
     return float(values[1] - values[0]) if len(values) > 1 else 1.0
 
 
-def _distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def pairwise_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """(len(a), len(b)) Euclidean distances between the rows of ``a`` and ``b``."""
     return np.linalg.norm(a[:, None, :] - b[None, :, :], axis=-1)

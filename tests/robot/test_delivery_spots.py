@@ -98,7 +98,7 @@ def test_a_placed_object_reserves_its_footprint_and_the_roomier_arm_fetches(worl
 def test_the_lattice_counts_exactly_what_the_full_distance_table_counts():
     """SpotLattice.count_within looks at a window of spots around each point; the counts must
     equal the full (spots, points) table's, boundary cases (points at the radius) included."""
-    from hoi_assist_env.robot.delivery_spots import SPOT_GRID_M, SpotLattice, _distances
+    from hoi_assist_env.robot.delivery_spots import SPOT_GRID_M, SpotLattice, pairwise_distances
 
     rng = np.random.default_rng(3)
     for _ in range(40):
@@ -113,6 +113,6 @@ def test_the_lattice_counts_exactly_what_the_full_distance_table_counts():
         ring = lattice.spots[k] + 0.03 * np.stack([np.cos(angle), np.sin(angle)], axis=1)
         points = np.vstack([points, ring, lattice.spots[k]])
         for radius in (0.03, 0.06, 0.11):
-            full = np.count_nonzero(_distances(lattice.spots, points) < radius, axis=1)
+            full = np.count_nonzero(pairwise_distances(lattice.spots, points) < radius, axis=1)
             assert np.array_equal(lattice.count_within(points, radius), full)
     assert not lattice.count_within(np.zeros((0, 2)), 0.06).any()

@@ -62,7 +62,6 @@ from hoi_assist_env.predictors.gcn.targets import (
 )
 from hoi_assist_env.vocabulary import LABELS
 
-FPS = 30.0
 N_LABELS = len(LABELS)
 TEMPORAL = ("causal", "bidirectional")
 
