@@ -17,6 +17,7 @@ from pathlib import Path
 import hoi_assist_env.viz.gl  # noqa: F401  (must precede the first mujoco import)
 from hoi_assist_env.cli_benchmarks import nonneg_seed, writable_file
 from hoi_assist_env.cli_errors import Refused, refusing
+from hoi_assist_env.timing import FPS
 
 SUBJECT_IDS = (1, 2, 3, 4, 5, 6)
 
@@ -111,7 +112,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         from hoi_assist_env.viz.rerun_log import AssistRecording
 
         recording = AssistRecording(args.rerun)
-    with VideoWriter(out, fps=30) as video:
+    with VideoWriter(out, fps=FPS) as video:
 
         def on_step(env, obs, info, policy):
             lines = _episode_caption(info, policy, info["scores"]["human_wait_s"])

@@ -29,6 +29,7 @@ import numpy as np
 
 from hoi_assist_env.metrics.segmental import segments_of
 from hoi_assist_env.perception.frame import Frame, Truth
+from hoi_assist_env.timing import FPS
 
 #: name -> (dtype, trailing shape) of every per-episode array.
 ARRAY_SPECS: dict[str, tuple[str, tuple[int, ...] | None]] = {
@@ -73,7 +74,7 @@ class Episode:
 
     @property
     def duration_s(self) -> float:
-        return self.n_frames / 30.0
+        return self.n_frames / FPS
 
     def segments(self) -> list[tuple[int, int, int]]:
         """Ground-truth segments ``(label, start, end)``."""

@@ -22,6 +22,7 @@ from hoi_assist_env.perception.appearance import appearance_features
 from hoi_assist_env.perception.frame import Truth
 from hoi_assist_env.perception.noise import NoiseModel
 from hoi_assist_env.perception.stream import PerceptionStream
+from hoi_assist_env.timing import CONTROL_HZ
 from hoi_assist_env.world.builder import World, build_world
 from hoi_assist_env.world.layout import table_layout
 
@@ -89,7 +90,7 @@ def record_episode(
     stream = PerceptionStream(world, noise if noise is not None else NoiseModel.default(), noise_rng)
 
     appearance = observe_appearance(world)
-    max_frames = int(MAX_EPISODE_SECONDS_BY_SCENARIO[scenario] * 30)
+    max_frames = int(MAX_EPISODE_SECONDS_BY_SCENARIO[scenario] * CONTROL_HZ)
     frames = []
     labels = []
     while not driver.done and len(labels) < max_frames:

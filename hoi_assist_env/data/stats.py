@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from hoi_assist_env.data.episode import Episode
+from hoi_assist_env.timing import FPS
 from hoi_assist_env.vocabulary import label_name
 
 
@@ -16,7 +17,7 @@ def segment_statistics(episodes: list[Episode]) -> list[dict]:
     durations: dict[int, list[float]] = {}
     for ep in episodes:
         for label, start, end in ep.segments():
-            durations.setdefault(label, []).append((end - start) / 30.0)
+            durations.setdefault(label, []).append((end - start) / FPS)
     rows = []
     for label in sorted(durations):
         d = np.array(durations[label])

@@ -37,6 +37,7 @@ from hoi_assist_env import __version__
 from hoi_assist_env.data.episode import ARRAY_SPECS, Episode
 from hoi_assist_env.perception.appearance import N_APPEARANCE
 from hoi_assist_env.skeleton import SKELETON_JOINTS
+from hoi_assist_env.timing import CONTROL_HZ
 from hoi_assist_env.vocabulary import LABELS, OBJECTS
 
 FORMAT = "hoi-assist-dataset"
@@ -157,7 +158,7 @@ def write_metadata(path: Path, episodes: list[Episode], extra: dict) -> Path:
         "format": FORMAT,
         "format_version": FORMAT_VERSION,
         "package_version": __version__,
-        "frame_rate": 30,
+        "frame_rate": CONTROL_HZ,
         "vocabulary": vocabulary_metadata(),
         "skeleton_joints": list(SKELETON_JOINTS),
         "arrays": {name: ARRAY_DOCS[name] for name in (*ARRAY_SPECS, "script", "object_appearance")},

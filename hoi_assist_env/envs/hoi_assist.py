@@ -50,8 +50,8 @@ from hoi_assist_env.envs.config import AssistConfig
 from hoi_assist_env.envs.scenario import Scenario
 from hoi_assist_env.envs.session import AssistSession, ControllerFactory
 from hoi_assist_env.envs.spaces import ObservationEncoder, action_space, decode
+from hoi_assist_env.timing import CONTROL_HZ
 from hoi_assist_env.world.anthropometry import DEFAULT_BODIES
-from hoi_assist_env.world.builder import CONTROL_HZ
 
 CAMERAS = ("overview", "observer", "robot_head")
 #: The control step (s): the controller, the human and the perception run at 30 Hz.
@@ -126,7 +126,7 @@ class HOIAssistEnv(gym.Env):
     drawn one: replaying a set-up, or a test's hand-made one).
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": CONTROL_HZ}
 
     def __init__(
         self,

@@ -35,9 +35,9 @@ from hoi_assist_env.metrics import need_targets, summarise_lead_times
 from hoi_assist_env.metrics.long_term import OBSERVED, PREDICTED, class_counts, mean_over_classes, windows
 from hoi_assist_env.metrics.need_forecast import interpolate_within, need_forecast_scores, need_lead_times
 from hoi_assist_env.predictors import DEFAULT_LEAD_S, NEED_HORIZONS_S, check_need_probs, make_predictor
+from hoi_assist_env.timing import FPS
 from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS, LABELS
 
-FPS = 30.0
 PROTOCOLS = ("loso",)
 #: The horizon (s) of the headline AP: about one fetch.
 HEADLINE_HORIZON_S = 30.0

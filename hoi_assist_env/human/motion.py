@@ -41,6 +41,7 @@ from hoi_assist_env.human.phases import (
     TakeBiscuit,
 )
 from hoi_assist_env.human.subjects import SubjectProfile
+from hoi_assist_env.timing import FPS
 from hoi_assist_env.vocabulary import label_of
 from hoi_assist_env.world.avatar import HUMAN_JOINTS, REST_POSE
 from hoi_assist_env.world.geometry import rot_x, rot_y, rot_z
@@ -91,7 +92,7 @@ class SegmentPlanner:
     def duration(self, nominal: float, rng: np.random.Generator) -> float:
         """``nominal`` seconds scaled by the subject's speed, with log-normal timing noise."""
         noise = np.exp(rng.normal(0.0, self.subject.timing_noise))
-        return float(max(nominal * self.subject.speed * noise, 2.0 / 30.0))
+        return float(max(nominal * self.subject.speed * noise, 2.0 / FPS))
 
     def _jitter(self, point: np.ndarray, rng: np.random.Generator, scale: float = 1.0) -> np.ndarray:
         return np.asarray(point, dtype=float) + rng.normal(0.0, self.subject.motion_noise_m * scale, size=3)
@@ -185,7 +186,7 @@ class SegmentPlanner:
     def _plan_idle(self, obj, q_now, scene, hands, rng) -> list[Phase]:
         lo, hi = self.subject.pause_s
         total = float(rng.uniform(lo, hi))
-        return [Phase(max(total, 2.0 / 30.0), self._rest(q_now, rng, hands))]
+        return [Phase(max(total, 2.0 / FPS), self._rest(q_now, rng, hands))]
 
     def _plan_wait(self, obj, q_now, scene, hands, rng) -> list[Phase]:
         """Look toward where the object is (the counter or shelf) and back, hands at rest.

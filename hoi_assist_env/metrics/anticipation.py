@@ -16,6 +16,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from hoi_assist_env.metrics.segmental import IGNORE, segments_of
+from hoi_assist_env.timing import FPS
 
 
 def next_segment_labels(true_seq: np.ndarray) -> np.ndarray:
@@ -31,7 +32,7 @@ def next_segment_labels(true_seq: np.ndarray) -> np.ndarray:
     return out
 
 
-def lead_times(true_seq: np.ndarray, predicted_next_seq: np.ndarray, fps: float = 30.0) -> np.ndarray:
+def lead_times(true_seq: np.ndarray, predicted_next_seq: np.ndarray, fps: float = FPS) -> np.ndarray:
     """Lead time (s) of every boundary of ``true_seq``, in order; 0 for missed boundaries."""
     true_seq = np.asarray(true_seq)
     pred = np.asarray(predicted_next_seq)

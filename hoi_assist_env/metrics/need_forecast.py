@@ -23,6 +23,7 @@ import numpy as np
 
 from hoi_assist_env.metrics.needs import LABEL_NEEDS
 from hoi_assist_env.metrics.segmental import IGNORE
+from hoi_assist_env.timing import FPS
 
 
 def average_precision(scores: np.ndarray, targets: np.ndarray) -> float:
@@ -58,7 +59,7 @@ def evaluated_targets(tau: np.ndarray, horizon_s: float, fps: float) -> tuple[np
 
 
 def need_forecast_scores(
-    taus: Sequence[np.ndarray], probs: Sequence[np.ndarray], horizons_s: Sequence[float], fps: float = 30.0
+    taus: Sequence[np.ndarray], probs: Sequence[np.ndarray], horizons_s: Sequence[float], fps: float = FPS
 ) -> dict[str, np.ndarray]:
     """AP, Brier score and counts per object and horizon, pooled over episodes.
 
@@ -108,9 +109,7 @@ def need_events(labels: np.ndarray) -> list[tuple[int, int, int]]:
     return events
 
 
-def need_lead_times(
-    labels: np.ndarray, within: np.ndarray, threshold: float, fps: float = 30.0
-) -> np.ndarray:
+def need_lead_times(labels: np.ndarray, within: np.ndarray, threshold: float, fps: float = FPS) -> np.ndarray:
     """Need lead time (s) of every need event of ``labels`` (T,), 0 for a missed one.
 
     ``within``: (T, K) forecast that each object is needed within the lead horizon

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from hoi_assist_env.metrics.segmental import IGNORE, segments_of
+from hoi_assist_env.timing import FPS
 from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS, LABELS, required_in_reach
 
 #: ``LABEL_NEEDS[label, k]``: whether label id ``label`` needs ``FETCHABLE_OBJECTS[k]`` within reach,
@@ -21,7 +22,7 @@ LABEL_NEEDS = np.array(
 )
 
 
-def need_targets(labels: np.ndarray, fps: float = 30.0) -> np.ndarray:
+def need_targets(labels: np.ndarray, fps: float = FPS) -> np.ndarray:
     """(T, len(FETCHABLE_OBJECTS)) float64 seconds until each object's next need (inf: never).
 
     ``labels``: (T,) label ids per frame (``IGNORE`` frames need nothing). Columns follow
@@ -54,7 +55,7 @@ def need_targets(labels: np.ndarray, fps: float = 30.0) -> np.ndarray:
     return out
 
 
-def first_need_times(labels: np.ndarray, fps: float = 30.0) -> np.ndarray:
+def first_need_times(labels: np.ndarray, fps: float = FPS) -> np.ndarray:
     """(len(FETCHABLE_OBJECTS),) seconds from the first frame to each object's first need (inf: never)."""
     labels = np.asarray(labels)
     if labels.size == 0:

@@ -23,6 +23,7 @@ import numpy as np
 from hoi_assist_env.data.episode import Episode
 from hoi_assist_env.perception.frame import Frame
 from hoi_assist_env.perception.missed import MissedDetections
+from hoi_assist_env.timing import FPS
 from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS
 
 NO_PREDICTION = -1
@@ -188,7 +189,7 @@ class BasePredictor(ABC):
     def _rollout_frames(seconds: float) -> int:
         if not (np.isfinite(seconds) and seconds >= 0):
             raise ValueError(f"seconds must be a non-negative number, got {seconds}")
-        return int(round(seconds * 30.0))
+        return int(round(seconds * FPS))
 
     def predict_sequence(self, frames: Sequence[Frame]) -> list[Prediction]:
         """Predictions for every frame of one episode (frames without truth).

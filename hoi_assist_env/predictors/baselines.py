@@ -40,9 +40,8 @@ from hoi_assist_env.predictors.base import (
     PrivilegedPredictor,
 )
 from hoi_assist_env.predictors.recogniser import N_LABELS, SoftmaxRecogniser
+from hoi_assist_env.timing import FPS
 from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS
-
-FPS = 30.0
 
 
 class OraclePredictor(PrivilegedPredictor):

@@ -40,10 +40,11 @@ from hoi_assist_env.data.episode import Episode
 from hoi_assist_env.metrics.segmental import segments_of
 from hoi_assist_env.perception.frame import Frame
 from hoi_assist_env.predictors.base import NEED_HORIZONS_S, NO_PREDICTION, Prediction
-from hoi_assist_env.predictors.baselines import FPS, RecognisingPredictor
+from hoi_assist_env.predictors.baselines import RecognisingPredictor
 from hoi_assist_env.predictors.person import PersonIdentifier
 from hoi_assist_env.predictors.recogniser import N_LABELS
 from hoi_assist_env.predictors.semi_markov import STEP_S, PauseContext, SemiMarkovNeeds
+from hoi_assist_env.timing import FPS
 from hoi_assist_env.vocabulary import label_id
 
 #: The pause label between activities.

@@ -20,6 +20,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from hoi_assist_env.timing import FPS
 from hoi_assist_env.vocabulary import LABELS, label_name  # noqa: E402
 
 
@@ -118,7 +119,7 @@ def prediction_figures(results: dict, runs, out: Path) -> list[Path]:
             cmap=cmap,
             vmin=0,
             vmax=len(LABELS) - 1,
-            extent=(0, r.labels.size / 30.0, 3.5, -0.5),
+            extent=(0, r.labels.size / FPS, 3.5, -0.5),
         )
         ax.set_yticks(range(4), ["true", "recognised", "true next", "predicted next"], fontsize=7)
         ax.set_title(f"subject {r.subject}, episode {r.index}", fontsize=8)

@@ -7,6 +7,8 @@ from pathlib import Path
 import imageio.v2 as imageio
 import numpy as np
 
+from hoi_assist_env.timing import FPS
+
 
 class VideoWriter:
     """Streams (H, W, 3) uint8 frames to ``path`` at ``fps`` frames per second.
@@ -15,7 +17,7 @@ class VideoWriter:
     first frame is written, never at construction.
     """
 
-    def __init__(self, path: str | Path, fps: float = 30.0) -> None:
+    def __init__(self, path: str | Path, fps: float = FPS) -> None:
         self.path = Path(path)
         if self.path.suffix.lower() != ".mp4":
             raise ValueError(f"video path must end in .mp4, got {str(path)!r}")

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from hoi_assist_env.timing import CONTROL_HZ
 from hoi_assist_env.world.anthropometry import BodyProfile, body_profile
 from hoi_assist_env.world.assets import OBJECTS_XML, ROBOT_XML, ROOM_XML, merge_mjcf
 from hoi_assist_env.world.avatar import add_avatar, rest_qpos
@@ -27,7 +28,6 @@ from hoi_assist_env.world.layout import SURFACES, ObjectLayout, Placement, defau
 from hoi_assist_env.world.objects import OBJECTS
 from hoi_assist_env.world.yumi import GRIPPER_OPEN_M, HOME_POSE, SIDES
 
-CONTROL_HZ = 30
 PHYSICS_TIMESTEP = 1.0 / 480.0
 
 #: Hip-joint centre of the seated human (world frame, m): above the chair, facing +x.

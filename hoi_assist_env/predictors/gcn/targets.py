@@ -22,6 +22,7 @@ from hoi_assist_env.metrics.need_forecast import evaluated_targets
 from hoi_assist_env.metrics.needs import need_targets
 from hoi_assist_env.metrics.segmental import IGNORE, segments_of
 from hoi_assist_env.predictors.base import NEED_HORIZONS_S
+from hoi_assist_env.timing import FPS
 from hoi_assist_env.vocabulary import ACTIONS, LABELS, OBJECTS
 
 N_ACTIONS = len(ACTIONS)
@@ -45,7 +46,7 @@ def split_labels(labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     )
 
 
-def next_segment_targets(labels: np.ndarray, fps: float = 30.0) -> tuple[np.ndarray, np.ndarray]:
+def next_segment_targets(labels: np.ndarray, fps: float = FPS) -> tuple[np.ndarray, np.ndarray]:
     """Per frame: the next segment's label id (-1 in the last segment) and seconds until it starts.
 
     Returns ``(next_labels, horizon_s)``, both (T,); ``horizon_s`` is NaN where the label is -1.
@@ -74,14 +75,14 @@ class Targets:
     horizon_s: np.ndarray
 
     @classmethod
-    def from_labels(cls, labels: np.ndarray, fps: float = 30.0) -> Targets:
+    def from_labels(cls, labels: np.ndarray, fps: float = FPS) -> Targets:
         ca, co = split_labels(labels)
         nxt, horizon = next_segment_targets(labels, fps)
         na, no = split_labels(nxt)
         return cls(ca, co, na, no, horizon)
 
 
-def need_targets_of(labels: np.ndarray, fps: float = 30.0) -> np.ndarray:
+def need_targets_of(labels: np.ndarray, fps: float = FPS) -> np.ndarray:
     """(T, K, J) float32 need-head targets: 1 where the object is needed within the horizon
     (:data:`~hoi_assist_env.predictors.base.NEED_HORIZONS_S`), 0 where not, NaN where censored
     (the episode ends sooner without a need: ``metrics.need_forecast.evaluated_targets``)."""

@@ -26,8 +26,8 @@ from hoi_assist_env.data.episode import Episode
 from hoi_assist_env.predictors.gcn.features import N_CHANNELS, N_NODES, FeatureScaler
 from hoi_assist_env.predictors.gcn.model import HEADS, N_NEED_HORIZONS, N_NEED_OBJECTS, GeometricGCN
 from hoi_assist_env.predictors.gcn.targets import N_ACTIONS, N_OBJECT_CLASSES, Targets, need_targets_of
+from hoi_assist_env.timing import FPS
 
-FPS = 30.0
 #: target key of each head
 TARGET_OF = {
     "current_action": "current_action",

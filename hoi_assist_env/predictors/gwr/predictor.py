@@ -89,6 +89,7 @@ from hoi_assist_env.predictors.gwr.associative import AssociativeGWR
 from hoi_assist_env.predictors.gwr.needs import ChainNeeds
 from hoi_assist_env.predictors.gwr.network import GWR, GWRParams
 from hoi_assist_env.predictors.gwr.objects import ObjectClasses
+from hoi_assist_env.timing import FPS
 from hoi_assist_env.vocabulary import LABELS
 
 N_LABELS = len(LABELS)
@@ -376,13 +377,13 @@ class GWRPredictor(BasePredictor):
         voted = int(np.bincount(candidates).argmax())
         share = candidates.count(voted) / len(self._next_votes)
         steps = min(v[1] for v in self._next_votes if v[0] == voted)
-        return Prediction(current, voted, float(share), steps * self.dwell / 30.0, need_probs)
+        return Prediction(current, voted, float(share), steps * self.dwell / FPS, need_probs)
 
     def steps_for(self, seconds: float) -> int:
         """Chain steps that span ``seconds``: ``ceil(seconds * 30 / dwell)`` (at least 1)."""
         if seconds <= 0:
             raise ValueError(f"the horizon must be > 0 s, got {seconds}")
-        return max(1, math.ceil(seconds * 30.0 / self.dwell))
+        return max(1, math.ceil(seconds * FPS / self.dwell))
 
     def label_ahead(self, seconds: float | None = None) -> int:
         """The paper's multi-step prediction from the last observed frame.
