@@ -344,10 +344,24 @@ def rank_correlation(x: Sequence[float], y: Sequence[float]) -> float:
     return float(np.corrcoef(ranks(x), ranks(y))[0, 1])
 
 
+def same_setting(anticipation: dict, assist: dict) -> bool:
+    """Whether an anticipation result's dataset was recorded in a closed-loop run's setting: the
+    same scenario and activity set (``dataset`` of the one, ``env`` of the other)."""
+    dataset, env = anticipation.get("dataset") or {}, assist.get("env") or {}
+    return (dataset.get("scenario", "v0"), dataset.get("activity_set")) == (
+        env.get("scenario"),
+        env.get("activity_set"),
+    )
+
+
 def rank_agreement(anticipation: Sequence[dict], assist: dict) -> dict | None:
     """How the offline benchmark ranks the predictors against the closed loop: Spearman's
     correlation between each predictor's need AP at :data:`HEADLINE_HORIZON_S` and minus its mean
-    human wait, over the predictors both results hold (None for fewer than two)."""
+    human wait, over the predictors both results hold, counting only anticipation results recorded
+    in the closed loop's scenario and activity set (:func:`same_setting`). None for fewer than two.
+
+    Returns ``{"predictors": [...], "ap": [...], "wait_s": [...], "spearman": float}`` in the
+    order of ``anticipation``; two results for one predictor in that setting are refused."""
     rows = assist.get("rows", {})
     key = f"{HEADLINE_HORIZON_S:g}s"
     pairs = [
@@ -357,9 +371,23 @@ def rank_agreement(anticipation: Sequence[dict], assist: dict) -> dict | None:
             rows[r["predictor"]]["summary"]["human_wait_s"]["mean"],
         )
         for r in anticipation
-        if r["predictor"] in rows and r["overall"]["mean_over_objects"][key]["ap"] is not None
+        if same_setting(r, assist)
+        and r["predictor"] in rows
+        and r["overall"]["mean_over_objects"][key]["ap"] is not None
     ]
+    names = [name for name, _, _ in pairs]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ValueError(
+            f"more than one anticipation result for {twice} in the setting of the closed loop "
+            f"({assist.get('env', {}).get('activity_set')}): give one per predictor"
+        )
     if len(pairs) < 2:
         return None
     names, ap, wait = zip(*pairs)
-    return {"predictors": list(names), "spearman": rank_correlation(ap, [-w for w in wait])}
+    return {
+        "predictors": list(names),
+        "ap": list(ap),
+        "wait_s": list(wait),
+        "spearman": rank_correlation(ap, [-w for w in wait]),
+    }

@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from hoi_assist_env.evaluation.anticipation import HEADLINE_HORIZON_S, rank_agreement
 from hoi_assist_env.evaluation.assist_results import FORMAT_VERSION, markdown_table, table_note
 from hoi_assist_env.evaluation.prediction import MARKDOWN_HEADER, anticipation_table, markdown_row
 
@@ -94,6 +95,35 @@ def _dataset_name(results: dict) -> str:
     return f"dataset {d['id']} ({d.get('scenario', 'v0')}, {d.get('activity_set')}, {d.get('episodes')} episodes)"
 
 
+def _ranks(values: list[float], descending: bool) -> list[int]:
+    """1-based rank of each value (1: the largest when ``descending``; ties share the best rank)."""
+    return [1 + sum((w > v) if descending else (w < v) for w in values) for v in values]
+
+
+def agreement_section(group: list[dict], assist: dict, where: str) -> str | None:
+    """Offline against closed loop: the predictors of ``group`` (one anticipation dataset) that the
+    closed-loop run ``assist`` (from ``where``) also ran, ranked by need AP at the headline horizon
+    and by mean human wait, with Spearman's correlation; None when fewer than two are shared or the
+    dataset was recorded in another scenario or activity set."""
+    agreement = rank_agreement(group, assist)
+    if agreement is None:
+        return None
+    names, ap, wait = agreement["predictors"], agreement["ap"], agreement["wait_s"]
+    order = sorted(range(len(names)), key=lambda i: -ap[i])
+    ap_rank, wait_rank = _ranks(ap, descending=True), _ranks(wait, descending=False)
+    rows = "\n".join(
+        f"| {names[i]} | {ap[i]:.2f} | {ap_rank[i]} | {wait[i]:.1f} | {wait_rank[i]} |" for i in order
+    )
+    return (
+        f"Offline against the closed loop (`{where}`): Spearman's rank correlation "
+        f"**{agreement['spearman']:+.2f}** between need AP at {HEADLINE_HORIZON_S:g} s and minus the mean "
+        f"human wait, over the {len(names)} predictors both ran (+1: the offline benchmark ranks them as "
+        "the closed loop does).\n\n"
+        f"| predictor | need AP at {HEADLINE_HORIZON_S:g} s | rank | human wait (s) | rank |\n"
+        "|---|---|---|---|---|\n" + rows
+    )
+
+
 def report(directories: list[str | Path], command: str) -> str:
     """The results page (Markdown) for ``directories``; ``command`` is printed as its source."""
     runs = load_results(directories)
@@ -113,6 +143,11 @@ def report(directories: list[str | Path], command: str) -> str:
         parts.append(f"## Need forecasts offline: {_dataset_name(group[0][1])}")
         parts.append(anticipation_table([r for _, r in group], None))
         parts.extend(stamp(r, w) for w, r in group)
+        for where, results in runs:
+            if results.get("benchmark") == "assist":
+                section = agreement_section([r for _, r in group], results, where)
+                if section is not None:
+                    parts.append(section)
     prediction = [r for r in runs if r[1].get("benchmark", "prediction") == "prediction"]
     for group in _by_dataset(prediction).values():
         parts.append(f"## Next-segment prediction: {_dataset_name(group[0][1])}")

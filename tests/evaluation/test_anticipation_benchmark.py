@@ -111,14 +111,19 @@ def test_rank_agreement_with_the_closed_loop():
     assert rank_correlation([1, 1, 2], [1, 2, 3]) == pytest.approx(1.5 / np.sqrt(3.0))  # tied ranks
     assert np.isnan(rank_correlation([1, 1], [1, 2]))
 
-    def offline(name, ap):
-        return {"predictor": name, "overall": {"mean_over_objects": {"30s": {"ap": ap}}}}
+    def offline(name, ap, activity_set="daily"):
+        return {
+            "predictor": name,
+            "dataset": {"scenario": "v1", "activity_set": activity_set},
+            "overall": {"mean_over_objects": {"30s": {"ap": ap}}},
+        }
 
     assist = {
+        "env": {"scenario": "v1", "activity_set": "daily"},
         "rows": {
             n: {"summary": {"human_wait_s": {"mean": w}}}
             for n, w in (("oracle", 5), ("markov", 40), ("prior", 60))
-        }
+        },
     }
     agreement = rank_agreement(
         [offline("oracle", 1.0), offline("prior", 0.2), offline("markov", 0.4)], assist
@@ -129,3 +134,9 @@ def test_rank_agreement_with_the_closed_loop():
         "markov",
     ]
     assert rank_agreement([offline("oracle", 1.0), offline("gwr", 0.3)], assist) is None  # one in common
+    # a forecast recorded on another activity set is not ranked against this closed loop
+    lab = [offline("oracle", 1.0), offline("prior", 0.5, "lab"), offline("markov", 0.4)]
+    assert rank_agreement(lab, assist)["predictors"] == ["oracle", "markov"]
+    assert rank_agreement([offline("oracle", 1.0, "lab"), offline("markov", 0.4, "lab")], assist) is None
+    with pytest.raises(ValueError, match=r"more than one anticipation result for \['markov'\]"):
+        rank_agreement([offline("oracle", 1.0), offline("markov", 0.4), offline("markov", 0.3)], assist)

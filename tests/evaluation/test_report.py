@@ -144,3 +144,18 @@ def test_every_row_is_paired_against_the_oracle_when_it_ran(tmp_path):
         "paired": {n: {b: p for b, p in v.items() if b != "oracle"} for n, v in results["paired"].items()},
     }
     assert "vs oracle" not in markdown_table(without), "a run without the oracle has no oracle column"
+
+
+def test_offline_forecasts_are_ranked_against_the_closed_loop_of_their_own_setting(tmp_path):
+    from pathlib import Path
+
+    stored = Path(__file__).resolve().parents[2] / "docs" / "stored"
+    daily = [stored / f"anticipation_v1_daily_{p}" for p in ("oracle", "markov", "prior")]
+    page = report([*daily, stored / "assist_v1_daily"], "cmd")
+    section = page.split("Offline against the closed loop (`")[1]
+    assert section.startswith(f"{stored / 'assist_v1_daily'}`): Spearman's rank correlation **+1.00**")
+    rows = [line for line in section.splitlines() if line.startswith("| ") and "rank" not in line]
+    assert [r.split(" | ")[0] for r in rows[:3]] == ["| oracle", "| markov", "| prior"]
+    assert rows[0].endswith("| 1.00 | 1 | 22.2 | 1 |")
+    # the lab closed loop does not rank the daily forecasts
+    assert "Offline against the closed loop" not in report([*daily, stored / "assist_v1_lab"], "cmd")
