@@ -88,7 +88,9 @@ def _interval(s: dict | None, digits: int = 1) -> str:
     return f"{s['mean']:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
 
 
-def _paired_cell(p: dict | None) -> str:
+def paired_cell(p: dict | None) -> str:
+    """A paired difference (:func:`~hoi_assist_env.metrics.assistance.paired_difference`) as a
+    table cell, ``+12.1 [-1.5, +32.3]``, bold where its interval excludes 0; ``-`` when empty."""
     if not p or not p.get("n"):
         return "-"
     lo, hi = p["ci95"]
@@ -137,7 +139,7 @@ def markdown_table(results: dict) -> str:
         cells = [
             row_label(name),
             _interval(s["human_wait_s"]),
-            *(_paired_cell(paired.get(b)) if b != name else "(baseline)" for b in compared),
+            *(paired_cell(paired.get(b)) if b != name else "(baseline)" for b in compared),
             _interval(s["wrong_fetches"]["per_episode"], 2),
             success,
             _interval(s["time_per_fetch_s"]),

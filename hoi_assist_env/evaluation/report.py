@@ -15,8 +15,9 @@ import json
 from pathlib import Path
 
 from hoi_assist_env.evaluation.anticipation import HEADLINE_HORIZON_S, rank_agreement
-from hoi_assist_env.evaluation.assist_results import FORMAT_VERSION, markdown_table, table_note
+from hoi_assist_env.evaluation.assist_results import FORMAT_VERSION, markdown_table, paired_cell, table_note
 from hoi_assist_env.evaluation.prediction import MARKDOWN_HEADER, anticipation_table, markdown_row
+from hoi_assist_env.metrics.assistance import paired_difference
 
 #: The README's headline table lies between these lines (kept; everything between is replaced).
 HEADLINE_BEGIN = "<!-- headline results: written by `hoi-assist benchmark report --readme`, do not edit -->"
@@ -100,27 +101,46 @@ def _ranks(values: list[float], descending: bool) -> list[int]:
     return [1 + sum((w > v) if descending else (w < v) for w in values) for v in values]
 
 
+def _paired_wait(assist: dict, a: str, b: str) -> dict:
+    """Paired difference of the human wait of rows ``a`` minus ``b`` over the episodes (reset
+    seeds) both finished, in episode order, as the closed-loop table pairs its rows."""
+    other = {e["seed"]: e["human_wait_s"] for e in assist["rows"][b]["per_episode"]}
+    pairs = [
+        (e["human_wait_s"], other[e["seed"]]) for e in assist["rows"][a]["per_episode"] if e["seed"] in other
+    ]
+    return paired_difference([x for x, _ in pairs], [y for _, y in pairs])
+
+
 def agreement_section(group: list[dict], assist: dict, where: str) -> str | None:
     """Offline against closed loop: the predictors of ``group`` (one anticipation dataset) that the
     closed-loop run ``assist`` (from ``where``) also ran, ranked by need AP at the headline horizon
-    and by mean human wait, with Spearman's correlation; None when fewer than two are shared or the
-    dataset was recorded in another scenario or activity set."""
+    and by mean human wait, with Spearman's correlation, and per predictor the paired difference of
+    its wait against the next one in the closed loop's order (whether the closed loop separates
+    them at all); None when fewer than two are shared or the dataset was recorded in another
+    scenario or activity set."""
     agreement = rank_agreement(group, assist)
     if agreement is None:
         return None
     names, ap, wait = agreement["predictors"], agreement["ap"], agreement["wait_s"]
-    order = sorted(range(len(names)), key=lambda i: -ap[i])
     ap_rank, wait_rank = _ranks(ap, descending=True), _ranks(wait, descending=False)
+    by_wait = sorted(range(len(names)), key=lambda i: wait[i])
+    against_next = {names[i]: "-" for i in by_wait}
+    for i, j in zip(by_wait, by_wait[1:]):
+        against_next[names[i]] = f"{paired_cell(_paired_wait(assist, names[i], names[j]))} ({names[j]})"
     rows = "\n".join(
-        f"| {names[i]} | {ap[i]:.2f} | {ap_rank[i]} | {wait[i]:.1f} | {wait_rank[i]} |" for i in order
+        f"| {names[i]} | {ap[i]:.2f} | {ap_rank[i]} | {wait[i]:.1f} | {wait_rank[i]} | {against_next[names[i]]} |"
+        for i in sorted(range(len(names)), key=lambda i: -ap[i])
     )
     return (
         f"Offline against the closed loop (`{where}`): Spearman's rank correlation "
         f"**{agreement['spearman']:+.2f}** between need AP at {HEADLINE_HORIZON_S:g} s and minus the mean "
         f"human wait, over the {len(names)} predictors both ran (+1: the offline benchmark ranks them as "
-        "the closed loop does).\n\n"
-        f"| predictor | need AP at {HEADLINE_HORIZON_S:g} s | rank | human wait (s) | rank |\n"
-        "|---|---|---|---|---|\n" + rows
+        "the closed loop does). The last column is the paired difference of the wait against the next "
+        "predictor in the closed loop's order (95% paired bootstrap interval, bold where it excludes 0): "
+        "where it includes 0 the closed loop does not order the two.\n\n"
+        f"| predictor | need AP at {HEADLINE_HORIZON_S:g} s | rank | human wait (s) | rank "
+        "| closed loop: wait vs the next (s) |\n"
+        "|---|---|---|---|---|---|\n" + rows
     )
 
 

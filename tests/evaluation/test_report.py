@@ -156,6 +156,8 @@ def test_offline_forecasts_are_ranked_against_the_closed_loop_of_their_own_setti
     assert section.startswith(f"{stored / 'assist_v1_daily'}`): Spearman's rank correlation **+1.00**")
     rows = [line for line in section.splitlines() if line.startswith("| ") and "rank" not in line]
     assert [r.split(" | ")[0] for r in rows[:3]] == ["| oracle", "| markov", "| prior"]
-    assert rows[0].endswith("| 1.00 | 1 | 22.2 | 1 |")
+    # the closed-loop table's paired interval, seen from the other side (markov vs oracle +22.7)
+    assert rows[0].endswith("| 1.00 | 1 | 22.2 | 1 | **-22.7 [-28.6, -16.8]** (markov) |")
+    assert rows[2].endswith("| 62.8 | 3 | - |")  # the last in the closed loop's order
     # the lab closed loop does not rank the daily forecasts
     assert "Offline against the closed loop" not in report([*daily, stored / "assist_v1_lab"], "cmd")
