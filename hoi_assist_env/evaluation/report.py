@@ -111,6 +111,21 @@ def _paired_wait(assist: dict, a: str, b: str) -> dict:
     return paired_difference([x for x, _ in pairs], [y for _, y in pairs])
 
 
+def separated_pairs(
+    names: list[str], ap: list[float], assist: dict
+) -> tuple[list[tuple[str, str, bool]], int]:
+    """The pairs of ``names`` whose closed-loop waits the paired interval separates, each as
+    (shorter wait, longer wait, whether the offline AP orders them the same way), and how many do."""
+    separated = []
+    for i in range(len(names)):
+        for j in range(i + 1, len(names)):
+            p = _paired_wait(assist, names[i], names[j])
+            if p["separates"]:
+                first, second = (i, j) if p["mean"] < 0 else (j, i)
+                separated.append((names[first], names[second], bool(ap[first] > ap[second])))
+    return separated, sum(ok for _, _, ok in separated)
+
+
 def agreement_section(group: list[dict], assist: dict, where: str) -> str | None:
     """Offline against closed loop: the predictors of ``group`` (one anticipation dataset) that the
     closed-loop run ``assist`` (from ``where``) also ran, ranked by need AP at the headline horizon
@@ -131,13 +146,21 @@ def agreement_section(group: list[dict], assist: dict, where: str) -> str | None
         f"| {names[i]} | {ap[i]:.2f} | {ap_rank[i]} | {wait[i]:.1f} | {wait_rank[i]} | {against_next[names[i]]} |"
         for i in sorted(range(len(names)), key=lambda i: -ap[i])
     )
+    separated, agreeing = separated_pairs(names, ap, assist)
+    verdict = ", ".join(
+        f"{a} before {b}" + ("" if ok else " (offline: the other way)") for a, b, ok in separated
+    )
     return (
         f"Offline against the closed loop (`{where}`): Spearman's rank correlation "
         f"**{agreement['spearman']:+.2f}** between need AP at {HEADLINE_HORIZON_S:g} s and minus the mean "
         f"human wait, over the {len(names)} predictors both ran (+1: the offline benchmark ranks them as "
         "the closed loop does). The last column is the paired difference of the wait against the next "
         "predictor in the closed loop's order (95% paired bootstrap interval, bold where it excludes 0): "
-        "where it includes 0 the closed loop does not order the two.\n\n"
+        "where it includes 0 the closed loop does not order the two. Of the "
+        f"{len(names) * (len(names) - 1) // 2} pairs, the closed loop separates {len(separated)} "
+        f"(paired interval excluding 0) and the offline AP orders {agreeing} of them the same way"
+        + (f": {verdict}." if separated else ".")
+        + "\n\n"
         f"| predictor | need AP at {HEADLINE_HORIZON_S:g} s | rank | human wait (s) | rank "
         "| closed loop: wait vs the next (s) |\n"
         "|---|---|---|---|---|---|\n" + rows

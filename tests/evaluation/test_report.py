@@ -159,5 +159,28 @@ def test_offline_forecasts_are_ranked_against_the_closed_loop_of_their_own_setti
     # the closed-loop table's paired interval, seen from the other side (markov vs oracle +22.7)
     assert rows[0].endswith("| 1.00 | 1 | 22.2 | 1 | **-22.7 [-28.6, -16.8]** (markov) |")
     assert rows[2].endswith("| 62.8 | 3 | - |")  # the last in the closed loop's order
+    # every pair the closed loop separates is checked against the offline order
+    assert (
+        "Of the 3 pairs, the closed loop separates 3 (paired interval excluding 0) and the offline AP "
+        "orders 3 of them the same way: oracle before markov, oracle before prior, markov before prior."
+    ) in section
     # the lab closed loop does not rank the daily forecasts
     assert "Offline against the closed loop" not in report([*daily, stored / "assist_v1_lab"], "cmd")
+
+
+def test_a_pair_the_closed_loop_separates_against_the_offline_order_is_named():
+    from hoi_assist_env.evaluation.report import separated_pairs
+
+    def row(waits):
+        return {"per_episode": [{"seed": s, "human_wait_s": w} for s, w in enumerate(waits)]}
+
+    assist = {
+        "rows": {"a": row([10.0 + i % 3 for i in range(20)]), "b": row([30.0 + i % 2 for i in range(20)])}
+    }
+    assist["rows"]["c"] = row([30.0 + (i % 2) * 0.5 for i in range(20)])
+    # a waits 20 s less than b and c in every episode: separated; offline, b is ranked above a
+    pairs, agreeing = separated_pairs(["a", "b", "c"], [0.2, 0.5, 0.1], assist)
+    assert ("a", "b", False) in pairs and ("a", "c", True) in pairs
+    assert agreeing == sum(ok for _, _, ok in pairs)
+    same = {"rows": {"a": row([5.0] * 10), "b": row([5.0] * 10)}}
+    assert separated_pairs(["a", "b"], [0.9, 0.1], same) == ([], 0)
