@@ -20,6 +20,11 @@ middle of is not the *next* one: while the recognised label ``L`` needs an objec
 ``r`` (``q_u(L)`` for the objects ``L`` needs) is left out -- also for a later segment of the same
 label within the horizon, which this first-order chain cannot tell apart (the forecast errs low
 for such repeats). Tables are computed once per recognised label, when first asked for.
+
+The ``next_links`` read-out chained the same way (``need_readout="next_links"`` of the ``gwr``
+predictor): ``r`` is read from each unit's learned label of the *next* segment (Eq. 5's label
+links for the next label, :func:`~hoi_assist_env.predictors.gwr.readouts.next_label_links`)
+instead of its own label's, and nothing is left out (a next segment is never the current one).
 """
 
 from __future__ import annotations
@@ -66,6 +71,9 @@ class ChainNeeds:
         label_weights: (n, labels) Eq. 6's normalised label links.
         steps_per_s: chain steps per second (training samples per second: 30 / stride).
         horizons_s: the forecast's horizons, whole seconds.
+        exclude_current: leave the recognised label's own need out of each unit's share (right
+            for ``label_weights`` of the unit's own label; off for the ``next_links`` read-out,
+            whose weights are already the label of the *next* segment).
     """
 
     def __init__(
@@ -75,6 +83,7 @@ class ChainNeeds:
         label_weights: np.ndarray,
         steps_per_s: int,
         horizons_s: Sequence[float],
+        exclude_current: bool = True,
     ) -> None:
         if any(h <= 0 or h != round(h) for h in horizons_s):
             raise ValueError(f"horizons must be whole positive seconds, got {tuple(horizons_s)}")
@@ -86,12 +95,13 @@ class ChainNeeds:
         self.label_dist = np.divide(weights, totals, out=np.zeros_like(weights), where=totals > 0)
         self.unit_needs = self.label_dist @ LABEL_NEEDS.astype(np.float64)  # (n, K)
         self._temporal, self._alive, self._steps_per_s = np.asarray(temporal), alive, int(steps_per_s)
+        self.exclude_current = bool(exclude_current)
         self._second: np.ndarray | None = None  # T^steps_per_s, computed when first needed
         self._tables: dict[int, np.ndarray] = {}
 
     def table(self, current: int) -> np.ndarray:
         """(n, K, H) float32: P(object needed within each horizon | at unit u, in label ``current``)."""
-        key = int(current) if current >= 0 and LABEL_NEEDS[current].any() else -1
+        key = int(current) if self.exclude_current and current >= 0 and LABEL_NEEDS[current].any() else -1
         if key not in self._tables:
             if self._second is None:
                 self._second = matrix_power(step_matrix(self._temporal, self._alive), self._steps_per_s)

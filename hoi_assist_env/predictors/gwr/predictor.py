@@ -38,8 +38,9 @@ majority vote over ``next_window`` frames (its share of the votes is the confide
 
 *Need forecast* (``Prediction.need_probs``): every temporal link followed with its weight, one
 second at a time, the label links read at each step (:mod:`~hoi_assist_env.predictors.gwr.needs`),
-averaged over the last ``next_window`` frames as the next tuple is voted. (Chaining the
-``next_links`` read-out the same way is not built.)
+averaged over the last ``next_window`` frames as the next tuple is voted. ``need_readout``
+chooses what is read at each step: ``"labels"`` (the default) the units' own label links,
+``"next_links"`` the ``next_links`` read-out's label of the next segment, chained the same way.
 
 *Horizon to steps*: consecutive frames often share a best unit, so one step along the chain
 lasts on average ``dwell`` frames (the mean length of best-unit runs on the training segments);
@@ -94,6 +95,8 @@ from hoi_assist_env.vocabulary import LABELS
 
 N_LABELS = len(LABELS)
 READOUTS = ("strongest", "beam", "next_links")
+#: What the need forecast reads at each step of GWR_a's chain (:mod:`~hoi_assist_env.predictors.gwr.needs`).
+NEED_READOUTS = ("labels", "next_links")
 
 
 class GWRPredictor(BasePredictor):
@@ -129,6 +132,7 @@ class GWRPredictor(BasePredictor):
         smoothing: float = 0.2,
         next_window: int = 15,
         readout: str = "next_links",
+        need_readout: str = "labels",
         object_weight: float = 1.0,
         link_epochs: int = 0,
     ) -> None:
@@ -157,11 +161,14 @@ class GWRPredictor(BasePredictor):
             "smoothing": float(smoothing),
             "next_window": int(next_window),
             "readout": readout,
+            "need_readout": need_readout,
             "object_weight": float(object_weight),
             "link_epochs": int(link_epochs),
         }
         if readout not in READOUTS:
             raise ValueError(f"readout must be one of {list(READOUTS)}, got {readout!r}")
+        if need_readout not in NEED_READOUTS:
+            raise ValueError(f"need_readout must be one of {list(NEED_READOUTS)}, got {need_readout!r}")
         if not 0 <= link_epochs <= epochs:
             raise ValueError(f"link_epochs must be in [0, epochs={epochs}], got {link_epochs}")
         if horizon_s <= 0:
@@ -288,12 +295,14 @@ class GWRPredictor(BasePredictor):
         """The need forecast over GWR_a's chain (:mod:`~hoi_assist_env.predictors.gwr.needs`)."""
         if self._chain_needs is None:
             n = self.gwr_a.size
+            own_labels = self.options["need_readout"] == "labels"
             self._chain_needs = ChainNeeds(
                 self.gwr_a.temporal[:n, :n],
                 self.gwr_a.alive[:n],
-                self.gwr_a.normalised[:n],
+                self.gwr_a.normalised[:n] if own_labels else self.next_links[:n],
                 max(1, round(30.0 / self.options["stride"])),
                 NEED_HORIZONS_S,
+                exclude_current=own_labels,
             )
         return self._chain_needs
 

@@ -30,6 +30,13 @@ def test_the_forecast_is_exact_on_a_known_chain(steps_per_s):
     assert np.all(chain.forecast(1, PICK_MUG) == 0.0)
     assert np.all(chain.forecast(1, IDLE)[MUG] == 1.0)
     check_need_probs(chain.forecast(0, IDLE), "chain")
+    # read from the next segment's label (the next_links read-out) nothing is left out
+    temporal, labels = np.array([[9.0, 1.0], [0.0, 5.0]]), np.zeros((2, len(LABELS)))
+    labels[0, IDLE], labels[1, PICK_MUG] = 1.0, 2.0
+    nxt = ChainNeeds(
+        temporal, np.array([True, True]), labels, steps_per_s, NEED_HORIZONS_S, exclude_current=False
+    )
+    assert np.all(nxt.forecast(1, PICK_MUG)[MUG] == 1.0)
 
 
 def test_the_step_matrix_keeps_self_links_and_ends_chains_in_place():
@@ -58,3 +65,17 @@ def test_a_trained_network_forecasts_every_frame_validly(small_dataset):
     assert rolled.shape == (600,) and np.all((rolled >= -1) & (rolled < len(LABELS)))
     assert rolled[0] == predictor.gwr_a.label_of(predictor._unit)
     assert run.long_term is not None and run.long_term.sum() > 0
+
+
+def test_the_next_links_read_out_chains_validly_and_is_an_option(small_dataset):
+    train = [e for e in small_dataset.episodes if e.subject_id != 1]
+    chained = make_predictor("gwr", epochs=1, stride=2, need_readout="next_links")
+    chained.fit(train)
+    run = run_forecasts(chained, small_dataset.episodes[0])  # checks every frame's forecast
+    default = make_predictor("gwr", epochs=1, stride=2)
+    default.fit(train)
+    own = run_forecasts(default, small_dataset.episodes[0])
+    assert run.probs.max() > 0.0 and not np.array_equal(run.probs, own.probs)
+    assert chained.config()["need_readout"] == "next_links" and default.config()["need_readout"] == "labels"
+    with pytest.raises(ValueError, match=r"need_readout must be one of \['labels', 'next_links'\]"):
+        make_predictor("gwr", need_readout="strongest")
