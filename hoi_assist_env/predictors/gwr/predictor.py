@@ -300,7 +300,7 @@ class GWRPredictor(BasePredictor):
                 self.gwr_a.temporal[:n, :n],
                 self.gwr_a.alive[:n],
                 self.gwr_a.normalised[:n] if own_labels else self.next_links[:n],
-                max(1, round(30.0 / self.options["stride"])),
+                max(1, round(FPS / self.options["stride"])),
                 NEED_HORIZONS_S,
                 exclude_current=own_labels,
             )
