@@ -244,6 +244,7 @@ def benchmark_anticipation(
         "predictor": name,
         "privileged": bool(getattr(predictor, "privileged", False)),
         "config": predictor.config(),
+        "options": dict(sorted(config.items())),
         "protocol": protocol,
         "lead_s": float(lead_s),
         "commit_threshold": predictor.commit_threshold,
@@ -277,9 +278,18 @@ def benchmark_anticipation(
     return results, all_runs
 
 
+def result_name(results: dict) -> str:
+    """How a table or figure names an anticipation result: the predictor, and the options it was
+    given (``--config``) where there are any, e.g. ``gwr (need_readout=next_links)``. A result
+    written before ``options`` was recorded ran with the predictor's defaults."""
+    options = results.get("options") or {}
+    given = ", ".join(f"{k}={v}" for k, v in options.items())
+    return results["predictor"] + (f" ({given})" if given else "")
+
+
 def markdown_row(results: dict) -> str:
     o = results["overall"]
-    name = results["predictor"] + (" (privileged upper bound)" if results.get("privileged") else "")
+    name = result_name(results) + (" (privileged upper bound)" if results.get("privileged") else "")
     aps = " / ".join(
         "-"
         if o["mean_over_objects"][f"{h:g}s"]["ap"] is None
@@ -358,7 +368,9 @@ def rank_agreement(anticipation: Sequence[dict], assist: dict) -> dict | None:
     """How the offline benchmark ranks the predictors against the closed loop: Spearman's
     correlation between each predictor's need AP at :data:`HEADLINE_HORIZON_S` and minus its mean
     human wait, over the predictors both results hold, counting only anticipation results recorded
-    in the closed loop's scenario and activity set (:func:`same_setting`). None for fewer than two.
+    in the closed loop's scenario and activity set (:func:`same_setting`) whose predictor ran there
+    with the same options (``options`` equal to the closed-loop row's ``config``: a ``gwr`` result
+    with another need read-out is not the closed loop's ``gwr``). None for fewer than two.
 
     Returns ``{"predictors": [...], "ap": [...], "wait_s": [...], "spearman": float}`` in the
     order of ``anticipation``; two results for one predictor in that setting are refused."""
@@ -373,6 +385,7 @@ def rank_agreement(anticipation: Sequence[dict], assist: dict) -> dict | None:
         for r in anticipation
         if same_setting(r, assist)
         and r["predictor"] in rows
+        and (r.get("options") or {}) == (rows[r["predictor"]].get("config") or {})
         and r["overall"]["mean_over_objects"][key]["ap"] is not None
     ]
     names = [name for name, _, _ in pairs]

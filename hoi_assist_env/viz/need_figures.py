@@ -20,7 +20,9 @@ import numpy as np  # noqa: E402
 
 
 def _label(results: dict) -> str:
-    return results["predictor"] + (" (privileged)" if results.get("privileged") else "")
+    from hoi_assist_env.evaluation.anticipation import result_name
+
+    return result_name(results) + (" (privileged)" if results.get("privileged") else "")
 
 
 def anticipation_figures(runs: list[dict], out: str | Path) -> list[Path]:

@@ -111,9 +111,10 @@ def test_rank_agreement_with_the_closed_loop():
     assert rank_correlation([1, 1, 2], [1, 2, 3]) == pytest.approx(1.5 / np.sqrt(3.0))  # tied ranks
     assert np.isnan(rank_correlation([1, 1], [1, 2]))
 
-    def offline(name, ap, activity_set="daily"):
+    def offline(name, ap, activity_set="daily", **options):
         return {
             "predictor": name,
+            "options": options,
             "dataset": {"scenario": "v1", "activity_set": activity_set},
             "overall": {"mean_over_objects": {"30s": {"ap": ap}}},
         }
@@ -140,3 +141,20 @@ def test_rank_agreement_with_the_closed_loop():
     assert rank_agreement([offline("oracle", 1.0, "lab"), offline("markov", 0.4, "lab")], assist) is None
     with pytest.raises(ValueError, match=r"more than one anticipation result for \['markov'\]"):
         rank_agreement([offline("oracle", 1.0), offline("markov", 0.4), offline("markov", 0.3)], assist)
+    # a result run with other options is not the closed loop's row of that predictor
+    other = [offline("oracle", 1.0), offline("markov", 0.4), offline("markov", 0.3, order=2)]
+    assert rank_agreement(other, assist)["predictors"] == ["oracle", "markov"]
+    assert rank_agreement(other, assist)["ap"] == [1.0, 0.4]
+
+
+def test_a_result_run_with_options_is_named_by_them(results, small_dataset, tmp_path):
+    from hoi_assist_env.evaluation.anticipation import result_name
+
+    assert _load(results["markov"])["options"] == {}
+    assert result_name(_load(results["markov"])) == "markov"
+    res, runs = benchmark_anticipation("random", {"seed": 3}, small_dataset, progress=False)
+    assert res["options"] == {"seed": 3} and result_name(res) == "random (seed=3)"
+    write_results(res, runs, tmp_path / "seeded", figures=False)
+    assert "| random (seed=3) |" in (tmp_path / "seeded" / "results.md").read_text()
+    table = compare([results["random"], tmp_path / "seeded"], figures=None)
+    assert "| random |" in table and "| random (seed=3) |" in table
