@@ -354,11 +354,17 @@ def rank_correlation(x: Sequence[float], y: Sequence[float]) -> float:
     return float(np.corrcoef(ranks(x), ranks(y))[0, 1])
 
 
+def recorded_scenario(dataset: dict) -> str:
+    """The scenario a results file's ``dataset`` entry was recorded in: datasets from before the
+    ``scenario`` field existed are all ``v0`` recordings."""
+    return dataset.get("scenario") or "v0"
+
+
 def same_setting(anticipation: dict, assist: dict) -> bool:
     """Whether an anticipation result's dataset was recorded in a closed-loop run's setting: the
     same scenario and activity set (``dataset`` of the one, ``env`` of the other)."""
     dataset, env = anticipation.get("dataset") or {}, assist.get("env") or {}
-    return (dataset.get("scenario", "v0"), dataset.get("activity_set")) == (
+    return (recorded_scenario(dataset), dataset.get("activity_set")) == (
         env.get("scenario"),
         env.get("activity_set"),
     )

@@ -14,7 +14,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from hoi_assist_env.evaluation.anticipation import HEADLINE_HORIZON_S, rank_agreement
+from hoi_assist_env.evaluation.anticipation import HEADLINE_HORIZON_S, rank_agreement, recorded_scenario
 from hoi_assist_env.evaluation.assist_results import FORMAT_VERSION, markdown_table, paired_cell, table_note
 from hoi_assist_env.evaluation.prediction import MARKDOWN_HEADER, anticipation_table, markdown_row
 from hoi_assist_env.metrics.assistance import paired_difference
@@ -93,7 +93,9 @@ def _by_dataset(runs: list[tuple[str, dict]]) -> dict[str, list[tuple[str, dict]
 
 def _dataset_name(results: dict) -> str:
     d = results["dataset"]
-    return f"dataset {d['id']} ({d.get('scenario', 'v0')}, {d.get('activity_set')}, {d.get('episodes')} episodes)"
+    return (
+        f"dataset {d['id']} ({recorded_scenario(d)}, {d.get('activity_set')}, {d.get('episodes')} episodes)"
+    )
 
 
 def _ranks(values: list[float], descending: bool) -> list[int]:
