@@ -9,14 +9,11 @@ checkpoint: ``--policy ppo --policy ppo-markov --checkpoint ppo=DIR --checkpoint
 
 from __future__ import annotations
 
-import re
-
 from hoi_assist_env.envs.policy import FetchAllPolicy
 from hoi_assist_env.envs.ppo_policy import PPOPolicy
+from hoi_assist_env.predictors.registry import labelled_base
 
 POLICIES: dict[str, type] = {"fetch_all": FetchAllPolicy, "ppo": PPOPolicy}
-#: A label after ``BASE-``: letters, digits and underscores.
-_LABEL = re.compile(r"[A-Za-z0-9_]+")
 
 
 def policy_class(row: str) -> type | None:
@@ -24,8 +21,8 @@ def policy_class(row: str) -> type | None:
     ``BASE`` that needs a checkpoint; ``None`` when the name is neither."""
     if row in POLICIES:
         return POLICIES[row]
-    base, sep, label = row.partition("-")
-    if sep and base in POLICIES and _needs(POLICIES[base]) and _LABEL.fullmatch(label):
+    base = labelled_base(row)
+    if base in POLICIES and _needs(POLICIES[base]):
         return POLICIES[base]
     return None
 

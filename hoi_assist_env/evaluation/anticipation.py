@@ -35,6 +35,7 @@ from hoi_assist_env.metrics import need_targets, summarise_lead_times
 from hoi_assist_env.metrics.long_term import OBSERVED, PREDICTED, class_counts, mean_over_classes, windows
 from hoi_assist_env.metrics.need_forecast import interpolate_within, need_forecast_scores, need_lead_times
 from hoi_assist_env.predictors import DEFAULT_LEAD_S, NEED_HORIZONS_S, check_need_probs, make_predictor
+from hoi_assist_env.predictors.registry import labelled_base
 from hoi_assist_env.timing import FPS
 from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS, LABELS
 
@@ -370,29 +371,43 @@ def same_setting(anticipation: dict, assist: dict) -> bool:
     )
 
 
+def closed_loop_row(anticipation: dict, assist: dict) -> str | None:
+    """The row of the closed-loop run ``assist`` that ran the predictor of the anticipation result
+    ``anticipation`` with the same options: the row named after the predictor, or a labelled row
+    ``NAME-LABEL`` of it (``config`` equal to the result's ``options``); None when there is none."""
+    options = anticipation.get("options") or {}
+    for name, row in assist.get("rows", {}).items():
+        if row.get("kind", "predictor") != "predictor":
+            continue
+        if (labelled_base(name) or name) == anticipation["predictor"] and (
+            row.get("config") or {}
+        ) == options:
+            return name
+    return None
+
+
 def rank_agreement(anticipation: Sequence[dict], assist: dict) -> dict | None:
     """How the offline benchmark ranks the predictors against the closed loop: Spearman's
     correlation between each predictor's need AP at :data:`HEADLINE_HORIZON_S` and minus its mean
     human wait, over the predictors both results hold, counting only anticipation results recorded
     in the closed loop's scenario and activity set (:func:`same_setting`) whose predictor ran there
-    with the same options (``options`` equal to the closed-loop row's ``config``: a ``gwr`` result
-    with another need read-out is not the closed loop's ``gwr``). None for fewer than two.
+    with the same options (:func:`closed_loop_row`: a ``gwr`` result with another need read-out
+    is not the closed loop's ``gwr``, but may be its ``gwr-next_links``). None for fewer than two.
 
     Returns ``{"predictors": [...], "ap": [...], "wait_s": [...], "spearman": float}`` in the
-    order of ``anticipation``; two results for one predictor in that setting are refused."""
+    order of ``anticipation``, each named by its closed-loop row; two results for one row are
+    refused."""
     rows = assist.get("rows", {})
     key = f"{HEADLINE_HORIZON_S:g}s"
-    pairs = [
-        (
-            r["predictor"],
-            r["overall"]["mean_over_objects"][key]["ap"],
-            rows[r["predictor"]]["summary"]["human_wait_s"]["mean"],
-        )
+    matched = [
+        (closed_loop_row(r, assist), r["overall"]["mean_over_objects"][key]["ap"])
         for r in anticipation
         if same_setting(r, assist)
-        and r["predictor"] in rows
-        and (r.get("options") or {}) == (rows[r["predictor"]].get("config") or {})
-        and r["overall"]["mean_over_objects"][key]["ap"] is not None
+    ]
+    pairs = [
+        (row, ap, rows[row]["summary"]["human_wait_s"]["mean"])
+        for row, ap in matched
+        if row is not None and ap is not None
     ]
     names = [name for name, _, _ in pairs]
     twice = sorted({n for n in names if names.count(n) > 1})

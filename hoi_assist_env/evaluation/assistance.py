@@ -30,7 +30,12 @@ from hoi_assist_env.envs.config import AssistConfig
 from hoi_assist_env.envs.hoi_assist import CONTROL_DT_S, HOIAssistEnv
 from hoi_assist_env.envs.policies import POLICIES, is_policy, needs_checkpoint, policy_class
 from hoi_assist_env.envs.policy import PredictorPolicy
-from hoi_assist_env.predictors.registry import available_predictors, make_predictor, predictor_class
+from hoi_assist_env.predictors.registry import (
+    available_predictors,
+    labelled_base,
+    make_predictor,
+    predictor_class,
+)
 from hoi_assist_env.vocabulary import label_name
 
 N_SUBJECTS = 6
@@ -43,9 +48,9 @@ class RowSpec:
     """Everything a process needs to rebuild one row's policy.
 
     Attributes:
-        name: the row's name: a predictor's or a policy's.
+        name: the row's name: a predictor's or a policy's, or a labelled one (``NAME-LABEL``).
         kind: ``"predictor"`` or ``"policy"``.
-        config: predictor options (``make_predictor(name, **config)``); policy options.
+        config: predictor options (``make_predictor(row_predictor(name), **config)``); policy options.
         checkpoint: a saved predictor, file name -> bytes (the arrays and their ``.json``); None
             for one that does not learn.
         training: how it was trained (JSON-ready, for ``results.json``).
@@ -63,6 +68,22 @@ def episode_subject(index: int) -> int:
     return 1 + index % N_SUBJECTS
 
 
+def row_predictor(row: str) -> str:
+    """The predictor a predictor row runs: the row's name, or ``NAME`` for a labelled row
+    ``NAME-LABEL`` -- the same predictor under options of its own, e.g. ``gwr-next_links`` with
+    ``--config '{"gwr-next_links": {"need_readout": "next_links"}}'`` beside the default ``gwr``
+    on the same episodes. Unknown names raise ``ValueError`` listing the valid ones."""
+    known = available_predictors()
+    if row in known:
+        return row
+    if labelled_base(row) in known:
+        return labelled_base(row)
+    raise ValueError(
+        f"unknown predictor {row!r}; available predictors: {known} "
+        "(a row may carry a label: NAME-LABEL, e.g. gwr-next_links)"
+    )
+
+
 def row_names(predictors: Sequence[str] = (), policies: Sequence[str] = ()) -> list[str]:
     """The rows of a run, in table order, with :data:`BASELINES` added.
 
@@ -71,8 +92,7 @@ def row_names(predictors: Sequence[str] = (), policies: Sequence[str] = ()) -> l
     """
     known_predictors, known_policies = available_predictors(), sorted(POLICIES)
     for name in predictors:
-        if name not in known_predictors:
-            raise ValueError(f"unknown predictor {name!r}; available predictors: {known_predictors}")
+        row_predictor(name)
     for name in policies:
         if not is_policy(name):
             raise ValueError(
@@ -161,7 +181,7 @@ def check_rows(
             else:
                 policy_class(name)(**options.get(name, {}))  # validates the options
             continue
-        model = make_predictor(name, **options.get(name, {}))
+        model = make_predictor(row_predictor(name), **options.get(name, {}))
         if name in checkpoints:
             model.load(checkpoints[name])
 
@@ -189,7 +209,7 @@ def prepare_rows(
         if is_policy(name):
             rows.append(_policy_row(name, config, checkpoints.get(name), options.get(name, {})))
             continue
-        model = make_predictor(name, **options.get(name, {}))
+        model = make_predictor(row_predictor(name), **options.get(name, {}))
         if name in checkpoints:
             model.load(checkpoints[name])
             training = {"source": f"checkpoint {checkpoints[name]}"}
@@ -241,10 +261,10 @@ def policy_from_spec(spec: RowSpec):
             with tempfile.TemporaryDirectory() as tmp:
                 return policy_class(spec.name)(_unpacked(spec.checkpoint, tmp), **spec.config)
         return policy_class(spec.name)(**spec.config)
-    model = make_predictor(spec.name, **spec.config)
+    model = make_predictor(row_predictor(spec.name), **spec.config)
     if spec.checkpoint is not None:
         with tempfile.TemporaryDirectory() as tmp:
-            model.load(_unpacked(spec.checkpoint, tmp) / spec.name)
+            model.load(_unpacked(spec.checkpoint, tmp) / model.name)
     return PredictorPolicy(model)
 
 
@@ -260,7 +280,7 @@ def make_policy(
     """One policy by name (a predictor's or :data:`POLICIES`'), trained as :func:`prepare_rows`
     trains a row; returns it and how it was trained."""
     if not is_policy(name):
-        predictor_class(name)  # unknown names list the available predictors
+        predictor_class(row_predictor(name))  # unknown names list the available predictors
     spec = prepare_rows(
         [name],
         env_config or AssistConfig(),

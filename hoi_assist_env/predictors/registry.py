@@ -10,12 +10,24 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import re
 
 from hoi_assist_env.predictors.base import BasePredictor
 
 _REGISTRY: dict[str, type[BasePredictor]] = {}
 #: name -> "package.module:ClassName", imported on first use
 _LAZY: dict[str, str] = {}
+#: A label after ``BASE-`` in a benchmark row's name: letters, digits and underscores.
+_LABEL = re.compile(r"[A-Za-z0-9_]+")
+
+
+def labelled_base(row: str) -> str | None:
+    """``BASE`` of a labelled benchmark row name ``BASE-LABEL`` (one predictor or trained agent
+    under options or a checkpoint of its own, beside its plain row: ``gwr-next_links``,
+    ``ppo-markov``), or None when ``row`` is not one. Whether ``BASE`` exists is the caller's
+    question."""
+    base, sep, label = row.partition("-")
+    return base if sep and base and _LABEL.fullmatch(label) else None
 
 
 def register(cls: type[BasePredictor]) -> type[BasePredictor]:

@@ -158,3 +158,38 @@ def test_a_result_run_with_options_is_named_by_them(results, small_dataset, tmp_
     assert "| random (seed=3) |" in (tmp_path / "seeded" / "results.md").read_text()
     table = compare([results["random"], tmp_path / "seeded"], figures=None)
     assert "| random |" in table and "| random (seed=3) |" in table
+
+
+def test_a_result_with_options_is_ranked_as_the_closed_loop_s_labelled_row_of_them():
+    from hoi_assist_env.evaluation.anticipation import closed_loop_row, rank_agreement
+
+    def offline(name, ap, **options):
+        return {
+            "predictor": name,
+            "options": options,
+            "dataset": {"scenario": "v1", "activity_set": "daily"},
+            "overall": {"mean_over_objects": {"30s": {"ap": ap}}},
+        }
+
+    def row(wait, **config):
+        return {"kind": "predictor", "config": config, "summary": {"human_wait_s": {"mean": wait}}}
+
+    assist = {
+        "env": {"scenario": "v1", "activity_set": "daily"},
+        "rows": {
+            "oracle": row(5),
+            "gwr": row(40),
+            "gwr-next_links": row(30, need_readout="next_links"),
+            "fetch_all": {"kind": "policy", "config": {}, "summary": {"human_wait_s": {"mean": 90}}},
+        },
+    }
+    chained = offline("gwr", 0.35, need_readout="next_links")
+    assert closed_loop_row(chained, assist) == "gwr-next_links"
+    assert closed_loop_row(offline("gwr", 0.3), assist) == "gwr"
+    assert (
+        closed_loop_row(offline("gwr", 0.3, need_readout="labels"), assist) is None
+    )  # not the row's options
+    agreement = rank_agreement([offline("oracle", 1.0), offline("gwr", 0.3), chained], assist)
+    assert agreement["predictors"] == ["oracle", "gwr", "gwr-next_links"] and agreement[
+        "spearman"
+    ] == pytest.approx(1.0)

@@ -177,3 +177,38 @@ def test_ray_tasks_give_the_same_results(tmp_path, checkpoints):
     local = _run(tmp_path / "local", checkpoints, episodes=2)
     assert by_ray["complete"] and by_ray["timing"]["ray"] == "auto"
     assert _episodes(by_ray) == _episodes(local)
+
+
+def test_a_labelled_row_runs_one_predictor_under_options_of_its_own(tmp_path, checkpoints, small_dataset):
+    from hoi_assist_env.evaluation.assistance import RowSpec, policy_from_spec, row_predictor
+
+    markov = make_predictor("markov", iterations=30)
+    markov.fit(small_dataset.episodes)
+    markov.save(tmp_path / "markov")
+    saved = tmp_path / "markov.npz"
+    results = benchmark_assist(
+        tmp_path / "run",
+        ["markov", "markov-eager"],
+        episodes=2,
+        config=CONFIG,
+        checkpoints={**checkpoints, "markov": saved, "markov-eager": saved},
+        options={"markov-eager": {"commit_threshold": 0.05}},
+        progress=False,
+        figures=False,
+        scenario_statistics=False,
+        env_options={"controller_factory": teleport_factory},
+    )
+    assert results["row_names"] == ["markov", "markov-eager", "reactive", "fetch_all", "prior"]
+    rows = results["rows"]
+    assert rows["markov-eager"]["config"] == {"commit_threshold": 0.05} and rows["markov"]["config"] == {}
+    assert [e["seed"] for e in rows["markov-eager"]["per_episode"]] == [
+        e["seed"] for e in rows["markov"]["per_episode"]
+    ]
+    assert results["paired"]["markov-eager"]["reactive"]["n"] == 2
+    policy = policy_from_spec(RowSpec("markov-eager", "predictor", {"commit_threshold": 0.05}))
+    assert policy.predictor.name == "markov" and policy.predictor.commit_threshold == 0.05
+    assert row_predictor("gwr-next_links") == "gwr"
+    with pytest.raises(ValueError, match=r"unknown predictor 'crystal-ball'.*NAME-LABEL"):
+        row_predictor("crystal-ball")
+    with pytest.raises(ValueError, match=r"unknown predictor 'markov-'"):
+        row_predictor("markov-")
