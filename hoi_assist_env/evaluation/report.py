@@ -64,7 +64,24 @@ def stamp(results: dict, where: str) -> str:
         )
     parts.append(f"machine {results.get('machine', 'not recorded')}")
     parts.append(f"measured {results.get('measured_utc', 'on a date not recorded')}")
+    earlier = (results.get("timing") or {}).get("earlier") or []
+    if earlier:  # a run completed or extended by --resume: say so, with what the parts recorded
+        parts[-2:] = [_invocations(results, earlier)]
     return "Source: " + ", ".join(parts) + "."
+
+
+def _invocations(results: dict, earlier: list[dict]) -> str:
+    """Where and when a run measured over several invocations (``--resume``) was measured."""
+    n = len(earlier) + 1
+    if not all("measured_utc" in e for e in earlier):
+        return (
+            f"machine {results.get('machine', 'not recorded')}, measured {results.get('measured_utc')} "
+            f"(the last of {n} invocations; the earlier ones' machines and dates were not recorded)"
+        )
+    dates = sorted({e["measured_utc"] for e in earlier} | {results["measured_utc"]})
+    machines = list(dict.fromkeys([*(e["machine"] for e in earlier), results["machine"]]))
+    when = dates[0] if len(dates) == 1 else f"{dates[0]} to {dates[-1]}"
+    return f"machine {'; '.join(machines)}, measured {when} in {n} invocations"
 
 
 FETCH_HEADER = (

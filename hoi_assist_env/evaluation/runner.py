@@ -402,6 +402,8 @@ def benchmark_assist(
         "episodes_per_hour": round(3600 * len(tasks) / wall, 1) if wall > 0 else None,
         "workers": 1 if ray_address else workers,
         "ray": ray_address,
+        "machine": results["machine"],
+        "measured_utc": results["measured_utc"],
         "earlier": _earlier_timing(Path(out)),
     }
     if scenario_statistics:

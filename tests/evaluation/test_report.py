@@ -184,3 +184,20 @@ def test_a_pair_the_closed_loop_separates_against_the_offline_order_is_named():
     assert agreeing == sum(ok for _, _, ok in pairs)
     same = {"rows": {"a": row([5.0] * 10), "b": row([5.0] * 10)}}
     assert separated_pairs(["a", "b"], [0.9, 0.1], same) == ([], 0)
+
+
+def test_a_run_measured_over_several_invocations_says_so():
+    from hoi_assist_env.evaluation.report import stamp
+
+    base = {"package_version": "0.1.0", "machine": "B, 2 cores", "measured_utc": "2026-12-25"}
+    assert stamp(base, "d").endswith("machine B, 2 cores, measured 2026-12-25.")
+    old = {**base, "timing": {"earlier": [{"episodes_run": 5}]}}
+    assert (
+        "measured 2026-12-25 (the last of 2 invocations; the earlier ones' machines and dates were not recorded)"
+        in stamp(old, "d")
+    )
+    parts = [{"episodes_run": 5, "machine": "A, 2 cores", "measured_utc": "2026-12-24"}]
+    new = {**base, "timing": {"earlier": parts * 2}}
+    assert stamp(new, "d").endswith(
+        "machine A, 2 cores; B, 2 cores, measured 2026-12-24 to 2026-12-25 in 3 invocations."
+    )
