@@ -1,5 +1,7 @@
 """The per-episode figures under a closed-loop table, from a hand-made results.json."""
 
+import json
+
 from hoi_assist_env.evaluation.assist_details import details_text, episode_wins, row_details
 
 
@@ -58,4 +60,5 @@ def test_compare_details_prints_them_under_the_stored_daily_table(capsys):
     assert main(["benchmark", "compare", str(stored), "--details"]) == 0
     out = capsys.readouterr().out
     assert "| policy | human wait (s)" in out
-    assert out.count("deliveries before the need") == 7 and "vs prior: less in" in out
+    rows = json.loads((stored / "results.json").read_text())["rows"]
+    assert out.count("deliveries before the need") == len(rows) and "vs prior: less in" in out
