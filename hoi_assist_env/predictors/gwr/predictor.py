@@ -15,26 +15,12 @@ the *involved* object -- the object in a hand, else the visible object nearest t
 links (Algorithm 1, Eqs. 3, 5).
 
 Online (Section III-C/D): the current label is Eq. 6 on GWR_a's best unit, with a majority
-vote over the last ``window`` frames (the paper's vote per sequence, made causal). Read-outs of
-the *next segment* (``readout``; :mod:`~hoi_assist_env.predictors.gwr.readouts`):
-
-- ``"strongest"`` -- the paper's rule: follow the strongest outgoing temporal link
-  (self-links skipped) until a unit whose Eq. 6 label differs from the current one;
-- ``"beam"`` (ours) -- the same over the three strongest links per unit with a beam of eight
-  paths, precomputed per unit: the label with the most probability mass;
-- ``"next_links"`` (ours, the default) -- Eq. 5's label links learned for the label of the
-  *next* segment instead of the current one (one pass over the training segments after
-  training, activity-weighted, normalised like Eq. 6's by inverse label frequency and inverse
-  activation count); the time to the next segment is the unit's mean over the training frames
-  it won.
-
-Why the default is not the chain: units are shared between a pick-up and the put-down at the
-end of the use that follows it (same poses, same object in the hand) and Eq. 6's inverse class
-frequency labels those units with the rarer pick-up label, so from inside "drink mug" the chain
-reaches a "pick_up mug" unit first and predicts the segment that came *before*; a first-order
-chain over shared units cannot see which way it runs. The next-segment label links learn what
-followed each unit in training instead. The predicted next tuple gets the same causal
-majority vote over ``next_window`` frames (its share of the votes is the confidence).
+vote over the last ``window`` frames (the paper's vote per sequence, made causal). The *next
+segment* is read out by ``readout`` (:mod:`~hoi_assist_env.predictors.gwr.readouts`, which also
+says why the default is ours): ``"strongest"`` (the paper's rule), ``"beam"`` or
+``"next_links"`` (the default); the predicted next tuple gets the same causal majority vote
+over ``next_window`` frames (its share of the votes is the confidence). Rollouts and motion
+generation follow the chain without observing (:mod:`~hoi_assist_env.predictors.gwr.generation`).
 
 *Need forecast* (``Prediction.need_probs``): every temporal link followed with its weight, one
 second at a time, the label links read at each step (:mod:`~hoi_assist_env.predictors.gwr.needs`),
@@ -85,7 +71,7 @@ from hoi_assist_env.data.episode import Episode
 from hoi_assist_env.perception.frame import Frame
 from hoi_assist_env.predictors.base import NEED_HORIZONS_S, NO_PREDICTION, BasePredictor, Prediction
 from hoi_assist_env.predictors.features import N_OBJECTS
-from hoi_assist_env.predictors.gwr import readouts
+from hoi_assist_env.predictors.gwr import generation, readouts
 from hoi_assist_env.predictors.gwr.associative import AssociativeGWR
 from hoi_assist_env.predictors.gwr.needs import ChainNeeds
 from hoi_assist_env.predictors.gwr.network import GWR, GWRParams
@@ -408,65 +394,25 @@ class GWRPredictor(BasePredictor):
         return self.gwr_a.label_of(self.gwr_a.follow(self._unit, steps)[-1])
 
     def rollout(self, seconds: float) -> np.ndarray:
-        """The paper's chain prediction carried on: from GWR_a's best unit, the strongest outgoing
-        link (self-links skipped) step after step -- loops followed round, a chain's end held --
-        each unit lasting its dwell time (``stride / (1 - self-link share)`` frames), labelled
-        by Eq. 6 (-1 before the first full window)."""
-        n = self._rollout_frames(seconds)
-        out = np.full(n, NO_PREDICTION, dtype=np.int64)
-        unit, t = self._unit, 0
-        if unit < 0:
-            return out
-        size = self.gwr_a.size
-        while t < n:
-            row = self.gwr_a.temporal[unit, :size]
-            total = float(row.sum())
-            stay = float(row[unit]) / total if total > 0 else 0.0
-            length = max(1, int(round(self.options["stride"] / max(1.0 - stay, 1e-3))))
-            out[t : t + length] = self.gwr_a.label_of(unit)
-            t += length
-            nxt = self.gwr_a.next_unit(unit)
-            if nxt < 0:
-                out[t:] = self.gwr_a.label_of(unit)
-                break
-            unit = nxt
-        return out
-
-    # ------------------------------------------------------------------ generation
-    def start_unit(self, label: int) -> int:
-        """The GWR_a unit that most strongly carries ``label`` (Eq. 6 weights)."""
-        if not self.fitted:
-            raise RuntimeError("the gwr predictor is not trained: call fit() or load a checkpoint first")
-        column = self.gwr_a.normalised[: self.gwr_a.size, label].copy()
-        column[~self.gwr_a.alive[: self.gwr_a.size]] = 0.0
-        if column.max() <= 0:
-            raise ValueError(f"no unit of the trained network carries label {label}")
-        return int(np.argmax(column))
-
-    def decode_pose(self, unit: int) -> np.ndarray:
-        """(11, 3) pose in the torso frame (m) stored in a GWR_a unit (its newest pose component)."""
-        scaled = self.gwr_a.weights[unit, :33]
-        return (scaled * self.scales[0] + self.pose_mean).reshape(11, 3)
+        """The paper's chain prediction carried on from GWR_a's best unit
+        (:func:`~hoi_assist_env.predictors.gwr.generation.chain_rollout`; -1 before the first
+        full window)."""
+        return generation.chain_rollout(
+            self.gwr_a, self._unit, self._rollout_frames(seconds), self.options["stride"]
+        )
 
     def generate(
         self, start_label: int, prefer_label: int | None = None, max_steps: int = 900
     ) -> tuple[np.ndarray, list[int]]:
-        """Motion generation (the paper's Fig. 7): poses along the learned chain.
-
-        Starts at the unit that best carries ``start_label``, follows the strongest temporal
-        links until a unit without outgoing links (or a loop, or ``max_steps``), choosing at a
-        bifurcation the link whose target carries ``prefer_label`` when given. Returns the
-        (steps, 11, 3) pose trajectory (torso frame, m) and the Eq. 6 label of every unit.
-        """
-        unit = self.start_unit(start_label)
-        path, seen = [unit], {unit}
-        while len(path) < max_steps:
-            nxt = self.gwr_a.next_unit(path[-1], prefer_label=prefer_label)
-            if nxt < 0 or nxt in seen:
-                break
-            path.append(nxt)
-            seen.add(nxt)
-        return np.stack([self.decode_pose(u) for u in path]), [self.gwr_a.label_of(u) for u in path]
+        """Motion generation (the paper's Fig. 7): the (steps, 11, 3) poses (torso frame, m) and
+        unit labels along the learned chain from the unit that best carries ``start_label``
+        (:func:`~hoi_assist_env.predictors.gwr.generation.generate`)."""
+        if not self.fitted:
+            raise RuntimeError("the gwr predictor is not trained: call fit() or load a checkpoint first")
+        # scales[0] stays a NumPy float64: a Python float would keep the float32 weights' precision
+        return generation.generate(
+            self.gwr_a, start_label, self.scales[0], self.pose_mean, prefer_label, max_steps
+        )
 
     # ------------------------------------------------------------------ checkpoints
     def _state(self) -> dict[str, np.ndarray]:

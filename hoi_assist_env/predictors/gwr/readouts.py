@@ -9,7 +9,17 @@ mass. ``current`` is the recognised label, which the next one must differ from.
 - :func:`beam_table` / :func:`next_from_table` (``"beam"``): the same over the ``branches``
   strongest links per unit with a beam of paths, precomputed per unit;
 - :func:`next_label_links` / :func:`next_from_links` (``"next_links"``): Eq. 5's label links
-  learned for the label of the *next* segment (one pass over the training segments).
+  learned for the label of the *next* segment (one pass over the training segments, after
+  training, activity-weighted, normalised like Eq. 6's by inverse label frequency and inverse
+  activation count); the time to the next segment is the unit's mean over the training frames it
+  won. The ``gwr`` predictor's default.
+
+Why the default is not the chain: units are shared between a pick-up and the put-down at the
+end of the use that follows it (same poses, same object in the hand) and Eq. 6's inverse class
+frequency labels those units with the rarer pick-up label, so from inside "drink mug" the chain
+reaches a "pick_up mug" unit first and predicts the segment that came *before*; a first-order
+chain over shared units cannot see which way it runs. The next-segment label links learn what
+followed each unit in training instead.
 """
 
 from __future__ import annotations
