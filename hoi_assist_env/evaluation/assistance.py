@@ -74,10 +74,9 @@ def row_predictor(row: str) -> str:
     ``--config '{"gwr-next_links": {"need_readout": "next_links"}}'`` beside the default ``gwr``
     on the same episodes. Unknown names raise ``ValueError`` listing the valid ones."""
     known = available_predictors()
-    if row in known:
-        return row
-    if labelled_base(row) in known:
-        return labelled_base(row)
+    base = row if row in known else labelled_base(row)
+    if base in known:
+        return base
     raise ValueError(
         f"unknown predictor {row!r}; available predictors: {known} "
         "(a row may carry a label: NAME-LABEL, e.g. gwr-next_links)"

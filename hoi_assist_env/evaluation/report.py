@@ -62,20 +62,21 @@ def stamp(results: dict, where: str) -> str:
         parts.append(
             f"seeds {results['seed']}..{results['seed'] + count - 1}" if count else f"seed {results['seed']}"
         )
-    parts.append(f"machine {results.get('machine', 'not recorded')}")
-    parts.append(f"measured {results.get('measured_utc', 'on a date not recorded')}")
-    earlier = (results.get("timing") or {}).get("earlier") or []
-    if earlier:  # a run completed or extended by --resume: say so, with what the parts recorded
-        parts[-2:] = [_invocations(results, earlier)]
+    parts.append(_where_and_when(results))
     return "Source: " + ", ".join(parts) + "."
 
 
-def _invocations(results: dict, earlier: list[dict]) -> str:
-    """Where and when a run measured over several invocations (``--resume``) was measured."""
+def _where_and_when(results: dict) -> str:
+    """The machine and date ``results`` was measured on; for a run completed or extended by
+    ``--resume``, those of every invocation as far as they were recorded."""
+    machine = results.get("machine", "not recorded")
+    earlier = (results.get("timing") or {}).get("earlier") or []
+    if not earlier:
+        return f"machine {machine}, measured {results.get('measured_utc', 'on a date not recorded')}"
     n = len(earlier) + 1
     if not all("measured_utc" in e for e in earlier):
         return (
-            f"machine {results.get('machine', 'not recorded')}, measured {results.get('measured_utc')} "
+            f"machine {machine}, measured {results.get('measured_utc')} "
             f"(the last of {n} invocations; the earlier ones' machines and dates were not recorded)"
         )
     dates = sorted({e["measured_utc"] for e in earlier} | {results["measured_utc"]})

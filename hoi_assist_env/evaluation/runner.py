@@ -402,8 +402,6 @@ def benchmark_assist(
         "episodes_per_hour": round(3600 * len(tasks) / wall, 1) if wall > 0 else None,
         "workers": 1 if ray_address else workers,
         "ray": ray_address,
-        "machine": results["machine"],
-        "measured_utc": results["measured_utc"],
         "earlier": _earlier_timing(Path(out)),
     }
     if scenario_statistics:
@@ -414,13 +412,20 @@ def benchmark_assist(
 
 def _earlier_timing(out: Path) -> list[dict]:
     """The timings of the earlier invocations that ran episodes of the run in ``out`` (its
-    ``results.json`` before this one replaces it), so that resuming loses none of them."""
+    ``results.json`` before this one replaces it), so that resuming loses none of them; the last
+    of them with the machine and date that file was stamped with."""
     try:
-        timing = dict(json.loads((out / "results.json").read_text()).get("timing") or {})
+        previous = json.loads((out / "results.json").read_text())
     except (OSError, ValueError):
         return []
+    timing = dict(previous.get("timing") or {})
     earlier = list(timing.pop("earlier", []))
-    return [*earlier, timing] if timing.get("episodes_run") else earlier
+    if not timing.get("episodes_run"):
+        return earlier
+    for key in ("machine", "measured_utc"):
+        if key in previous:
+            timing.setdefault(key, previous[key])
+    return [*earlier, timing]
 
 
 def _scenario_statistics(results: dict, config: AssistConfig) -> dict:

@@ -112,9 +112,8 @@ def test_resume_adds_rows_paired_with_the_run_s_episodes(tmp_path, checkpoints, 
     assert added["row_names"] == ["oracle", "markov", "reactive", "fetch_all", "prior"]
     assert added["timing"]["episodes_run"] == 2, "only the new row's episodes ran"
     assert [t["episodes_run"] for t in added["timing"]["earlier"]] == [8], "the first part's timing is kept"
-    assert (
-        added["timing"]["earlier"][0]["measured_utc"] == added["measured_utc"] and added["timing"]["machine"]
-    )
+    assert added["timing"]["earlier"][0]["measured_utc"] == first["measured_utc"]
+    assert added["timing"]["earlier"][0]["machine"] == first["machine"]
     assert json.loads((out / "run.json").read_text())["row_names"] == added["row_names"]
     for name in first["row_names"]:
         assert _episodes(added)[name] == _episodes(first)[name]

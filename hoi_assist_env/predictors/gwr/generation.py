@@ -3,7 +3,7 @@ long-term protocol) and pose sequences (the first paper's motion generation, Fig
 
 Both follow the strongest outgoing temporal link, self-links skipped
 (:meth:`~hoi_assist_env.predictors.gwr.associative.AssociativeGWR.next_unit`); a unit's label is
-Eq. 6's. Poses are read from a unit's weights: its newest pose component, unscaled.
+Eq. 6's. A pose is read from a unit's weights: its newest pose component, scaled back to metres.
 """
 
 from __future__ import annotations
