@@ -191,11 +191,17 @@ class PlanGrasp(GraspStep):
 
 
 class PreGrasp(GraspStep):
-    """Whole-body reach to the pre-grasp pose, settled (the fingers clear a 45 mm object by 2.5 mm)."""
+    """Whole-body reach to the pre-grasp pose, settled (the fingers clear a 45 mm object by 2.5 mm).
+
+    The other arm, when empty, gets no TCP target: the IK's posture task holds it in joint space.
+    Its tuck target moves with the base, and after a delivery had left that arm at its joint
+    limits 13 cm short of the tuck pose, chasing it dragged the base 0.5 m at its speed limit
+    and the reach failed (HOIAssist-v1 `daily`, seed 33: the biscuit box after the mug)."""
 
     def run(self) -> Status:
         ctx, a, p = self.ctx, self.attempt, self.attempt.plan
-        self.keep_other_tucked()
+        if ctx.held == a.other:
+            self.keep_other_tucked()
         if ctx.hold is not None:
             a.anchor = ctx.hold
         ctx.hold = None  # whole-body reaching: the IK may move the base
