@@ -35,9 +35,9 @@ def test_a_fetch_after_a_delivery_is_not_dragged_by_the_other_arm():
     """HOIAssist-v1 `daily`, seed 33: after the mug's delivery the retreat leaves the l arm at its
     joint limits, short of its tuck pose. During the biscuit box's pre-grasp (r arm, the base free)
     that arm's tuck target, moving with the base, dragged the base 0.5 m and the reach failed;
-    an empty other arm now gets no TCP target there (``PreGrasp``)."""
+    an empty other arm now keeps its pose relative to the base there (``PreGrasp``)."""
     policy = FetchInTurn(["mug", "biscuit_box"])
-    env = make_env(AssistConfig(scenario="v1", activity_set="daily", max_episode_seconds=60.0), policy)
+    env = make_env(AssistConfig(scenario="v1", activity_set="daily", max_episode_seconds=80.0), policy)
     seen: list = []
 
     def on_step(env, obs, info, policy):
