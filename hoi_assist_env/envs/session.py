@@ -39,7 +39,7 @@ from hoi_assist_env.human.subjects import subject_profile
 from hoi_assist_env.perception.frame import Frame, Truth
 from hoi_assist_env.perception.noise import NoiseModel
 from hoi_assist_env.perception.stream import PerceptionStream
-from hoi_assist_env.robot.controller import FAILURE_CAUSES, ControllerStatus
+from hoi_assist_env.robot.status import FAILURE_CAUSES, ControllerStatus
 from hoi_assist_env.vocabulary import LABELS, label_of, required_in_reach, wait_label
 from hoi_assist_env.world.builder import ROBOT_START_REGION, World, build_world
 from hoi_assist_env.world.objects import BRINGS, FETCHED_FOR

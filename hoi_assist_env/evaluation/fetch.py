@@ -16,7 +16,7 @@ defines it, the simulated time from the request to the delivery (the controller'
 event: the object set down in the zone and released, the hand lifted clear of it); the time to
 DONE (the robot has also retreated from the table) is recorded too (``time_to_done_s``).
 Failures are counted by the controller's cause
-(``robot.controller.FAILURE_CAUSES``: ``not_found``, ``unreachable``, ``fallen``, ``slipped``, ``dropped``,
+(``robot.status.FAILURE_CAUSES``: ``not_found``, ``unreachable``, ``fallen``, ``slipped``, ``dropped``,
 ``timeout``) or ``misplaced`` (DONE, but
 the object is not upright in the zone).
 """
@@ -196,7 +196,7 @@ def benchmark_fetch(
 
 def summarise(records: list[dict], perception: str, seed: int, timeout_s: float) -> dict:
     """The figures of the issue from trial records."""
-    from hoi_assist_env.robot.controller import FAILURE_CAUSES
+    from hoi_assist_env.robot.status import FAILURE_CAUSES
 
     ok = [r for r in records if r["success"]]
     times = np.array([r["time_s"] for r in ok]) if ok else np.zeros(0)

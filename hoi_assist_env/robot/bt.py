@@ -38,16 +38,9 @@ from __future__ import annotations
 import py_trees
 from py_trees.common import Status
 
-from hoi_assist_env.robot.behaviours.drive import (
-    DriveToHuman,
-    DriveToTarget,
-    Localise,
-    LocateHuman,
-    Retreat,
-    SetPhase,
-    SpinSearch,
-)
+from hoi_assist_env.robot.behaviours.drive import DriveToHuman, DriveToTarget, Retreat, SetPhase
 from hoi_assist_env.robot.behaviours.grasp import grasp_with
+from hoi_assist_env.robot.behaviours.look import Localise, LocateHuman, SpinSearch
 from hoi_assist_env.robot.behaviours.place import place_object
 from hoi_assist_env.robot.context import FetchContext
 

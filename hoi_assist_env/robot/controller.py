@@ -42,9 +42,6 @@ and the true clearance are the referee's to measure (``envs/safety.py``), not th
 
 from __future__ import annotations
 
-import enum
-from dataclasses import dataclass
-
 import numpy as np
 import py_trees
 from py_trees.common import Status
@@ -61,6 +58,7 @@ from hoi_assist_env.robot.legs import StraightLegs
 from hoi_assist_env.robot.navigation import OccupancyGrid
 from hoi_assist_env.robot.perception import Perception
 from hoi_assist_env.robot.requests import RequestRules
+from hoi_assist_env.robot.status import FAILURE_CAUSES, ControllerStatus, FetchEvent, RequestResult
 from hoi_assist_env.world.builder import World
 from hoi_assist_env.world.yumi import (
     SIDES,
@@ -68,57 +66,6 @@ from hoi_assist_env.world.yumi import (
 
 #: Largest ``clearance_m`` and ``guard_m`` (m) the controller accepts.
 MAX_CLEARANCE_M = 0.3
-
-
-class ControllerStatus(str, enum.Enum):
-    IDLE = "idle"
-    APPROACHING = "approaching"
-    GRASPING = "grasping"
-    DELIVERING = "delivering"
-    DONE = "done"
-    FAILED = "failed"
-
-
-@dataclass(frozen=True)
-class RequestResult:
-    """The answer to :meth:`FetchDeliverController.request`.
-
-    ``reason``: why it was refused, or "accepted" / "queued" / "pre-empted <old object>" /
-    "already fetching".
-    """
-
-    accepted: bool
-    reason: str
-
-
-#: Why a request failed: the detail of the one "failed" event that ends it. Other "failed"
-#: events describe an attempt (one arm, one pose) that a recovery may still rescue.
-#: ``fallen``: the object stands on no surface the robot picks from (tipped over, or on the floor).
-FAILURE_CAUSES: tuple[str, ...] = ("not_found", "unreachable", "fallen", "slipped", "dropped", "timeout")
-
-
-@dataclass(frozen=True)
-class FetchEvent:
-    """One entry of the controller's log.
-
-    Attributes:
-        time_s: simulated seconds (``world.data.time``).
-        kind: "request", "refused", "grasped", "delivered", "failed", "dropped", "recovery",
-            "yield" (paused for a human moving close), "resumed"; and notes on how a fetch went:
-            "parked", "retry" (a missed grasp), "shift" (the base slid along the table),
-            "look_again" (a hand next to the free spots), "turned", "direct" (a stalled
-            straight line), "side_step" (the last leg passed furniture too close: stepped
-            sideways first), "late_retreat" (the time limit ran out after the delivery: the
-            fetch is done, not failed).
-        object: the object concerned (None for a refused label without one).
-        detail: failure cause ("not_found", "unreachable", "slipped", "timeout"), recovery
-            name, or a short description.
-    """
-
-    time_s: float
-    kind: str
-    object: str | None
-    detail: str
 
 
 _PHASE_STATUS = {
