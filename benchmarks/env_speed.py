@@ -3,11 +3,14 @@
 Usage: python benchmarks/env_speed.py [--episodes 2] [--subject 1] [--seed 0] [--vector]
 
 Prints, without rendering: env steps per second and the multiple of real time (one step =
-1/30 s), the share of step time spent inside ``mj_step`` (the world's physics step) against
-our Python (human, perception, controller, bookkeeping), the controller's share, peak resident
+1/30 s), the ratio of env step time to ``mj_step`` time (the world's physics step, measured in
+the same run: the figure that does not depend on the machine), the slowest 1% of steps against
+the median step, the median ``reset()``, the share of step time spent inside ``mj_step``
+against our Python (human, perception, controller, bookkeeping), the controller's share, peak resident
 memory of the process holding one environment, and (``--vector``) the scaling of
 ``AsyncVectorEnv`` over 2 processes (the same episode in each worker, then two different ones).
-Targets: >= 20x real time on one core, < 500 MB. Printed, never asserted.
+Targets: >= 20x real time on one core (step / ``mj_step`` <= 2.0), the slowest 1% of steps
+within 10x the median, ``reset()`` median <= 100 ms, < 500 MB. Printed, never asserted.
 """
 
 from __future__ import annotations
@@ -40,12 +43,19 @@ def single(episodes: int, subject: int, seed: int, perception: str) -> None:
     controller_step = Timed(env.session.controller.step)
     env.session.controller.step = controller_step
     steps, wall, skipped = 0, 0.0, 0
+    step_s: list[float] = []  # each env step's wall time
+    reset_s: list[float] = []
     for i in range(episodes):
+        start = time.perf_counter()
         obs, info = env.reset(seed=seed + i)
+        reset_s.append(time.perf_counter() - start)
         policy.reset(info)
         start = time.perf_counter()
         while True:
-            obs, _, terminated, truncated, info = env.step(policy.act(obs, info))
+            action = policy.act(obs, info)
+            t0 = time.perf_counter()
+            obs, _, terminated, truncated, info = env.step(action)
+            step_s.append(time.perf_counter() - t0)
             steps += 1
             if terminated or truncated:
                 break
@@ -59,6 +69,18 @@ def single(episodes: int, subject: int, seed: int, perception: str) -> None:
     rate = steps / wall
     print(
         f"env steps/s (no rendering, oracle policy, {perception} perception): {rate:.0f} = {rate / 30:.1f}x real time"
+    )
+    per_step = np.asarray(step_s)
+    median, p99 = np.median(per_step), np.percentile(per_step, 99)
+    mj_step_ms = 1e3 * world_step.seconds / max(world_step.calls, 1)
+    print(
+        f"  env step {1e3 * per_step.mean():.2f} ms mean against mj_step {mj_step_ms:.2f} ms in the same run: "
+        f"ratio {1e3 * per_step.mean() / mj_step_ms:.1f} (target <= 2.0)"
+    )
+    print(
+        f"  step time median {1e3 * median:.2f} ms, slowest 1% from {1e3 * p99:.1f} ms = {p99 / median:.1f}x the median "
+        f"(target <= 10x), slowest {1e3 * per_step.max():.0f} ms; reset() median {1e3 * np.median(reset_s):.0f} ms "
+        f"over {len(reset_s)} (target <= 100 ms)"
     )
     print(
         f"  share of step time: mj_step {100 * world_step.seconds / wall:.0f}%, "
