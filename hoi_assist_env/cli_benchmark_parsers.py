@@ -8,6 +8,7 @@ from hoi_assist_env.cli_benchmarks import (
     cmd_benchmark_assist,
     cmd_benchmark_compare,
     cmd_benchmark_fetch,
+    cmd_benchmark_generation,
     cmd_benchmark_prediction,
     cmd_benchmark_report,
     cmd_scenarios,
@@ -21,7 +22,8 @@ RESUME_FOLDS_HELP = (
 
 
 def add_benchmark_parsers(sub) -> None:
-    """Add ``benchmark {prediction,anticipation,assist,fetch,compare}`` and ``scenarios`` to ``sub``."""
+    """Add ``benchmark {prediction,anticipation,generation,assist,fetch,compare,report}`` and
+    ``scenarios`` to ``sub``."""
     bench = sub.add_parser(
         "benchmark", help="score predictors: `benchmark prediction`, `benchmark assist`, `benchmark compare`"
     )
@@ -115,6 +117,16 @@ def add_benchmark_parsers(sub) -> None:
     p.add_argument("--resume", action="store_true", help=RESUME_FOLDS_HELP)
     p.add_argument("--no-figures", action="store_true", help="skip the matplotlib figures")
     p.set_defaults(func=cmd_benchmark_anticipation)
+    p = bench_sub.add_parser(
+        "generation",
+        help="gwr's motion generation fold by fold: fed each test activity's first segment, the chain "
+        "continues it; scored against the recording (paper 1, Section IV-B, Fig. 7)",
+    )
+    p.add_argument("--config", help="JSON file of gwr options")
+    p.add_argument("--data", required=True, help="dataset directory")
+    p.add_argument("--out", required=True, help="results directory (finished folds kept in OUT/folds)")
+    p.add_argument("--resume", action="store_true", help=RESUME_FOLDS_HELP)
+    p.set_defaults(func=cmd_benchmark_generation)
     p = bench_sub.add_parser("fetch", help="seeded fetch-and-deliver trials of the robot controller")
     p.add_argument("--trials", type=int, default=50, help="number of trials (default 50)")
     p.add_argument("--seed", type=int, default=0, help="seed of the first trial (trial i uses seed + i)")

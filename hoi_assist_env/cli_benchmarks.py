@@ -349,6 +349,30 @@ def cmd_benchmark_anticipation(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_benchmark_generation(args: argparse.Namespace) -> int:
+    from hoi_assist_env.data import load_dataset
+    from hoi_assist_env.evaluation.generation import (
+        benchmark_generation,
+        check_generation_run,
+        summary_lines,
+        write_generation_results,
+    )
+
+    with refusing():  # gwr's options, the dataset and --out before any fold runs
+        config = read_config(args.config)
+        dataset = load_dataset(args.data)
+        check_generation_run(config, dataset, args.out, args.resume)
+        writable_dir(args.out)  # last: it creates --out
+    try:
+        results, runs = benchmark_generation(config, dataset, out=args.out, resume=args.resume)
+    except KeyboardInterrupt:
+        return _interrupted_folds("generation", args.out)
+    out = write_generation_results(results, runs, args.out)
+    print("\n".join(summary_lines(results)))
+    print(f"wrote {out.resolve()}/results.json, generation.png and generation_example.png")
+    return 0
+
+
 def cmd_benchmark_fetch(args: argparse.Namespace) -> int:
     from hoi_assist_env.evaluation.fetch import benchmark_fetch, format_summary, write_results
 

@@ -7,7 +7,8 @@
 - ``timelines.png``: true vs predicted tuples for one episode per subject (the second paper's
   Figs. 6-7);
 
-and of the assistance benchmark (:func:`assistance_figures`).
+and of the assistance benchmark (:func:`assistance_figures`) and of motion generation
+(:func:`generation_figure`).
 """
 
 from __future__ import annotations
@@ -186,3 +187,78 @@ def assistance_figures(results: dict, out: Path) -> list[Path]:
     fig.savefig(paths[-1], dpi=120)
     plt.close(fig)
     return paths
+
+
+def generation_figure(activities: list[dict], path: Path) -> Path:
+    """Motion generation (``benchmark generation``): left, the mean joint error (mm) against the
+    time since the observed segment ended, over the activities still running at that time, for
+    the chain and for the last observed pose held; right, each activity's DTW distance, chain
+    against hold (below the diagonal: the chain follows the recording more closely)."""
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 3.8))
+    for key, colour, name in (("chain", "#4c72b0", "GWR_a chain"), ("hold", "#8c8c8c", "last pose held")):
+        curves = [np.asarray((a if key == "chain" else a["hold"])["error_curve_m"]) for a in activities]
+        length = max((len(c) for c in curves), default=0)
+        if not length:
+            continue
+        table = np.full((len(curves), length), np.nan)
+        for i, c in enumerate(curves):
+            table[i, : len(c)] = c
+        running = np.sum(np.isfinite(table), axis=0)
+        keep = running >= max(3, 0.1 * len(curves))  # where enough activities remain
+        t = np.arange(length) / FPS
+        left.plot(t[keep], 1e3 * np.nanmean(table[:, keep], axis=0), color=colour, label=name)
+    left.set_xlabel("time after the observed segment (s)")
+    left.set_ylabel("mean joint error (mm)")
+    left.legend(fontsize=8)
+    left.set_title(f"{len(activities)} test activities", fontsize=9)
+    chain = np.array([1e3 * a["dtw_m"] for a in activities])
+    hold = np.array([1e3 * a["hold"]["dtw_m"] for a in activities])
+    right.scatter(hold, chain, s=10, color="#4c72b0")
+    top = float(max(chain.max(initial=1.0), hold.max(initial=1.0)))
+    right.plot([0, top], [0, top], color="k", lw=0.8)
+    right.set_xlabel("DTW, last pose held (mm)")
+    right.set_ylabel("DTW, GWR_a chain (mm)")
+    right.set_title(f"chain closer in {int(np.sum(chain < hold))} of {len(activities)}", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
+
+
+def generation_example(activity: dict, path: Path) -> Path:
+    """The first paper's Fig. 7, beside the recording: one activity's recorded (top) and generated
+    (bottom) poses, front view (x right, y up, torso frame), at its ``snapshots`` times after the
+    observed segment."""
+    from hoi_assist_env.viz.skeleton import BONES
+
+    snap = activity["snapshots"]
+    rows = (
+        ("recorded", np.asarray(snap["recorded"]), "#8c8c8c"),
+        ("generated", np.asarray(snap["generated"]), "#4c72b0"),
+    )
+    every = np.concatenate([r[1].reshape(-1, 3) for r in rows])
+    every = every[np.all(np.isfinite(every), axis=1)]
+    lo, hi = every.min(axis=0) - 0.05, every.max(axis=0) + 0.05
+    cols = len(snap["time_s"])
+    fig, axes = plt.subplots(2, cols, figsize=(1.6 * cols, 4.2), squeeze=False)
+    for r, (name, poses, colour) in enumerate(rows):
+        for c, (pose, t) in enumerate(zip(poses, snap["time_s"])):
+            ax = axes[r, c]
+            for a, b in BONES:
+                ax.plot([pose[a, 0], pose[b, 0]], [pose[a, 1], pose[b, 1]], "-o", color=colour, markersize=2)
+            ax.set_xlim(lo[0], hi[0])
+            ax.set_ylim(lo[1], hi[1])
+            ax.set_aspect("equal")
+            ax.set_xticks([])
+            ax.set_yticks([])
+            ax.set_title(f"{name}, +{t:.1f} s", fontsize=7)
+    planned = " -> ".join(label_name(v) for v in activity["recorded_labels"])
+    fig.suptitle(
+        f"observed {label_name(activity['observed_label'])} ({activity['observed_s']:.1f} s), then {planned}; "
+        f"DTW {1e3 * activity['dtw_m']:.0f} mm (held pose {1e3 * activity['hold']['dtw_m']:.0f} mm)",
+        fontsize=8,
+    )
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)

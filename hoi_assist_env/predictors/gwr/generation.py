@@ -14,19 +14,25 @@ from hoi_assist_env.predictors.base import NO_PREDICTION
 from hoi_assist_env.predictors.gwr.associative import AssociativeGWR
 
 
+def unit_dwell(gwr_a: AssociativeGWR, unit: int, stride: int) -> int:
+    """Frames the chain stays on ``unit``: ``stride / (1 - self-link share)``, rounded, at least 1
+    (a unit that keeps winning for several strides has a strong self-link)."""
+    row = gwr_a.temporal[unit, : gwr_a.size]
+    total = float(row.sum())
+    stay = float(row[unit]) / total if total > 0 else 0.0
+    return max(1, int(round(stride / max(1.0 - stay, 1e-3))))
+
+
 def chain_rollout(gwr_a: AssociativeGWR, unit: int, n_frames: int, stride: int) -> np.ndarray:
     """(n_frames,) labels along the chain from ``unit``: each unit held for its dwell time
-    (``stride / (1 - self-link share)`` frames), loops followed round, a chain's end held;
+    (:func:`unit_dwell`), loops followed round, a chain's end held;
     all -1 when ``unit`` is -1 (nothing recognised yet)."""
     out = np.full(n_frames, NO_PREDICTION, dtype=np.int64)
     if unit < 0:
         return out
-    size, t = gwr_a.size, 0
+    t = 0
     while t < n_frames:
-        row = gwr_a.temporal[unit, :size]
-        total = float(row.sum())
-        stay = float(row[unit]) / total if total > 0 else 0.0
-        length = max(1, int(round(stride / max(1.0 - stay, 1e-3))))
+        length = unit_dwell(gwr_a, unit, stride)
         out[t : t + length] = gwr_a.label_of(unit)
         t += length
         nxt = gwr_a.next_unit(unit)
@@ -75,3 +81,40 @@ def generate(
         seen.add(nxt)
     poses = np.stack([decode_pose(gwr_a, u, pose_scale, pose_mean) for u in path])
     return poses, [gwr_a.label_of(u) for u in path]
+
+
+def follow_plan(gwr_a: AssociativeGWR, unit: int, plan: list[int], max_steps: int = 900) -> list[int]:
+    """GWR_a units from ``unit`` along the chain, label-guided by ``plan`` (the segment labels the
+    sequence should go through, in order), until a unit without outgoing links, a unit already
+    visited or ``max_steps`` units.
+
+    The first paper's rule at a bifurcation: "among the outgoing temporal connections of the
+    current action-object segment, we choose the one leading to the neuron with the specified
+    action label". The label asked for is the plan's label after the current unit's (its first
+    label while the chain has not reached any of them).
+    """
+    path, seen = [unit], {unit}
+    reached = -1  # index in plan of the last label the chain carried
+    while len(path) < max_steps:
+        label = gwr_a.label_of(path[-1])
+        ahead = [i for i in range(reached + 1, len(plan)) if plan[i] == label]
+        if ahead:
+            reached = ahead[0]
+        prefer = plan[reached + 1] if reached + 1 < len(plan) else None
+        nxt = gwr_a.next_unit(path[-1], prefer_label=prefer)
+        if nxt < 0 or nxt in seen:
+            break
+        path.append(nxt)
+        seen.add(nxt)
+    return path
+
+
+def motion_frames(
+    gwr_a: AssociativeGWR, path: list[int], stride: int, pose_scale: float, pose_mean: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The chain ``path`` at the frame rate: (T, 11, 3) poses (torso frame, m) and (T,) labels,
+    each unit's pose and Eq. 6 label held for its :func:`unit_dwell`."""
+    repeats = [unit_dwell(gwr_a, u, stride) for u in path]
+    poses = np.stack([decode_pose(gwr_a, u, pose_scale, pose_mean) for u in path])
+    labels = np.array([gwr_a.label_of(u) for u in path], dtype=np.int64)
+    return np.repeat(poses, repeats, axis=0), np.repeat(labels, repeats)

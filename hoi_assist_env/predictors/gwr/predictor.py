@@ -155,6 +155,8 @@ class GWRPredictor(BasePredictor):
             raise ValueError(f"readout must be one of {list(READOUTS)}, got {readout!r}")
         if need_readout not in NEED_READOUTS:
             raise ValueError(f"need_readout must be one of {list(NEED_READOUTS)}, got {need_readout!r}")
+        if epochs < 1 or stride < 1:
+            raise ValueError(f"epochs and stride must be >= 1, got epochs={epochs}, stride={stride}")
         if not 0 <= link_epochs <= epochs:
             raise ValueError(f"link_epochs must be in [0, epochs={epochs}], got {link_epochs}")
         if horizon_s <= 0:
@@ -412,6 +414,21 @@ class GWRPredictor(BasePredictor):
         # scales[0] stays a NumPy float64: a Python float would keep the float32 weights' precision
         return generation.generate(
             self.gwr_a, start_label, self.scales[0], self.pose_mean, prefer_label, max_steps
+        )
+
+    def continue_motion(self, plan: list[int], max_steps: int = 900) -> tuple[np.ndarray, np.ndarray]:
+        """Motion generation from what was observed (the first paper's Section IV-B: fed the
+        first action-object segment, the chain completes the sequence): from GWR_a's best unit
+        for the last observed frame, the chain label-guided at bifurcations by ``plan``
+        (segment labels, :func:`~hoi_assist_env.predictors.gwr.generation.follow_plan`), at the
+        frame rate: (T, 11, 3) poses (torso frame, m) and (T,) labels
+        (:func:`~hoi_assist_env.predictors.gwr.generation.motion_frames`). ValueError before a
+        full window was observed."""
+        if self._unit < 0:
+            raise ValueError("nothing recognised yet: observe at least one full window of frames first")
+        path = generation.follow_plan(self.gwr_a, self._unit, plan, max_steps)
+        return generation.motion_frames(
+            self.gwr_a, path, self.options["stride"], self.scales[0], self.pose_mean
         )
 
     # ------------------------------------------------------------------ checkpoints
