@@ -156,13 +156,15 @@ def test_offline_forecasts_are_ranked_against_the_closed_loop_of_their_own_setti
     assert section.startswith(f"{stored / 'assist_v1_daily'}`): Spearman's rank correlation **+1.00**")
     rows = [line for line in section.splitlines() if line.startswith("| ") and "rank" not in line]
     assert [r.split(" | ")[0] for r in rows[:3]] == ["| oracle", "| markov", "| prior"]
-    # the closed-loop table's paired interval, seen from the other side (markov vs oracle +22.7)
-    assert rows[0].endswith("| 1.00 | 1 | 22.2 | 1 | **-22.7 [-28.6, -16.8]** (markov) |")
-    assert rows[2].endswith("| 62.8 | 3 | - |")  # the last in the closed loop's order
-    # every pair the closed loop separates is checked against the offline order
+    # the stored run's values: the closed-loop table's paired interval seen from the other side
+    # (markov vs oracle +16.6 [-2.0, +28.9], not bold: it does not separate them)
+    assert rows[0].endswith("| 1.00 | 1 | 21.1 | 1 | -16.6 [-28.9, +2.0] (markov) |")
+    assert rows[1].endswith("| 37.7 | 2 | **-23.9 [-46.5, -7.6]** (prior) |")
+    assert rows[2].endswith("| 61.6 | 3 | - |")  # the last in the closed loop's order
+    # every pair the closed loop separates is checked against the offline order, and only those
     assert (
-        "Of the 3 pairs, the closed loop separates 3 (paired interval excluding 0) and the offline AP "
-        "orders 3 of them the same way: oracle before markov, oracle before prior, markov before prior."
+        "Of the 3 pairs, the closed loop separates 2 (paired interval excluding 0) and the offline AP "
+        "orders 2 of them the same way: oracle before prior, markov before prior."
     ) in section
     # the lab closed loop does not rank the daily forecasts
     assert "Offline against the closed loop" not in report([*daily, stored / "assist_v1_lab"], "cmd")
