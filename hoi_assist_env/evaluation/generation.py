@@ -34,12 +34,15 @@ from hoi_assist_env.evaluation.folds import dataset_id, fold_store, run_folds
 from hoi_assist_env.evaluation.provenance import provenance
 from hoi_assist_env.metrics.motion import dtw_distance, joint_errors, labels_reached, segment_labels
 from hoi_assist_env.metrics.segmental import segments_of
+from hoi_assist_env.predictors import make_predictor
 from hoi_assist_env.timing import FPS
 from hoi_assist_env.vocabulary import label_id
 
 IDLE = label_id("idle", None)
-#: Times after the observed segment (s) at which the mean joint error is reported.
+#: Times after the observed segment (s) at which the mean joint error is reported, and their
+#: keys in ``error_at`` ("0.5s", "1s", ...).
 ERROR_AT_S = (0.5, 1.0, 2.0, 4.0)
+ERROR_AT_KEYS = tuple(f"{s:g}s" for s in ERROR_AT_S)
 #: DTW is computed on every ``DTW_STRIDE``-th frame of both sequences (10 Hz): the motion is
 #: smooth at that rate, and a 900 x 900 table would cost 9x more.
 DTW_STRIDE = 3
@@ -73,6 +76,7 @@ def generate_activity(predictor, episode: Episode, start: int, first_end: int, e
         poses, labels = predictor.continue_motion(plan)
     except ValueError:
         return None
+    generated = segment_labels(labels)
     recorded = np.asarray(episode.skeleton_3d[first_end:end], dtype=float)
     # The reference a generator must beat: the last observed pose held, as long as the chain ran.
     held = np.repeat(
@@ -90,8 +94,8 @@ def generate_activity(predictor, episode: Episode, start: int, first_end: int, e
         "generated_s": len(poses) / FPS,
         "observed_label": int(episode.labels[start]),
         "recorded_labels": plan,
-        "generated_labels": segment_labels(labels),
-        "labels_reached": labels_reached(segment_labels(labels), plan),
+        "generated_labels": generated,
+        "labels_reached": labels_reached(generated, plan),
         **scores["chain"],
         "hold": scores["hold"],
         "snapshots": {
@@ -107,9 +111,9 @@ def _scores(poses: np.ndarray, recorded: np.ndarray) -> dict:
     :data:`ERROR_AT_S` (None past either sequence's end) and the per-frame error curve (m)."""
     errors = np.nanmean(joint_errors(poses, recorded), axis=1)  # (T,) mean over joints, m
     at = {}
-    for s in ERROR_AT_S:
+    for s, key in zip(ERROR_AT_S, ERROR_AT_KEYS):
         frame = int(round(s * FPS)) - 1
-        at[f"{s:g}s"] = float(errors[frame]) if frame < len(errors) else None
+        at[key] = float(errors[frame]) if frame < len(errors) else None
     return {
         "dtw_m": dtw_distance(poses[::DTW_STRIDE], recorded[::DTW_STRIDE]),
         "mean_error_m": float(np.nanmean(errors)),
@@ -158,10 +162,10 @@ def score_generation(runs: list[GenerationRun]) -> dict:
     for name, pick in (("chain", lambda a: a), ("hold", lambda a: a["hold"])):
         out[name] = {key: _centre([pick(a)[key] for a in acts]) for key in ("dtw_m", "mean_error_m")}
         out[name]["error_at"] = {}
-        for s in ERROR_AT_S:
-            values = [pick(a)["error_at"][f"{s:g}s"] for a in acts]
+        for key in ERROR_AT_KEYS:
+            values = [pick(a)["error_at"][key] for a in acts]
             values = [v for v in values if v is not None]
-            out[name]["error_at"][f"{s:g}s"] = {
+            out[name]["error_at"][key] = {
                 "mean": float(np.mean(values)) if values else None,
                 "n": len(values),
             }
@@ -178,8 +182,6 @@ def check_generation_run(config: dict, dataset: Dataset, out: str | Path | None 
     """Refuse (``ValueError``) what :func:`benchmark_generation` cannot run, before any fold: gwr's
     options, a ``resume`` of nothing or of another run. Returns the fold store (None without
     ``out``); writes nothing."""
-    from hoi_assist_env.predictors import make_predictor
-
     make_predictor("gwr", **config)
     return fold_store(out, resume, "generation", "gwr", config, dataset, "loso", GenerationRun)
 
@@ -190,8 +192,6 @@ def benchmark_generation(
     """Leave-one-subject-out motion generation of ``gwr`` under ``config`` on ``dataset``: the
     results dictionary (per fold and over all test activities, :func:`score_generation`) and the
     runs. ``out``/``resume`` as for the prediction benchmark (finished folds kept, resumed)."""
-    from hoi_assist_env.predictors import make_predictor
-
     store = check_generation_run(config, dataset, out, resume)
     if store is not None:
         store.begin(resume)
@@ -256,7 +256,7 @@ def summary_lines(results: dict) -> list[str]:
         r = o[name]
         lines.append(
             f"| {name} | {mm(r['dtw_m']['mean'])} | {mm(r['mean_error_m']['mean'])} | "
-            + " | ".join(mm(r["error_at"][f"{s:g}s"]["mean"]) for s in ERROR_AT_S)
+            + " | ".join(mm(r["error_at"][key]["mean"]) for key in ERROR_AT_KEYS)
             + " |"
         )
     return lines

@@ -181,8 +181,14 @@ class FetchContext:
         return rot_z(float(self.base_pose[2]))
 
     def base_to_world(self, p: np.ndarray) -> np.ndarray:
+        """A point (3,) in the base frame (origin on the floor under the base) to world metres."""
         b = self.base_pose
         return np.array([b[0], b[1], 0.0]) + self.base_rot() @ p
+
+    def world_to_base(self, p: np.ndarray) -> np.ndarray:
+        """A world point (3,) to the base frame: the inverse of :meth:`base_to_world`."""
+        b = self.base_pose
+        return self.base_rot().T @ (np.asarray(p) - np.array([b[0], b[1], 0.0]))
 
     def human_distance(self) -> float:
         """Horizontal distance (m) from the base origin to the human's torso."""

@@ -160,16 +160,14 @@ class HumanGuard:
         if self.clearance < self.band and np.linalg.norm(away) > 0.3:
             motion.base_velocity = BACK_AWAY_SPEED_MPS * away / np.linalg.norm(away)
             self.backed_away = True
-        rot_b = ctx.base_rot()
-        origin = np.array([*ctx.base_pose[:2], 0.0])
         for s in SIDES:
             pos, rot = ctx.tcp(s)
             if s not in self._retreat:
-                local = rot_b.T @ (pos - origin)
+                local = ctx.world_to_base(pos)
                 if not (letting_go and s == ctx.held):
                     local[0] = max(min(local[0], 0.40), local[0] - 0.20)  # not into the torso
                 local[2] += 0.05
-                self._retreat[s] = (origin + rot_b @ local, rot)
+                self._retreat[s] = (ctx.base_to_world(local), rot)
             goal, goal_rot = self._retreat[s]
             # Speed ramps up at 1.5 m/s^2: a held object pinched at its top tilted in the fingers
             # when the hand jerked away at full speed.

@@ -130,12 +130,12 @@ class PlanGrasp(GraspStep):
 class PreGrasp(GraspStep):
     """Whole-body reach to the pre-grasp pose, settled (the fingers clear a 45 mm object by 2.5 mm).
 
-    The other arm, when empty, keeps the pose relative to the base it has when the reach starts
-    (reachable wherever the base goes), not its tuck pose: after a delivery had left that arm at
-    its joint limits 13 cm short of the tuck pose, chasing that target, which moves with the
-    base, dragged the base 0.5 m at its speed limit and the reach failed (HOIAssist-v1 `daily`,
-    seed 33: the biscuit box after the mug). With no target at all, the posture task moved that
-    arm during every reach and fetches took 1.5 s longer."""
+    The other arm (empty: nothing is held before the grasp) keeps the pose relative to the base it
+    has when the reach starts (reachable wherever the base goes), not its tuck pose: after a
+    delivery had left that arm at its joint limits 13 cm short of the tuck pose, chasing that
+    target, which moves with the base, dragged the base 0.5 m at its speed limit and the reach
+    failed (HOIAssist-v1 `daily`, seed 33: the biscuit box after the mug). With no target at all,
+    the posture task moved that arm during every reach and fetches took 1.5 s longer."""
 
     def initialise(self) -> None:
         super().initialise()
@@ -146,18 +146,14 @@ class PreGrasp(GraspStep):
         ctx, other = self.ctx, self.attempt.other
         if self.other_in_base is None:
             pos, rot = ctx.tcp(other)
-            base_rot = ctx.base_rot()
-            origin = np.array([*ctx.base_pose[:2], 0.0])
-            self.other_in_base = (base_rot.T @ (pos - origin), base_rot.T @ rot)
+            self.other_in_base = (ctx.world_to_base(pos), ctx.base_rot().T @ rot)
         local, local_rot = self.other_in_base
-        ctx.move(other, ctx.base_to_world(local), ctx.base_rot() @ local_rot, speed=0.6, world_fixed=False)
+        # handed the end pose (world_fixed=False): it moves with the base, no straight line
+        ctx.move(other, ctx.base_to_world(local), ctx.base_rot() @ local_rot, world_fixed=False)
 
     def run(self) -> Status:
         ctx, a, p = self.ctx, self.attempt, self.attempt.plan
-        if ctx.held == a.other:
-            self.keep_other_tucked()
-        else:
-            self.keep_other_in_place()
+        self.keep_other_in_place()
         if ctx.hold is not None:
             a.anchor = ctx.hold
         ctx.hold = None  # whole-body reaching: the IK may move the base
