@@ -414,7 +414,7 @@ def rank_agreement(anticipation: Sequence[dict], assist: dict) -> dict | None:
     if twice:
         raise ValueError(
             f"more than one anticipation result for {twice} in the setting of the closed loop "
-            f"({assist.get('env', {}).get('activity_set')}): give one per predictor"
+            f"({assist.get('env', {}).get('activity_set')}): give one per closed-loop row"
         )
     if len(pairs) < 2:
         return None
