@@ -1,6 +1,6 @@
 """Assistance-benchmark episodes per hour with 1 and with N worker processes (the same episodes).
 
-Usage: python benchmarks/assist_workers.py [--episodes 6] [--workers 2] [--scenario v1] [--seed 0]
+Usage: python benchmarks/assist_workers.py [--episodes 6] [--workers 2] [--scenario v1] [--seed 0] [--out DIR]
 
 Runs the rows ``oracle`` and ``fetch_all`` (no training needed) on the benchmark's first
 ``--episodes`` episodes, first in this process, then in a ``--workers`` spawn pool, with the
@@ -18,7 +18,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _machine import machine_description  # noqa: E402
+from _record import SpeedRecord, add_out_argument  # noqa: E402
 
 from hoi_assist_env.envs.config import AssistConfig  # noqa: E402
 from hoi_assist_env.evaluation.assistance import prepare_rows  # noqa: E402
@@ -48,23 +48,26 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--scenario", default="v1", choices=("v0", "v1"))
     parser.add_argument("--seed", type=int, default=0)
+    add_out_argument(parser)
     args = parser.parse_args()
     config = AssistConfig(scenario=args.scenario)
     rows = prepare_rows(ROWS, config, progress=False)
     tasks = episode_tasks(ROWS, args.episodes, args.seed)
-    print(machine_description())
-    print(
-        f"{len(tasks)} episodes ({', '.join(ROWS)} x {args.episodes}), HOIAssist-{args.scenario}, camera perception"
-    )
+    record = SpeedRecord()
+    what = f"{len(tasks)} episodes ({', '.join(ROWS)} x {args.episodes}, HOIAssist-{args.scenario}, camera perception)"
     one_s, one = timed_run(rows, tasks, config, 1)
     many_s, many = timed_run(rows, tasks, config, args.workers)
     simulated = sum(s["duration_s"] for s in one.values())
-    for label, wall in (("1 process", one_s), (f"{args.workers} workers", many_s)):
-        print(
-            f"  {label:10s} {wall:7.1f} s wall, {3600 * len(tasks) / wall:6.1f} episodes per hour, "
-            f"{simulated / wall:5.1f}x real time"
+    record.figure(
+        f"assistance-benchmark episodes per hour, 1 process vs {args.workers} spawn workers: {what}",
+        ", ".join(
+            f"{label} {3600 * len(tasks) / wall:.0f} episodes/h ({simulated / wall:.1f}x real time)"
+            for label, wall in (("1 process", one_s), (f"{args.workers} workers", many_s))
         )
-    print(f"  speed-up {one_s / many_s:.2f}x (target >= 1.7x); same scores: {one == many}")
+        + f": {one_s / many_s:.2f}x (target >= 1.7x: {'met' if one_s / many_s >= 1.7 else 'not met'}); "
+        f"the same scores both ways: {'yes' if one == many else 'NO'}",
+    )
+    record.write(args.out)
 
 
 if __name__ == "__main__":

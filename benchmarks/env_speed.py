@@ -1,6 +1,7 @@
 """HOIAssist-v0 throughput: env steps per second with the oracle policy and the controller active.
 
-Usage: python benchmarks/env_speed.py [--episodes 2] [--subject 1] [--seed 0] [--vector]
+Usage: python benchmarks/env_speed.py [--episodes 2] [--subject 1] [--seed 0] [--perception camera|oracle]
+       [--teleport] [--vector] [--out DIR]
 
 Prints, without rendering: env steps per second and the multiple of real time (one step =
 1/30 s), the ratio of env step time to ``mj_step`` time (the world's physics step, measured in
@@ -9,6 +10,8 @@ the median step, the median ``reset()``, the share of step time spent inside ``m
 against our Python (human, perception, controller, bookkeeping), the controller's share, peak resident
 memory of the process holding one environment, and (``--vector``) the scaling of
 ``AsyncVectorEnv`` over 2 processes (the same episode in each worker, then two different ones).
+``--teleport`` swaps the controller for the test double that teleports objects
+(``tests/envs/doubles.py``): the environment's own cost, without the robot's.
 Targets: >= 20x real time on one core (step / ``mj_step`` <= 2.0), the slowest 1% of steps
 within 10x the median, ``reset()`` median <= 100 ms, < 500 MB. Printed, never asserted.
 """
@@ -23,9 +26,10 @@ from functools import partial
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(1, str(Path(__file__).resolve().parents[1]))  # tests.envs.doubles for --teleport
 
 import numpy as np  # noqa: E402
-from _machine import machine_description  # noqa: E402
+from _record import SpeedRecord, add_out_argument  # noqa: E402
 from _timing import Timed  # noqa: E402
 
 from hoi_assist_env.envs import HOIAssistEnv  # noqa: E402
@@ -33,9 +37,14 @@ from hoi_assist_env.envs.policy import PredictorPolicy  # noqa: E402
 from hoi_assist_env.predictors import make_predictor  # noqa: E402
 
 
-def single(episodes: int, subject: int, seed: int, perception: str) -> None:
+def single(
+    record: SpeedRecord, episodes: int, subject: int, seed: int, perception: str, teleport: bool
+) -> None:
+    factory = None
+    if teleport:
+        from tests.envs.doubles import teleport_factory as factory
     env = HOIAssistEnv(
-        subject=subject, perception=perception, privileged_info=True
+        subject=subject, perception=perception, privileged_info=True, controller_factory=factory
     )  # the oracle reads the script
     policy = PredictorPolicy(make_predictor("oracle"))
     world_step = Timed(env.session.world.step)
@@ -43,12 +52,15 @@ def single(episodes: int, subject: int, seed: int, perception: str) -> None:
     controller_step = Timed(env.session.controller.step)
     env.session.controller.step = controller_step
     steps, wall, skipped = 0, 0.0, 0
+    perceive_s, perceive_calls = 0.0, 0  # the perception stream's frames
     step_s: list[float] = []  # each env step's wall time
     reset_s: list[float] = []
     for i in range(episodes):
         start = time.perf_counter()
         obs, info = env.reset(seed=seed + i)
         reset_s.append(time.perf_counter() - start)
+        observe = Timed(env.session.stream.observe)  # the stream is made anew by each reset
+        env.session.stream.observe = observe
         policy.reset(info)
         start = time.perf_counter()
         while True:
@@ -60,35 +72,60 @@ def single(episodes: int, subject: int, seed: int, perception: str) -> None:
             if terminated or truncated:
                 break
         wall += time.perf_counter() - start
-        skipped += env.session.controller.body.ik_skipped  # reset with each episode
+        perceive_s += observe.seconds
+        perceive_calls += observe.calls
+        if not teleport:
+            skipped += env.session.controller.body.ik_skipped  # reset with each episode
         s = info["scores"]
-        print(
+        record.note(
             f"  episode {i}: {s['duration_s']:.1f} s simulated, wait {s['human_wait_s']:.1f} s, "
             f"deliveries {s['deliveries']}, failed {s['failed_fetches']}"
         )
     rate = steps / wall
-    print(
-        f"env steps/s (no rendering, oracle policy, {perception} perception): {rate:.0f} = {rate / 30:.1f}x real time"
+    what = f"HOIAssist-v0, {episodes} episode(s) from seed {seed}, no rendering, oracle policy, " + (
+        "the teleporting controller double (the environment's own cost)"
+        if teleport
+        else f"physical controller, {perception} perception"
+    )
+    record.figure(
+        f"env steps per second: {what}",
+        f"{rate:.0f} steps/s = {rate / 30:.1f}x real time" + ("" if teleport else " (target 20x)"),
     )
     per_step = np.asarray(step_s)
     median, p99 = np.median(per_step), np.percentile(per_step, 99)
     mj_step_ms = 1e3 * world_step.seconds / max(world_step.calls, 1)
-    print(
-        f"  env step {1e3 * per_step.mean():.2f} ms mean against mj_step {mj_step_ms:.2f} ms in the same run: "
-        f"ratio {1e3 * per_step.mean() / mj_step_ms:.1f} (target <= 2.0)"
+    record.figure(
+        "env step time against `mj_step`'s, measured in the same run",
+        f"{1e3 * per_step.mean():.2f} ms against {mj_step_ms:.2f} ms: ratio {1e3 * per_step.mean() / mj_step_ms:.1f} "
+        "(target <= 2.0)",
     )
-    print(
-        f"  step time median {1e3 * median:.2f} ms, slowest 1% from {1e3 * p99:.1f} ms = {p99 / median:.1f}x the median "
-        f"(target <= 10x), slowest {1e3 * per_step.max():.0f} ms; reset() median {1e3 * np.median(reset_s):.0f} ms "
-        f"over {len(reset_s)} (target <= 100 ms)"
+    record.figure(
+        "the slowest 1% of steps",
+        f"from {1e3 * p99:.1f} ms = {p99 / median:.1f}x the median step of {1e3 * median:.2f} ms (target <= 10x); "
+        f"the slowest {1e3 * per_step.max():.0f} ms",
     )
-    print(
-        f"  share of step time: mj_step {100 * world_step.seconds / wall:.0f}%, "
-        f"controller {100 * controller_step.seconds / wall:.0f}%, "
-        f"rest of our Python {100 * (wall - world_step.seconds - controller_step.seconds) / wall:.0f}%"
+    record.figure(
+        f"`reset()` median over {len(reset_s)}",
+        f"{1e3 * np.median(reset_s):.0f} ms (target <= 100 ms; the first of a process {1e3 * reset_s[0]:.0f} ms)",
     )
-    print(f"  IK solves skipped (arms at rest, nobody near): {100 * skipped / steps:.0f}% of steps")
-    print(f"  peak resident memory: {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
+    record.figure(
+        "share of step time",
+        f"`mj_step` {100 * world_step.seconds / wall:.0f}%, controller {100 * controller_step.seconds / wall:.0f}%, "
+        f"the rest of our Python {100 * (wall - world_step.seconds - controller_step.seconds) / wall:.0f}%"
+        + (
+            ""
+            if teleport
+            else f"; IK solve skipped (arms at rest, nobody near) on {100 * skipped / steps:.0f}% of steps"
+        ),
+    )
+    record.figure(
+        "perception frame (`PerceptionStream.observe`: the skeleton, the objects, occlusion rays, default noise)",
+        f"{1e3 * perceive_s / max(perceive_calls, 1):.2f} ms mean over {perceive_calls} frames",
+    )
+    record.figure(
+        "peak resident memory, one environment with its controller and the oracle policy",
+        f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB (target < 500 MB)",
+    )
     env.close()
 
 
@@ -135,27 +172,28 @@ def _run_vector(subjects: list[int], seeds: list[int], steps: int) -> tuple[floa
     return n * steps / wall, [1e3 * c / max(k, 1) for c, k in zip(cpu, taken)]
 
 
-def vector(steps: int, subject: int, seed: int) -> None:
+def vector(record: SpeedRecord, steps: int, subject: int, seed: int) -> None:
     """Scaling over 1 and 2 processes on the same episode, then 2 different episodes.
 
     An ``AsyncVectorEnv`` steps its workers in lockstep: each vector step waits for the slowest
     worker. Scaling is measured with the same episode in every worker (equal work); with
     different episodes the throughput follows the busiest one (printed per worker).
     """
-    rates = {}
+    rates, cpu = {}, {}
     for n in (1, 2):
-        rates[n], cpu = _run_vector([subject] * n, [seed] * n, steps)
-        print(
-            f"AsyncVectorEnv x{n}, the same episode in each worker (subject {subject}, seed {seed}): "
-            f"{rates[n]:.0f} env steps/s in all ({rates[n] / 30:.1f}x real time); "
-            f"worker CPU per step {' / '.join(f'{c:.2f}' for c in cpu)} ms"
-        )
-    print(f"  scaling 1 -> 2 processes: {rates[2] / rates[1]:.2f}x")
-    rate, cpu = _run_vector([subject, subject + 1], [seed, seed + 1], steps)
-    print(
-        f"AsyncVectorEnv x2, different episodes (subjects {subject}, {subject + 1}; seeds {seed}, {seed + 1}): "
-        f"{rate:.0f} env steps/s in all; worker CPU per step {' / '.join(f'{c:.2f}' for c in cpu)} ms "
-        "(lockstep: each vector step waits for the busier worker)"
+        rates[n], cpu[n] = _run_vector([subject] * n, [seed] * n, steps)
+    record.figure(
+        f"`AsyncVectorEnv` over 1 and 2 processes, {steps} steps, the same episode in each worker "
+        f"(subject {subject}, seed {seed}; no agent requests: the human asks, so the robot works)",
+        f"x1 {rates[1]:.0f}, x2 {rates[2]:.0f} env steps/s in all (x2: {rates[2] / 30:.1f}x real time): "
+        f"{rates[2] / rates[1]:.2f}x scaling; worker CPU per step x1 {cpu[1][0]:.2f} ms, "
+        f"x2 {' / '.join(f'{c:.2f}' for c in cpu[2])} ms",
+    )
+    rate, two = _run_vector([subject, subject + 1], [seed, seed + 1], steps)
+    record.figure(
+        f"`AsyncVectorEnv` x2, different episodes (subjects {subject}, {subject + 1}; seeds {seed}, {seed + 1})",
+        f"{rate:.0f} env steps/s in all; worker CPU per step {' / '.join(f'{c:.2f}' for c in two)} ms "
+        "(lockstep: each vector step waits for the busier worker)",
     )
 
 
@@ -169,11 +207,18 @@ def main() -> None:
         "--vector", action="store_true", help="also time AsyncVectorEnv over 1 and 2 processes"
     )
     parser.add_argument("--vector-steps", type=int, default=600)
+    parser.add_argument(
+        "--teleport",
+        action="store_true",
+        help="the teleporting controller double: the environment's own cost",
+    )
+    add_out_argument(parser)
     args = parser.parse_args()
-    print(machine_description())
-    single(args.episodes, args.subject, args.seed, args.perception)
+    record = SpeedRecord()
+    single(record, args.episodes, args.subject, args.seed, args.perception, args.teleport)
     if args.vector:
-        vector(args.vector_steps, args.subject, args.seed)
+        vector(record, args.vector_steps, args.subject, args.seed)
+    record.write(args.out)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """gcn speed: training time per leave-one-subject-out fold and per-frame online latency (CPU).
 
-Usage: python benchmarks/gcn_speed.py --data DIR [--folds 1] [--config FILE] [--threads 1]
+Usage: python benchmarks/gcn_speed.py --data DIR [--folds 1] [--config FILE] [--threads 1] [--out DIR]
 
 For each of the first ``--folds`` folds of the dataset: trains a fresh ``gcn`` predictor (the
 defaults, or the options in ``--config``) on the training subjects and prints the training
@@ -25,7 +25,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
-from _machine import machine_description  # noqa: E402
+from _record import SpeedRecord, add_out_argument  # noqa: E402
 
 from hoi_assist_env.data import leave_one_subject_out, load_dataset  # noqa: E402
 from hoi_assist_env.evaluation.prediction import run_episode  # noqa: E402
@@ -59,10 +59,12 @@ def main() -> None:
     parser.add_argument("--folds", type=int, default=1, help="how many folds to time (default 1)")
     parser.add_argument("--config", help="JSON file of gcn options")
     parser.add_argument("--threads", type=int, default=1, help="torch intra-op threads (default 1)")
+    add_out_argument(parser)
     args = parser.parse_args()
     config = json.loads(Path(args.config).read_text()) if args.config else {}
     config = {"progress": False, "threads": args.threads, "device": "cpu", **config}
-    print(f"machine: {machine_description()}, torch {torch.__version__}, {args.threads} thread(s)")
+    record = SpeedRecord()
+    record.figure("torch", f"{torch.__version__}, {args.threads} intra-op thread(s)")
     folds = leave_one_subject_out(load_dataset(args.data).episodes)[: max(1, args.folds)]
     latencies, train_times = [], []
     for fold in folds:
@@ -73,10 +75,10 @@ def main() -> None:
         train_times.append(train_s)
         frames = sum(e.n_frames for e in fold.train)
         h = predictor.history
-        print(
-            f"fold test subject {fold.test_subject}: {len(fold.train)} training episodes ({frames} frames, "
-            f"validation subject {h['validation']}); training {train_s:.1f} s wall, {train_cpu:.1f} s CPU; "
-            f"{len(h['train_loss'])} epochs, kept epoch {h['best_epoch'] + 1}"
+        record.figure(
+            f"`gcn` training, fold {fold.test_subject} ({len(fold.train)} episodes, {frames} frames, "
+            f"validation subject {h['validation']})",
+            f"{train_s:.1f} s wall, {train_cpu:.1f} s CPU; {len(h['train_loss'])} epochs, kept epoch {h['best_epoch'] + 1}",
         )
         if predictor.offline:
             fold_latency = np.concatenate([run_episode(predictor, e).latency_ms for e in fold.test])
@@ -85,21 +87,23 @@ def main() -> None:
             fold_latency, fold_cpu = online_latency(predictor, fold.test)
         latencies.append(fold_latency)
         mode = "per frame of a whole-sequence pass" if predictor.offline else "online per frame"
-        print(
-            f"  latency ({mode}, {fold_latency.size} frames): wall median {np.median(fold_latency):.3f} ms, "
+        record.figure(
+            f"`gcn` latency, fold {fold.test_subject} ({mode}, {fold_latency.size} frames)",
+            f"wall median {np.median(fold_latency):.3f} ms, "
             f"p99 {np.percentile(fold_latency, 99):.3f} ms, max {fold_latency.max():.3f} ms"
             + (
                 ""
                 if fold_cpu is None
                 else f"; CPU time median {np.median(fold_cpu):.3f} ms, p99 {np.percentile(fold_cpu, 99):.3f} ms"
-            )
+            ),
         )
     latency = np.concatenate(latencies)
-    print(
-        f"overall: training {np.mean(train_times):.1f} s per fold (mean of {len(train_times)}); latency median "
-        f"{np.median(latency):.3f} ms, p99 {np.percentile(latency, 99):.3f} ms; peak RSS "
-        f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB"
+    record.figure(
+        f"`gcn` over {len(train_times)} fold(s)",
+        f"training {np.mean(train_times):.1f} s per fold; latency median {np.median(latency):.3f} ms, "
+        f"p99 {np.percentile(latency, 99):.3f} ms; peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB",
     )
+    record.write(args.out)
 
 
 if __name__ == "__main__":

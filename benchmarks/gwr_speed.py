@@ -1,6 +1,6 @@
 """GWR speed: the vectorised network against a per-neuron Python loop, and the gwr predictor.
 
-Usage: python benchmarks/gwr_speed.py [--neurons 500] [--dim 339] [--data DIR --epochs 1 [--loso]]
+Usage: python benchmarks/gwr_speed.py [--neurons 500] [--dim 339] [--data DIR --epochs 1 [--loso]] [--out DIR]
 
 1. Per-sample training time of :class:`GWR` against ``ReferenceLoopGWR`` below -- Algorithm 1
    written as the paper describes it, one Python loop over neurons for the distances, the
@@ -32,7 +32,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
-from _machine import machine_description  # noqa: E402
+from _record import SpeedRecord, add_out_argument  # noqa: E402
 
 from hoi_assist_env.predictors.gwr import GWR, GWRParams  # noqa: E402
 
@@ -85,7 +85,7 @@ class ReferenceLoopGWR:
                 del self.edges[key]
 
 
-def time_networks(neurons: int, dim: int, samples: int) -> None:
+def time_networks(record: SpeedRecord, neurons: int, dim: int, samples: int) -> None:
     rng = np.random.default_rng(0)
     weights = rng.normal(size=(neurons, dim))
     data = rng.normal(size=(samples, dim))
@@ -107,9 +107,9 @@ def time_networks(neurons: int, dim: int, samples: int) -> None:
     for x in data[:n_slow]:
         slow.step(x)
     slow_s = (time.perf_counter() - start) / n_slow
-    print(
-        f"network of {neurons} neurons x {dim} inputs: vectorised {fast_s * 1e3:.3f} ms/sample, "
-        f"per-neuron loop {slow_s * 1e3:.2f} ms/sample -> {slow_s / fast_s:.0f}x faster"
+    record.figure(
+        f"GWR training step, {neurons} neurons x {dim} inputs: vectorised vs Algorithm 1 as a per-neuron Python loop",
+        f"{fast_s * 1e3:.3f} ms vs {slow_s * 1e3:.2f} ms per sample ({slow_s / fast_s:.0f}x)",
     )
 
 
@@ -134,7 +134,7 @@ class StageTimer:
         setattr(owner, attribute, timed)
 
 
-def time_predictor(data: str, epochs: int, stride: int, loso: bool) -> None:
+def time_predictor(record: SpeedRecord, data: str, epochs: int, stride: int, loso: bool) -> None:
     from hoi_assist_env.data import leave_one_subject_out, load_dataset
     from hoi_assist_env.evaluation.prediction import run_episode
     from hoi_assist_env.predictors import make_predictor
@@ -166,24 +166,27 @@ def time_predictor(data: str, epochs: int, stride: int, loso: bool) -> None:
         sizes = [
             n.n_neurons for n in (predictor.gwr_p, predictor.gwr_m, predictor.objects.net, predictor.gwr_a)
         ]
-        print(
-            f"fold {fold.test_subject} ({len(fold.train)} training episodes, {frames} frames, {epochs} epochs, "
-            f"stride {stride}): training {train_cpu:.1f} s CPU / {train_wall:.1f} s wall, testing "
-            f"{test_cpu:.1f} s CPU; neurons p/m/o/a = {sizes}"
-        )
         steps = epochs * len(range(0, frames, stride))
-        for stage, cpu in timer.cpu.items():
-            per = ""
-            if stage == "GWR_a":
-                per = f" ({cpu / steps * 1e6:.1f} us per training sample)"
-            print(f"  {stage:26s} {cpu:7.1f} s CPU {timer.wall[stage]:7.1f} s wall{per}")
+        stages = "; ".join(
+            f"{stage} {cpu:.1f} s" + (f" ({cpu / steps * 1e6:.1f} us per sample)" if stage == "GWR_a" else "")
+            for stage, cpu in timer.cpu.items()
+        )
+        record.figure(
+            f"`gwr` training, fold {fold.test_subject} ({len(fold.train)} episodes, {frames} frames, "
+            f"{epochs} epochs, stride {stride})",
+            f"{train_cpu:.1f} s CPU / {train_wall:.1f} s wall ({stages}); testing {test_cpu:.1f} s CPU; "
+            f"neurons p/m/o/a {' / '.join(map(str, sizes))}",
+        )
     latencies = np.concatenate(latencies)
     rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     if loso:
-        print(f"all {len(folds)} folds, training + testing: {total_cpu:.0f} s CPU, {total_wall:.0f} s wall")
-    print(
-        f"online latency per frame: median {np.median(latencies):.3f} ms, "
-        f"p99 {np.percentile(latencies, 99):.3f} ms; peak RSS {rss_mb:.0f} MB"
+        record.figure(
+            f"`gwr` leave-one-subject-out, all {len(folds)} folds, training + testing",
+            f"{total_cpu:.0f} s CPU, {total_wall:.0f} s wall",
+        )
+    record.figure(
+        "`gwr` online latency per frame (one thread)",
+        f"median {np.median(latencies):.3f} ms, p99 {np.percentile(latencies, 99):.3f} ms; peak RSS {rss_mb:.0f} MB",
     )
 
 
@@ -196,13 +199,14 @@ def main() -> None:
     parser.add_argument("--epochs", type=int, default=1)
     parser.add_argument("--stride", type=int, default=1)
     parser.add_argument("--loso", action="store_true", help="time every fold, not only the first")
+    add_out_argument(parser)
     args = parser.parse_args()
-    load = ", ".join(f"{v:.2f}" for v in os.getloadavg())
-    print(f"machine: {machine_description()}; load average {load} (1, 5, 15 min)")
+    record = SpeedRecord()
     for neurons in (100, args.neurons):
-        time_networks(neurons, args.dim, args.samples)
+        time_networks(record, neurons, args.dim, args.samples)
     if args.data:
-        time_predictor(args.data, args.epochs, args.stride, args.loso)
+        time_predictor(record, args.data, args.epochs, args.stride, args.loso)
+    record.write(args.out)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """Off-screen rendering speed: frames per second from each camera at 320x240 and 640x480.
 
-Usage: python benchmarks/render_speed.py [--frames 60] [--subject 1]
+Usage: python benchmarks/render_speed.py [--frames 60] [--subject 1] [--out DIR]
 
 Uses the settings the package renders with (no shadows, no multisampling; see the README) and,
 for comparison, the same scene with shadows and 4x multisampling turned back on. Printed,
@@ -19,8 +19,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import hoi_assist_env.viz.gl  # noqa: E402,F401  (selects EGL before mujoco loads)
 
 # isort: split
-import mujoco  # noqa: E402
-from _machine import machine_description  # noqa: E402
+from _record import SpeedRecord, add_out_argument  # noqa: E402
 
 from hoi_assist_env.viz.render import CAMERAS, SceneRenderer  # noqa: E402
 from hoi_assist_env.world import build_world  # noqa: E402
@@ -40,16 +39,19 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=60)
     parser.add_argument("--subject", type=int, default=1)
+    add_out_argument(parser)
     args = parser.parse_args()
-    print(f"machine: {machine_description()}")
+    record = SpeedRecord()
     world = build_world(args.subject)
-    print(f"{'camera':12s} " + " ".join(f"{w}x{h:<6d}" for w, h in SIZES) + " (fps, package settings)")
-    for camera in CAMERAS:
-        row = []
-        for w, h in SIZES:
+    for w, h in SIZES:
+        rates = []
+        for camera in CAMERAS:
             with SceneRenderer(world, w, h) as r:
-                row.append(fps(r, camera, args.frames))
-        print(f"{camera:12s} " + " ".join(f"{v:10.1f}" for v in row))
+                rates.append(fps(r, camera, args.frames))
+        record.figure(
+            f"off-screen fps at {w}x{h} ({' / '.join(CAMERAS)}), package settings",
+            " / ".join(f"{v:.0f}" for v in rates),
+        )
 
     # The same scene with shadows and multisampling, for the record.
     world.model.vis.quality.shadowsize = 4096
@@ -58,8 +60,8 @@ def main() -> None:
         world.model.light_castshadow[light] = 1
     with SceneRenderer(world, 640, 480) as r:
         slow = fps(r, "overview", max(10, args.frames // 4))
-    print(f"overview 640x480 with shadows and 4x multisampling: {slow:.1f} fps")
-    print(f"(MuJoCo {mujoco.__version__})")
+    record.figure("overview 640x480 with shadows and 4x multisampling (for comparison)", f"{slow:.1f} fps")
+    record.write(args.out)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """Delivery-spot ranking speed: the per-spot point counts on the spot lattice against the full table.
 
-Usage: python benchmarks/spots_speed.py [--points 20000] [--repeats 5]
+Usage: python benchmarks/spots_speed.py [--points 20000] [--repeats 5] [--out DIR]
 
 Counts, for every candidate spot of the reach zone, the bare-table points within half a spot
 radius (3 cm) -- what ``DeliverySpots.ranked`` does with every head-camera look at the table --
@@ -20,7 +20,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
-from _machine import machine_description  # noqa: E402
+from _record import SpeedRecord, add_out_argument  # noqa: E402
 
 import hoi_assist_env.viz.gl  # noqa: E402, F401  (EGL before mujoco)
 from hoi_assist_env.robot.delivery_spots import DeliverySpots, pairwise_distances  # noqa: E402
@@ -38,6 +38,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--points", type=int, default=20_000)
     parser.add_argument("--repeats", type=int, default=5)
+    add_out_argument(parser)
     args = parser.parse_args()
     if args.points < 1 or args.repeats < 1:
         parser.error("--points and --repeats must be positive")
@@ -57,9 +58,13 @@ def main() -> int:
     full_ms = per_call_ms(
         lambda: np.count_nonzero(pairwise_distances(spots.grid, points) < radius, axis=1), args.repeats
     )
-    print(machine_description())
-    print(f"{len(spots.grid)} spots x {args.points} points, radius {radius} m: counts identical")
-    print(f"  lattice {lattice_ms:.1f} ms per call, full table {full_ms:.1f} ms: {full_ms / lattice_ms:.1f}x")
+    record = SpeedRecord()
+    record.figure(
+        f"delivery-spot counts per head-camera look: {len(spots.grid)} spots x {args.points} points within "
+        f"{100 * radius:.0f} cm, on the spot lattice vs the full distance table",
+        f"{lattice_ms:.1f} ms vs {full_ms:.1f} ms per call ({full_ms / lattice_ms:.0f}x; identical counts)",
+    )
+    record.write(args.out)
     return 0
 
 

@@ -1,6 +1,6 @@
 """Physics steps per second of the full world (robot, human, room, all objects).
 
-Usage: python benchmarks/world_speed.py [--seconds 10] [--subject 1] [--seed 0]
+Usage: python benchmarks/world_speed.py [--seconds 10] [--subject 1] [--seed 0] [--out DIR]
 
 Runs the scripted robot tour (arms, grippers and base moving; objects resting), timing only
 ``mj_step``, and reports steps per second, the multiple of real time, and MuJoCo's own
@@ -18,7 +18,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
-from _machine import machine_description  # noqa: E402
+from _record import SpeedRecord, add_out_argument  # noqa: E402
 
 from hoi_assist_env.robot.tour import default_tour, run_tour  # noqa: E402
 from hoi_assist_env.world import build_world  # noqa: E402
@@ -30,17 +30,21 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--subject", type=int, default=1)
     parser.add_argument("--seed", type=int, default=0)
+    add_out_argument(parser)
     args = parser.parse_args()
+    record = SpeedRecord()
 
     t0 = time.perf_counter()
     world = build_world(args.subject, seed=args.seed)
     build_s = time.perf_counter() - t0
     m = world.model
-    print(f"machine: {machine_description()}")
-    print(
-        f"world: {m.nbody} bodies, {m.nv} dofs, {m.nu} actuators, {m.ngeom} geoms; build {build_s * 1e3:.0f} ms"
+    record.figure(
+        "world",
+        f"{m.nbody} bodies, {m.nv} dofs, {m.nu} actuators, {m.ngeom} geoms; build {build_s * 1e3:.0f} ms",
     )
-    print(f"timestep {m.opt.timestep * 1e3:.4f} ms, {world.n_substeps} substeps per control step")
+    record.figure(
+        "physics step", f"{m.opt.timestep * 1e3:.4f} ms, {world.n_substeps} substeps per 1/30 s control step"
+    )
 
     rates = []
     for _ in range(args.repeats):
@@ -66,23 +70,29 @@ def main() -> None:
         rates.append(steps / elapsed)
         ncon = world.data.ncon
     rate = float(np.median(rates))
-    print(
-        f"\nmj_step: {rate:,.0f} steps/s (median of {args.repeats}), "
-        f"{rate * m.opt.timestep:.1f}x real time, {rate / world.n_substeps:,.0f} control steps/s; "
-        f"{ncon} contacts at the end"
+    record.figure(
+        "mj_step, full world, scripted robot tour",
+        f"{rate:,.0f} steps/s (median of {args.repeats}) = {rate * m.opt.timestep:.1f}x real time, "
+        f"{rate / world.n_substeps:,.0f} control steps/s; {ncon} contacts at the end",
     )
     timers = {mujoco.mjtTimer(i).name: world.data.timer[i] for i in range(int(mujoco.mjtTimer.mjNTIMER))}
     step_total = timers["mjTIMER_STEP"].duration or 1.0
-    print("MuJoCo stage shares of mj_step time:")
-    for name in (
+    stages = (
         "mjTIMER_POS_COLLISION",
         "mjTIMER_POS_MAKE",
         "mjTIMER_CONSTRAINT",
         "mjTIMER_POS_KINEMATICS",
         "mjTIMER_POS_INERTIA",
-    ):
-        if name in timers:
-            print(f"  {name[8:].lower():18s} {100 * timers[name].duration / step_total:5.1f}%")
+    )
+    record.figure(
+        "MuJoCo stage shares of mj_step time (MjData.timer)",
+        ", ".join(
+            f"{name[8:].lower()} {100 * timers[name].duration / step_total:.1f}%"
+            for name in stages
+            if name in timers
+        ),
+    )
+    record.write(args.out)
 
 
 if __name__ == "__main__":

@@ -30,7 +30,7 @@ import numpy as np
 from hoi_assist_env.data.storage import Dataset
 from hoi_assist_env.evaluation.files import write_atomic
 from hoi_assist_env.evaluation.folds import dataset_id, fold_store, run_folds
-from hoi_assist_env.evaluation.provenance import provenance
+from hoi_assist_env.evaluation.provenance import provenance, result_name
 from hoi_assist_env.metrics import need_targets, summarise_lead_times
 from hoi_assist_env.metrics.long_term import OBSERVED, PREDICTED, class_counts, mean_over_classes, windows
 from hoi_assist_env.metrics.need_forecast import interpolate_within, need_forecast_scores, need_lead_times
@@ -277,15 +277,6 @@ def benchmark_anticipation(
         },
     }
     return results, all_runs
-
-
-def result_name(results: dict) -> str:
-    """How a table or figure names an anticipation result: the predictor, and the options it was
-    given (``--config``) where there are any, e.g. ``gwr (need_readout=next_links)``. A result
-    written before ``options`` was recorded ran with the predictor's defaults."""
-    options = results.get("options") or {}
-    given = ", ".join(f"{k}={v}" for k, v in options.items())
-    return results["predictor"] + (f" ({given})" if given else "")
 
 
 def markdown_row(results: dict) -> str:

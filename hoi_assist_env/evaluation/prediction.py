@@ -29,7 +29,7 @@ import numpy as np
 from hoi_assist_env.data.storage import Dataset
 from hoi_assist_env.evaluation.files import write_atomic
 from hoi_assist_env.evaluation.folds import dataset_id, fold_store, run_folds
-from hoi_assist_env.evaluation.provenance import provenance
+from hoi_assist_env.evaluation.provenance import provenance, result_name
 from hoi_assist_env.metrics import (
     confusion_matrix,
     edit_score,
@@ -226,6 +226,7 @@ def benchmark_prediction(
         "privileged": bool(getattr(predictor, "privileged", False)),
         "evaluation": "offline" if getattr(predictor, "offline", False) else "online",
         "config": predictor.config(),
+        "options": dict(sorted(config.items())),
         "protocol": protocol,
         "dataset": {
             "path": str(dataset.path),
@@ -263,7 +264,7 @@ def benchmark_prediction(
 def markdown_row(results: dict) -> str:
     o = results["overall"]
     det, pred, lead = o["detection"], o["prediction"], o["lead_time"]
-    name = results["predictor"] + (" (privileged upper bound)" if results.get("privileged") else "")
+    name = result_name(results) + (" (privileged upper bound)" if results.get("privileged") else "")
     if results.get("evaluation") == "offline":
         name += " (offline, non-causal)"
     return (
@@ -280,6 +281,38 @@ MARKDOWN_HEADER = (
     "| prediction F1@10/25/50 (per-sequence) | prediction edit | lead median / mean (s) | missed "
     "| false commits | latency median / p99 (ms) |\n|---|---|---|---|---|---|---|---|---|"
 )
+
+
+def per_label_table(group: list[dict]) -> str:
+    """Frame-wise F1 per label (the first paper's protocol, Figs. 4-6): for each result in
+    ``group`` (prediction results on one dataset, privileged ones left out) the label recognised
+    now and the label predicted 500 ms ahead (``Prediction.label_at(0.5)`` against the true label
+    15 frames later), as ``classified / predicted at 500 ms``; labels in vocabulary order, with
+    their test frames; the last row is each result's 500 ms frame accuracy."""
+    shown = [r for r in group if not r.get("privileged")]
+    if not shown:
+        raise ValueError("per_label_table needs a prediction result that is not privileged")
+    names = [
+        result_name(r) + (" (offline, non-causal)" if r.get("evaluation") == "offline" else "") for r in shown
+    ]
+    support = shown[0]["overall"]["per_class"]
+    rows = []
+    for label in (label_name(i) for i in range(len(LABELS))):
+        if label not in support:
+            continue
+        cells = []
+        for r in shown:
+            scores = r["overall"]["per_class"].get(label)
+            cells.append(
+                "-"
+                if scores is None
+                else f"{scores['classified']['f1']:.2f} / {scores['predicted_500ms']['f1']:.2f}"
+            )
+        rows.append(f"| {label} | {support[label]['support_frames']} | " + " | ".join(cells) + " |")
+    accuracy = " | ".join(f"{r['overall']['predicted_at_500ms']['frame_accuracy']:.1f}%" for r in shown)
+    rows.append(f"| frames right at 500 ms | | {accuracy} |")
+    header = "| label | test frames | " + " | ".join(names) + " |\n|---|---:|" + "---|" * len(shown)
+    return header + "\n" + "\n".join(rows)
 
 
 def write_results(results: dict, runs: list[EpisodeRun], out: str | Path, figures: bool = True) -> Path:

@@ -1,4 +1,5 @@
-"""Where and when a result was measured: stamped into every benchmark's ``results.json``."""
+"""Where and when a result was measured, stamped into every benchmark's ``results.json``, and
+how its tables name it."""
 
 from __future__ import annotations
 
@@ -46,3 +47,12 @@ def provenance() -> dict:
         "machine": machine(),
         "measured_utc": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d"),
     }
+
+
+def result_name(results: dict) -> str:
+    """How a table or figure names an offline (prediction or anticipation) result: the predictor,
+    and the options it was given (``--config``) where there are any, e.g. ``gwr (readout=beam)``.
+    A result written before ``options`` was recorded ran with the predictor's defaults."""
+    options = results.get("options") or {}
+    given = ", ".join(f"{k}={v}" for k, v in options.items())
+    return results["predictor"] + (f" ({given})" if given else "")

@@ -16,13 +16,19 @@ from pathlib import Path
 
 from hoi_assist_env.evaluation.anticipation import HEADLINE_HORIZON_S, rank_agreement, recorded_scenario
 from hoi_assist_env.evaluation.assist_results import FORMAT_VERSION, markdown_table, paired_cell, table_note
-from hoi_assist_env.evaluation.prediction import MARKDOWN_HEADER, anticipation_table, markdown_row
+from hoi_assist_env.evaluation.prediction import (
+    MARKDOWN_HEADER,
+    anticipation_table,
+    markdown_row,
+    per_label_table,
+)
+from hoi_assist_env.evaluation.provenance import result_name
 from hoi_assist_env.metrics.assistance import paired_difference
 
 #: The README's headline table lies between these lines (kept; everything between is replaced).
 HEADLINE_BEGIN = "<!-- headline results: written by `hoi-assist benchmark report --readme`, do not edit -->"
 HEADLINE_END = "<!-- end of headline results -->"
-BENCHMARKS = ("assist", "anticipation", "prediction", "fetch")
+BENCHMARKS = ("assist", "anticipation", "prediction", "fetch", "speed")
 
 
 def load_results(directories: list[str | Path]) -> list[tuple[str, dict]]:
@@ -100,6 +106,25 @@ def _fetch_row(results: dict) -> str:
         f"{100 * results['success_rate']:.0f}% | {median} "
         f"| {results['human_contacts']} ({results['human_contact_peak_n']:.0f}) |"
     )
+
+
+SPEED_NOTE = (
+    "Printed by the scripts in `benchmarks/` (each row names its command; `--out DIR` keeps the "
+    "figures for this page), never asserted: machines differ by 3x per core and a shared machine's "
+    "load moves wall-clock figures, so compare ratios measured in the same run (env step time over "
+    "`mj_step`'s, vectorised over looped) rather than absolute rates across rows."
+)
+
+
+def speed_table(results: list[dict]) -> str:
+    """One row per figure of the speed ``results``, in the order their scripts printed them; each
+    script's command on its first row."""
+    rows = [
+        f"| {name} | {value} | {'`' + r['command'] + '`' if i == 0 else 'same'} |"
+        for r in results
+        for i, (name, value) in enumerate(r["figures"])
+    ]
+    return "| figure | value | command |\n|---|---|---|\n" + "\n".join(rows)
 
 
 def _by_dataset(runs: list[tuple[str, dict]]) -> dict[str, list[tuple[str, dict]]]:
@@ -214,14 +239,37 @@ def report(directories: list[str | Path], command: str) -> str:
     prediction = [r for r in runs if r[1].get("benchmark", "prediction") == "prediction"]
     for group in _by_dataset(prediction).values():
         parts.append(f"## Next-segment prediction: {_dataset_name(group[0][1])}")
-        rows = sorted((r for _, r in group), key=lambda r: (not r.get("privileged"), r["predictor"]))
+        rows = sorted(
+            (r for _, r in group),
+            key=lambda r: (
+                not r.get("privileged"),
+                r["predictor"],
+                r.get("evaluation") == "offline",
+                result_name(r),
+            ),
+        )
         parts.append(MARKDOWN_HEADER + "\n" + "\n".join(markdown_row(r) for r in rows))
+        parts.append(
+            "Per label, frame-wise F1 of the label recognised now / of the label predicted 500 ms "
+            "ahead against the true label 15 frames later (the first paper's protocol):\n\n"
+            + per_label_table(rows)
+        )
         parts.extend(stamp(r, w) for w, r in group)
     fetch = [(w, r) for w, r in runs if r.get("benchmark") == "fetch"]
     if fetch:
         parts.append("## Fetch benchmark")
         parts.append(FETCH_HEADER + "\n" + "\n".join(_fetch_row(r) for _, r in fetch))
         parts.extend(stamp(r, w) for w, r in fetch)
+    speed = [(w, r) for w, r in runs if r.get("benchmark") == "speed"]
+    if speed:
+        parts.append("## Speed and resources")
+        parts.append(SPEED_NOTE)
+        parts.append(speed_table([r for _, r in speed]))
+        for _, r in speed:
+            parts.extend(
+                f"{name} (`{r['command']}`):\n\n{table}" for name, table in r.get("tables", {}).items()
+            )
+        parts.extend(stamp(r, w) for w, r in speed)
     if len(parts) == 2:
         raise ValueError("none of the directories holds results this page shows")
     return "\n\n".join(parts) + "\n"

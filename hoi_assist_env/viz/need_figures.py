@@ -20,7 +20,7 @@ import numpy as np  # noqa: E402
 
 
 def _label(results: dict) -> str:
-    from hoi_assist_env.evaluation.anticipation import result_name
+    from hoi_assist_env.evaluation.provenance import result_name
 
     return result_name(results) + (" (privileged)" if results.get("privileged") else "")
 

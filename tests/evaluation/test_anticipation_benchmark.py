@@ -148,7 +148,7 @@ def test_rank_agreement_with_the_closed_loop():
 
 
 def test_a_result_run_with_options_is_named_by_them(results, small_dataset, tmp_path):
-    from hoi_assist_env.evaluation.anticipation import result_name
+    from hoi_assist_env.evaluation.provenance import result_name
 
     assert _load(results["markov"])["options"] == {}
     assert result_name(_load(results["markov"])) == "markov"

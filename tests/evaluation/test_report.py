@@ -203,3 +203,94 @@ def test_a_run_measured_over_several_invocations_says_so():
     assert stamp(new, "d").endswith(
         "machine A, 2 cores; B, 2 cores, measured 2026-12-24 to 2026-12-25 in 3 invocations."
     )
+
+
+def _prediction_results(
+    predictor: str, f1: float, options: dict | None = None, privileged: bool = False
+) -> dict:
+    scores = {"precision": f1, "recall": f1, "f1": f1}
+    f1s = {f"f1@{k}_{avg}": 100 * f1 for k in (10, 25, 50) for avg in ("pooled", "sequence")}
+    results = {
+        "benchmark": "prediction",
+        "predictor": predictor,
+        "privileged": privileged,
+        "evaluation": "online",
+        "dataset": {"id": "abc123", "seed": 0, "activity_set": "daily", "episodes": 3},
+        "overall": {
+            "detection": {**f1s, "edit": 50.0},
+            "prediction": {**f1s, "edit": 40.0},
+            "predicted_at_500ms": {"frame_accuracy": 100 * f1},
+            "per_class": {
+                "idle": {"support_frames": 90, "classified": scores, "predicted_500ms": scores},
+                "drink mug": {"support_frames": 300, "classified": scores, "predicted_500ms": scores},
+            },
+            "lead_time": {"median_s": 0.5, "mean_s": 1.0, "miss_rate": 0.25},
+            "false_commit_rate": 0.1,
+            "latency_ms": {"median": 0.1, "p99": 0.2},
+        },
+    }
+    if options is not None:
+        results["options"] = options
+    return results
+
+
+def test_prediction_rows_are_named_by_their_options_and_tabled_per_label(tmp_path):
+    dirs = []
+    for name, results in {
+        "oracle": _prediction_results("oracle", 1.0, privileged=True),
+        "gwr": _prediction_results("gwr", 0.5),
+        "gwr_beam": _prediction_results("gwr", 0.25, {"readout": "beam"}),
+    }.items():
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "results.json").write_text(json.dumps(results))
+        dirs.append(tmp_path / name)
+    text = report(dirs, "cmd")
+    assert "| gwr (readout=beam) | 25.0 / 25.0 / 25.0 |" in text, "options name the row"
+    assert "| gwr | 50.0 / 50.0 / 50.0 |" in text and "| oracle (privileged upper bound) |" in text
+    table = text.split("the first paper's protocol):\n\n")[1].split("\n\n")[0]
+    assert table.splitlines()[0] == "| label | test frames | gwr | gwr (readout=beam) |", (
+        "the oracle left out"
+    )
+    assert "| idle | 90 | 0.50 / 0.50 | 0.25 / 0.25 |" in table
+    assert table.index("| idle |") < table.index("| drink mug |"), "vocabulary order"
+    assert table.splitlines()[-1] == "| frames right at 500 ms | | 50.0% | 25.0% |"
+
+
+def test_speed_figures_come_from_the_scripts_results_with_their_command(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    out = tmp_path / "spots"
+    script = Path(__file__).resolve().parents[2] / "benchmarks" / "spots_speed.py"
+    done = subprocess.run(
+        [sys.executable, str(script), "--points", "300", "--repeats", "1", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
+    results = json.loads((out / "results.json").read_text())
+    assert results["benchmark"] == "speed" and results["command"].endswith(
+        "spots_speed.py --points 300 --repeats 1"
+    )
+    names = [name for name, _ in results["figures"]]
+    assert names[0].startswith("load average") and any("delivery-spot counts" in n for n in names)
+    assert "delivery-spot counts" in done.stdout, "the figures are printed as well as kept"
+    second = tmp_path / "world"
+    second.mkdir()
+    (second / "results.json").write_text(
+        json.dumps(
+            {
+                **results,
+                "command": "python benchmarks/world_speed.py",
+                "figures": [["mj_step", "1 steps/s"], ["b", "2"]],
+            }
+        )
+    )
+    text = report([out, second], "cmd")
+    assert "## Speed and resources" in text
+    assert (
+        "| mj_step | 1 steps/s | `python benchmarks/world_speed.py` |" in text and "| b | 2 | same |" in text
+    )
+    assert text.count("Source: `") == 2
