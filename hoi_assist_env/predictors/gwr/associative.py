@@ -5,8 +5,9 @@ On top of :class:`~hoi_assist_env.predictors.gwr.network.GWR`:
 - a weighted squared distance that balances the body part and the object part of an
   action-object segment: by default each part's dimensions share a total weight of 1 (body
   dims weigh ``1 / n_body``, object dims ``1 / n_object``); ``part_weights`` sets them;
-- a new neuron whenever the best unit's object (argmax of its object part) differs from the
-  input's, whatever its activity (step 5's ``o_b != o_x``);
+- a new neuron whenever the best unit's object (argmax of its object part; for a merged context,
+  ``object_sets``, the set of its entries above 0.5) differs from the input's, whatever its
+  activity (step 5's ``o_b != o_x``);
 - temporal Hebbian connections ``d omega_ij = mu a_j(t) a_i(t-1)`` between the best units of
   consecutive samples (Eq. 3), with no link across sequences (:meth:`reset_sequence`);
 - label connections ``d pi_il = gamma a_i(t)`` (Eq. 5), normalised after training by the inverse
@@ -36,6 +37,8 @@ class AssociativeGWR(GWR):
         n_objects: size of the trailing object one-hot (0: no object part).
         params: GWR parameters (Table I; maximum edge age 200 for GWR_a).
         mu, gamma: temporal and label learning rates (Table I: 0.3, 0.5).
+        object_sets: the object part may hold several objects (a merged context): identity is
+            the set of entries above 0.5, not the largest entry (:meth:`object_identity`).
     """
 
     def __init__(
@@ -49,6 +52,7 @@ class AssociativeGWR(GWR):
         capacity: int = 64,
         part_weights: tuple[float, float] | None = None,
         max_neurons: int | None = None,
+        object_sets: bool = False,
     ) -> None:
         if not 0 <= n_objects < dim:
             raise ValueError(f"n_objects must be in [0, {dim}), got {n_objects}")
@@ -61,6 +65,7 @@ class AssociativeGWR(GWR):
             weights[n_body:] = float(object_w)
         super().__init__(dim, params or GWRParams(max_edge_age=200), weights, capacity, max_neurons)
         self.n_labels, self.n_objects, self.n_body = int(n_labels), int(n_objects), n_body
+        self.object_sets = bool(object_sets)
         self.mu, self.gamma = float(mu), float(gamma)
         self.temporal = np.zeros((capacity, capacity))
         self.label_links = np.zeros((capacity, n_labels))
@@ -90,12 +95,15 @@ class AssociativeGWR(GWR):
         if self._previous is not None and self._previous[0] == r:
             self._previous = None
 
-    def object_of(self, vector: np.ndarray) -> int:
-        """Index of the object encoded in a vector's object part (-1 without one)."""
-        if not self.n_objects:
-            return -1
-        part = vector[self.n_body :]
-        return int(np.argmax(part)) if part.max() > 0 else -1
+    def object_identity(self, parts: np.ndarray) -> np.ndarray:
+        """(N,) the object identity of each object part (N, n_objects) (-1: none). One-hot
+        contexts: the index of the largest entry. Merged contexts (``object_sets``): the set of
+        entries above 0.5 as a bit code, so that {can, mug} and {mug} differ."""
+        parts = np.asarray(parts, dtype=np.float64).reshape(-1, self.n_objects)
+        if self.object_sets:
+            code = (parts > 0.5).astype(np.int64) @ (1 << np.arange(self.n_objects, dtype=np.int64))
+            return np.where(code > 0, code, -1)
+        return np.where(parts.max(axis=1) > 0, parts.argmax(axis=1), -1)
 
     # -- learning ----------------------------------------------------------------------
     _hooks = True
@@ -103,6 +111,8 @@ class AssociativeGWR(GWR):
     def _force_insert(self, b: int, i: int) -> bool:
         if not self.n_objects:
             return False
+        if self.object_sets:
+            return int(self.object_identity(self.weights[b, self.n_body :])[0]) != self._run_objects[i]
         part = self.weights[b, self.n_body :]
         j = int(part.argmax())
         return (j if part[j] > 0 else -1) != self._run_objects[i]
@@ -142,8 +152,7 @@ class AssociativeGWR(GWR):
         if np.any((labels < -1) | (labels >= self.n_labels)):
             raise ValueError(f"labels must be in [0, {self.n_labels}) (or -1 for none)")
         if self.n_objects:
-            part = data[:, self.n_body :]
-            objects = np.where(part.max(axis=1) > 0, part.argmax(axis=1), -1)
+            objects = self.object_identity(data[:, self.n_body :])
         else:
             objects = np.full(len(data), -1)
         # Python lists: the hooks index them once per sample.

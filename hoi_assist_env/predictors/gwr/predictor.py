@@ -52,11 +52,15 @@ Table I values are the defaults of the learning parameters (``activation_thresho
 - each network is capped at ``max_neurons`` = (600, 300, 200, 1000) for (p, m, o, a): no insertion
   beyond, which bounds memory and latency;
 - ``link_epochs`` > 0 keeps only the temporal and label links of the last epochs (0: every
-  epoch, as Algorithm 1); training frames may be subsampled with ``stride`` (1: all).
+  epoch, as Algorithm 1); training frames may be subsampled with ``stride`` (1: all);
+- ``object_context`` (:data:`~hoi_assist_env.predictors.gwr.objects.OBJECT_CONTEXTS`): ``"held"``
+  (the default) the GWR_o class of the object in a hand, else of the one nearest a hand -- the
+  dataset's ``held`` is the simulator's exact state --; ``"near_hands"``, the paper's, the GWR_o
+  classes of every visible object near a hand merged into one vector, without ``held``.
 
 ``smoothing`` = 0.2, GWR_m's cap of 300 and the ``next_links`` read-out were chosen by a small
-search on validation splits of the training subjects (the README lists it); the other values of
-ours were set once and not searched.
+search on validation splits of the training subjects (the CHANGELOG keeps it); the other values
+of ours were set once and not searched.
 """
 
 from __future__ import annotations
@@ -121,6 +125,7 @@ class GWRPredictor(BasePredictor):
         need_readout: str = "labels",
         object_weight: float = 1.0,
         link_epochs: int = 0,
+        object_context: str = "held",
     ) -> None:
         super().__init__(commit_threshold)
         if window < lag or lag < 1:
@@ -150,6 +155,7 @@ class GWRPredictor(BasePredictor):
             "need_readout": need_readout,
             "object_weight": float(object_weight),
             "link_epochs": int(link_epochs),
+            "object_context": object_context,
         }
         if readout not in READOUTS:
             raise ValueError(f"readout must be one of {list(READOUTS)}, got {readout!r}")
@@ -179,7 +185,9 @@ class GWRPredictor(BasePredictor):
         self.gwr_p = GWR(33, GWRParams(**base, max_edge_age=max_edge_age[0]), max_neurons=max_neurons[0])
         self.gwr_m = GWR(33, GWRParams(**base, max_edge_age=max_edge_age[1]), max_neurons=max_neurons[1])
         #: GWR_o and its units' object classes (:mod:`~hoi_assist_env.predictors.gwr.objects`)
-        self.objects = ObjectClasses(GWRParams(**base, max_edge_age=max_edge_age[1]), max_neurons[2])
+        self.objects = ObjectClasses(
+            GWRParams(**base, max_edge_age=max_edge_age[1]), max_neurons[2], object_context
+        )
         dim_a = 2 * 33 * self.components + N_OBJECTS
         # Body part: the mean squared distance between the 2 x components embedded pose/motion
         # vectors; object part: a mismatch (two one-hot entries) weighs like a body difference
@@ -194,6 +202,7 @@ class GWRPredictor(BasePredictor):
             gamma=gamma,
             max_neurons=max_neurons[3],
             part_weights=part_weights,
+            object_sets=object_context == "near_hands",
         )
         self.scales = np.ones(3)  # pose, motion (global factors); appearance uses per-feature std
         self.pose_mean = np.zeros(33)

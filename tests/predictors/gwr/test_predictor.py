@@ -210,3 +210,50 @@ def test_batch_segments_are_what_the_online_path_sees(trained, small_dataset):
         trained.observe(frame)
         online.append(trained._unit)
     assert online[12:] == trained.gwr_a.best_batch(data).tolist()
+
+
+def test_the_papers_object_context_merges_the_objects_near_the_hands_without_held():
+    from hoi_assist_env.predictors.gwr.network import GWRParams
+    from hoi_assist_env.predictors.gwr.objects import NEAR_HAND_M, ObjectClasses, objects_near_hands
+    from hoi_assist_env.skeleton import HAND_L, HAND_R
+
+    skeleton = np.zeros((1, 11, 3))
+    skeleton[0, HAND_R] = [0.0, 0.0, 1.0]
+    skeleton[0, HAND_L] = [5.0, 0.0, 1.0]
+    positions = np.full((1, 9, 3), 10.0)
+    positions[0, 2] = [0.1, 0.0, 1.0]  # in the right hand's reach
+    positions[0, 4] = [5.0, 0.5 * NEAR_HAND_M, 1.0]  # near the left hand
+    positions[0, 6] = [0.05, 0.0, 1.0]  # near, but not visible
+    visible = np.ones((1, 9), dtype=bool)
+    visible[0, 6] = False
+    near = objects_near_hands(skeleton, positions, visible)
+    assert near.tolist() == [[k in (2, 4) for k in range(9)]]
+    classes = np.array([0, 1, 7, 3, 5, 5, 6, 7, 8])  # what GWR_o recognises each object as
+    merged = ObjectClasses._encode(near, classes)
+    assert np.flatnonzero(merged[0]).tolist() == [5, 7], "both near objects' classes, merged"
+    held = ObjectClasses(GWRParams(), 10, "held")
+    rows = held._context_rows(np.array([[4, -1]]), skeleton, positions, visible)
+    assert np.flatnonzero(rows[0]).tolist() == [4], "the held context: the object in the hand alone"
+    paper = ObjectClasses(GWRParams(), 10, "near_hands")
+    rows = paper._context_rows(np.array([[-1, -1]]), skeleton, positions, visible)
+    assert np.flatnonzero(rows[0]).tolist() == [2, 4], "near_hands reads no held state"
+    with pytest.raises(ValueError, match="object_context must be one of"):
+        make_predictor("gwr", object_context="nearest")
+
+
+def test_merged_contexts_are_told_apart_by_their_set(small_dataset):
+    from hoi_assist_env.predictors.gwr.associative import AssociativeGWR
+
+    sets = AssociativeGWR(12, 3, 3, object_sets=True)
+    parts = np.array([[1.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.9, 0.6, 0.2]])
+    assert sets.object_identity(parts).tolist() == [5, 1, -1, 3]
+    single = AssociativeGWR(12, 3, 3)
+    assert single.object_identity(parts).tolist() == [0, 0, -1, 0], "one-hot contexts: the largest entry"
+    predictor = make_predictor("gwr", epochs=1, stride=4, object_context="near_hands")
+    predictor.fit([e for e in small_dataset.episodes if e.subject_id != 1])
+    episode = [e for e in small_dataset.episodes if e.subject_id == 1][0]
+    _, data = predictor._segments(episode)
+    contexts = data[:, -9:]
+    assert contexts.sum(axis=1).max() >= 1 and set(np.unique(contexts)) <= {0.0, 1.0}
+    run = run_episode(predictor, episode)
+    assert np.all((run.current[12:] >= -1) & (run.current[12:] < len(LABELS)))
