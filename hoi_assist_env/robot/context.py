@@ -23,7 +23,8 @@ from hoi_assist_env.robot.human_guard import HumanGuard
 from hoi_assist_env.robot.human_watch import HumanWatch
 from hoi_assist_env.robot.ik import WholeBodyIK
 from hoi_assist_env.robot.legs import StraightLegs
-from hoi_assist_env.robot.navigation import OccupancyGrid, approach
+from hoi_assist_env.robot.navigation import OccupancyGrid
+from hoi_assist_env.robot.path_follower import approach
 from hoi_assist_env.robot.perception import Perception
 from hoi_assist_env.world.builder import World
 from hoi_assist_env.world.geometry import rot_z

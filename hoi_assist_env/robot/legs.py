@@ -13,7 +13,7 @@ from collections.abc import Callable
 import numpy as np
 
 from hoi_assist_env.robot.ik import WholeBodyIK
-from hoi_assist_env.robot.navigation import PathFollower
+from hoi_assist_env.robot.path_follower import PathFollower
 
 #: Straight lines inside the furniture margin (backing out, the last leg) are checked with the
 #: robot as it stands for furniture closer than this (m) that neither end pose is that close to

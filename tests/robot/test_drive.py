@@ -5,7 +5,7 @@ import numpy as np
 
 from hoi_assist_env.robot import FetchDeliverController
 from hoi_assist_env.robot.legs import LEG_CLEARANCE_M
-from hoi_assist_env.robot.navigation import PathFollower
+from hoi_assist_env.robot.path_follower import PathFollower
 from hoi_assist_env.world import build_world
 
 #: The table's far end, facing the human (``park_pose(world, "table", zone centre, side)``), and

@@ -15,7 +15,8 @@ from py_trees.common import Status
 from hoi_assist_env.robot.behaviours.base import Leaf
 from hoi_assist_env.robot.context import FetchContext
 from hoi_assist_env.robot.grasp import delivery_pose, park_pose, surface_of
-from hoi_assist_env.robot.navigation import PathFollower, plan
+from hoi_assist_env.robot.navigation import plan
+from hoi_assist_env.robot.path_follower import PathFollower
 
 #: Where the base parks when idle and after delivery: the default start, clear of the human.
 PARK_SPOT = np.array([1.8, -1.4, 2.3])

@@ -16,7 +16,7 @@ from hoi_assist_env.robot.behaviours.place_attempt import (
 )
 from hoi_assist_env.robot.context import FetchContext
 from hoi_assist_env.robot.delivery_spots import RankedSpots
-from hoi_assist_env.robot.navigation import approach
+from hoi_assist_env.robot.path_follower import approach
 from hoi_assist_env.world.geometry import rot_z
 from hoi_assist_env.world.yumi import BASE_VELOCITY_LIMITS
 

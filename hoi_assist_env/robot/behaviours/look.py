@@ -13,7 +13,8 @@ from py_trees.common import Status
 
 from hoi_assist_env.robot.behaviours.base import Leaf
 from hoi_assist_env.robot.context import FetchContext
-from hoi_assist_env.robot.navigation import ROBOT_RADIUS_M, PathFollower, wrap
+from hoi_assist_env.robot.navigation import ROBOT_RADIUS_M
+from hoi_assist_env.robot.path_follower import PathFollower, wrap
 
 
 class Localise(Leaf):

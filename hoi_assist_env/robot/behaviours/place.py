@@ -35,7 +35,7 @@ from hoi_assist_env.robot.behaviours.find_spot import ChooseSpot, LookAtTable, S
 from hoi_assist_env.robot.behaviours.grasp import BASE_COST
 from hoi_assist_env.robot.behaviours.place_attempt import PLACE_POSTURE_SCALES, PlaceAttempt, PlaceStep
 from hoi_assist_env.robot.context import FetchContext
-from hoi_assist_env.robot.navigation import approach
+from hoi_assist_env.robot.path_follower import approach
 from hoi_assist_env.world.objects import OBJECTS
 from hoi_assist_env.world.yumi import BASE_VELOCITY_LIMITS, GRIPPER_OPEN_M
 

@@ -33,6 +33,19 @@ def _stalled(errors: list[tuple[float, float]]) -> bool:
     return bool(best[0] - recent[0] < DRY_RUN_STALL_M and best[1] - recent[1] < DRY_RUN_STALL_RAD)
 
 
+def _ik_velocity(ik: WholeBodyIK, result) -> np.ndarray:
+    """A solve's base and arm velocities in the IK configuration's dof order."""
+    v = np.concatenate([result.base_velocity, result.arm_velocity["r"], result.arm_velocity["l"]])
+    return v[np.argsort(ik.ik_model.ik_dof)]
+
+
+def _at_joint_limit(ik: WholeBodyIK) -> bool:
+    """Whether an arm joint of the IK configuration is within 0.03 rad of its range."""
+    km = ik.ik_model
+    q = ik.configuration.q[km.ik_qpos[3:]]
+    return bool(np.any(np.minimum(q - km.lo[3:], km.hi[3:] - q) < 0.03))
+
+
 def dry_run(
     ik: WholeBodyIK,
     targets: dict[str, tuple[np.ndarray, np.ndarray]],
@@ -59,7 +72,7 @@ def dry_run(
     to the human where it is; vetted against the widened clearance, every spot near a human
     who was looking around was refused.
     """
-    cfg, km = ik.configuration, ik.ik_model
+    cfg = ik.configuration
     q0 = cfg.q.copy()
     saved = list(ik.solve_times)
     widened = ik.human_limit.minimum_distance_from_collisions
@@ -83,16 +96,9 @@ def dry_run(
             errors.append((r.position_error_m, r.rotation_error_rad))
             if k >= DRY_RUN_MIN_ITERATIONS and _stalled(errors):
                 break
-            cfg.integrate_inplace(
-                np.concatenate([r.base_velocity, r.arm_velocity["r"], r.arm_velocity["l"]])[
-                    np.argsort(km.ik_dof)
-                ],
-                ik.dt,
-            )
-        if not ok:
-            q = cfg.q[km.ik_qpos[3:]]
-            if np.any(np.minimum(q - km.lo[3:], km.hi[3:] - q) < 0.03):
-                cause = "joint_limit"
+            cfg.integrate_inplace(_ik_velocity(ik, r), ik.dt)
+        if not ok and _at_joint_limit(ik):
+            cause = "joint_limit"
     finally:
         cfg.update(q0)
         ik.solve_times[:] = saved

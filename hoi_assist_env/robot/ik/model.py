@@ -216,6 +216,29 @@ def _arm_geoms(m: mujoco.MjModel, side: str) -> list[int]:
     return sorted(set(out))
 
 
+def _held_stand_ins(
+    m: mujoco.MjModel, world: World, object_geoms: np.ndarray
+) -> tuple[dict[str, dict[int, int]], dict[str, int]]:
+    """Per side, the IK model's stand-in geom of each held shape; per object, the world geom its
+    stand-in copies (its largest, by bounding radius). Sets the stand-ins' model fields."""
+    wm, index = world.model, world.index
+    held_proxy = {s: {int(k): m.geom(f"ik_held_{s}_{int(k)}").id for k in HELD_SHAPES} for s in SIDES}
+    for proxies in held_proxy.values():  # posed per sync: never "in the body's frame"
+        m.geom_sameframe[list(proxies.values())] = 0
+    held_geom = {}
+    for k, name in enumerate(index.object_names):
+        geoms = object_geoms[index.geom_object[object_geoms] == k]
+        if geoms.size:
+            held_geom[name] = int(geoms[np.argmax(wm.geom_rbound[geoms])])
+    # mink's broadphase keeps each pair's bounding-sphere sum from when a limit is built: the
+    # stand-ins get the largest held geom's bounding radius now and keep it (a stand-in sized
+    # 1 cm when the limit was built had its pairs culled while it stood for a 12 cm box).
+    largest = max(float(wm.geom_rbound[g]) for g in held_geom.values()) if held_geom else 0.0
+    for proxies in held_proxy.values():
+        m.geom_rbound[list(proxies.values())] = largest
+    return held_proxy, held_geom
+
+
 def build_ik_model(world: World) -> IKModel:
     """The IK model for ``world`` (its furniture copied where it stands now)."""
     wm, index = world.model, world.index
@@ -231,21 +254,7 @@ def build_ik_model(world: World) -> IKModel:
         home[ik_qpos[3 + 7 * k : 10 + 7 * k]] = HOME_POSE[s]
     robot_geoms = [g for g in range(m.ngeom) if m.geom_contype[g] == ROBOT]
     arm_geoms = {s: _arm_geoms(m, s) for s in SIDES}
-    held_proxy = {s: {int(k): m.geom(f"ik_held_{s}_{int(k)}").id for k in HELD_SHAPES} for s in SIDES}
-    for proxies in held_proxy.values():  # posed per sync: never "in the body's frame"
-        m.geom_sameframe[list(proxies.values())] = 0
-    # Per object, the world geom its stand-in copies: its largest (by bounding radius).
-    held_geom = {}
-    for k, name in enumerate(index.object_names):
-        geoms = object_geoms[index.geom_object[object_geoms] == k]
-        if geoms.size:
-            held_geom[name] = int(geoms[np.argmax(wm.geom_rbound[geoms])])
-    # mink's broadphase keeps each pair's bounding-sphere sum from when a limit is built: the
-    # stand-ins get the largest held geom's bounding radius now and keep it (a stand-in sized
-    # 1 cm when the limit was built had its pairs culled while it stood for a 12 cm box).
-    largest = max(float(wm.geom_rbound[g]) for g in held_geom.values()) if held_geom else 0.0
-    for proxies in held_proxy.values():
-        m.geom_rbound[list(proxies.values())] = largest
+    held_proxy, held_geom = _held_stand_ins(m, world, object_geoms)
     base_geoms = [g for g in robot_geoms if m.body(m.geom_bodyid[g]).name in ("mobile_base", "yumi_body")]
     mirror_geom = {int(g): m.geom(f"ik_mirror_geom_{g}").id for g in object_geoms}
     return IKModel(

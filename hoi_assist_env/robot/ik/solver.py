@@ -255,27 +255,13 @@ class WholeBodyIK:
                 there); 0.1 lets the frame task unbend it.
         """
         start = time.perf_counter()
-        cfg = self.configuration
         tasks, pos_err, rot_err = self._frame_tasks(targets, orientation_cost)
         frozen_base = not np.isfinite(base_cost)
         tasks.append(self._posture_task(targets, base_cost, base_anchor, posture_scale))
         limits = self._limits(
             list(targets), frozen_base, base_speed_scale, arm_speed_scale, furniture, ignore_objects
         )
-        feasible = True
-        try:
-            v = mink.solve_ik(cfg, tasks, self.dt, "daqp", damping=1e-3, limits=limits)
-        except mink.NoSolutionFound:
-            # Cornered: the separation demanded of pairs inside the clearance cannot be met.
-            # Retry only forbidding them to close in further (mink's damper).
-            self.human_limit.push_speed = 0.0
-            try:
-                v = mink.solve_ik(cfg, tasks, self.dt, "daqp", damping=1e-3, limits=limits)
-            except mink.NoSolutionFound:
-                v = np.zeros(self.model.nv)
-                feasible = False
-            finally:
-                self.human_limit.push_speed = HUMAN_PUSH_SPEED_MPS
+        v, feasible = self._solve_qp(tasks, limits)
         if frozen_base:
             v[self._base_dof] = 0.0
         elapsed = time.perf_counter() - start
@@ -288,6 +274,24 @@ class WholeBodyIK:
             solve_time_s=elapsed,
             feasible=feasible,
         )
+
+    def _solve_qp(self, tasks: list, limits: list) -> tuple[np.ndarray, bool]:
+        """(nv,) velocity of mink's QP over ``tasks`` and ``limits``, and whether one was found.
+
+        Cornered -- the separation demanded of pairs inside the clearance cannot be met -- it
+        retries only forbidding them to close in further (mink's damper); failing that, zeros.
+        """
+        cfg = self.configuration
+        try:
+            return mink.solve_ik(cfg, tasks, self.dt, "daqp", damping=1e-3, limits=limits), True
+        except mink.NoSolutionFound:
+            self.human_limit.push_speed = 0.0
+            try:
+                return mink.solve_ik(cfg, tasks, self.dt, "daqp", damping=1e-3, limits=limits), True
+            except mink.NoSolutionFound:
+                return np.zeros(self.model.nv), False
+            finally:
+                self.human_limit.push_speed = HUMAN_PUSH_SPEED_MPS
 
     def _frame_tasks(
         self, targets: dict[str, tuple[np.ndarray, np.ndarray]], orientation_cost: float
