@@ -64,7 +64,17 @@ def test_readme_figures_take_a_subject_in_its_activity(tmp_path):
     assert iio.imread(tile).shape == (270, 300, 3)
 
 
-def test_spots_speed_checks_the_counts_and_prints_the_ratio():
-    done = _run("spots_speed.py", "--points", "500", "--repeats", "1")
+def test_spots_speed_checks_the_counts_and_keeps_its_figures_with_out(tmp_path):
+    import json
+
+    done = _run("spots_speed.py", "--points", "500", "--repeats", "1", "--out", str(tmp_path / "spots"))
     assert done.returncode == 0, done.stderr
-    assert "counts identical" in done.stdout and "x" in done.stdout.splitlines()[-1]
+    assert "identical counts" in done.stdout and "x; identical counts)" in done.stdout, (
+        "printed as well as kept"
+    )
+    results = json.loads((tmp_path / "spots" / "results.json").read_text())
+    assert results["benchmark"] == "speed"
+    assert results["command"] == "python benchmarks/spots_speed.py --points 500 --repeats 1", "--out left out"
+    names = [name for name, _ in results["figures"]]
+    assert names[0].startswith("load average") and any("delivery-spot counts" in n for n in names)
+    assert results["machine"] and results["measured_utc"] and results["package_version"]

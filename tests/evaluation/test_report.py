@@ -256,41 +256,24 @@ def test_prediction_rows_are_named_by_their_options_and_tabled_per_label(tmp_pat
     assert table.splitlines()[-1] == "| frames right at 500 ms | | 50.0% | 25.0% |"
 
 
-def test_speed_figures_come_from_the_scripts_results_with_their_command(tmp_path):
-    import subprocess
-    import sys
-    from pathlib import Path
-
-    out = tmp_path / "spots"
-    script = Path(__file__).resolve().parents[2] / "benchmarks" / "spots_speed.py"
-    done = subprocess.run(
-        [sys.executable, str(script), "--points", "300", "--repeats", "1", "--out", str(out)],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert done.returncode == 0, done.stderr
-    results = json.loads((out / "results.json").read_text())
-    assert results["benchmark"] == "speed" and results["command"].endswith(
-        "spots_speed.py --points 300 --repeats 1"
-    )
-    names = [name for name, _ in results["figures"]]
-    assert names[0].startswith("load average") and any("delivery-spot counts" in n for n in names)
-    assert "delivery-spot counts" in done.stdout, "the figures are printed as well as kept"
-    second = tmp_path / "world"
-    second.mkdir()
-    (second / "results.json").write_text(
-        json.dumps(
-            {
-                **results,
-                "command": "python benchmarks/world_speed.py",
-                "figures": [["mj_step", "1 steps/s"], ["b", "2"]],
-            }
-        )
-    )
-    text = report([out, second], "cmd")
+def test_speed_figures_are_tabled_with_their_command_once_per_script(tmp_path):
+    dirs = []
+    for name, command, figures in (
+        ("spots", "python benchmarks/spots_speed.py", [["spot counts", "8 ms vs 390 ms"]]),
+        ("world", "python benchmarks/world_speed.py", [["mj_step", "1 steps/s"], ["b", "2"]]),
+    ):
+        (tmp_path / name).mkdir()
+        results = {"benchmark": "speed", "command": command, "figures": figures, "tables": {}}
+        results.update(package_version="0.1.0", machine="x86_64", measured_utc="2026-12-25")
+        if name == "world":
+            results["tables"] = {"segment durations": "| label |\n|---|\n| idle |"}
+        (tmp_path / name / "results.json").write_text(json.dumps(results))
+        dirs.append(tmp_path / name)
+    text = report(dirs, "cmd")
     assert "## Speed and resources" in text
+    assert "| spot counts | 8 ms vs 390 ms | `python benchmarks/spots_speed.py` |" in text
     assert (
         "| mj_step | 1 steps/s | `python benchmarks/world_speed.py` |" in text and "| b | 2 | same |" in text
     )
+    assert "segment durations (`python benchmarks/world_speed.py`):\n\n| label |" in text
     assert text.count("Source: `") == 2
