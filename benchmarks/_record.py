@@ -40,8 +40,8 @@ class SpeedRecord:
     Markdown table (e.g. segment statistics); ``note(text)`` prints without keeping.
     """
 
-    def __init__(self, argv: list[str] | None = None) -> None:
-        self.command = command_line(sys.argv if argv is None else argv)
+    def __init__(self) -> None:
+        self.command = command_line(sys.argv)
         self.figures: list[list[str]] = []
         self.tables: dict[str, str] = {}
         print(f"machine: {machine_description()}")

@@ -22,6 +22,7 @@ import argparse
 import resource
 import sys
 import time
+from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
 
@@ -34,7 +35,102 @@ from _timing import Timed  # noqa: E402
 
 from hoi_assist_env.envs import HOIAssistEnv  # noqa: E402
 from hoi_assist_env.envs.policy import PredictorPolicy  # noqa: E402
+from hoi_assist_env.perception.modes import PERCEPTION_MODES  # noqa: E402
 from hoi_assist_env.predictors import make_predictor  # noqa: E402
+
+
+@dataclass
+class EpisodeTimes:
+    """What :func:`single` measures over its episodes (seconds)."""
+
+    step_s: list[float] = field(default_factory=list)  # each env step's wall time
+    reset_s: list[float] = field(default_factory=list)
+    wall: float = 0.0  # the episodes' loops: policy and env steps
+    ik_skipped: int = 0  # control steps without an IK solve (physical controller)
+    perceive_s: float = 0.0  # the perception stream's frames
+    perceive_calls: int = 0
+
+
+def _run_episodes(env, policy, episodes: int, seed: int, record: SpeedRecord, teleport: bool) -> EpisodeTimes:
+    times = EpisodeTimes()
+    for i in range(episodes):
+        start = time.perf_counter()
+        obs, info = env.reset(seed=seed + i)
+        times.reset_s.append(time.perf_counter() - start)
+        observe = Timed(env.session.stream.observe)  # the stream is made anew by each reset
+        env.session.stream.observe = observe
+        policy.reset(info)
+        start = time.perf_counter()
+        while True:
+            action = policy.act(obs, info)
+            t0 = time.perf_counter()
+            obs, _, terminated, truncated, info = env.step(action)
+            times.step_s.append(time.perf_counter() - t0)
+            if terminated or truncated:
+                break
+        times.wall += time.perf_counter() - start
+        times.perceive_s += observe.seconds
+        times.perceive_calls += observe.calls
+        if not teleport:
+            times.ik_skipped += env.session.controller.body.ik_skipped  # reset with each episode
+        s = info["scores"]
+        record.note(
+            f"  episode {i}: {s['duration_s']:.1f} s simulated, wait {s['human_wait_s']:.1f} s, "
+            f"deliveries {s['deliveries']}, failed {s['failed_fetches']}"
+        )
+    return times
+
+
+def _record_figures(
+    record: SpeedRecord,
+    times: EpisodeTimes,
+    world_step: Timed,
+    controller_step: Timed,
+    what: str,
+    teleport: bool,
+) -> None:
+    per_step = np.asarray(times.step_s)
+    steps, wall = per_step.size, times.wall
+    rate = steps / wall
+    record.figure(
+        f"env steps per second: {what}",
+        f"{rate:.0f} steps/s = {rate / 30:.1f}x real time" + ("" if teleport else " (target 20x)"),
+    )
+    median, p99 = np.median(per_step), np.percentile(per_step, 99)
+    mj_step_ms = 1e3 * world_step.seconds / max(world_step.calls, 1)
+    record.figure(
+        "env step time against `mj_step`'s, measured in the same run",
+        f"{1e3 * per_step.mean():.2f} ms against {mj_step_ms:.2f} ms: ratio {1e3 * per_step.mean() / mj_step_ms:.1f} "
+        "(target <= 2.0)",
+    )
+    record.figure(
+        "the slowest 1% of steps",
+        f"from {1e3 * p99:.1f} ms = {p99 / median:.1f}x the median step of {1e3 * median:.2f} ms (target <= 10x); "
+        f"the slowest {1e3 * per_step.max():.0f} ms",
+    )
+    record.figure(
+        f"`reset()` median over {len(times.reset_s)}",
+        f"{1e3 * np.median(times.reset_s):.0f} ms (target <= 100 ms; the first of a process "
+        f"{1e3 * times.reset_s[0]:.0f} ms)",
+    )
+    record.figure(
+        "share of step time",
+        f"`mj_step` {100 * world_step.seconds / wall:.0f}%, controller {100 * controller_step.seconds / wall:.0f}%, "
+        f"the rest of our Python {100 * (wall - world_step.seconds - controller_step.seconds) / wall:.0f}%"
+        + (
+            ""
+            if teleport
+            else f"; IK solve skipped (arms at rest, nobody near) on {100 * times.ik_skipped / steps:.0f}% of steps"
+        ),
+    )
+    record.figure(
+        "perception frame (`PerceptionStream.observe`: the skeleton, the objects, occlusion rays, default noise)",
+        f"{1e3 * times.perceive_s / max(times.perceive_calls, 1):.2f} ms mean over {times.perceive_calls} frames",
+    )
+    record.figure(
+        "peak resident memory, one environment with its controller and the oracle policy",
+        f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB (target < 500 MB)",
+    )
 
 
 def single(
@@ -51,81 +147,13 @@ def single(
     env.session.world.step = world_step
     controller_step = Timed(env.session.controller.step)
     env.session.controller.step = controller_step
-    steps, wall, skipped = 0, 0.0, 0
-    perceive_s, perceive_calls = 0.0, 0  # the perception stream's frames
-    step_s: list[float] = []  # each env step's wall time
-    reset_s: list[float] = []
-    for i in range(episodes):
-        start = time.perf_counter()
-        obs, info = env.reset(seed=seed + i)
-        reset_s.append(time.perf_counter() - start)
-        observe = Timed(env.session.stream.observe)  # the stream is made anew by each reset
-        env.session.stream.observe = observe
-        policy.reset(info)
-        start = time.perf_counter()
-        while True:
-            action = policy.act(obs, info)
-            t0 = time.perf_counter()
-            obs, _, terminated, truncated, info = env.step(action)
-            step_s.append(time.perf_counter() - t0)
-            steps += 1
-            if terminated or truncated:
-                break
-        wall += time.perf_counter() - start
-        perceive_s += observe.seconds
-        perceive_calls += observe.calls
-        if not teleport:
-            skipped += env.session.controller.body.ik_skipped  # reset with each episode
-        s = info["scores"]
-        record.note(
-            f"  episode {i}: {s['duration_s']:.1f} s simulated, wait {s['human_wait_s']:.1f} s, "
-            f"deliveries {s['deliveries']}, failed {s['failed_fetches']}"
-        )
-    rate = steps / wall
+    times = _run_episodes(env, policy, episodes, seed, record, teleport)
     what = f"HOIAssist-v0, {episodes} episode(s) from seed {seed}, no rendering, oracle policy, " + (
         "the teleporting controller double (the environment's own cost)"
         if teleport
         else f"physical controller, {perception} perception"
     )
-    record.figure(
-        f"env steps per second: {what}",
-        f"{rate:.0f} steps/s = {rate / 30:.1f}x real time" + ("" if teleport else " (target 20x)"),
-    )
-    per_step = np.asarray(step_s)
-    median, p99 = np.median(per_step), np.percentile(per_step, 99)
-    mj_step_ms = 1e3 * world_step.seconds / max(world_step.calls, 1)
-    record.figure(
-        "env step time against `mj_step`'s, measured in the same run",
-        f"{1e3 * per_step.mean():.2f} ms against {mj_step_ms:.2f} ms: ratio {1e3 * per_step.mean() / mj_step_ms:.1f} "
-        "(target <= 2.0)",
-    )
-    record.figure(
-        "the slowest 1% of steps",
-        f"from {1e3 * p99:.1f} ms = {p99 / median:.1f}x the median step of {1e3 * median:.2f} ms (target <= 10x); "
-        f"the slowest {1e3 * per_step.max():.0f} ms",
-    )
-    record.figure(
-        f"`reset()` median over {len(reset_s)}",
-        f"{1e3 * np.median(reset_s):.0f} ms (target <= 100 ms; the first of a process {1e3 * reset_s[0]:.0f} ms)",
-    )
-    record.figure(
-        "share of step time",
-        f"`mj_step` {100 * world_step.seconds / wall:.0f}%, controller {100 * controller_step.seconds / wall:.0f}%, "
-        f"the rest of our Python {100 * (wall - world_step.seconds - controller_step.seconds) / wall:.0f}%"
-        + (
-            ""
-            if teleport
-            else f"; IK solve skipped (arms at rest, nobody near) on {100 * skipped / steps:.0f}% of steps"
-        ),
-    )
-    record.figure(
-        "perception frame (`PerceptionStream.observe`: the skeleton, the objects, occlusion rays, default noise)",
-        f"{1e3 * perceive_s / max(perceive_calls, 1):.2f} ms mean over {perceive_calls} frames",
-    )
-    record.figure(
-        "peak resident memory, one environment with its controller and the oracle policy",
-        f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB (target < 500 MB)",
-    )
+    _record_figures(record, times, world_step, controller_step, what, teleport)
     env.close()
 
 
@@ -202,7 +230,7 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=2)
     parser.add_argument("--subject", type=int, default=1)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--perception", default="camera", choices=("camera", "oracle"))
+    parser.add_argument("--perception", default="camera", choices=PERCEPTION_MODES)
     parser.add_argument(
         "--vector", action="store_true", help="also time AsyncVectorEnv over 1 and 2 processes"
     )

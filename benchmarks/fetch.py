@@ -18,13 +18,14 @@ from _machine import machine_description  # noqa: E402
 
 import hoi_assist_env.viz.gl  # noqa: E402, F401  (EGL before mujoco)
 from hoi_assist_env.evaluation.fetch import benchmark_fetch, format_summary, write_results  # noqa: E402
+from hoi_assist_env.perception.modes import PERCEPTION_MODES  # noqa: E402
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, default=50)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--perception", default="camera", choices=("camera", "oracle"))
+    parser.add_argument("--perception", default="camera", choices=PERCEPTION_MODES)
     parser.add_argument("--out", default="results/fetch")
     args = parser.parse_args()
     print(machine_description())

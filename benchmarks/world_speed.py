@@ -23,6 +23,26 @@ from _record import SpeedRecord, add_out_argument  # noqa: E402
 from hoi_assist_env.robot.tour import default_tour, run_tour  # noqa: E402
 from hoi_assist_env.world import build_world  # noqa: E402
 
+#: The MuJoCo timers whose share of ``mj_step`` time is printed.
+STAGES = (
+    "mjTIMER_POS_COLLISION",
+    "mjTIMER_POS_MAKE",
+    "mjTIMER_CONSTRAINT",
+    "mjTIMER_POS_KINEMATICS",
+    "mjTIMER_POS_INERTIA",
+)
+
+
+def stage_shares(data: mujoco.MjData) -> str:
+    """Each of :data:`STAGES`' share of the ``mj_step`` time ``data.timer`` has summed."""
+    timers = {mujoco.mjtTimer(i).name: data.timer[i] for i in range(int(mujoco.mjtTimer.mjNTIMER))}
+    step_total = timers["mjTIMER_STEP"].duration or 1.0
+    return ", ".join(
+        f"{name[8:].lower()} {100 * timers[name].duration / step_total:.1f}%"
+        for name in STAGES
+        if name in timers
+    )
+
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -75,23 +95,7 @@ def main() -> None:
         f"{rate:,.0f} steps/s (median of {args.repeats}) = {rate * m.opt.timestep:.1f}x real time, "
         f"{rate / world.n_substeps:,.0f} control steps/s; {ncon} contacts at the end",
     )
-    timers = {mujoco.mjtTimer(i).name: world.data.timer[i] for i in range(int(mujoco.mjtTimer.mjNTIMER))}
-    step_total = timers["mjTIMER_STEP"].duration or 1.0
-    stages = (
-        "mjTIMER_POS_COLLISION",
-        "mjTIMER_POS_MAKE",
-        "mjTIMER_CONSTRAINT",
-        "mjTIMER_POS_KINEMATICS",
-        "mjTIMER_POS_INERTIA",
-    )
-    record.figure(
-        "MuJoCo stage shares of mj_step time (MjData.timer)",
-        ", ".join(
-            f"{name[8:].lower()} {100 * timers[name].duration / step_total:.1f}%"
-            for name in stages
-            if name in timers
-        ),
-    )
+    record.figure("MuJoCo stage shares of mj_step time (MjData.timer)", stage_shares(world.data))
     record.write(args.out)
 
 

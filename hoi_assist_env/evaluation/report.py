@@ -212,6 +212,45 @@ def agreement_section(group: list[dict], assist: dict, where: str) -> str | None
     )
 
 
+def _prediction_section(group: list[tuple[str, dict]]) -> list[str]:
+    """The parts of one dataset's next-segment prediction section: the table (privileged rows
+    first, then by predictor, online before offline, by options), the per-label table, stamps."""
+    rows = sorted(
+        (r for _, r in group),
+        key=lambda r: (
+            not r.get("privileged"),
+            r["predictor"],
+            r.get("evaluation") == "offline",
+            result_name(r),
+        ),
+    )
+    return [
+        f"## Next-segment prediction: {_dataset_name(group[0][1])}",
+        MARKDOWN_HEADER + "\n" + "\n".join(markdown_row(r) for r in rows),
+        "Per label, frame-wise F1 of the label recognised now / of the label predicted 500 ms "
+        "ahead against the true label 15 frames later (the first paper's protocol):\n\n"
+        + per_label_table(rows),
+        *(stamp(r, w) for w, r in group),
+    ]
+
+
+def _speed_section(speed: list[tuple[str, dict]]) -> list[str]:
+    """The parts of the speed section: the note, one table of every figure, each script's extra
+    tables, the stamps."""
+    tables = [
+        f"{name} (`{r['command']}`):\n\n{table}"
+        for _, r in speed
+        for name, table in r.get("tables", {}).items()
+    ]
+    return [
+        "## Speed and resources",
+        SPEED_NOTE,
+        speed_table([r for _, r in speed]),
+        *tables,
+        *(stamp(r, w) for w, r in speed),
+    ]
+
+
 def report(directories: list[str | Path], command: str) -> str:
     """The results page (Markdown) for ``directories``; ``command`` is printed as its source."""
     runs = load_results(directories)
@@ -238,23 +277,7 @@ def report(directories: list[str | Path], command: str) -> str:
                     parts.append(section)
     prediction = [r for r in runs if r[1].get("benchmark", "prediction") == "prediction"]
     for group in _by_dataset(prediction).values():
-        parts.append(f"## Next-segment prediction: {_dataset_name(group[0][1])}")
-        rows = sorted(
-            (r for _, r in group),
-            key=lambda r: (
-                not r.get("privileged"),
-                r["predictor"],
-                r.get("evaluation") == "offline",
-                result_name(r),
-            ),
-        )
-        parts.append(MARKDOWN_HEADER + "\n" + "\n".join(markdown_row(r) for r in rows))
-        parts.append(
-            "Per label, frame-wise F1 of the label recognised now / of the label predicted 500 ms "
-            "ahead against the true label 15 frames later (the first paper's protocol):\n\n"
-            + per_label_table(rows)
-        )
-        parts.extend(stamp(r, w) for w, r in group)
+        parts.extend(_prediction_section(group))
     fetch = [(w, r) for w, r in runs if r.get("benchmark") == "fetch"]
     if fetch:
         parts.append("## Fetch benchmark")
@@ -262,14 +285,7 @@ def report(directories: list[str | Path], command: str) -> str:
         parts.extend(stamp(r, w) for w, r in fetch)
     speed = [(w, r) for w, r in runs if r.get("benchmark") == "speed"]
     if speed:
-        parts.append("## Speed and resources")
-        parts.append(SPEED_NOTE)
-        parts.append(speed_table([r for _, r in speed]))
-        for _, r in speed:
-            parts.extend(
-                f"{name} (`{r['command']}`):\n\n{table}" for name, table in r.get("tables", {}).items()
-            )
-        parts.extend(stamp(r, w) for w, r in speed)
+        parts.extend(_speed_section(speed))
     if len(parts) == 2:
         raise ValueError("none of the directories holds results this page shows")
     return "\n\n".join(parts) + "\n"

@@ -177,11 +177,11 @@ class ObjectClasses:
             np.asarray(frame.object_positions)[None],
             np.asarray(frame.object_visible)[None],
         )
-        onehot = np.zeros(N_OBJECTS)
+        classes = np.full(rows.shape[1], -1)  # only the chosen objects are classified: per frame
         if frame.object_appearance is not None:
-            classes = np.array([self.classify(a) for a in frame.object_appearance])
-            onehot = self._encode(rows, classes)[0]
-        return onehot
+            for obj in np.flatnonzero(rows[0]):
+                classes[obj] = self.classify(frame.object_appearance[obj])
+        return self._encode(rows, classes)[0]
 
     def onehots(self, episode: Episode, frames: np.ndarray) -> np.ndarray:
         """(len(frames), N_OBJECTS) :meth:`onehot` for the given frames of a whole episode."""
