@@ -22,7 +22,8 @@ from _record import SpeedRecord, add_out_argument  # noqa: E402
 
 from hoi_assist_env.envs.config import AssistConfig  # noqa: E402
 from hoi_assist_env.evaluation.assistance import prepare_rows  # noqa: E402
-from hoi_assist_env.evaluation.runner import episode_tasks, run_tasks  # noqa: E402
+from hoi_assist_env.evaluation.run_store import episode_tasks  # noqa: E402
+from hoi_assist_env.evaluation.runner import run_tasks  # noqa: E402
 
 ROWS = ("oracle", "fetch_all")
 

@@ -161,7 +161,7 @@ def _assist_request(args: argparse.Namespace):
 
 def cmd_benchmark_assist(args: argparse.Namespace) -> int:
     from hoi_assist_env.evaluation.assist_results import format_errors, markdown_table, table_note
-    from hoi_assist_env.evaluation.runner import benchmark_assist, check_assist_run
+    from hoi_assist_env.evaluation.assist_run import benchmark_assist, check_assist_run
 
     with refusing():
         config, run_args = _assist_request(args)

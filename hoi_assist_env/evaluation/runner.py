@@ -22,7 +22,6 @@ run again one at a time, and the one whose process dies again is reported the sa
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import socket
@@ -32,12 +31,11 @@ import traceback
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 
-import numpy as np
 from tqdm import tqdm
 
 from hoi_assist_env.envs.config import AssistConfig
 from hoi_assist_env.evaluation.assistance import RowSpec, make_env, policy_from_spec, run_assist_episode
-from hoi_assist_env.evaluation.run_store import RunStore, Task, episode_tasks
+from hoi_assist_env.evaluation.run_store import Task
 
 # ---------------------------------------------------------------------------------- workers
 #: Per process: run key -> {"rows": {name: RowSpec}, "config": AssistConfig, "env_options": dict,
@@ -110,7 +108,8 @@ def check_ray_address(address: str, timeout_s: float = 3.0) -> None:
         raise ValueError(f"cannot reach a Ray cluster at {address}: {err}") from None
 
 
-def _ray():
+def ray_module():
+    """The ``ray`` module; a ``ValueError`` naming the extra to install when Ray is missing."""
     try:
         import ray
     except ImportError:
@@ -217,7 +216,7 @@ def _pool_round(key, rows, cfg, env_options, tasks, workers, report) -> list[Tas
 
 
 def _run_ray(key, rows, cfg, env_options, tasks, address, report) -> None:
-    ray = _ray()
+    ray = ray_module()
     if not ray.is_initialized():
         check_ray_address(address)
         try:
@@ -246,200 +245,3 @@ def _run_ray(key, rows, cfg, env_options, tasks, address, report) -> None:
         for ref in waiting:
             ray.cancel(ref, force=True)
         raise
-
-
-# ------------------------------------------------------------------------------ the benchmark
-def check_assist_run(
-    out: str | Path,
-    predictors: Sequence[str] = (),
-    policies: Sequence[str] = (),
-    episodes: int = 60,
-    seed: int = 0,
-    checkpoints: dict[str, str | Path] | None = None,
-    options: dict[str, dict] | None = None,
-    train_episodes_per_subject: int | None = None,
-    workers: int = 1,
-    ray_address: str | None = None,
-    resume: bool = False,
-    config: AssistConfig | None = None,
-) -> None:
-    """Everything :func:`benchmark_assist` refuses, checked before any training or episode: a
-    ``ValueError`` naming the problem. Writes nothing.
-
-    A new run: the counts, the Ray address, ``out`` new or empty, every row buildable (names,
-    options, checkpoints that load and fit ``config``, default v1 daily). ``resume``: ``out``
-    holds a run whose rows load, and the rows to add are buildable for its environment.
-    """
-    from hoi_assist_env.evaluation.assistance import check_count, check_rows, row_names
-
-    store = RunStore(out)
-    if train_episodes_per_subject is not None:
-        check_count(train_episodes_per_subject, "train_episodes_per_subject")
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"workers must be a positive integer, got {workers!r}")
-    if ray_address is not None:
-        _ray()
-        check_ray_address(ray_address)
-    if resume:
-        manifest = store.manifest()
-        store.load_rows(manifest["row_names"])
-        added = (
-            [n for n in row_names(predictors, policies) if n not in manifest["row_names"]]
-            if predictors or policies
-            else []
-        )
-        check_rows(added, checkpoints, options, AssistConfig(**manifest["env"]))
-        return
-    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
-        raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-    store.check_new()
-    check_rows(row_names(predictors, policies), checkpoints, options, config or AssistConfig(scenario="v1"))
-
-
-def benchmark_assist(
-    out: str | Path,
-    predictors: Sequence[str] = (),
-    policies: Sequence[str] = (),
-    episodes: int = 60,
-    seed: int = 0,
-    config: AssistConfig | None = None,
-    checkpoints: dict[str, str | Path] | None = None,
-    options: dict[str, dict] | None = None,
-    train_episodes_per_subject: int | None = None,
-    train_seed: int = 1000,
-    workers: int = 1,
-    ray_address: str | None = None,
-    resume: bool = False,
-    progress: bool = True,
-    on_step: Callable | None = None,
-    figures: bool = True,
-    scenario_statistics: bool = True,
-    env_options: dict | None = None,
-) -> dict:
-    """Run (or, ``resume``, complete) the assistance benchmark into ``out``; returns ``results.json``.
-
-    Rows: ``predictors`` and ``policies`` (none: every registered one) plus the baselines,
-    episode ``i`` = subject ``1 + i % 6``, reset seed ``seed + i``, for every row. A learner
-    without a checkpoint is fitted on ``train_episodes_per_subject`` generated episodes per
-    subject (default: 1 in scenario v0, 3 in v1). With ``resume``, the settings come from
-    ``out/run.json`` and only the unfinished episodes run; ``predictors`` and ``policies`` given
-    with ``resume`` are added to the run as new rows (with ``checkpoints`` and ``options``,
-    trained as the run's learners were), on the same episodes and seeds: paired with the rows
-    already there. ``env_options``: see :func:`run_tasks` (not kept for ``resume``).
-    """
-    from hoi_assist_env.evaluation.assist_results import summarise_run, write_results
-    from hoi_assist_env.evaluation.assistance import prepare_rows, row_names, table_order
-
-    check_assist_run(
-        out,
-        predictors,
-        policies,
-        episodes,
-        seed,
-        checkpoints,
-        options,
-        train_episodes_per_subject,
-        workers,
-        ray_address,
-        resume,
-        config,
-    )
-    store = RunStore(out)
-    if resume:
-        manifest = store.manifest()
-        config = AssistConfig(**manifest["env"])
-        names = manifest["row_names"]
-        rows = store.load_rows(names)
-        added = (
-            [n for n in row_names(predictors, policies) if n not in names] if predictors or policies else []
-        )
-        if added:
-            n_train, train_seed = manifest["train_episodes_per_subject"], manifest["train_seed"]
-            new_rows = prepare_rows(added, config, checkpoints, options, n_train, train_seed, progress)
-            store.save_rows(new_rows)
-            rows += new_rows
-            names = manifest["row_names"] = table_order([*names, *added])
-            rows.sort(key=lambda r: names.index(r.name))
-            store.update_manifest(manifest)
-    else:
-        config = config or AssistConfig(scenario="v1")
-        names = row_names(predictors, policies)
-        n_train = train_episodes_per_subject or (1 if config.scenario == "v0" else 3)
-        manifest = {
-            "benchmark": "assist",
-            "row_names": names,
-            "episodes": episodes,
-            "seed": seed,
-            "env": {k: getattr(config, k) for k in AssistConfig.__dataclass_fields__},
-            "train_episodes_per_subject": n_train,
-            "train_seed": train_seed,
-        }
-        store.create(manifest)  # before training: a bad --out fails now, not after hours
-        rows = prepare_rows(names, config, checkpoints, options, n_train, train_seed, progress)
-        store.save_rows(rows)
-    tasks = [t for t in episode_tasks(names, manifest["episodes"], manifest["seed"]) if not store.done(t)]
-
-    def on_result(outcome: dict) -> None:
-        if outcome["error"] is None:
-            store.write_episode(outcome["task"], outcome["result"])
-        else:
-            store.write_error(outcome["task"], outcome["error"])
-
-    start = time.perf_counter()
-    run_tasks(rows, tasks, config, on_result, workers, ray_address, progress, on_step, env_options)
-    wall = time.perf_counter() - start
-    specs = {r.name: {"kind": r.kind, "config": r.config, "training": r.training} for r in rows}
-    finished = store.episodes(names)
-    results = summarise_run(manifest, specs, finished, store.errors())
-    simulated = sum(finished[t.row].get(t.index, {}).get("duration_s", 0.0) for t in tasks)
-    results["timing"] = {
-        "episodes_run": len(tasks),
-        "wall_s": round(wall, 2),
-        "simulated_s": round(simulated, 2),
-        "real_time_factor": round(simulated / wall, 2) if wall > 0 else None,
-        "episodes_per_hour": round(3600 * len(tasks) / wall, 1) if wall > 0 else None,
-        "workers": 1 if ray_address else workers,
-        "ray": ray_address,
-        "earlier": _earlier_timing(Path(out)),
-    }
-    if scenario_statistics:
-        results["scenario_statistics"] = _scenario_statistics(results, config)
-    write_results(results, out, figures)
-    return results
-
-
-def _earlier_timing(out: Path) -> list[dict]:
-    """The timings of the earlier invocations that ran episodes of the run in ``out`` (its
-    ``results.json`` before this one replaces it), so that resuming loses none of them; the last
-    of them with the machine and date that file was stamped with."""
-    try:
-        previous = json.loads((out / "results.json").read_text())
-    except (OSError, ValueError):
-        return []
-    timing = dict(previous.get("timing") or {})
-    earlier = list(timing.pop("earlier", []))
-    if not timing.get("episodes_run"):
-        return earlier
-    for key in ("machine", "measured_utc"):
-        if key in previous:
-            timing.setdefault(key, previous[key])
-    return [*earlier, timing]
-
-
-def _scenario_statistics(results: dict, config: AssistConfig) -> dict:
-    """Need times of the run's episodes against the time per fetch measured in this run."""
-    from hoi_assist_env.evaluation.scenarios import scenario_statistics
-
-    fetch_times = [
-        t for row in results["rows"].values() for e in row["per_episode"] for t in e["fetch_times_s"]
-    ]
-    fetch_s = float(np.median(fetch_times)) if fetch_times else 30.0
-    stats = scenario_statistics(config, results["episodes"], results["seed"], fetch_s, entropy_scripts=2000)
-    stats["fetch_time_source"] = (
-        f"median time per fetch of this run ({len(fetch_times)} fetches)"
-        if fetch_times
-        else "30 s (no fetch ran)"
-    )
-    return stats

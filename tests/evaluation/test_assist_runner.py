@@ -6,7 +6,7 @@ import pytest
 
 from hoi_assist_env.envs.config import AssistConfig
 from hoi_assist_env.evaluation.assist_results import format_errors
-from hoi_assist_env.evaluation.runner import benchmark_assist
+from hoi_assist_env.evaluation.assist_run import benchmark_assist
 from hoi_assist_env.predictors import make_predictor
 from tests.envs.doubles import TeleportController, crashing_factory, dying_factory, teleport_factory
 

@@ -7,8 +7,8 @@ import pytest
 
 from hoi_assist_env.envs.agent import AgentSetup
 from hoi_assist_env.envs.config import AssistConfig
+from hoi_assist_env.evaluation.assist_run import benchmark_assist
 from hoi_assist_env.evaluation.assistance import check_rows, row_names
-from hoi_assist_env.evaluation.runner import benchmark_assist
 from hoi_assist_env.predictors import make_predictor
 from tests.envs.doubles import teleport_factory
 
