@@ -1,7 +1,7 @@
 """HOIAssist-v0 throughput: env steps per second with the oracle policy and the controller active.
 
 Usage: python benchmarks/env_speed.py [--episodes 2] [--subject 1] [--seed 0] [--perception camera|oracle]
-       [--teleport] [--vector] [--out DIR]
+       [--teleport] [--ik-rate-hz 30] [--vector] [--out DIR]
 
 Prints, without rendering: env steps per second and the multiple of real time (one step =
 1/30 s), the ratio of env step time to ``mj_step`` time (the world's physics step, measured in
@@ -37,6 +37,7 @@ from hoi_assist_env.envs import HOIAssistEnv  # noqa: E402
 from hoi_assist_env.envs.policy import PredictorPolicy  # noqa: E402
 from hoi_assist_env.perception.modes import PERCEPTION_MODES  # noqa: E402
 from hoi_assist_env.predictors import make_predictor  # noqa: E402
+from hoi_assist_env.timing import steps_per_update  # noqa: E402
 
 
 @dataclass
@@ -47,6 +48,7 @@ class EpisodeTimes:
     reset_s: list[float] = field(default_factory=list)
     wall: float = 0.0  # the episodes' loops: policy and env steps
     ik_skipped: int = 0  # control steps without an IK solve (physical controller)
+    ik_held: int = 0  # control steps that reused the last solve's rates (IK below 30 Hz)
     perceive_s: float = 0.0  # the perception stream's frames
     perceive_calls: int = 0
 
@@ -73,6 +75,7 @@ def _run_episodes(env, policy, episodes: int, seed: int, record: SpeedRecord, te
         times.perceive_calls += observe.calls
         if not teleport:
             times.ik_skipped += env.session.controller.body.ik_skipped  # reset with each episode
+            times.ik_held += env.session.controller.body.ik_held
         s = info["scores"]
         record.note(
             f"  episode {i}: {s['duration_s']:.1f} s simulated, wait {s['human_wait_s']:.1f} s, "
@@ -121,6 +124,11 @@ def _record_figures(
             ""
             if teleport
             else f"; IK solve skipped (arms at rest, nobody near) on {100 * times.ik_skipped / steps:.0f}% of steps"
+            + (
+                f", the last solve's rates held on {100 * times.ik_held / steps:.0f}%"
+                if times.ik_held
+                else ""
+            )
         ),
     )
     record.figure(
@@ -133,12 +141,29 @@ def _record_figures(
     )
 
 
+def _controller_at(world, config, ik_rate_hz: float):
+    """The product's controller with its IK at ``ik_rate_hz``."""
+    from hoi_assist_env.robot.controller import FetchDeliverController
+
+    return FetchDeliverController(
+        world, perception=config.perception, clearance_m=config.clearance_m, ik_rate_hz=ik_rate_hz
+    )
+
+
 def single(
-    record: SpeedRecord, episodes: int, subject: int, seed: int, perception: str, teleport: bool
+    record: SpeedRecord,
+    episodes: int,
+    subject: int,
+    seed: int,
+    perception: str,
+    teleport: bool,
+    ik_rate_hz: float = 30.0,
 ) -> None:
     factory = None
     if teleport:
         from tests.envs.doubles import teleport_factory as factory
+    elif ik_rate_hz != 30.0:
+        factory = partial(_controller_at, ik_rate_hz=ik_rate_hz)
     env = HOIAssistEnv(
         subject=subject, perception=perception, privileged_info=True, controller_factory=factory
     )  # the oracle reads the script
@@ -152,6 +177,7 @@ def single(
         "the teleporting controller double (the environment's own cost)"
         if teleport
         else f"physical controller, {perception} perception"
+        + ("" if ik_rate_hz == 30.0 else f", IK at {ik_rate_hz:g} Hz")
     )
     _record_figures(record, times, world_step, controller_step, what, teleport)
     env.close()
@@ -240,10 +266,22 @@ def main() -> None:
         action="store_true",
         help="the teleporting controller double: the environment's own cost",
     )
+    parser.add_argument(
+        "--ik-rate-hz",
+        type=float,
+        default=30.0,
+        help="the controller's IK rate: 30 (every control step, the default), 15, 10, ...",
+    )
     add_out_argument(parser)
     args = parser.parse_args()
+    if args.teleport and args.ik_rate_hz != 30.0:
+        parser.error("--ik-rate-hz applies to the physical controller, not to --teleport")
+    try:
+        steps_per_update(args.ik_rate_hz, "--ik-rate-hz")
+    except ValueError as err:
+        parser.error(str(err))
     record = SpeedRecord()
-    single(record, args.episodes, args.subject, args.seed, args.perception, args.teleport)
+    single(record, args.episodes, args.subject, args.seed, args.perception, args.teleport, args.ik_rate_hz)
     if args.vector:
         vector(record, args.vector_steps, args.subject, args.seed)
     record.write(args.out)

@@ -131,6 +131,13 @@ def add_benchmark_parsers(sub) -> None:
     p.add_argument("--trials", type=int, default=50, help="number of trials (default 50)")
     p.add_argument("--seed", type=int, default=0, help="seed of the first trial (trial i uses seed + i)")
     p.add_argument("--perception", default="camera", choices=PERCEPTION_MODES, help="object localisation")
+    p.add_argument(
+        "--ik-rate-hz",
+        type=float,
+        default=30.0,
+        help="how often the controller solves its IK (Hz): 30 (every control step, the default) or 30 "
+        "divided by a whole number (15, 10, ...), the rates held in between",
+    )
     p.add_argument("--out", default="results/fetch", help="results directory (results.json)")
     p.set_defaults(func=cmd_benchmark_fetch)
     p = bench_sub.add_parser("compare", help="merge results directories into one Markdown table")

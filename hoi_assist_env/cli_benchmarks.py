@@ -375,13 +375,15 @@ def cmd_benchmark_generation(args: argparse.Namespace) -> int:
 
 def cmd_benchmark_fetch(args: argparse.Namespace) -> int:
     from hoi_assist_env.evaluation.fetch import benchmark_fetch, format_summary, write_results
+    from hoi_assist_env.timing import steps_per_update
 
     with refusing():  # before the trials run
         if args.trials < 1:
             raise Refused(f"--trials must be >= 1, got {args.trials}")
         nonneg_seed(args.seed)
+        steps_per_update(args.ik_rate_hz, "--ik-rate-hz")
         writable_dir(args.out)
-    results = benchmark_fetch(args.trials, args.seed, args.perception)
+    results = benchmark_fetch(args.trials, args.seed, args.perception, ik_rate_hz=args.ik_rate_hz)
     out = write_results(results, args.out)
     print(format_summary(results))
     print(f"wrote {out.resolve()}/results.json")

@@ -34,6 +34,7 @@ from hoi_assist_env.envs.scenario import OFF_TABLE, footprint_radii
 from hoi_assist_env.evaluation.files import write_atomic
 from hoi_assist_env.evaluation.provenance import provenance
 from hoi_assist_env.perception.modes import check_perception_mode
+from hoi_assist_env.timing import CONTROL_HZ, steps_per_update
 from hoi_assist_env.world import build_world
 from hoi_assist_env.world.layout import ObjectLayout, Placement, default_layout
 
@@ -111,8 +112,11 @@ def trial_layout(rng: np.random.Generator, obj: str) -> tuple[ObjectLayout, str]
     return ObjectLayout(base), surface
 
 
-def run_trial(seed: int, perception: str = "camera", timeout_s: float = 90.0, subject: int = 1) -> dict:
-    """One seeded trial; returns its record (see the module docstring)."""
+def run_trial(
+    seed: int, perception: str = "camera", timeout_s: float = 90.0, subject: int = 1, ik_rate_hz: float = 30.0
+) -> dict:
+    """One seeded trial; returns its record (see the module docstring). ``ik_rate_hz``: the
+    controller's IK rate (:class:`~hoi_assist_env.robot.controller.FetchDeliverController`)."""
     from hoi_assist_env.envs.safety import SafetyMonitor
     from hoi_assist_env.robot import ControllerStatus, FetchDeliverController
 
@@ -120,7 +124,9 @@ def run_trial(seed: int, perception: str = "camera", timeout_s: float = 90.0, su
     obj = BENCH_OBJECTS[int(rng.integers(len(BENCH_OBJECTS)))]
     layout, surface = trial_layout(rng, obj)
     world = build_world(subject, layout=layout, seed=seed)
-    controller = FetchDeliverController(world, perception=perception, seed=seed, timeout_s=timeout_s)
+    controller = FetchDeliverController(
+        world, perception=perception, seed=seed, timeout_s=timeout_s, ik_rate_hz=ik_rate_hz
+    )
     referee = SafetyMonitor(world)  # contacts measured in the simulation, not by the controller
     start = world.object_position(obj)
     wall = time.perf_counter()
@@ -175,14 +181,16 @@ def benchmark_fetch(
     perception: str = "camera",
     timeout_s: float = 90.0,
     progress: bool = True,
+    ik_rate_hz: float = 30.0,
 ) -> dict:
     """Run ``trials`` trials (seeds ``seed`` .. ``seed + trials - 1``) and summarise them."""
     if trials < 1:
         raise ValueError(f"trials must be >= 1, got {trials}")
     check_perception_mode(perception)
+    steps_per_update(ik_rate_hz, "ik_rate_hz")
     records = []
     for i in range(trials):
-        rec = run_trial(seed + i, perception, timeout_s)
+        rec = run_trial(seed + i, perception, timeout_s, ik_rate_hz=ik_rate_hz)
         records.append(rec)
         if progress:
             print(
@@ -191,7 +199,10 @@ def benchmark_fetch(
                 + ("" if rec["success"] else f" ({rec['failure']})"),
                 flush=True,
             )
-    return summarise(records, perception=perception, seed=seed, timeout_s=timeout_s)
+    results = summarise(records, perception=perception, seed=seed, timeout_s=timeout_s)
+    if ik_rate_hz != CONTROL_HZ:  # results of the default rate keep their keys
+        results["ik_rate_hz"] = float(ik_rate_hz)
+    return results
 
 
 def summarise(records: list[dict], perception: str, seed: int, timeout_s: float) -> dict:
@@ -261,7 +272,8 @@ def format_summary(r: dict) -> str:
     t = r["time_per_fetch_s"]
     fmt = lambda v: "n/a" if v is None else f"{v:.1f}"  # noqa: E731
     lines = [
-        f"fetch benchmark: {r['trials']} trials, seed {r['seed']}, perception {r['perception']}",
+        f"fetch benchmark: {r['trials']} trials, seed {r['seed']}, perception {r['perception']}"
+        + (f", IK at {r['ik_rate_hz']:g} Hz" if "ik_rate_hz" in r else ""),
         f"  success rate        {100 * r['success_rate']:.0f}%",
         f"  time per fetch (s)  median {fmt(t['median'])}, mean {fmt(t['mean'])}, std {fmt(t['std'])}"
         f"  (request to delivery; paper's real robot: mean 76, std 16.2); to DONE median "

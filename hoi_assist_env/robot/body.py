@@ -9,11 +9,13 @@ owns the last base command, from which the limits apply.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from hoi_assist_env.robot.context import Motion
 from hoi_assist_env.robot.human_guard import HumanGuard
-from hoi_assist_env.robot.ik import WholeBodyIK
+from hoi_assist_env.robot.ik import IKResult, WholeBodyIK
 from hoi_assist_env.world.builder import World
 from hoi_assist_env.world.yumi import BASE_ACCELERATION_LIMITS, GRIPPER_SPEED_MPS, HOME_POSE, SIDES
 
@@ -36,12 +38,24 @@ class RobotBody:
 
     Args:
         world: the world whose robot actuators are commanded.
-        ik: the whole-body IK.
+        ik: the whole-body IK; its ``dt`` must be ``ik_period_steps`` control steps.
         guard: the safety yield (arm speed near the human; the perceived clearance).
+        ik_period_steps: control steps per IK solve (1: every step). With N > 1 a solve's joint
+            and base rates are held for N control steps -- the servos' setpoints then move on
+            straight lines between solves -- unless the motion changes kind first (other arms
+            with targets, the base given or freed, another object gripped or ignored, the robot
+            starting or ending a yield), which solves at once.
     """
 
-    def __init__(self, world: World, ik: WholeBodyIK, guard: HumanGuard) -> None:
+    def __init__(self, world: World, ik: WholeBodyIK, guard: HumanGuard, ik_period_steps: int = 1) -> None:
+        expected_dt = world.control_dt * ik_period_steps
+        if abs(ik.dt - expected_dt) > 1e-12:
+            raise ValueError(
+                f"the IK's dt ({ik.dt} s) must be ik_period_steps ({ik_period_steps}) control steps "
+                f"({expected_dt} s): its rates are held that long"
+            )
         self.world, self.ik, self.guard = world, ik, guard
+        self.ik_period_steps = int(ik_period_steps)
         m = world.model
         self._arm_act = {s: m.actuator_actadr[world.index.arm_actuators[s]] for s in SIDES}
         self._grip_act = {s: int(m.actuator_actadr[world.index.gripper_actuator[s]]) for s in SIDES}
@@ -52,6 +66,9 @@ class RobotBody:
         self.last_base_cmd = self.world.data.qvel[self.world.index.base_dof].copy()
         #: Control steps on which the IK solve was skipped (arms at rest, see :meth:`arms_at_rest`).
         self.ik_skipped = 0
+        #: Control steps that reused the last solve's rates (``ik_period_steps`` > 1).
+        self.ik_held = 0
+        self._hold: _HeldSolve | None = None
 
     def arm_setpoints(self) -> dict[str, np.ndarray]:
         """The arms' joint setpoints now (the servos' integrated targets), per side (7,) rad."""
@@ -113,21 +130,10 @@ class RobotBody:
             # zero arm velocity (posture error below tolerance, no active collision row);
             # skipping the solve saves ~1 ms (most of the step while the robot waits).
             self.ik_skipped += 1
+            self._hold = None
             base = commanded
         else:
-            self.ik.hold(gripped, target if gripped is not None else None)
-            self.ik.sync(setpoints)
-            result = self.ik.solve(
-                motion.arm_targets,
-                base_cost=motion.base_cost if base_free else np.inf,
-                base_speed_scale=0.3 if human_near else 1.0,
-                ignore_objects=motion.ignore_objects,
-                arm_speed_scale=1.0
-                if self.guard.yielding
-                else (0.5 if human_near else 1.0) * self.guard.margin_scale(),
-                base_anchor=motion.base_anchor,
-                posture_scale=motion.posture_scale,
-            )
+            result = self._ik_rates(motion, setpoints, gripped, target, human_near)
             for s in SIDES:
                 ctrl[idx.arm_actuators[s]] = result.arm_velocity[s]
             base = self.limit_base(result.base_velocity, carrying) if base_free else commanded
@@ -140,3 +146,51 @@ class RobotBody:
             ctrl[idx.gripper_actuator[s]] = float(np.clip(rate, -GRIPPER_SPEED_MPS, GRIPPER_SPEED_MPS))
         lo, hi = world.model.actuator_ctrlrange.T
         return np.clip(ctrl, lo, hi)
+
+    def _ik_rates(
+        self,
+        motion: Motion,
+        setpoints: dict[str, np.ndarray],
+        gripped: str | None,
+        target: str | None,
+        human_near: bool,
+    ) -> IKResult:
+        """This step's IK answer: a new solve, or the held one while it lasts and the motion
+        keeps its kind (see the class docstring)."""
+        base_free = motion.base_velocity is None
+        kind = (
+            tuple(sorted(motion.arm_targets)),
+            base_free,
+            gripped,
+            tuple(motion.ignore_objects),
+            self.guard.yielding,
+        )
+        hold = self._hold
+        if hold is not None and hold.steps_left > 0 and hold.kind == kind:
+            hold.steps_left -= 1
+            self.ik_held += 1
+            return hold.result
+        self.ik.hold(gripped, target if gripped is not None else None)
+        self.ik.sync(setpoints)
+        result = self.ik.solve(
+            motion.arm_targets,
+            base_cost=motion.base_cost if base_free else np.inf,
+            base_speed_scale=0.3 if human_near else 1.0,
+            ignore_objects=motion.ignore_objects,
+            arm_speed_scale=1.0
+            if self.guard.yielding
+            else (0.5 if human_near else 1.0) * self.guard.margin_scale(),
+            base_anchor=motion.base_anchor,
+            posture_scale=motion.posture_scale,
+        )
+        self._hold = _HeldSolve(kind, result, self.ik_period_steps - 1) if self.ik_period_steps > 1 else None
+        return result
+
+
+@dataclass
+class _HeldSolve:
+    """An IK solve whose rates the next ``steps_left`` control steps reuse, and the motion's kind."""
+
+    kind: tuple
+    result: IKResult
+    steps_left: int

@@ -59,6 +59,7 @@ from hoi_assist_env.robot.navigation import OccupancyGrid
 from hoi_assist_env.robot.perception import Perception
 from hoi_assist_env.robot.requests import RequestRules
 from hoi_assist_env.robot.status import FAILURE_CAUSES, ControllerStatus, FetchEvent, RequestResult
+from hoi_assist_env.timing import steps_per_update
 from hoi_assist_env.world.builder import World
 from hoi_assist_env.world.yumi import (
     SIDES,
@@ -90,6 +91,10 @@ class FetchDeliverController:
         first_arm: the arm preferred for a fetch ("r" or "l"); the other goes first when its
             part of the reach zone has more room (see ``_delivering_arm``), and is the recovery.
         guard_m: band above ``clearance_m`` (m) in which the robot pauses and backs off.
+        ik_rate_hz: how often the whole-body IK is solved (Hz): the control rate (30 Hz, every
+            step) or that divided by a whole number (15, 10, ...), the rates of a solve held
+            in between (:class:`~hoi_assist_env.robot.body.RobotBody`). The perception, the
+            guard and the tree still run every control step.
     """
 
     def __init__(
@@ -101,7 +106,9 @@ class FetchDeliverController:
         timeout_s: float = 90.0,
         first_arm: str = "r",
         guard_m: float = 0.10,
+        ik_rate_hz: float = 30.0,
     ) -> None:
+        period = steps_per_update(ik_rate_hz, "ik_rate_hz")
         if not 0.0 <= clearance_m <= MAX_CLEARANCE_M:
             raise ValueError(
                 f"clearance_m must be within [0, {MAX_CLEARANCE_M}] m, got {clearance_m}: the human sits at "
@@ -122,13 +129,14 @@ class FetchDeliverController:
         self.timeout_s = float(timeout_s)
         self.first_arm = first_arm
         self.guard_m = float(guard_m)
-        self.ik = WholeBodyIK(world, clearance_m=clearance_m)
+        self.ik_rate_hz = float(ik_rate_hz)
+        self.ik = WholeBodyIK(world, clearance_m=clearance_m, dt=world.control_dt * period)
         #: the robot's view of the human (perceived skeleton; the avatar's joints for the oracle)
         self.watch = HumanWatch(world, self.ik, perception, seed)
         #: the safety yield (pauses for a human moving close, backs off)
         self.guard = HumanGuard(self.ik, self.watch, clearance_m, guard_m)
         #: motion -> actuator commands
-        self.body = RobotBody(world, self.ik, self.guard)
+        self.body = RobotBody(world, self.ik, self.guard, period)
         #: furniture clearance of straight base legs (the arms as they stand)
         self.legs = StraightLegs(self.ik, self.body.arm_setpoints)
         #: which requests are taken (label -> object, refusals, retries)
