@@ -29,7 +29,7 @@ import numpy as np
 
 from hoi_assist_env.data.storage import Dataset
 from hoi_assist_env.evaluation.files import write_atomic
-from hoi_assist_env.evaluation.folds import dataset_id, fold_store, run_folds
+from hoi_assist_env.evaluation.folds import dataset_record, fold_store, run_folds
 from hoi_assist_env.evaluation.provenance import provenance, result_name
 from hoi_assist_env.metrics import need_targets, summarise_lead_times
 from hoi_assist_env.metrics.long_term import OBSERVED, PREDICTED, class_counts, mean_over_classes, windows
@@ -250,15 +250,7 @@ def benchmark_anticipation(
         "lead_s": float(lead_s),
         "commit_threshold": predictor.commit_threshold,
         "horizons_s": list(NEED_HORIZONS_S),
-        "dataset": {
-            "path": str(dataset.path),
-            "id": dataset_id(dataset),
-            "seed": dataset.metadata.get("seed"),
-            "activity_set": dataset.metadata.get("activity_set"),
-            "scenario": dataset.metadata.get("scenario"),
-            "subjects": dataset.subjects,
-            "episodes": len(dataset.episodes),
-        },
+        "dataset": dataset_record(dataset),
         **provenance(),
         "overall": score_forecasts(all_runs, lead_s, predictor.commit_threshold),
         "folds": fold_results,

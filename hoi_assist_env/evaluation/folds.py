@@ -25,6 +25,20 @@ def dataset_id(dataset: Dataset) -> str:
     return digest[:12]
 
 
+def dataset_record(dataset: Dataset) -> dict:
+    """What a benchmark's ``results.json`` records of the dataset it ran on: path, :func:`dataset_id`,
+    generation seed, activity set, scenario, subjects and episode count."""
+    return {
+        "path": str(dataset.path),
+        "id": dataset_id(dataset),
+        "seed": dataset.metadata.get("seed"),
+        "activity_set": dataset.metadata.get("activity_set"),
+        "scenario": dataset.metadata.get("scenario"),
+        "subjects": dataset.subjects,
+        "episodes": len(dataset.episodes),
+    }
+
+
 def fold_store(
     out: str | Path | None,
     resume: bool,

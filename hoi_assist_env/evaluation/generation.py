@@ -30,7 +30,7 @@ import numpy as np
 from hoi_assist_env.data.episode import Episode
 from hoi_assist_env.data.storage import Dataset
 from hoi_assist_env.evaluation.files import write_atomic
-from hoi_assist_env.evaluation.folds import dataset_id, fold_store, run_folds
+from hoi_assist_env.evaluation.folds import dataset_record, fold_store, run_folds
 from hoi_assist_env.evaluation.provenance import provenance
 from hoi_assist_env.metrics.motion import dtw_distance, joint_errors, labels_reached, segment_labels
 from hoi_assist_env.metrics.segmental import segments_of
@@ -203,13 +203,7 @@ def benchmark_generation(
         "predictor": "gwr",
         "config": make_predictor("gwr", **config).config(),
         "protocol": "loso",
-        "dataset": {
-            "path": str(dataset.path),
-            "id": dataset_id(dataset),
-            "activity_set": dataset.metadata.get("activity_set"),
-            "subjects": dataset.subjects,
-            "episodes": len(dataset.episodes),
-        },
+        "dataset": dataset_record(dataset),
         **provenance(),
         "overall": score_generation(runs),
         "folds": folds,

@@ -28,7 +28,7 @@ import numpy as np
 
 from hoi_assist_env.data.storage import Dataset
 from hoi_assist_env.evaluation.files import write_atomic
-from hoi_assist_env.evaluation.folds import dataset_id, fold_store, run_folds
+from hoi_assist_env.evaluation.folds import dataset_record, fold_store, run_folds
 from hoi_assist_env.evaluation.provenance import provenance, result_name
 from hoi_assist_env.metrics import (
     confusion_matrix,
@@ -228,14 +228,7 @@ def benchmark_prediction(
         "config": predictor.config(),
         "options": dict(sorted(config.items())),
         "protocol": protocol,
-        "dataset": {
-            "path": str(dataset.path),
-            "id": dataset_id(dataset),
-            "seed": dataset.metadata.get("seed"),
-            "activity_set": dataset.metadata.get("activity_set"),
-            "subjects": dataset.subjects,
-            "episodes": len(dataset.episodes),
-        },
+        "dataset": dataset_record(dataset),
         **provenance(),
         "train_time_s": {
             "per_fold": [f["train_time_s"] for f in fold_results],
