@@ -208,7 +208,16 @@ def cmd_gwr_generate(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="hoi-assist", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
+    _add_world_commands(sub)
+    _add_dataset_command(sub)
+    add_benchmark_parsers(sub)
+    _add_gwr_commands(sub)
+    _add_demo_command(sub)
+    return parser
 
+
+def _add_world_commands(sub) -> None:
+    """``info`` and ``render-scene``: the world as it is built."""
     p = sub.add_parser("info", help="print the model summary: bodies, joints, actuators, cameras, objects")
     _world_args(p)
     p.set_defaults(func=cmd_info)
@@ -227,6 +236,9 @@ def build_parser() -> argparse.ArgumentParser:
     _world_args(p)
     p.set_defaults(func=cmd_render_scene)
 
+
+def _add_dataset_command(sub) -> None:
+    """``dataset``'s options."""
     p = sub.add_parser("dataset", help="record episodes of the scripted human (no rendering) to a directory")
     p.add_argument("--out", required=True, help="output directory (must be new or empty)")
     p.add_argument(
@@ -260,8 +272,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--overwrite", action="store_true", help="replace an existing hoi-assist dataset in --out")
     p.set_defaults(func=cmd_dataset)
 
-    add_benchmark_parsers(sub)
 
+def _add_gwr_commands(sub) -> None:
+    """``gwr generate``'s options."""
     gwr = sub.add_parser("gwr", help="GWR predictor tools: `gwr generate`")
     gwr_sub = gwr.add_subparsers(dest="gwr", required=True)
     p = gwr_sub.add_parser(
@@ -278,6 +291,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help=".mp4 animation or .png contact sheet")
     p.set_defaults(func=cmd_gwr_generate)
 
+
+def _add_demo_command(sub) -> None:
+    """``demo``'s options (the main job)."""
     p = sub.add_parser(
         "demo", help="the main job: one assistance episode, video with overlays, printed scores"
     )
@@ -314,8 +330,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--perception", default="camera", choices=PERCEPTION_MODES, help="controller perception")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_demo)
-
-    return parser
 
 
 def main(argv: list[str] | None = None) -> int:

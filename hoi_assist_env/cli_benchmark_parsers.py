@@ -28,6 +28,18 @@ def add_benchmark_parsers(sub) -> None:
         "benchmark", help="score predictors: `benchmark prediction`, `benchmark assist`, `benchmark compare`"
     )
     bench_sub = bench.add_subparsers(dest="benchmark", required=True)
+    _add_prediction(bench_sub)
+    _add_assist(bench_sub)
+    _add_anticipation(bench_sub)
+    _add_generation(bench_sub)
+    _add_fetch(bench_sub)
+    _add_compare(bench_sub)
+    _add_report(bench_sub)
+    _add_scenarios_command(sub)
+
+
+def _add_prediction(bench_sub) -> None:
+    """``benchmark prediction``'s options."""
     p = bench_sub.add_parser("prediction", help="train and evaluate a predictor fold by fold on a dataset")
     p.add_argument(
         "--predictor",
@@ -41,6 +53,10 @@ def add_benchmark_parsers(sub) -> None:
     p.add_argument("--resume", action="store_true", help=RESUME_FOLDS_HELP)
     p.add_argument("--no-figures", action="store_true", help="skip the matplotlib figures")
     p.set_defaults(func=cmd_benchmark_prediction)
+
+
+def _add_assist(bench_sub) -> None:
+    """``benchmark assist``'s options."""
     p = bench_sub.add_parser(
         "assist",
         help="end-to-end assistance episodes in HOIAssist-v1 (or v0): every row on the same seeds, paired",
@@ -97,6 +113,10 @@ def add_benchmark_parsers(sub) -> None:
     p.add_argument("--rerun", help="also write a rerun recording (.rrd) of all episodes (one process)")
     p.add_argument("--no-figures", action="store_true", help="skip the matplotlib figures")
     p.set_defaults(func=cmd_benchmark_assist)
+
+
+def _add_anticipation(bench_sub) -> None:
+    """``benchmark anticipation``'s options."""
     p = bench_sub.add_parser(
         "anticipation",
         help="score a predictor's need forecast offline, fold by fold (AP and Brier per horizon, need lead time)",
@@ -117,6 +137,10 @@ def add_benchmark_parsers(sub) -> None:
     p.add_argument("--resume", action="store_true", help=RESUME_FOLDS_HELP)
     p.add_argument("--no-figures", action="store_true", help="skip the matplotlib figures")
     p.set_defaults(func=cmd_benchmark_anticipation)
+
+
+def _add_generation(bench_sub) -> None:
+    """``benchmark generation``'s options."""
     p = bench_sub.add_parser(
         "generation",
         help="gwr's motion generation fold by fold: fed each test activity's first segment, the chain "
@@ -127,6 +151,10 @@ def add_benchmark_parsers(sub) -> None:
     p.add_argument("--out", required=True, help="results directory (finished folds kept in OUT/folds)")
     p.add_argument("--resume", action="store_true", help=RESUME_FOLDS_HELP)
     p.set_defaults(func=cmd_benchmark_generation)
+
+
+def _add_fetch(bench_sub) -> None:
+    """``benchmark fetch``'s options."""
     p = bench_sub.add_parser("fetch", help="seeded fetch-and-deliver trials of the robot controller")
     p.add_argument("--trials", type=int, default=50, help="number of trials (default 50)")
     p.add_argument("--seed", type=int, default=0, help="seed of the first trial (trial i uses seed + i)")
@@ -140,6 +168,10 @@ def add_benchmark_parsers(sub) -> None:
     )
     p.add_argument("--out", default="results/fetch", help="results directory (results.json)")
     p.set_defaults(func=cmd_benchmark_fetch)
+
+
+def _add_compare(bench_sub) -> None:
+    """``benchmark compare``'s options."""
     p = bench_sub.add_parser("compare", help="merge results directories into one Markdown table")
     p.add_argument("results", nargs="+", help="results directories")
     p.add_argument(
@@ -152,6 +184,10 @@ def add_benchmark_parsers(sub) -> None:
         "the time limit, contacts, and per compared pair the episodes with less and longer waits",
     )
     p.set_defaults(func=cmd_benchmark_compare)
+
+
+def _add_report(bench_sub) -> None:
+    """``benchmark report``'s options."""
     p = bench_sub.add_parser(
         "report",
         help="write the results page (Markdown) from results directories; --readme also rewrites the README's headline table",
@@ -165,6 +201,9 @@ def add_benchmark_parsers(sub) -> None:
     )
     p.set_defaults(func=cmd_benchmark_report)
 
+
+def _add_scenarios_command(sub) -> None:
+    """``scenarios``'s options."""
     p = sub.add_parser(
         "scenarios",
         help="scenario statistics: need times against a fetch, routine entropies (no robot, no rendering)",
