@@ -160,7 +160,7 @@ def _assist_request(args: argparse.Namespace):
 
 
 def cmd_benchmark_assist(args: argparse.Namespace) -> int:
-    from hoi_assist_env.evaluation.assist_results import format_errors, markdown_table, table_note
+    from hoi_assist_env.evaluation.assist_results import format_errors
     from hoi_assist_env.evaluation.assist_run import benchmark_assist, check_assist_run
 
     with refusing():
@@ -205,6 +205,16 @@ def cmd_benchmark_assist(args: argparse.Namespace) -> int:
     finally:
         if recording is not None:
             recording.close()
+    _print_assist_summary(results, args)
+    for line in format_errors(results["errors"]):
+        print(f"error: {line}", file=sys.stderr)
+    return EXIT_FAILED if results["errors"] else 0
+
+
+def _print_assist_summary(results: dict, args: argparse.Namespace) -> None:
+    """The assistance table, its note, the run's timing and need times, and what was written."""
+    from hoi_assist_env.evaluation.assist_results import markdown_table, table_note
+
     print(markdown_table(results))
     print()
     print(table_note(results))
@@ -226,9 +236,6 @@ def cmd_benchmark_assist(args: argparse.Namespace) -> int:
         f"wrote {Path(args.out).resolve()}/results.json, results.md"
         + ("" if args.no_figures else " and figures")
     )
-    for line in format_errors(results["errors"]):
-        print(f"error: {line}", file=sys.stderr)
-    return EXIT_FAILED if results["errors"] else 0
 
 
 def cmd_scenarios(args: argparse.Namespace) -> int:

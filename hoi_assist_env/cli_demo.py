@@ -77,6 +77,27 @@ def _check_demo_options(args: argparse.Namespace) -> None:
     check_rows([args.predictor], {args.predictor: args.checkpoint} if args.checkpoint else None)
 
 
+def _print_scores(s: dict, wall: float) -> None:
+    """The demo episode's scores (``info["scores"]``) and its speed (``wall`` seconds)."""
+    print(f"  subject {s['subject_id']}, script: {' -> '.join(s['script'])}; started away: {s['away']}")
+    print(
+        f"  simulated {s['duration_s']:.1f} s in {wall:.1f} s wall ({s['duration_s'] / wall:.2f}x real time, video included)"
+    )
+    margins = ", ".join(f"{m:+.1f}" for m in s["delivery_margins_s"]) or "-"
+    times = ", ".join(f"{t:.1f}" for t in s["fetch_times_s"]) or "-"
+    print(
+        f"  human wait {s['human_wait_s']:.1f} s over {s['waits']} wait(s); human asked {s['human_asks']} time(s)"
+    )
+    print(
+        f"  deliveries {s['deliveries']} (wrong {s['wrong_fetches']}, failed {s['failed_fetches']}), margins [s]: {margins}"
+    )
+    print(f"  time per fetch [s]: {times}; recoveries {s['recoveries']}")
+    clearance = "-" if s["min_clearance_m"] is None else f"{s['min_clearance_m']:.3f} m"
+    print(f"  robot-human contacts {s['human_contacts']}, minimum clearance {clearance}")
+    if s["truncated"]:
+        print(f"  truncated: {s['truncation_reason']}")
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     from hoi_assist_env.envs.config import AssistConfig
     from hoi_assist_env.evaluation.assistance import make_env, make_policy, run_assist_episode
@@ -126,24 +147,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     env.close()
     if recording is not None:
         recording.close()
-    s = run["scores"]
-    print(f"  subject {s['subject_id']}, script: {' -> '.join(s['script'])}; started away: {s['away']}")
-    print(
-        f"  simulated {s['duration_s']:.1f} s in {wall:.1f} s wall ({s['duration_s'] / wall:.2f}x real time, video included)"
-    )
-    margins = ", ".join(f"{m:+.1f}" for m in s["delivery_margins_s"]) or "-"
-    times = ", ".join(f"{t:.1f}" for t in s["fetch_times_s"]) or "-"
-    print(
-        f"  human wait {s['human_wait_s']:.1f} s over {s['waits']} wait(s); human asked {s['human_asks']} time(s)"
-    )
-    print(
-        f"  deliveries {s['deliveries']} (wrong {s['wrong_fetches']}, failed {s['failed_fetches']}), margins [s]: {margins}"
-    )
-    print(f"  time per fetch [s]: {times}; recoveries {s['recoveries']}")
-    clearance = "-" if s["min_clearance_m"] is None else f"{s['min_clearance_m']:.3f} m"
-    print(f"  robot-human contacts {s['human_contacts']}, minimum clearance {clearance}")
-    if s["truncated"]:
-        print(f"  truncated: {s['truncation_reason']}")
+    _print_scores(run["scores"], wall)
     print(f"wrote {out.resolve()} ({video.frames} frames, {args.width}x{args.height}, camera {args.camera})")
     if args.rerun:
         print(f"wrote {Path(args.rerun).resolve()}")
