@@ -133,14 +133,18 @@ def add_avatar(spec: mujoco.MjSpec, body: BodyProfile, pelvis_pos: np.ndarray) -
         body: the subject's height, mass, handedness and clothing colour.
         pelvis_pos: (3,) world position of the hip-joint centre, metres. The avatar faces +x.
     """
+    pelvis = _add_pelvis_and_legs(spec, body, np.asarray(pelvis_pos))
+    torso = _add_torso(pelvis, body)
+    _add_head(torso, body)
+    for side, sgn in (("r", -1.0), ("l", 1.0)):
+        _add_arm(torso, body, side, sgn)
+
+
+def _add_pelvis_and_legs(spec: mujoco.MjSpec, body: BodyProfile, pelvis_pos: np.ndarray):
+    """The pelvis body at ``pelvis_pos`` with the thighs, shanks, feet and hip sites; returns it."""
     H = body.height_m
-    shirt = list(body.shirt_rgba)
-    skin = list(SKIN_RGBA)
     trousers = list(TROUSERS_RGBA)
     hip_half = 0.5 * body.length("hip_width")
-    shoulder_half = 0.5 * body.length("shoulder_width")
-    torso_len = body.length("torso")
-
     pelvis = spec.worldbody.add_body(name="human_pelvis", pos=list(pelvis_pos))
     pelvis.gravcomp = 1.0
     _geom(
@@ -191,7 +195,16 @@ def add_avatar(spec: mujoco.MjSpec, body: BodyProfile, pelvis_pos: np.ndarray) -
         )
         _site(pelvis, f"human_hip_{side}", [0.0, sgn * hip_half, 0.0])
 
-    # Torso: 3-DoF waist at the hip centre; shoulders at torso_len above it.
+    return pelvis
+
+
+def _add_torso(pelvis, body: BodyProfile):
+    """The torso body on ``pelvis`` (3-DoF waist at the hip centre); returns it."""
+    H = body.height_m
+    shirt = list(body.shirt_rgba)
+    shoulder_half = 0.5 * body.length("shoulder_width")
+    torso_len = body.length("torso")
+    # Shoulders at torso_len above the waist.
     torso = pelvis.add_body(name="human_torso_body")
     torso.gravcomp = 1.0
     # Never let the avatar's tree sleep: it is driven by writing qpos, which does not wake it.
@@ -229,7 +242,14 @@ def add_avatar(spec: mujoco.MjSpec, body: BodyProfile, pelvis_pos: np.ndarray) -
     _site(torso, "human_torso", [0.0, 0.0, 0.5 * torso_len])
     _site(torso, "human_neck", [0.0, 0.0, torso_len])
 
-    # Neck and head: 2-DoF neck at the shoulder line.
+    return torso
+
+
+def _add_head(torso, body: BodyProfile) -> None:
+    """Neck and head on ``torso``: a 2-DoF neck at the shoulder line."""
+    H = body.height_m
+    skin = list(SKIN_RGBA)
+    torso_len = body.length("torso")
     head = torso.add_body(name="human_head_body", pos=[0.0, 0.0, torso_len])
     head.gravcomp = 1.0
     _hinge(head, "human_neck_flex", [0, 1, 0], "neck_flex")
@@ -272,58 +292,64 @@ def add_avatar(spec: mujoco.MjSpec, body: BodyProfile, pelvis_pos: np.ndarray) -
     )
     _site(head, "human_head", head_centre)
 
-    # Arms.
+
+def _add_arm(torso, body: BodyProfile, side: str, sgn: float) -> None:
+    """The ``side`` arm on ``torso`` (``sgn`` -1 right, +1 left): upper arm, forearm, hand and their sites."""
+    H = body.height_m
+    shirt = list(body.shirt_rgba)
+    skin = list(SKIN_RGBA)
+    shoulder_half = 0.5 * body.length("shoulder_width")
+    torso_len = body.length("torso")
     upper, fore, hand_len = body.length("upper_arm"), body.length("forearm"), body.length("hand")
-    for side, sgn in (("r", -1.0), ("l", 1.0)):
-        arm = torso.add_body(name=f"human_upper_arm_{side}", pos=[0.0, sgn * shoulder_half, torso_len])
-        arm.gravcomp = 1.0
-        _hinge(arm, f"human_shoulder_flex_{side}", [0, -1, 0], "shoulder_flex")
-        _hinge(arm, f"human_shoulder_abd_{side}", [-sgn, 0, 0], "shoulder_abd")
-        _hinge(arm, f"human_shoulder_rot_{side}", [0, 0, -sgn], "shoulder_rot")
-        _geom(
-            arm,
-            f"human_upper_arm_geom_{side}",
-            shirt,
-            body.mass("upper_arm"),
-            type=_CAPSULE,
-            size=[0.024 * H, 0, 0],
-            fromto=[0.0, 0.0, -0.03 * H, 0.0, 0.0, -upper],
-        )
-        _site(arm, f"human_shoulder_{side}", [0.0, 0.0, 0.0])
+    arm = torso.add_body(name=f"human_upper_arm_{side}", pos=[0.0, sgn * shoulder_half, torso_len])
+    arm.gravcomp = 1.0
+    _hinge(arm, f"human_shoulder_flex_{side}", [0, -1, 0], "shoulder_flex")
+    _hinge(arm, f"human_shoulder_abd_{side}", [-sgn, 0, 0], "shoulder_abd")
+    _hinge(arm, f"human_shoulder_rot_{side}", [0, 0, -sgn], "shoulder_rot")
+    _geom(
+        arm,
+        f"human_upper_arm_geom_{side}",
+        shirt,
+        body.mass("upper_arm"),
+        type=_CAPSULE,
+        size=[0.024 * H, 0, 0],
+        fromto=[0.0, 0.0, -0.03 * H, 0.0, 0.0, -upper],
+    )
+    _site(arm, f"human_shoulder_{side}", [0.0, 0.0, 0.0])
 
-        forearm = arm.add_body(name=f"human_forearm_{side}", pos=[0.0, 0.0, -upper])
-        forearm.gravcomp = 1.0
-        _hinge(forearm, f"human_elbow_flex_{side}", [0, -1, 0], "elbow_flex")
-        _hinge(forearm, f"human_forearm_rot_{side}", [0, 0, -sgn], "forearm_rot")
-        _geom(
-            forearm,
-            f"human_forearm_geom_{side}",
-            skin,
-            body.mass("forearm"),
-            type=_CAPSULE,
-            size=[0.019 * H, 0, 0],
-            fromto=[0.0, 0.0, 0.0, 0.0, 0.0, -fore],
-        )
-        _site(forearm, f"human_elbow_{side}", [0.0, 0.0, 0.0])
+    forearm = arm.add_body(name=f"human_forearm_{side}", pos=[0.0, 0.0, -upper])
+    forearm.gravcomp = 1.0
+    _hinge(forearm, f"human_elbow_flex_{side}", [0, -1, 0], "elbow_flex")
+    _hinge(forearm, f"human_forearm_rot_{side}", [0, 0, -sgn], "forearm_rot")
+    _geom(
+        forearm,
+        f"human_forearm_geom_{side}",
+        skin,
+        body.mass("forearm"),
+        type=_CAPSULE,
+        size=[0.019 * H, 0, 0],
+        fromto=[0.0, 0.0, 0.0, 0.0, 0.0, -fore],
+    )
+    _site(forearm, f"human_elbow_{side}", [0.0, 0.0, 0.0])
 
-        hand = forearm.add_body(name=f"human_hand_body_{side}", pos=[0.0, 0.0, -fore])
-        hand.gravcomp = 1.0
-        _hinge(hand, f"human_wrist_flex_{side}", [0, -1, 0], "wrist_flex")
-        _hinge(hand, f"human_wrist_dev_{side}", [sgn, 0, 0], "wrist_dev")
-        _geom(
-            hand,
-            f"human_hand_geom_{side}",
-            skin,
-            body.mass("hand"),
-            type=_BOX,
-            size=[0.025 * H, 0.008 * H, 0.5 * hand_len],
-            pos=[0.0, 0.0, -0.5 * hand_len],
-        )
-        _site(hand, f"human_wrist_{side}", [0.0, 0.0, 0.0])
-        _site(hand, f"human_hand_{side}", [0.0, 0.0, -0.5 * hand_len])
-        _site(hand, f"human_fingertip_{side}", [0.0, 0.0, -hand_len])
-        # Where a held object's grasp point sits: in front of the palm (medial side).
-        _site(hand, f"human_grasp_{side}", [0.0, -sgn * 0.03 * H, -0.55 * hand_len])
+    hand = forearm.add_body(name=f"human_hand_body_{side}", pos=[0.0, 0.0, -fore])
+    hand.gravcomp = 1.0
+    _hinge(hand, f"human_wrist_flex_{side}", [0, -1, 0], "wrist_flex")
+    _hinge(hand, f"human_wrist_dev_{side}", [sgn, 0, 0], "wrist_dev")
+    _geom(
+        hand,
+        f"human_hand_geom_{side}",
+        skin,
+        body.mass("hand"),
+        type=_BOX,
+        size=[0.025 * H, 0.008 * H, 0.5 * hand_len],
+        pos=[0.0, 0.0, -0.5 * hand_len],
+    )
+    _site(hand, f"human_wrist_{side}", [0.0, 0.0, 0.0])
+    _site(hand, f"human_hand_{side}", [0.0, 0.0, -0.5 * hand_len])
+    _site(hand, f"human_fingertip_{side}", [0.0, 0.0, -hand_len])
+    # Where a held object's grasp point sits: in front of the palm (medial side).
+    _site(hand, f"human_grasp_{side}", [0.0, -sgn * 0.03 * H, -0.55 * hand_len])
 
 
 def rest_qpos(model: mujoco.MjModel) -> dict[int, float]:
