@@ -95,26 +95,11 @@ class PerceptionStream:
             skeleton_3d = skeleton_3d + self.rng.normal(0.0, self.noise.joint_sigma_m, skeleton_3d.shape)
         return skeleton_3d, (torso - self.camera.position) @ self.sensor_axes
 
-    def observe(
-        self, time: float, truth: Truth | None = None, held: tuple[str | None, str | None] = (None, None)
-    ) -> Frame:
-        """The frame for the current simulation state.
-
-        Args:
-            time: the frame's time stamp, seconds.
-            truth: ground truth to attach (kept apart from the observation).
-            held: names of the objects in the right and left hand (or None).
-        """
+    def _observe_objects(self, torso: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The objects' part of a frame: boxes (O, 4) pixels, centres (O, 3) torso frame (metres,
+        from ``torso`` (3,) world), NaN where not seen, and the (O,) visibility flags; projected
+        corners, occlusion rays and the default noise, drawn from the stream's generator."""
         d, noise, rng = self.world.data, self.noise, self.rng
-        sites = d.site_xpos[self.world.index.skeleton_sites]
-        torso = d.site_xpos[self.torso_site]
-        skeleton_3d = (sites - torso) @ self.sensor_axes
-        skeleton_2d, _ = self.camera.project(sites)
-        if noise.joint_sigma_m:
-            skeleton_3d = skeleton_3d + rng.normal(0.0, noise.joint_sigma_m, skeleton_3d.shape)
-        if noise.joint_sigma_px:
-            skeleton_2d = skeleton_2d + rng.normal(0.0, noise.joint_sigma_px, skeleton_2d.shape)
-
         boxes = np.full((self._n, 4), np.nan)
         positions = np.full((self._n, 3), np.nan)
         visible = np.zeros(self._n, dtype=bool)
@@ -153,6 +138,29 @@ class PerceptionStream:
             boxes[slots] = box[seen]
             positions[slots] = centre_torso[seen]
             visible[slots] = True
+        return boxes, positions, visible
+
+    def observe(
+        self, time: float, truth: Truth | None = None, held: tuple[str | None, str | None] = (None, None)
+    ) -> Frame:
+        """The frame for the current simulation state.
+
+        Args:
+            time: the frame's time stamp, seconds.
+            truth: ground truth to attach (kept apart from the observation).
+            held: names of the objects in the right and left hand (or None).
+        """
+        d, noise, rng = self.world.data, self.noise, self.rng
+        sites = d.site_xpos[self.world.index.skeleton_sites]
+        torso = d.site_xpos[self.torso_site]
+        skeleton_3d = (sites - torso) @ self.sensor_axes
+        skeleton_2d, _ = self.camera.project(sites)
+        if noise.joint_sigma_m:
+            skeleton_3d = skeleton_3d + rng.normal(0.0, noise.joint_sigma_m, skeleton_3d.shape)
+        if noise.joint_sigma_px:
+            skeleton_2d = skeleton_2d + rng.normal(0.0, noise.joint_sigma_px, skeleton_2d.shape)
+
+        boxes, positions, visible = self._observe_objects(torso)
         held_ids = np.array([OBJECTS.index(h) if h in OBJECTS else -1 for h in held], dtype=np.int64)
         return Frame(
             time=float(time),
