@@ -75,17 +75,7 @@ def record_episode(
     profile = subject_profile(subject)
     world_seed, script_rng, motion_rng, noise_rng = episode_generators(seed, profile.subject_id, index)
     world = build_world(profile.body, layout=table_layout(activity_set, scenario), seed=world_seed % (2**31))
-    hold_s = None
-    if scenario == "v1":
-        routine = routine_of(profile.subject_id, activity_set)
-        lo, hi = V1_ACTIVITIES
-        n = int(script_rng.integers(lo, hi + 1)) if n_activities is None else int(n_activities)
-        script = sample_routine_script(script_rng, profile, routine, n)
-        hold_s = dict(routine.hold_s)
-    else:
-        script = sample_script(
-            script_rng, profile.habits, activity_set, 4 if n_activities is None else n_activities
-        )
+    script, hold_s = _episode_script(profile, activity_set, scenario, n_activities, script_rng)
     driver = HumanDriver(world, profile, script, motion_rng, ik=ik, hold_s=hold_s)
     stream = PerceptionStream(world, noise if noise is not None else NoiseModel.default(), noise_rng)
 
@@ -103,9 +93,42 @@ def record_episode(
             on_frame(world, label)
     if world.physics_warnings():
         raise RuntimeError(f"physics warnings while recording: {world.physics_warnings()}")
+    return _episode(profile.subject_id, index, seed, activity_set, frames, labels, script, appearance)
+
+
+def _episode_script(
+    profile: SubjectProfile,
+    activity_set: str,
+    scenario: str,
+    n_activities: int | None,
+    script_rng: np.random.Generator,
+) -> tuple[list[int], dict | None]:
+    """The episode's script (label ids) and, in ``v1``, its routine's hold times (else None)."""
+    if scenario == "v1":
+        routine = routine_of(profile.subject_id, activity_set)
+        lo, hi = V1_ACTIVITIES
+        n = int(script_rng.integers(lo, hi + 1)) if n_activities is None else int(n_activities)
+        return sample_routine_script(script_rng, profile, routine, n), dict(routine.hold_s)
+    script = sample_script(
+        script_rng, profile.habits, activity_set, 4 if n_activities is None else n_activities
+    )
+    return script, None
+
+
+def _episode(
+    subject_id: int,
+    index: int,
+    seed: int,
+    activity_set: str,
+    frames: list,
+    labels: list[int],
+    script: list[int],
+    appearance: np.ndarray,
+) -> Episode:
+    """The :class:`Episode` of the recorded ``frames`` (one per control step) and ``labels``."""
     stack = lambda name: np.stack([getattr(f, name) for f in frames])  # noqa: E731
     return Episode(
-        subject_id=profile.subject_id,
+        subject_id=subject_id,
         index=int(index),
         seed=int(seed),
         activity_set=activity_set,
