@@ -207,20 +207,7 @@ def benchmark_prediction(
     predictor = make_predictor(name, **config)
     overall = score_runs(all_runs, predictor.commit_threshold)
 
-    def across(path: tuple[str, ...]) -> dict:
-        values = []
-        for f in fold_results:
-            v = f
-            for key in path:
-                v = v[key]
-            values.append(v)
-        return {"mean": float(np.mean(values)), "std": float(np.std(values))}
-
-    summary = {
-        f"{task}_f1@{int(k * 100)}_sequence": across((task, f"f1@{int(k * 100)}_sequence"))
-        for task in ("detection", "prediction")
-        for k in OVERLAPS
-    }
+    summary = _across_folds(fold_results)
     results = {
         "predictor": name,
         "privileged": bool(getattr(predictor, "privileged", False)),
@@ -237,21 +224,45 @@ def benchmark_prediction(
         "overall": overall,
         "folds": fold_results,
         "across_folds": summary,
-        "conventions": {
-            "f1": "segmental F1@k, IoU >= k; pooled = tp/fp/fn summed over sequences (MS-TCN); "
-            "sequence = mean of per-sequence F1 (2G-GCN); percentages",
-            "prediction_target": "label of the next segment; frames of the last segment ignored",
-            "predicted_500ms": "Prediction.label_at(0.5 s) at frame t vs the true label at t + 15 frames",
-            "lead_time": "per true boundary; missed boundaries count as 0 s in median and mean",
-            "false_commit_rate": f"frames with a wrong next tuple at confidence > commit_threshold "
-            f"({predictor.commit_threshold})",
-            "evaluation": "online: observe() frame by frame, past frames only; offline: one "
-            "predict_sequence() call over the whole episode (non-causal, sees the future)",
-            "latency": "wall clock around observe(), per frame, this machine (offline: the "
-            "predict_sequence() time divided by the frames)",
-        },
+        "conventions": _conventions(predictor.commit_threshold),
     }
     return results, all_runs
+
+
+def _across_folds(fold_results: list[dict]) -> dict:
+    """Mean and standard deviation over the folds of each per-sequence F1@k (detection and prediction)."""
+
+    def across(path: tuple[str, ...]) -> dict:
+        values = []
+        for f in fold_results:
+            v = f
+            for key in path:
+                v = v[key]
+            values.append(v)
+        return {"mean": float(np.mean(values)), "std": float(np.std(values))}
+
+    return {
+        f"{task}_f1@{int(k * 100)}_sequence": across((task, f"f1@{int(k * 100)}_sequence"))
+        for task in ("detection", "prediction")
+        for k in OVERLAPS
+    }
+
+
+def _conventions(commit_threshold: float) -> dict:
+    """``results.json``'s ``conventions``: how each figure is computed."""
+    return {
+        "f1": "segmental F1@k, IoU >= k; pooled = tp/fp/fn summed over sequences (MS-TCN); "
+        "sequence = mean of per-sequence F1 (2G-GCN); percentages",
+        "prediction_target": "label of the next segment; frames of the last segment ignored",
+        "predicted_500ms": "Prediction.label_at(0.5 s) at frame t vs the true label at t + 15 frames",
+        "lead_time": "per true boundary; missed boundaries count as 0 s in median and mean",
+        "false_commit_rate": f"frames with a wrong next tuple at confidence > commit_threshold "
+        f"({commit_threshold})",
+        "evaluation": "online: observe() frame by frame, past frames only; offline: one "
+        "predict_sequence() call over the whole episode (non-causal, sees the future)",
+        "latency": "wall clock around observe(), per frame, this machine (offline: the "
+        "predict_sequence() time divided by the frames)",
+    }
 
 
 def markdown_row(results: dict) -> str:
