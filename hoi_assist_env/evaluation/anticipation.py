@@ -254,21 +254,26 @@ def benchmark_anticipation(
         **provenance(),
         "overall": score_forecasts(all_runs, lead_s, predictor.commit_threshold),
         "folds": fold_results,
-        "conventions": {
-            "target": "y = [seconds to the next need of the object <= h]; frames whose remaining "
-            "episode is shorter than h and show no need are censored (left out for h)",
-            "ap": "step-wise average precision (scikit-learn's), pooled over the test episodes' "
-            "evaluated frames; mean over the objects with a positive frame",
-            "brier": "mean squared error of need_within(o, h) against y",
-            "need_lead_time": f"per need event (a need after a period without it; none at frame 0): "
-            f"how long need_within(o, {lead_s:g} s) stayed >= the commit threshold "
-            f"({predictor.commit_threshold}) before the need; 0 = missed",
-            "long_term": "Abu Farha et al. 2018: observe the first 20/30% of each episode, roll out the "
-            "next 10/20/30/50%; mean over classes of the frame accuracy (percent), counts pooled over "
-            "the test episodes; null for a predictor that cannot roll out",
-        },
+        "conventions": _conventions(lead_s, predictor.commit_threshold),
     }
     return results, all_runs
+
+
+def _conventions(lead_s: float, commit_threshold: float) -> dict:
+    """``results.json``'s ``conventions``: how each figure is computed."""
+    return {
+        "target": "y = [seconds to the next need of the object <= h]; frames whose remaining "
+        "episode is shorter than h and show no need are censored (left out for h)",
+        "ap": "step-wise average precision (scikit-learn's), pooled over the test episodes' "
+        "evaluated frames; mean over the objects with a positive frame",
+        "brier": "mean squared error of need_within(o, h) against y",
+        "need_lead_time": f"per need event (a need after a period without it; none at frame 0): "
+        f"how long need_within(o, {lead_s:g} s) stayed >= the commit threshold "
+        f"({commit_threshold}) before the need; 0 = missed",
+        "long_term": "Abu Farha et al. 2018: observe the first 20/30% of each episode, roll out the "
+        "next 10/20/30/50%; mean over classes of the frame accuracy (percent), counts pooled over "
+        "the test episodes; null for a predictor that cannot roll out",
+    }
 
 
 def markdown_row(results: dict) -> str:
