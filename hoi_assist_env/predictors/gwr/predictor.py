@@ -89,6 +89,37 @@ READOUTS = ("strongest", "beam", "next_links")
 NEED_READOUTS = ("labels", "next_links")
 
 
+def _check_options(
+    window: int,
+    lag: int,
+    readout: str,
+    need_readout: str,
+    epochs: int,
+    stride: int,
+    link_epochs: int,
+    horizon_s: float,
+    object_weight: float,
+    smoothing: float,
+) -> None:
+    """A ``ValueError`` naming the first option of :class:`GWRPredictor` out of its range."""
+    if window < lag or lag < 1:
+        raise ValueError(f"need window >= lag >= 1, got window={window}, lag={lag}")
+    if readout not in READOUTS:
+        raise ValueError(f"readout must be one of {list(READOUTS)}, got {readout!r}")
+    if need_readout not in NEED_READOUTS:
+        raise ValueError(f"need_readout must be one of {list(NEED_READOUTS)}, got {need_readout!r}")
+    if epochs < 1 or stride < 1:
+        raise ValueError(f"epochs and stride must be >= 1, got epochs={epochs}, stride={stride}")
+    if not 0 <= link_epochs <= epochs:
+        raise ValueError(f"link_epochs must be in [0, epochs={epochs}], got {link_epochs}")
+    if horizon_s <= 0:
+        raise ValueError(f"horizon_s must be > 0, got {horizon_s}")
+    if object_weight <= 0:
+        raise ValueError(f"object_weight must be > 0, got {object_weight}")
+    if not 0.0 < smoothing <= 1.0:
+        raise ValueError(f"smoothing must be in (0, 1], got {smoothing}")
+
+
 class GWRPredictor(BasePredictor):
     """See the module docstring. Defaults are the paper's Table I."""
 
@@ -128,8 +159,18 @@ class GWRPredictor(BasePredictor):
         object_context: str = "held",
     ) -> None:
         super().__init__(commit_threshold)
-        if window < lag or lag < 1:
-            raise ValueError(f"need window >= lag >= 1, got window={window}, lag={lag}")
+        _check_options(
+            window,
+            lag,
+            readout,
+            need_readout,
+            epochs,
+            stride,
+            link_epochs,
+            horizon_s,
+            object_weight,
+            smoothing,
+        )
         self.options = {
             "activation_threshold": activation_threshold,
             "firing_threshold": firing_threshold,
@@ -157,31 +198,50 @@ class GWRPredictor(BasePredictor):
             "link_epochs": int(link_epochs),
             "object_context": object_context,
         }
-        if readout not in READOUTS:
-            raise ValueError(f"readout must be one of {list(READOUTS)}, got {readout!r}")
-        if need_readout not in NEED_READOUTS:
-            raise ValueError(f"need_readout must be one of {list(NEED_READOUTS)}, got {need_readout!r}")
-        if epochs < 1 or stride < 1:
-            raise ValueError(f"epochs and stride must be >= 1, got epochs={epochs}, stride={stride}")
-        if not 0 <= link_epochs <= epochs:
-            raise ValueError(f"link_epochs must be in [0, epochs={epochs}], got {link_epochs}")
-        if horizon_s <= 0:
-            raise ValueError(f"horizon_s must be > 0, got {horizon_s}")
-        if object_weight <= 0:
-            raise ValueError(f"object_weight must be > 0, got {object_weight}")
-        if not 0.0 < smoothing <= 1.0:
-            raise ValueError(f"smoothing must be in (0, 1], got {smoothing}")
         self.components = int(math.ceil(window / lag))
         self.lags = np.arange(self.components) * lag
-        base = dict(
-            activation_threshold=activation_threshold,
-            firing_threshold=firing_threshold,
-            eps_b=eps_b,
-            eps_n=eps_n,
-            tau_b=tau_b,
-            tau_n=tau_n,
-            kappa=kappa,
+        self._build_networks(
+            dict(
+                activation_threshold=activation_threshold,
+                firing_threshold=firing_threshold,
+                eps_b=eps_b,
+                eps_n=eps_n,
+                tau_b=tau_b,
+                tau_n=tau_n,
+                kappa=kappa,
+            ),
+            max_edge_age,
+            max_neurons,
+            object_context,
+            mu,
+            gamma,
+            object_weight,
+            input_scale,
         )
+        self.scales = np.ones(3)  # pose, motion (global factors); appearance uses per-feature std
+        self.pose_mean = np.zeros(33)
+        self.dwell = 1.0
+        self._beam: tuple[np.ndarray, np.ndarray] | None = None
+        self.next_links = np.zeros((0, N_LABELS))  # (GWR_a size, labels) after training
+        self.frames_to_next = np.zeros(0)
+        self._chain_needs: ChainNeeds | None = None  # the need forecast's tables, built on first use
+        self.fitted = False
+        self.reset()
+
+    def _build_networks(
+        self,
+        base: dict,
+        max_edge_age: tuple[int, int, int],
+        max_neurons: tuple[int, int, int, int],
+        object_context: str,
+        mu: float,
+        gamma: float,
+        object_weight: float,
+        input_scale: float,
+    ) -> None:
+        """GWR_p, GWR_m (33-d pose and motion), GWR_o (:class:`ObjectClasses`) and the associative
+        GWR_a over the delay-embedded pose and motion plus the object context; ``base``: the
+        :class:`GWRParams` they share."""
         self.gwr_p = GWR(33, GWRParams(**base, max_edge_age=max_edge_age[0]), max_neurons=max_neurons[0])
         self.gwr_m = GWR(33, GWRParams(**base, max_edge_age=max_edge_age[1]), max_neurons=max_neurons[1])
         #: GWR_o and its units' object classes (:mod:`~hoi_assist_env.predictors.gwr.objects`)
@@ -204,15 +264,6 @@ class GWRPredictor(BasePredictor):
             part_weights=part_weights,
             object_sets=object_context == "near_hands",
         )
-        self.scales = np.ones(3)  # pose, motion (global factors); appearance uses per-feature std
-        self.pose_mean = np.zeros(33)
-        self.dwell = 1.0
-        self._beam: tuple[np.ndarray, np.ndarray] | None = None
-        self.next_links = np.zeros((0, N_LABELS))  # (GWR_a size, labels) after training
-        self.frames_to_next = np.zeros(0)
-        self._chain_needs: ChainNeeds | None = None  # the need forecast's tables, built on first use
-        self.fitted = False
-        self.reset()
 
     def config(self) -> dict:
         return {**super().config(), **self.options}
