@@ -87,6 +87,47 @@ def _episode_arrays(frames: Sequence[Frame]) -> tuple[np.ndarray, np.ndarray, np
     )
 
 
+def _check_options(
+    temporal: str,
+    sizes: dict[str, int],
+    dropout: float,
+    smoothing: float,
+    rates: tuple[float, float, float, float, float],
+    validation_subjects: int,
+    augment: tuple[float, float],
+    threads: int,
+    image_size: tuple[int, int],
+) -> None:
+    """A ``ValueError`` naming the first option of :class:`GCNPredictor` out of its range
+    (``sizes``: name -> value of the positive integer options; ``rates``: learning rate,
+    weight decay, horizon weight, crop seconds, need weight; ``augment``: scale, shift)."""
+    learning_rate, weight_decay, horizon_weight, crop_s, need_weight = rates
+    augment_scale, augment_shift = augment
+    if temporal not in TEMPORAL:
+        raise ValueError(f"temporal must be one of {list(TEMPORAL)}, got {temporal!r}")
+    for key, value in sizes.items():
+        if int(value) != value or value < 1:
+            raise ValueError(f"{key} must be a positive integer, got {value!r}")
+    if not 0.0 <= dropout < 1.0:
+        raise ValueError(f"dropout must be in [0, 1), got {dropout}")
+    if not 0.0 < smoothing <= 1.0:
+        raise ValueError(f"smoothing must be in (0, 1], got {smoothing}")
+    if learning_rate <= 0 or weight_decay < 0 or horizon_weight < 0 or crop_s <= 0 or need_weight < 0:
+        raise ValueError(
+            "learning_rate and crop_s must be > 0, weight_decay, horizon_weight and need_weight >= 0"
+        )
+    if int(validation_subjects) != validation_subjects or validation_subjects < 0:
+        raise ValueError(f"validation_subjects must be a non-negative integer, got {validation_subjects!r}")
+    if not 0.0 <= augment_scale < 1.0 or augment_shift < 0:
+        raise ValueError(
+            f"need 0 <= augment_scale < 1 and augment_shift >= 0, got {augment_scale}, {augment_shift}"
+        )
+    if int(threads) != threads or threads < 0:
+        raise ValueError(f"threads must be a non-negative integer (0: PyTorch's default), got {threads!r}")
+    if len(image_size) != 2 or min(image_size) <= 0:
+        raise ValueError(f"image_size must be (width, height) in pixels, got {image_size!r}")
+
+
 class GCNPredictor(BasePredictor):
     """See the module docstring; every option is a constructor argument (JSON-ready)."""
 
@@ -126,44 +167,28 @@ class GCNPredictor(BasePredictor):
         progress: bool = True,
     ) -> None:
         super().__init__(commit_threshold)
-        if temporal not in TEMPORAL:
-            raise ValueError(f"temporal must be one of {list(TEMPORAL)}, got {temporal!r}")
-        for key, value in (
-            ("embed_dim", embed_dim),
-            ("adjacency_dim", adjacency_dim),
-            ("gcn_dim", gcn_dim),
-            ("gcn_layers", gcn_layers),
-            ("frame_dim", frame_dim),
-            ("hidden", hidden),
-            ("head_dim", head_dim),
-            ("epochs", epochs),
-            ("patience", patience),
-            ("batch_size", batch_size),
-        ):
-            if int(value) != value or value < 1:
-                raise ValueError(f"{key} must be a positive integer, got {value!r}")
-        if not 0.0 <= dropout < 1.0:
-            raise ValueError(f"dropout must be in [0, 1), got {dropout}")
-        if not 0.0 < smoothing <= 1.0:
-            raise ValueError(f"smoothing must be in (0, 1], got {smoothing}")
-        if learning_rate <= 0 or weight_decay < 0 or horizon_weight < 0 or crop_s <= 0 or need_weight < 0:
-            raise ValueError(
-                "learning_rate and crop_s must be > 0, weight_decay, horizon_weight and need_weight >= 0"
-            )
-        if int(validation_subjects) != validation_subjects or validation_subjects < 0:
-            raise ValueError(
-                f"validation_subjects must be a non-negative integer, got {validation_subjects!r}"
-            )
-        if not 0.0 <= augment_scale < 1.0 or augment_shift < 0:
-            raise ValueError(
-                f"need 0 <= augment_scale < 1 and augment_shift >= 0, got {augment_scale}, {augment_shift}"
-            )
-        if int(threads) != threads or threads < 0:
-            raise ValueError(
-                f"threads must be a non-negative integer (0: PyTorch's default), got {threads!r}"
-            )
-        if len(image_size) != 2 or min(image_size) <= 0:
-            raise ValueError(f"image_size must be (width, height) in pixels, got {image_size!r}")
+        _check_options(
+            temporal,
+            {
+                "embed_dim": embed_dim,
+                "adjacency_dim": adjacency_dim,
+                "gcn_dim": gcn_dim,
+                "gcn_layers": gcn_layers,
+                "frame_dim": frame_dim,
+                "hidden": hidden,
+                "head_dim": head_dim,
+                "epochs": epochs,
+                "patience": patience,
+                "batch_size": batch_size,
+            },
+            dropout,
+            smoothing,
+            (learning_rate, weight_decay, horizon_weight, crop_s, need_weight),
+            validation_subjects,
+            (augment_scale, augment_shift),
+            threads,
+            image_size,
+        )
         self.options = {
             "temporal": temporal,
             "embed_dim": int(embed_dim),
