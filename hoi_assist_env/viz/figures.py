@@ -68,7 +68,15 @@ def prediction_figures(results: dict, runs, out: Path) -> list[Path]:
     _confusion(
         results["overall"]["confusion_predicted_500ms"], labels, f"{name}: predicted at 500 ms", paths[1]
     )
+    paths += [out / "per_class_prf.png", out / "lead_time_hist.png", out / "timelines.png"]
+    _per_class_bars(results, labels, name, paths[2])
+    _lead_time_histogram(results, name, paths[3])
+    _timelines(runs, paths[4])
+    return paths
 
+
+def _per_class_bars(results: dict, labels: list[int], name: str, path: Path) -> None:
+    """Precision, recall and F1 per present label, classified and predicted 500 ms ahead."""
     per_class = results["overall"]["per_class"]
     fig, axes = plt.subplots(2, 1, figsize=(max(6, 0.5 * len(labels)), 6), sharex=True)
     x = np.arange(len(labels))
@@ -83,10 +91,12 @@ def prediction_figures(results: dict, runs, out: Path) -> list[Path]:
         ax.legend(fontsize=7, ncol=3)
     axes[1].set_xticks(x, [label_name(i) for i in labels], rotation=60, ha="right", fontsize=8)
     fig.tight_layout()
-    paths.append(out / "per_class_prf.png")
-    fig.savefig(paths[-1], dpi=110)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
 
+
+def _lead_time_histogram(results: dict, name: str, path: Path) -> None:
+    """The lead times of the predicted boundaries (0 = missed)."""
     leads = np.asarray(results["overall"]["lead_time"]["values_s"])
     fig, ax = plt.subplots(figsize=(5, 3))
     ax.hist(leads, bins=np.arange(0, max(leads.max() if leads.size else 1, 1) + 0.25, 0.25), color="#4c72b0")
@@ -94,10 +104,12 @@ def prediction_figures(results: dict, runs, out: Path) -> list[Path]:
     ax.set_ylabel("boundaries")
     ax.set_title(f"{name}: median {results['overall']['lead_time']['median_s']:.2f} s")
     fig.tight_layout()
-    paths.append(out / "lead_time_hist.png")
-    fig.savefig(paths[-1], dpi=110)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
 
+
+def _timelines(runs, path: Path) -> None:
+    """True, recognised, true next and predicted next labels over time, one episode per subject."""
     first = {}
     for r in runs:
         first.setdefault(r.subject, r)
@@ -134,10 +146,8 @@ def prediction_figures(results: dict, runs, out: Path) -> list[Path]:
         frameon=False,
     )
     fig.tight_layout(rect=(0, 0.06 + 0.012 * len(shown) / 4, 1, 1))
-    paths.append(out / "timelines.png")
-    fig.savefig(paths[-1], dpi=100)
+    fig.savefig(path, dpi=100)
     plt.close(fig)
-    return paths
 
 
 def assistance_figures(results: dict, out: Path) -> list[Path]:
