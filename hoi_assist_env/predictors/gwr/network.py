@@ -324,19 +324,7 @@ class GWR:
                 h_b = float(h_rows[0])
                 wants = (activity < a_t and h_b < f_t) or (hooks and force_insert(b, i))
                 if wants and (cap is None or n_alive < cap):
-                    # step 5 (rare): insertion, through the generic methods
-                    r = self._add_neuron(0.5 * (data[i] + weights[b]))
-                    self._connect(r, b)
-                    self._connect(r, s)
-                    self.edge_age[b, s] = self.edge_age[s, b] = -1
-                    n_alive += 1
-                    nb = self.neighbours(b)
-                    if hooks:
-                        after_step(b, activity, i)
-                    hab = self.habituation
-                    hab[b] += kb * (1.0 - hab[b]) - tau_b
-                    hab[nb] += kn * (1.0 - hab[nb]) - tau_n
-                    n_alive -= self._remove_old_edges(b, nb, r)
+                    n_alive += self._insert(data[i], b, s, i, activity)  # step 5 (rare)
                     stale = True
                     continue
                 # step 6: adapt b and its neighbours together, age b's edges
@@ -360,6 +348,24 @@ class GWR:
                         n_alive -= removed
                         stale = True
         return b
+
+    def _insert(self, x: np.ndarray, b: int, s: int, i: int, activity: float) -> int:
+        """Algorithm 1's step 5 for sample ``i`` (``x`` (dim,), float64) with best ``b`` and second
+        ``s``, and the steps after it through the generic methods: a new unit halfway between ``x``
+        and ``b`` linked to both (their own edge dropped), the habituation of ``b`` and its
+        neighbours, old edges removed. Returns the change in live units (+1 less the removed)."""
+        p = self.params
+        r = self._add_neuron(0.5 * (x + self.weights[b]))
+        self._connect(r, b)
+        self._connect(r, s)
+        self.edge_age[b, s] = self.edge_age[s, b] = -1
+        nb = self.neighbours(b)
+        if self._hooks:
+            self._after_step(b, activity, i)
+        hab = self.habituation
+        hab[b] += p.tau_b * p.kappa * (1.0 - hab[b]) - p.tau_b
+        hab[nb] += p.tau_n * p.kappa * (1.0 - hab[nb]) - p.tau_n
+        return 1 - self._remove_old_edges(b, nb, r)
 
     def _remove_old_edges(self, b: int, nb: np.ndarray, inserted: int) -> int:
         """Step 10 for ``b``'s edges: drop those past the maximum age, then isolated neurons.
