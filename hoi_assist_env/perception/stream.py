@@ -55,6 +55,8 @@ class PerceptionStream:
             np.int64
         )
         self._corners = np.concatenate(corners) if corners else np.zeros((0, 3))
+        # Each object's corners are contiguous: its boxes reduce over [start_i, start_i+1).
+        self._corner_start = np.cumsum([0] + [len(c) for c in corners[:-1]]).astype(np.int64)
         self._centre_local = (
             np.array([0.5 * (c.min(0) + c.max(0)) for c in corners]) if corners else np.zeros((0, 3))
         )
@@ -111,12 +113,10 @@ class PerceptionStream:
             )
             pix, depth = self.camera.project(world_corners)
             n_obj = len(self.object_bodies)
-            lo = np.full((n_obj, 2), np.inf)
-            hi = np.full((n_obj, 2), -np.inf)
-            np.minimum.at(lo, self._corner_owner, pix)
-            np.maximum.at(hi, self._corner_owner, pix)
-            in_front = np.ones(n_obj, dtype=bool)
-            np.logical_and.at(in_front, self._corner_owner, depth > 0.05)
+            start = self._corner_start
+            lo = np.minimum.reduceat(pix, start, axis=0)
+            hi = np.maximum.reduceat(pix, start, axis=0)
+            in_front = np.logical_and.reduceat(depth > 0.05, start)
             w, h = self.camera.width, self.camera.height
             lo_c = np.clip(lo, 0.0, [w, h])
             hi_c = np.clip(hi, 0.0, [w, h])
