@@ -29,6 +29,13 @@ def test_agent_speed_prints_the_time_per_decision_and_the_mj_step_ratio():
     assert "ms per decision" in done.stdout and "env time over mj_step time (same run):" in done.stdout
 
 
+def test_env_speed_refuses_an_ik_rate_that_does_not_divide_the_control_rate():
+    done = _run("env_speed.py", "--ik-rate-hz", "12")
+    assert done.returncode == 2 and "--ik-rate-hz must be the control rate (30 Hz)" in done.stderr
+    done = _run("env_speed.py", "--teleport", "--ik-rate-hz", "10")
+    assert done.returncode == 2 and "applies to the physical controller" in done.stderr
+
+
 def test_agent_speed_refuses_a_bad_budget():
     done = _run("agent_speed.py", "--decisions", "0")
     assert done.returncode == 2 and "--decisions and --envs-for-budget must be positive" in done.stderr

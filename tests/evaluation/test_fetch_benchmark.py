@@ -91,3 +91,8 @@ def test_cli_refuses_bad_fetch_arguments(capsys):
         main(["benchmark", "fetch", "--perception", "lidar"])
     assert main(["benchmark", "fetch", "--seed", "-1"]) == 2
     assert "--seed must be a non-negative integer" in capsys.readouterr().err
+    assert main(["benchmark", "fetch", "--ik-rate-hz", "20"]) == 2
+    err = capsys.readouterr().err
+    assert (
+        "--ik-rate-hz must be the control rate (30 Hz) divided by a whole number" in err and "15, 10" in err
+    )
