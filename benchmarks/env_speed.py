@@ -35,9 +35,10 @@ from _timing import Timed  # noqa: E402
 
 from hoi_assist_env.envs import HOIAssistEnv  # noqa: E402
 from hoi_assist_env.envs.policy import PredictorPolicy  # noqa: E402
+from hoi_assist_env.envs.session import default_controller  # noqa: E402
 from hoi_assist_env.perception.modes import PERCEPTION_MODES  # noqa: E402
 from hoi_assist_env.predictors import make_predictor  # noqa: E402
-from hoi_assist_env.timing import steps_per_update  # noqa: E402
+from hoi_assist_env.timing import CONTROL_HZ, steps_per_update  # noqa: E402
 
 
 @dataclass
@@ -141,15 +142,6 @@ def _record_figures(
     )
 
 
-def _controller_at(world, config, ik_rate_hz: float):
-    """The product's controller with its IK at ``ik_rate_hz``."""
-    from hoi_assist_env.robot.controller import FetchDeliverController
-
-    return FetchDeliverController(
-        world, perception=config.perception, clearance_m=config.clearance_m, ik_rate_hz=ik_rate_hz
-    )
-
-
 def single(
     record: SpeedRecord,
     episodes: int,
@@ -157,13 +149,13 @@ def single(
     seed: int,
     perception: str,
     teleport: bool,
-    ik_rate_hz: float = 30.0,
+    ik_rate_hz: float = CONTROL_HZ,
 ) -> None:
     factory = None
     if teleport:
         from tests.envs.doubles import teleport_factory as factory
-    elif ik_rate_hz != 30.0:
-        factory = partial(_controller_at, ik_rate_hz=ik_rate_hz)
+    elif ik_rate_hz != CONTROL_HZ:
+        factory = partial(default_controller, ik_rate_hz=ik_rate_hz)
     env = HOIAssistEnv(
         subject=subject, perception=perception, privileged_info=True, controller_factory=factory
     )  # the oracle reads the script
@@ -177,7 +169,7 @@ def single(
         "the teleporting controller double (the environment's own cost)"
         if teleport
         else f"physical controller, {perception} perception"
-        + ("" if ik_rate_hz == 30.0 else f", IK at {ik_rate_hz:g} Hz")
+        + ("" if ik_rate_hz == CONTROL_HZ else f", IK at {ik_rate_hz:g} Hz")
     )
     _record_figures(record, times, world_step, controller_step, what, teleport)
     env.close()
@@ -269,12 +261,12 @@ def main() -> None:
     parser.add_argument(
         "--ik-rate-hz",
         type=float,
-        default=30.0,
+        default=float(CONTROL_HZ),
         help="the controller's IK rate: 30 (every control step, the default), 15, 10, ...",
     )
     add_out_argument(parser)
     args = parser.parse_args()
-    if args.teleport and args.ik_rate_hz != 30.0:
+    if args.teleport and args.ik_rate_hz != CONTROL_HZ:
         parser.error("--ik-rate-hz applies to the physical controller, not to --teleport")
     try:
         steps_per_update(args.ik_rate_hz, "--ik-rate-hz")

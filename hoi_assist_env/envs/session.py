@@ -40,6 +40,7 @@ from hoi_assist_env.perception.frame import Frame, Truth
 from hoi_assist_env.perception.noise import NoiseModel
 from hoi_assist_env.perception.stream import PerceptionStream
 from hoi_assist_env.robot.status import FAILURE_CAUSES, ControllerStatus
+from hoi_assist_env.timing import CONTROL_HZ
 from hoi_assist_env.vocabulary import LABELS, label_of, required_in_reach, wait_label
 from hoi_assist_env.world.builder import ROBOT_START_REGION, World, build_world
 from hoi_assist_env.world.objects import BRINGS, FETCHED_FOR
@@ -89,11 +90,14 @@ def episode_generators(
     return scenario_rng, motion_rng, noise_rng, start_rng
 
 
-def default_controller(world: World, config: AssistConfig) -> Controller:
-    """The product's :class:`~hoi_assist_env.robot.controller.FetchDeliverController`."""
+def default_controller(world: World, config: AssistConfig, ik_rate_hz: float = CONTROL_HZ) -> Controller:
+    """The product's :class:`~hoi_assist_env.robot.controller.FetchDeliverController`
+    (``ik_rate_hz``: its IK rate, for measurements of other rates)."""
     from hoi_assist_env.robot.controller import FetchDeliverController
 
-    return FetchDeliverController(world, perception=config.perception, clearance_m=config.clearance_m)
+    return FetchDeliverController(
+        world, perception=config.perception, clearance_m=config.clearance_m, ik_rate_hz=ik_rate_hz
+    )
 
 
 @dataclass

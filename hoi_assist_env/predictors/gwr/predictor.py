@@ -47,7 +47,7 @@ Table I values are the defaults of the learning parameters (``activation_thresho
   deviation 0.05 -- so that a_T = 0.98 (insert beyond a distance of 0.02) means "two fifths of
   the typical spread" in every stream;
 - GWR_a's weighted distance gives each embedded pose/motion component the weight
-  ``1 / (2 * components)`` and each object dimension ``object_weight * 0.5 * input_scale**2``,
+  ``1 / (2 * components)`` and each object dimension ``o["object_weight"] * 0.5 * o["input_scale"] ** 2``,
   so an object mismatch (two one-hot entries) weighs like one typical body spread;
 - each network is capped at ``max_neurons`` = (600, 300, 200, 1000) for (p, m, o, a): no insertion
   beyond, which bounds memory and latency;
@@ -87,6 +87,8 @@ N_LABELS = len(LABELS)
 READOUTS = ("strongest", "beam", "next_links")
 #: What the need forecast reads at each step of GWR_a's chain (:mod:`~hoi_assist_env.predictors.gwr.needs`).
 NEED_READOUTS = ("labels", "next_links")
+#: The :class:`GWRParams` options the four networks share (each its own edge age and size).
+SHARED_GWR_PARAMS = ("activation_threshold", "firing_threshold", "eps_b", "eps_n", "tau_b", "tau_n", "kappa")
 
 
 def _check_options(
@@ -200,24 +202,7 @@ class GWRPredictor(BasePredictor):
         }
         self.components = int(math.ceil(window / lag))
         self.lags = np.arange(self.components) * lag
-        self._build_networks(
-            dict(
-                activation_threshold=activation_threshold,
-                firing_threshold=firing_threshold,
-                eps_b=eps_b,
-                eps_n=eps_n,
-                tau_b=tau_b,
-                tau_n=tau_n,
-                kappa=kappa,
-            ),
-            max_edge_age,
-            max_neurons,
-            object_context,
-            mu,
-            gamma,
-            object_weight,
-            input_scale,
-        )
+        self._build_networks()
         self.scales = np.ones(3)  # pose, motion (global factors); appearance uses per-feature std
         self.pose_mean = np.zeros(33)
         self.dwell = 1.0
@@ -228,20 +213,13 @@ class GWRPredictor(BasePredictor):
         self.fitted = False
         self.reset()
 
-    def _build_networks(
-        self,
-        base: dict,
-        max_edge_age: tuple[int, int, int],
-        max_neurons: tuple[int, int, int, int],
-        object_context: str,
-        mu: float,
-        gamma: float,
-        object_weight: float,
-        input_scale: float,
-    ) -> None:
+    def _build_networks(self) -> None:
         """GWR_p, GWR_m (33-d pose and motion), GWR_o (:class:`ObjectClasses`) and the associative
-        GWR_a over the delay-embedded pose and motion plus the object context; ``base``: the
-        :class:`GWRParams` they share."""
+        GWR_a over the delay-embedded pose and motion plus the object context, from :attr:`options`."""
+        o = self.options
+        base = {k: o[k] for k in SHARED_GWR_PARAMS}
+        max_edge_age, max_neurons = o["max_edge_age"], o["max_neurons"]
+        object_context = o["object_context"]
         self.gwr_p = GWR(33, GWRParams(**base, max_edge_age=max_edge_age[0]), max_neurons=max_neurons[0])
         self.gwr_m = GWR(33, GWRParams(**base, max_edge_age=max_edge_age[1]), max_neurons=max_neurons[1])
         #: GWR_o and its units' object classes (:mod:`~hoi_assist_env.predictors.gwr.objects`)
@@ -252,14 +230,14 @@ class GWRPredictor(BasePredictor):
         # Body part: the mean squared distance between the 2 x components embedded pose/motion
         # vectors; object part: a mismatch (two one-hot entries) weighs like a body difference
         # of one typical spread -- the two halves of a segment count equally.
-        part_weights = (1.0 / (2 * self.components), object_weight * 0.5 * input_scale**2)
+        part_weights = (1.0 / (2 * self.components), o["object_weight"] * 0.5 * o["input_scale"] ** 2)
         self.gwr_a = AssociativeGWR(
             dim_a,
             N_LABELS,
             N_OBJECTS,
             GWRParams(**base, max_edge_age=max_edge_age[2]),
-            mu=mu,
-            gamma=gamma,
+            mu=o["mu"],
+            gamma=o["gamma"],
             max_neurons=max_neurons[3],
             part_weights=part_weights,
             object_sets=object_context == "near_hands",
