@@ -17,6 +17,9 @@ script             (S,)         int16    the planned segment labels (no waits)
 object_appearance  (O, 17)      float32  appearance features of each object in the observer
                                          image at the start (perception.appearance); NaN
                                          rows for objects not in view
+human_box          (T, 4)       float32  the human's box x_min, y_min, x_max, y_max, pixels;
+                                         NaN when not in view; None in datasets written
+                                         before it (optional: see OPTIONAL_ARRAY_SPECS)
 =================  ===========  =======  ==================================================
 """
 
@@ -42,6 +45,8 @@ ARRAY_SPECS: dict[str, tuple[str, tuple[int, ...] | None]] = {
     "held": ("int8", (2,)),
     "labels": ("int16", ()),
 }
+#: per-episode arrays a dataset may lack (written by later versions), same form as ARRAY_SPECS.
+OPTIONAL_ARRAY_SPECS: dict[str, tuple[str, tuple[int, ...]]] = {"human_box": ("float32", (4,))}
 
 
 def segments(labels: np.ndarray) -> list[tuple[int, int, int]]:
@@ -67,6 +72,7 @@ class Episode:
     labels: np.ndarray
     script: np.ndarray
     object_appearance: np.ndarray
+    human_box: np.ndarray | None = None
 
     @property
     def n_frames(self) -> int:
@@ -93,6 +99,7 @@ class Episode:
                 held=self.held[t].astype(np.int64),
                 truth=Truth(int(self.labels[t])) if with_truth else None,
                 object_appearance=self.object_appearance,
+                human_box=None if self.human_box is None else self.human_box[t],
             )
 
     def arrays(self) -> dict[str, np.ndarray]:
@@ -102,4 +109,7 @@ class Episode:
         }
         out["script"] = np.asarray(self.script).astype("int16")
         out["object_appearance"] = np.asarray(self.object_appearance).astype("float32")
+        for name, (dtype, _) in OPTIONAL_ARRAY_SPECS.items():
+            if getattr(self, name) is not None:
+                out[name] = np.asarray(getattr(self, name)).astype(dtype)
         return out

@@ -142,6 +142,9 @@ def _episode(
         labels=np.array(labels, dtype=np.int16),
         script=np.array(script, dtype=np.int16),
         object_appearance=appearance,
+        human_box=stack("human_box").astype(np.float32)
+        if all(f.human_box is not None for f in frames)
+        else None,
     )
 
 

@@ -19,7 +19,9 @@ episode list, an episode listed twice, an entry whose file lies outside ``episod
 the one its subject and index name (swapped or relabelled), an entry whose frame count or script
 differ from its file's, or an episode file whose arrays are missing, malformed or hold values a
 recorder cannot write (no frames; non-finite time, skeletons, or boxes and positions of visible
-objects; time not increasing; held indices outside the objects; infinite appearance features).
+objects; time not increasing; held indices outside the objects; infinite appearance features;
+a human box row partly NaN). The optional arrays (``data.episode.OPTIONAL_ARRAY_SPECS``: the
+human box) may be absent -- datasets written before them load, with None in their place.
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from hoi_assist_env import __version__
-from hoi_assist_env.data.episode import ARRAY_SPECS, Episode
+from hoi_assist_env.data.episode import ARRAY_SPECS, OPTIONAL_ARRAY_SPECS, Episode
 from hoi_assist_env.perception.appearance import N_APPEARANCE
 from hoi_assist_env.skeleton import SKELETON_JOINTS
 from hoi_assist_env.timing import CONTROL_HZ
@@ -54,6 +56,7 @@ ARRAY_DOCS = {
     "labels": "(T,) ground-truth label id per frame (predictors must not read it)",
     "script": "(S,) planned segment labels, without the waits inserted at run time",
     "object_appearance": "(O, 17) colour and shape features of each object's crop in the observer image at the start; NaN when not in view",
+    "human_box": "(T, 4) the human's box x_min, y_min, x_max, y_max in pixels; NaN when not in view (absent in datasets written before it)",
 }
 
 
@@ -161,7 +164,11 @@ def write_metadata(path: Path, episodes: list[Episode], extra: dict) -> Path:
         "frame_rate": CONTROL_HZ,
         "vocabulary": vocabulary_metadata(),
         "skeleton_joints": list(SKELETON_JOINTS),
-        "arrays": {name: ARRAY_DOCS[name] for name in (*ARRAY_SPECS, "script", "object_appearance")},
+        "arrays": {
+            name: ARRAY_DOCS[name]
+            for name in (*ARRAY_SPECS, "script", "object_appearance", *OPTIONAL_ARRAY_SPECS)
+            if name not in OPTIONAL_ARRAY_SPECS or all(getattr(e, name) is not None for e in episodes)
+        },
         **extra,
         "episodes": [
             {
@@ -247,12 +254,15 @@ def _load_episode(root: Path, entry: dict, activity_set: str, seed: int) -> Epis
     try:
         with np.load(file, allow_pickle=False) as npz:
             arrays = {name: npz[name] for name in (*ARRAY_SPECS, "script", "object_appearance")}
+            arrays.update({name: npz[name] for name in OPTIONAL_ARRAY_SPECS if name in npz.files})
     except KeyError as err:
         raise DatasetError(f"episode file {file} lacks array {err}") from None
     except (OSError, ValueError, zipfile.BadZipFile, EOFError) as err:
         raise DatasetError(f"episode file {file} is corrupt: {err}") from None
     n = arrays["labels"].shape[0] if arrays["labels"].ndim == 1 else -1
-    for name, (dtype, trailing) in ARRAY_SPECS.items():
+    for name, (dtype, trailing) in {**ARRAY_SPECS, **OPTIONAL_ARRAY_SPECS}.items():
+        if name not in arrays:
+            continue
         a = arrays[name]
         if a.dtype != np.dtype(dtype) or a.shape != (n, *trailing):
             raise DatasetError(
@@ -294,6 +304,9 @@ def _check_values(file: Path, arrays: dict[str, np.ndarray]) -> None:
         raise DatasetError(f"episode file {file}: held holds object indices outside -1..{n_objects - 1}")
     if np.isinf(arrays["object_appearance"]).any():
         raise DatasetError(f"episode file {file}: object_appearance holds infinite values")
+    box = arrays.get("human_box")
+    if box is not None and not np.all(np.isfinite(box).all(axis=1) | np.isnan(box).all(axis=1)):
+        raise DatasetError(f"episode file {file}: human_box rows must be all finite or all NaN")
 
 
 def subject_metadata(profile) -> dict:

@@ -46,6 +46,9 @@ class Frame:
             (x right, y up, z away from the camera), metres: ``skeleton_3d + torso_camera`` is the
             skeleton as the sensor measured it, which the observer's calibrated pose takes to the
             world (the robot's view of the human). None in recorded datasets.
+        human_box: (4,) the human's box x_min, y_min, x_max, y_max in pixels (a person
+            detector's output), NaN when not in view; None where not recorded (datasets
+            written before it).
     """
 
     time: float
@@ -58,6 +61,7 @@ class Frame:
     truth: Truth | None = None
     object_appearance: np.ndarray | None = None
     torso_camera: np.ndarray | None = None
+    human_box: np.ndarray | None = None
 
     def without_truth(self) -> Frame:
         """A copy with the ground truth removed (what a predictor may see)."""

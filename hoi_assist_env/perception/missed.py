@@ -7,7 +7,8 @@ of the episode).
 - an object whose box or position is not finite, or whose flag is not a plain yes, is not seen in
   this frame: ``visible`` False, NaN box and position (the stream's own "not seen");
 - ``held`` entries outside the vocabulary's object indices are an empty hand (-1);
-- a non-finite appearance row is "not seen" already (NaN rows) and stays as it is.
+- a non-finite appearance row is "not seen" already (NaN rows) and stays as it is;
+- a human box with any non-finite value is not seen: all NaN.
 
 A frame whose clock is not finite is refused: the time is what blind predictors read.
 """
@@ -46,7 +47,15 @@ class MissedDetections:
         n_objects = visible.shape[0]
         held_ok = (held >= -1) & (held < n_objects)
         bad_3d, bad_2d = ~np.isfinite(s3), ~np.isfinite(s2)
-        clean = not bad_3d.any() and not bad_2d.any() and np.array_equal(seen, visible) and held_ok.all()
+        box = frame.human_box
+        box_bad = box is not None and not np.isfinite(box).all() and not np.isnan(box).all()
+        clean = (
+            not bad_3d.any()
+            and not bad_2d.any()
+            and np.array_equal(seen, visible)
+            and held_ok.all()
+            and not box_bad
+        )
         self._joints_3d = _held(s3, bad_3d, self._joints_3d)
         self._joints_2d = _held(s2, bad_2d, self._joints_2d)
         if clean:
@@ -59,6 +68,7 @@ class MissedDetections:
             object_positions=np.where(seen[:, None], positions, np.nan),
             object_visible=seen,
             held=np.where(held_ok, held, -1),
+            human_box=np.full(4, np.nan, dtype=np.float32) if box_bad else box,
         )
 
 

@@ -4,6 +4,9 @@ Object boxes are the image bounds of the projected corners of each object's geom
 boxes (precomputed in the body frame, so a frame costs one vectorised transform). Visibility:
 inside the image, and -- with occlusion on -- a ray from the camera to the object's centre or
 top reaches the object before any other geom (the avatar's arms are what usually block it).
+The human's box -- what a person detector gives -- is built the same way from every geom of
+the avatar (never occluded, never missed), with the box noise drawn from a generator of its own
+(spawned from the stream's, so that adding it left every other value's draws as they were).
 """
 
 from __future__ import annotations
@@ -75,8 +78,28 @@ class PerceptionStream:
             else np.zeros((0, 3))
         )
         self._object_geom_sets = [set(idx.object_geoms(n).tolist()) for n in present]
+        human_geoms = idx.human_geoms()
+        self._human_corners = geom_corners_in_body(m, human_geoms)
+        self._human_corner_body = np.repeat(m.geom_bodyid[human_geoms], 8).astype(np.int64)
+        self._human_rng = _spawned(self.rng)
         self._n = len(OBJECTS)
         self._ray_geom = np.zeros(1, dtype=np.int32)
+
+    def _observe_human_box(self) -> np.ndarray:
+        """(4,) the avatar's box x_min, y_min, x_max, y_max in pixels (clipped to the image, with
+        the box noise), NaN when it is not in view."""
+        d = self.world.data
+        rot = d.xmat[self._human_corner_body].reshape(-1, 3, 3)
+        corners = np.einsum("nij,nj->ni", rot, self._human_corners) + d.xpos[self._human_corner_body]
+        pix, depth = self.camera.project(corners)
+        size = np.array([self.camera.width, self.camera.height], dtype=np.float64)
+        lo, hi = np.clip(pix.min(axis=0), 0.0, size), np.clip(pix.max(axis=0), 0.0, size)
+        if not np.all(depth > 0.05) or np.any(hi - lo < 1.0):
+            return np.full(4, np.nan)
+        box = np.concatenate([lo, hi])
+        if self.noise.box_sigma_px:
+            box = box + self._human_rng.normal(0.0, self.noise.box_sigma_px, 4)
+        return box
 
     def _line_of_sight(self, target: np.ndarray, slot: int) -> bool:
         m, d = self.world.model, self.world.data
@@ -172,4 +195,14 @@ class PerceptionStream:
             held=held_ids,
             truth=truth,
             torso_camera=((torso - self.camera.position) @ self.sensor_axes).astype(np.float32),
+            human_box=self._observe_human_box().astype(np.float32),
         )
+
+
+def _spawned(rng: np.random.Generator) -> np.random.Generator:
+    """An independent child of ``rng`` that leaves ``rng``'s own draws unchanged (a generator
+    without a seed sequence to spawn from gets a fixed-seed child)."""
+    try:
+        return rng.spawn(1)[0]
+    except (TypeError, ValueError, AttributeError):
+        return np.random.default_rng(0)

@@ -122,6 +122,12 @@ class Predictor(Protocol):
 
     def fit(self, episodes: Sequence[Episode]) -> None: ...
 
+    @classmethod
+    def upgraded_config(cls, config: dict) -> dict:
+        """A checkpoint's configuration in this version's terms (the options added since it was
+        written, at the values it was trained with); unchanged by default."""
+        return config
+
     def save(self, path: str | Path) -> None: ...
 
     def load(self, path: str | Path) -> None: ...
@@ -210,6 +216,12 @@ class BasePredictor(ABC):
     def _restore(self, arrays: dict[str, np.ndarray]) -> None:  # noqa: B027 - optional hook
         """Take back the arrays of :meth:`_state` (nothing for stateless predictors)."""
 
+    @classmethod
+    def upgraded_config(cls, config: dict) -> dict:
+        """A checkpoint's configuration in this version's terms (the options added since it was
+        written, at the values it was trained with); unchanged by default."""
+        return config
+
     def save(self, path: str | Path) -> None:
         """Write ``path`` (arrays, see ``checkpoint_format``) and its ``.json`` metadata."""
         from hoi_assist_env.predictors.checkpoint import save_checkpoint
@@ -224,6 +236,7 @@ class BasePredictor(ABC):
         from hoi_assist_env.predictors.checkpoint import CheckpointError, load_checkpoint
 
         config, arrays = load_checkpoint(path, self.name, self.checkpoint_format)
+        config = type(self).upgraded_config(config)
         fresh = type(self).__new__(type(self))
         try:
             fresh.__init__(**config)

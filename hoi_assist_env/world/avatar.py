@@ -31,6 +31,8 @@ from hoi_assist_env.world.collision import CONAFFINITY, HUMAN
 
 #: Skeleton sites, one per observed joint, in the observed skeleton's order.
 SKELETON_SITES: tuple[str, ...] = SKELETON_JOINTS
+#: the avatar's root body: every body of the avatar is in its subtree
+AVATAR_ROOT_BODY = "human_pelvis"
 
 SIDES = ("r", "l")
 
@@ -145,7 +147,7 @@ def _add_pelvis_and_legs(spec: mujoco.MjSpec, body: BodyProfile, pelvis_pos: np.
     H = body.height_m
     trousers = list(TROUSERS_RGBA)
     hip_half = 0.5 * body.length("hip_width")
-    pelvis = spec.worldbody.add_body(name="human_pelvis", pos=list(pelvis_pos))
+    pelvis = spec.worldbody.add_body(name=AVATAR_ROOT_BODY, pos=list(pelvis_pos))
     pelvis.gravcomp = 1.0
     _geom(
         pelvis,

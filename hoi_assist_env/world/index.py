@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from hoi_assist_env.world.avatar import HUMAN_JOINTS, SKELETON_SITES
+from hoi_assist_env.world.avatar import AVATAR_ROOT_BODY, HUMAN_JOINTS, SKELETON_SITES
 from hoi_assist_env.world.yumi import (
     ARM_JOINTS,
     BASE_JOINTS,
@@ -139,6 +139,12 @@ class WorldIndex:
 
     def qpos_adr(self, joint: str) -> int:
         return int(self.model.jnt_qposadr[self.joint(joint)])
+
+    def human_geoms(self) -> np.ndarray:
+        """(n,) ids, ascending, of the avatar's geoms: those of the bodies under its root body
+        (whatever their collision settings)."""
+        root = self.body(AVATAR_ROOT_BODY)
+        return np.flatnonzero(self.model.body_rootid[self.model.geom_bodyid] == root)
 
     def object_geoms(self, name: str) -> np.ndarray:
         """Geom ids of object ``name`` (KeyError listing the objects present)."""

@@ -155,3 +155,30 @@ def test_video_option_renders_each_episode_with_the_truth(tmp_path):
     first = reader.get_data(0)
     assert first.shape == (480, 640, 3)
     assert first[:14].mean() < 60 and first[3:14, 6:200].max() > 200  # the caption band and its text
+
+
+def test_the_human_box_is_recorded_and_optional(dataset_dir, tmp_path):
+    meta = json.loads((dataset_dir / "metadata.json").read_text())
+    assert "human_box" in meta["arrays"]
+    episode = load_dataset(dataset_dir).episodes[0]
+    box = episode.human_box
+    assert box.shape == (episode.n_frames, 4) and box.dtype == np.float32
+    assert np.all(box[:, 2:] > box[:, :2]), "x_max > x_min and y_max > y_min"
+    assert next(episode.frames()).human_box.shape == (4,)
+
+    older = _copy(dataset_dir, tmp_path / "older")  # as written before the box existed
+    for file in (older / "episodes").glob("*.npz"):
+        arrays = dict(np.load(file))
+        arrays.pop("human_box")
+        np.savez(file, **arrays)
+    old = load_dataset(older).episodes[0]
+    assert old.human_box is None and next(old.frames()).human_box is None
+    np.testing.assert_array_equal(old.skeleton_2d, episode.skeleton_2d)
+
+    partial = _copy(dataset_dir, tmp_path / "partial")
+    file = sorted((partial / "episodes").glob("*.npz"))[0]
+    arrays = dict(np.load(file))
+    arrays["human_box"][3, 1] = np.nan
+    np.savez(file, **arrays)
+    with pytest.raises(DatasetError, match="human_box rows must be all finite or all NaN"):
+        load_dataset(partial)

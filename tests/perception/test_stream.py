@@ -89,3 +89,17 @@ def test_truth_is_kept_apart(world):
     np.testing.assert_array_equal(frame.held, [OBJECTS.index("mug"), -1])
     with pytest.raises(ValueError, match="valid"):
         NoiseModel.named("loud")
+
+
+def test_the_human_box_holds_the_skeleton_and_leaves_the_other_draws_alone(world):
+    frame = PerceptionStream(world, NoiseModel.clean()).observe(0.0)
+    x0, y0, x1, y1 = frame.human_box
+    assert 0 <= x0 < x1 <= 640 and 0 <= y0 < y1 <= 480
+    joints = frame.skeleton_2d
+    assert np.all((joints >= [x0, y0]) & (joints <= [x1, y1])), "the body's box holds its joints"
+    # its noise comes from a spawned generator: the stream's own draws are those without it
+    from hoi_assist_env.perception.stream import _spawned
+
+    a, b = np.random.default_rng(7), np.random.default_rng(7)
+    child = _spawned(a)
+    assert a.random() == b.random() and child.random() != np.random.default_rng(7).random()

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from hoi_assist_env.data import load_dataset
+from hoi_assist_env.data.episode import ARRAY_SPECS, OPTIONAL_ARRAY_SPECS
 from hoi_assist_env.data.storage import DatasetError
 
 
@@ -108,19 +109,7 @@ def test_a_visible_object_without_a_finite_box_and_a_zero_frame_episode_are_refu
     _edit_arrays(copy, file, object_boxes=_nan_at((frame, obj, 0)))
     with pytest.raises(DatasetError, match="object_boxes of a visible object"):
         load_dataset(copy)
-    empty = {
-        name: (lambda a: a[:0])
-        for name in (
-            "time",
-            "skeleton_3d",
-            "skeleton_2d",
-            "object_boxes",
-            "object_positions",
-            "object_visible",
-            "held",
-            "labels",
-        )
-    }
+    empty = {name: (lambda a: a[:0]) for name in (*ARRAY_SPECS, *OPTIONAL_ARRAY_SPECS)}
     _edit_arrays(copy, file, **empty)
     meta["episodes"][0]["n_frames"] = 0
     _write_meta(copy, meta)

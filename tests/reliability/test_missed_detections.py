@@ -26,6 +26,16 @@ def _frame(t: float, **fields) -> Frame:
     return Frame(**{**base, **fields})
 
 
+def test_a_human_box_with_a_bad_value_is_not_seen():
+    clean = MissedDetections()
+    good = _frame(0.0, human_box=np.array([10.0, 20.0, 30.0, 40.0]))
+    assert clean(good) is good
+    unseen = _frame(0.1, human_box=np.full(4, np.nan))
+    assert clean(unseen) is unseen  # all NaN already means "not seen"
+    out = clean(_frame(0.2, human_box=np.array([10.0, np.inf, 30.0, 40.0])))
+    assert np.isnan(out.human_box).all()
+
+
 def test_a_missed_joint_keeps_its_last_position_and_a_bad_object_is_not_seen():
     clean = MissedDetections()
     first = _frame(0.0)

@@ -3,7 +3,8 @@
 Nodes (D = 29): the K = 11 skeleton joints in :data:`~hoi_assist_env.skeleton.SKELETON_JOINTS`
 order (the upper body of the seated avatar: head, neck, torso, shoulders, elbows, hands, hips),
 then two box corners per vocabulary object, ``(x_min, y_min)`` and ``(x_max, y_max)``, in
-:data:`~hoi_assist_env.vocabulary.OBJECTS` order.
+:data:`~hoi_assist_env.vocabulary.OBJECTS` order. With the human's box (the two-level variant,
+D = 31, :data:`N_NODES_WITH_BOX`), its two corners come right after the joints.
 
 Channels (C = 5) per node and frame: ``x, y`` -- observer pixels divided by the image width and
 height (so in [0, 1] inside the image) -- ``vx, vy`` -- the same positions' frame differences,
@@ -24,6 +25,9 @@ from hoi_assist_env.vocabulary import OBJECTS
 
 N_JOINTS = len(SKELETON_JOINTS)
 N_NODES = N_JOINTS + 2 * len(OBJECTS)
+#: the human's nodes with its box: the joints, then the box's two corners
+N_HUMAN_NODES_WITH_BOX = N_JOINTS + 2
+N_NODES_WITH_BOX = N_NODES + 2
 N_CHANNELS = 5
 CHANNELS = ("x", "y", "vx", "vy", "present")
 
@@ -33,6 +37,7 @@ def node_positions(
     object_boxes: np.ndarray,
     object_visible: np.ndarray,
     image_size: tuple[int, int],
+    human_box: np.ndarray | None = None,
 ) -> np.ndarray:
     """(T, D, 2) node positions normalised by the image size; NaN where a node is not seen.
 
@@ -41,6 +46,7 @@ def node_positions(
         object_boxes: (T, O, 4) boxes x_min, y_min, x_max, y_max in pixels (NaN when unseen).
         object_visible: (T, O) detection flags.
         image_size: (width, height) of the observer image, pixels.
+        human_box: (T, 4) the human's box in pixels (NaN when unseen), or None: no box nodes.
     """
     width, height = image_size
     skeleton = np.asarray(skeleton_2d, dtype=np.float64)
@@ -48,7 +54,10 @@ def node_positions(
     visible = np.asarray(object_visible, dtype=bool)
     boxes[~visible] = np.nan
     corners = boxes.reshape(boxes.shape[0], -1, 2)  # (T, 2 O, 2): (x_min, y_min), (x_max, y_max), ...
-    positions = np.concatenate([skeleton, corners], axis=1)
+    parts = [skeleton, corners]
+    if human_box is not None:
+        parts.insert(1, np.asarray(human_box, dtype=np.float64).reshape(-1, 2, 2))
+    positions = np.concatenate(parts, axis=1)
     return positions / np.array([width, height], dtype=np.float64)
 
 

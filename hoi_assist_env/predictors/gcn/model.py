@@ -104,6 +104,32 @@ class Branch(nn.Module):
         return self.fc2(torch.relu(self.fc1(h)))
 
 
+def geometry_level(
+    in_channels: int, embed_dim: int, adjacency_dim: int, gcn_dim: int, gcn_layers: int
+) -> tuple[NodeEmbedding, LearnedAdjacency, nn.ModuleList]:
+    """Stages 1-3's modules (Eqs. 1-3), built in this order: node embedding, adjacency, the
+    ``gcn_layers`` graph convolutions sharing it (the two networks of ``gcn`` both start so)."""
+    if gcn_layers < 1:
+        raise ValueError(f"gcn_layers must be >= 1, got {gcn_layers}")
+    dims = [embed_dim] + [gcn_dim] * gcn_layers
+    return (
+        NodeEmbedding(in_channels, embed_dim),
+        LearnedAdjacency(embed_dim, adjacency_dim),
+        nn.ModuleList(GraphConvolution(a, b) for a, b in zip(dims[:-1], dims[1:])),
+    )
+
+
+def run_geometry_level(
+    embedding: NodeEmbedding, adjacency: LearnedAdjacency, layers: nn.ModuleList, nodes: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """(..., D, C) node features -> ((..., D, G) graph features, (..., D, D) adjacency)."""
+    m = embedding(nodes)
+    a = adjacency(m)
+    for layer in layers:
+        m = layer(a, m)
+    return m, a
+
+
 class GeometricGCN(nn.Module):
     """The whole network; see the module docstring for each stage and its shapes."""
 
@@ -122,12 +148,9 @@ class GeometricGCN(nn.Module):
         bidirectional: bool = False,
     ) -> None:
         super().__init__()
-        if gcn_layers < 1:
-            raise ValueError(f"gcn_layers must be >= 1, got {gcn_layers}")
-        self.embedding = NodeEmbedding(in_channels, embed_dim)
-        self.adjacency = LearnedAdjacency(embed_dim, adjacency_dim)
-        dims = [embed_dim] + [gcn_dim] * gcn_layers
-        self.gcn = nn.ModuleList(GraphConvolution(a, b) for a, b in zip(dims[:-1], dims[1:]))
+        self.embedding, self.adjacency, self.gcn = geometry_level(
+            in_channels, embed_dim, adjacency_dim, gcn_dim, gcn_layers
+        )
         self.frame = nn.Linear(n_nodes * gcn_dim, frame_dim)
         self.frame_norm = nn.LayerNorm(frame_dim)
         self.dropout = nn.Dropout(dropout)
@@ -166,11 +189,7 @@ class GeometricGCN(nn.Module):
 
     def encode_frames(self, nodes: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(B, T, D, C) node features -> ((B, T, F) frame features, (B, T, D, D) adjacency)."""
-        embedded = self.embedding(nodes)
-        adjacency = self.adjacency(embedded)
-        m = embedded
-        for layer in self.gcn:
-            m = layer(adjacency, m)
+        m, adjacency = run_geometry_level(self.embedding, self.adjacency, self.gcn, nodes)
         frames = torch.relu(self.frame_norm(self.frame(m.flatten(-2))))
         return self.dropout(frames), adjacency
 

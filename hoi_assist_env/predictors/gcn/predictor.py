@@ -50,7 +50,9 @@ from hoi_assist_env.predictors.base import NO_PREDICTION, BasePredictor, Predict
 from hoi_assist_env.predictors.gcn import training
 from hoi_assist_env.predictors.gcn.features import (
     N_CHANNELS,
+    N_HUMAN_NODES_WITH_BOX,
     N_NODES,
+    N_NODES_WITH_BOX,
     FeatureScaler,
     node_features,
     node_positions,
@@ -60,10 +62,17 @@ from hoi_assist_env.predictors.gcn.targets import (
     ACTION_OF_LABEL,
     OBJECT_OF_LABEL,
 )
-from hoi_assist_env.vocabulary import LABELS
+from hoi_assist_env.predictors.gcn.two_level import TwoLevelGCN
+from hoi_assist_env.vocabulary import LABELS, OBJECTS
 
 N_LABELS = len(LABELS)
 TEMPORAL = ("causal", "bidirectional")
+#: the networks: the light geometric graph + GRU (``model.py``) and the two-level 2G-GCN (``two_level.py``)
+VARIANTS = ("geometric_gru", "2g_gcn")
+#: "joint": one network trains every branch; "separate": a detector and a predictor network
+TRAINING = ("joint", "separate")
+#: the training each variant gets when ``training`` is not given
+DEFAULT_TRAINING = {"geometric_gru": "joint", "2g_gcn": "separate"}
 
 
 def resolve_device(device: str) -> torch.device:
@@ -79,20 +88,25 @@ def resolve_device(device: str) -> torch.device:
     raise ValueError(f"unknown device {device!r}; valid: 'auto', 'cpu', 'cuda', 'cuda:N'")
 
 
-def _episode_arrays(frames: Sequence[Frame]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _episode_arrays(frames: Sequence[Frame]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
+    """Skeleton pixels, object boxes, visibility and human boxes (None unless every frame has one)."""
+    boxes = [f.human_box for f in frames]
     return (
         np.stack([f.skeleton_2d for f in frames]),
         np.stack([f.object_boxes for f in frames]),
         np.stack([f.object_visible for f in frames]),
+        None if any(b is None for b in boxes) else np.stack(boxes),
     )
 
 
 def _check_options(
     temporal: str,
+    variant: str,
+    training_mode: str,
     sizes: dict[str, int],
     dropout: float,
     smoothing: float,
-    rates: tuple[float, float, float, float, float],
+    rates: tuple[float, float, float, float, float, float],
     validation_subjects: int,
     augment: tuple[float, float],
     threads: int,
@@ -100,11 +114,17 @@ def _check_options(
 ) -> None:
     """A ``ValueError`` naming the first option of :class:`GCNPredictor` out of its range
     (``sizes``: name -> value of the positive integer options; ``rates``: learning rate,
-    weight decay, horizon weight, crop seconds, need weight; ``augment``: scale, shift)."""
-    learning_rate, weight_decay, horizon_weight, crop_s, need_weight = rates
+    weight decay, horizon weight, crop seconds, need weight, segmentation weight;
+    ``augment``: scale, shift)."""
     augment_scale, augment_shift = augment
     if temporal not in TEMPORAL:
         raise ValueError(f"temporal must be one of {list(TEMPORAL)}, got {temporal!r}")
+    if variant not in VARIANTS:
+        raise ValueError(f"variant must be one of {list(VARIANTS)}, got {variant!r}")
+    if training_mode not in TRAINING:
+        raise ValueError(
+            f"training must be one of {list(TRAINING)} (or None: the variant's default), got {training_mode!r}"
+        )
     for key, value in sizes.items():
         if int(value) != value or value < 1:
             raise ValueError(f"{key} must be a positive integer, got {value!r}")
@@ -112,9 +132,14 @@ def _check_options(
         raise ValueError(f"dropout must be in [0, 1), got {dropout}")
     if not 0.0 < smoothing <= 1.0:
         raise ValueError(f"smoothing must be in (0, 1], got {smoothing}")
-    if learning_rate <= 0 or weight_decay < 0 or horizon_weight < 0 or crop_s <= 0 or need_weight < 0:
+    learning_rate, weight_decay, horizon_weight, crop_s, need_weight, segmentation_weight = rates
+    if (
+        min(weight_decay, horizon_weight, need_weight, segmentation_weight) < 0
+        or min(learning_rate, crop_s) <= 0
+    ):
         raise ValueError(
-            "learning_rate and crop_s must be > 0, weight_decay, horizon_weight and need_weight >= 0"
+            "learning_rate and crop_s must be > 0, weight_decay, horizon_weight, need_weight and "
+            "segmentation_weight >= 0"
         )
     if int(validation_subjects) != validation_subjects or validation_subjects < 0:
         raise ValueError(f"validation_subjects must be a non-negative integer, got {validation_subjects!r}")
@@ -140,6 +165,8 @@ class GCNPredictor(BasePredictor):
         self,
         commit_threshold: float = 0.5,
         temporal: str = "causal",
+        variant: str = "geometric_gru",
+        training: str | None = None,
         embed_dim: int = 16,
         adjacency_dim: int = 8,
         gcn_dim: int = 16,
@@ -147,6 +174,9 @@ class GCNPredictor(BasePredictor):
         frame_dim: int = 128,
         hidden: int = 64,
         head_dim: int = 64,
+        entity_dim: int = 32,
+        segment_dim: int = 32,
+        message_dim: int = 16,
         dropout: float = 0.2,
         epochs: int = 40,
         patience: int = 10,
@@ -157,6 +187,7 @@ class GCNPredictor(BasePredictor):
         validation_subjects: int = 1,
         horizon_weight: float = 0.1,
         need_weight: float = 1.0,
+        segmentation_weight: float = 1.0,
         augment_scale: float = 0.1,
         augment_shift: float = 0.03,
         smoothing: float = 0.3,
@@ -167,8 +198,11 @@ class GCNPredictor(BasePredictor):
         progress: bool = True,
     ) -> None:
         super().__init__(commit_threshold)
+        training_mode = DEFAULT_TRAINING.get(variant, "joint") if training is None else training
         _check_options(
             temporal,
+            variant,
+            training_mode,
             {
                 "embed_dim": embed_dim,
                 "adjacency_dim": adjacency_dim,
@@ -177,13 +211,16 @@ class GCNPredictor(BasePredictor):
                 "frame_dim": frame_dim,
                 "hidden": hidden,
                 "head_dim": head_dim,
+                "entity_dim": entity_dim,
+                "segment_dim": segment_dim,
+                "message_dim": message_dim,
                 "epochs": epochs,
                 "patience": patience,
                 "batch_size": batch_size,
             },
             dropout,
             smoothing,
-            (learning_rate, weight_decay, horizon_weight, crop_s, need_weight),
+            (learning_rate, weight_decay, horizon_weight, crop_s, need_weight, segmentation_weight),
             validation_subjects,
             (augment_scale, augment_shift),
             threads,
@@ -191,6 +228,8 @@ class GCNPredictor(BasePredictor):
         )
         self.options = {
             "temporal": temporal,
+            "variant": variant,
+            "training": training_mode,
             "embed_dim": int(embed_dim),
             "adjacency_dim": int(adjacency_dim),
             "gcn_dim": int(gcn_dim),
@@ -198,6 +237,9 @@ class GCNPredictor(BasePredictor):
             "frame_dim": int(frame_dim),
             "hidden": int(hidden),
             "head_dim": int(head_dim),
+            "entity_dim": int(entity_dim),
+            "segment_dim": int(segment_dim),
+            "message_dim": int(message_dim),
             "dropout": float(dropout),
             "epochs": int(epochs),
             "patience": int(patience),
@@ -208,6 +250,7 @@ class GCNPredictor(BasePredictor):
             "validation_subjects": int(validation_subjects),
             "horizon_weight": float(horizon_weight),
             "need_weight": float(need_weight),
+            "segmentation_weight": float(segmentation_weight),
             "augment_scale": float(augment_scale),
             "augment_shift": float(augment_shift),
             "smoothing": float(smoothing),
@@ -222,7 +265,11 @@ class GCNPredictor(BasePredictor):
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(self.options["seed"])
             self.model = self._build_model()
-        self.scaler = FeatureScaler()
+            #: the current-tuple network when detection is trained apart, else None
+            self.detector: torch.nn.Module | None = (
+                self._build_model() if self.options["training"] == "separate" else None
+            )
+        self.scaler = FeatureScaler(N_NODES_WITH_BOX if self.reads_human_box else N_NODES)
         self.label_mask = np.ones(N_LABELS, dtype=bool)
         self.history: dict = {"train_loss": [], "validation_loss": [], "best_epoch": -1, "validation": []}
         self.train_time_s = 0.0
@@ -232,33 +279,74 @@ class GCNPredictor(BasePredictor):
     def config(self) -> dict:
         return {**super().config(), **self.options}
 
-    def _build_model(self) -> GeometricGCN:
+    @classmethod
+    def upgraded_config(cls, config: dict) -> dict:
+        """A checkpoint written before the ``variant`` option holds the light model, jointly trained."""
+        if "variant" in config:
+            return config
+        return {**config, "variant": "geometric_gru", "training": "joint"}
+
+    def _build_model(self) -> torch.nn.Module:
         o = self.options
+        shared = {
+            key: o[key]
+            for key in (
+                "embed_dim",
+                "adjacency_dim",
+                "gcn_dim",
+                "gcn_layers",
+                "hidden",
+                "head_dim",
+                "dropout",
+            )
+        }
+        if o["variant"] == "2g_gcn":
+            return TwoLevelGCN(
+                N_HUMAN_NODES_WITH_BOX,
+                len(OBJECTS),
+                N_CHANNELS,
+                entity_dim=o["entity_dim"],
+                segment_dim=o["segment_dim"],
+                message_dim=o["message_dim"],
+                bidirectional=self.offline,
+                **shared,
+            ).to(self.device)
         return GeometricGCN(
-            N_NODES,
-            N_CHANNELS,
-            embed_dim=o["embed_dim"],
-            adjacency_dim=o["adjacency_dim"],
-            gcn_dim=o["gcn_dim"],
-            gcn_layers=o["gcn_layers"],
-            frame_dim=o["frame_dim"],
-            hidden=o["hidden"],
-            head_dim=o["head_dim"],
-            dropout=o["dropout"],
-            bidirectional=self.offline,
+            N_NODES, N_CHANNELS, frame_dim=o["frame_dim"], bidirectional=self.offline, **shared
         ).to(self.device)
 
     # ------------------------------------------------------------------ features
-    def _raw_features(self, skeleton_2d, object_boxes, object_visible, previous=None) -> np.ndarray:
-        positions = node_positions(
-            skeleton_2d, object_boxes, object_visible, tuple(self.options["image_size"])
+    @property
+    def reads_human_box(self) -> bool:
+        """Whether the network has the human's box nodes (the two-level variant)."""
+        return self.options["variant"] == "2g_gcn"
+
+    def _positions(self, skeleton_2d, object_boxes, object_visible, human_box) -> np.ndarray:
+        """(T, D, 2) normalised node positions (``features.node_positions``) for this variant."""
+        if not self.reads_human_box:
+            human_box = None
+        elif human_box is None:
+            raise ValueError(
+                "the gcn variant '2g_gcn' reads the human's box (Frame.human_box, a dataset's "
+                "human_box array), which these frames lack: they were recorded before it existed; "
+                "record the dataset again with this version (hoi-assist dataset ...) or use "
+                "variant='geometric_gru'"
+            )
+        return node_positions(
+            skeleton_2d, object_boxes, object_visible, tuple(self.options["image_size"]), human_box
         )
-        return node_features(positions, previous)
+
+    def _raw_features(self, skeleton_2d, object_boxes, object_visible, human_box=None) -> np.ndarray:
+        return node_features(self._positions(skeleton_2d, object_boxes, object_visible, human_box))
+
+    def _episode_raw(self, episode: Episode) -> np.ndarray:
+        return self._raw_features(
+            episode.skeleton_2d, episode.object_boxes, episode.object_visible, episode.human_box
+        )
 
     def episode_features(self, episode: Episode) -> np.ndarray:
         """(T, D, C) standardised node features of a recorded episode (after ``fit``)."""
-        raw = self._raw_features(episode.skeleton_2d, episode.object_boxes, episode.object_visible)
-        return self.scaler(raw)
+        return self.scaler(self._episode_raw(episode))
 
     # ------------------------------------------------------------------ training
     def fit(self, episodes: Sequence[Episode]) -> None:
@@ -269,7 +357,7 @@ class GCNPredictor(BasePredictor):
         start_time = time.perf_counter()
         o = self.options
         train_idx, val_idx, held = training.split_subjects(episodes, o["validation_subjects"], o["seed"])
-        raws = [self._raw_features(e.skeleton_2d, e.object_boxes, e.object_visible) for e in episodes]
+        raws = [self._episode_raw(e) for e in episodes]
         self.scaler.fit([raws[i] for i in train_idx])
         seen = np.unique(np.concatenate([e.labels for e in episodes]))
         self.label_mask = np.zeros(N_LABELS, dtype=bool)
@@ -277,13 +365,46 @@ class GCNPredictor(BasePredictor):
         targets = [training.target_tensors(e) for e in episodes]
         train = [(torch.from_numpy(raws[i].astype(np.float32)), targets[i]) for i in train_idx]
         val = [(torch.from_numpy(self.scaler(raws[i])), targets[i]) for i in val_idx]
+        objectives = self._objectives()
         self.model, history = training.train_network(
-            self._build_model, train, val, self.scaler, self.options, self.device, held
+            self._build_model, train, val, self.scaler, o, self.device, held, objectives[0], o["seed"]
         )
+        if self.detector is not None:
+            self.detector, detector_history = training.train_network(
+                self._build_model, train, val, self.scaler, o, self.device, held, objectives[1], o["seed"] + 1
+            )
+            history = {**history, "detector": detector_history}
         self.history = history
         self.train_time_s = time.perf_counter() - start_time
         self.fitted = True
         self.reset()
+
+    def _objectives(self) -> tuple[training.Objective, training.Objective | None]:
+        """What the main network and the detector (None when trained jointly) are trained on."""
+        o = self.options
+        segmentation = o["segmentation_weight"] if o["variant"] == "2g_gcn" else 0.0
+        if o["training"] == "joint":
+            return training.Objective(HEADS, o["horizon_weight"], o["need_weight"], segmentation), None
+        return (
+            training.Objective(HEADS[2:], o["horizon_weight"], o["need_weight"], segmentation),
+            training.Objective(HEADS[:2], 0.0, 0.0, segmentation),
+        )
+
+    def _run_networks(self, x: torch.Tensor, state=None) -> tuple[dict[str, torch.Tensor], object]:
+        """The network(s) on (1, T, D, C) features: their outputs (the detector's current-tuple
+        branches in place of the main network's when detection is trained apart) and the state
+        that continues the sequence (the detector's paired with the main one's)."""
+        if self.detector is None:
+            return self.model(x, state)
+        main_state, detector_state = (None, None) if state is None else state
+        outputs, main_state = self.model(x, main_state)
+        detected, detector_state = self.detector(x, detector_state)
+        outputs = {
+            **outputs,
+            "current_action": detected["current_action"],
+            "current_object": detected["current_object"],
+        }
+        return outputs, (main_state, detector_state)
 
     # ------------------------------------------------------------------ read-out
     def _decode(self, probs: dict[str, np.ndarray], horizon: np.ndarray) -> list[Prediction]:
@@ -339,7 +460,7 @@ class GCNPredictor(BasePredictor):
     # ------------------------------------------------------------------ online / offline
     def reset(self) -> None:
         super().reset()
-        self._hidden: torch.Tensor | None = None
+        self._hidden: object = None  # the network state(s) carried from frame to frame
         self._previous: np.ndarray | None = None
         self._ema: dict[str, np.ndarray] = {}
 
@@ -354,17 +475,17 @@ class GCNPredictor(BasePredictor):
                 "this gcn predictor is bidirectional (temporal='bidirectional'): it needs the whole "
                 "sequence, so use predict_sequence(); for online use train temporal='causal'"
             )
-        positions = node_positions(
+        positions = self._positions(
             frame.skeleton_2d[None],
             frame.object_boxes[None],
             frame.object_visible[None],
-            tuple(self.options["image_size"]),
+            None if frame.human_box is None else frame.human_box[None],
         )
         raw = node_features(positions, self._previous)
         self._previous = positions[0]
         x = torch.from_numpy(self.scaler(raw)).to(self.device)[None]
         with torch.inference_mode(), training.torch_threads(self.options["threads"]):
-            outputs, self._hidden = self.model(x, self._hidden)
+            outputs, self._hidden = self._run_networks(x, self._hidden)
             probs = self._distributions(outputs)
             horizon = outputs["horizon"][0].double().cpu().numpy()
         return self._decode(self._smooth(probs), horizon)[0]
@@ -381,7 +502,7 @@ class GCNPredictor(BasePredictor):
         raw = self._raw_features(*_episode_arrays([self._missed(f) for f in frames]))
         x = torch.from_numpy(self.scaler(raw)).to(self.device)[None]
         with torch.inference_mode(), training.torch_threads(self.options["threads"]):
-            outputs, _ = self.model(x)
+            outputs, _ = self._run_networks(x)
             probs = self._distributions(outputs)
             horizon = outputs["horizon"][0].double().cpu().numpy()
         return self._decode(self._smooth(probs), horizon)
@@ -391,13 +512,17 @@ class GCNPredictor(BasePredictor):
         self._require_fitted()
         x = torch.from_numpy(self.episode_features(episode)).to(self.device)[None]
         with torch.inference_mode(), training.torch_threads(self.options["threads"]):
-            outputs, _ = self.model(x)
+            outputs, _ = self._run_networks(x)
         return {k: v[0].cpu().numpy() for k, v in outputs.items()}
 
     # ------------------------------------------------------------------ checkpoints
     def _state(self) -> dict[str, np.ndarray]:
         self._require_fitted()
         arrays = {f"model.{k}": v.detach().cpu().numpy() for k, v in self.model.state_dict().items()}
+        if self.detector is not None:
+            arrays.update(
+                {f"detector.{k}": v.detach().cpu().numpy() for k, v in self.detector.state_dict().items()}
+            )
         arrays.update(
             {
                 "scaler.mean": self.scaler.mean,
@@ -410,25 +535,34 @@ class GCNPredictor(BasePredictor):
                 "train_time_s": np.array([self.train_time_s]),
             }
         )
+        if "detector" in self.history:
+            d = self.history["detector"]
+            arrays["history.detector.train_loss"] = np.asarray(d["train_loss"], dtype=np.float64)
+            arrays["history.detector.validation_loss"] = np.asarray(d["validation_loss"], dtype=np.float64)
+            arrays["history.detector.best_epoch"] = np.array([d["best_epoch"]], dtype=np.int64)
         return arrays
 
     def _restore(self, arrays: dict[str, np.ndarray]) -> None:
         from hoi_assist_env.predictors.checkpoint import CheckpointError
 
-        state = {
-            k[len("model.") :]: torch.from_numpy(np.array(v))
-            for k, v in arrays.items()
-            if k.startswith("model.")
-        }
-        missing = sorted(set(self.model.state_dict()) - set(state))
-        if missing:
-            raise CheckpointError(
-                f"this gcn checkpoint lacks the weights {missing[:4]}{' ...' if len(missing) > 4 else ''}: "
-                "it was written by an older version of the predictor (before the need head); train it "
-                "again (hoi-assist benchmark prediction or fit) and save"
-            )
-        self.model.load_state_dict(state)
-        self.model.eval()
+        for prefix, network in (("model.", self.model), ("detector.", self.detector)):
+            if network is None:
+                continue
+            state = {
+                k[len(prefix) :]: torch.from_numpy(np.array(v))
+                for k, v in arrays.items()
+                if k.startswith(prefix)
+            }
+            missing = sorted(set(network.state_dict()) - set(state))
+            if missing:
+                raise CheckpointError(
+                    f"this gcn checkpoint lacks the weights {prefix}{missing[0]}"
+                    f"{f' and {len(missing) - 1} more' if len(missing) > 1 else ''}: it was written by an "
+                    "older version of the predictor (before the need head) or for another variant; train "
+                    "it again (hoi-assist benchmark prediction or fit) and save"
+                )
+            network.load_state_dict(state)
+            network.eval()
         self.scaler.mean = np.asarray(arrays["scaler.mean"], dtype=np.float64)
         self.scaler.std = np.asarray(arrays["scaler.std"], dtype=np.float64)
         self.label_mask = np.asarray(arrays["label_mask"]).astype(bool)
@@ -438,6 +572,13 @@ class GCNPredictor(BasePredictor):
             "best_epoch": int(arrays["history.best_epoch"][0]),
             "validation": [int(v) for v in arrays["history.validation"]],
         }
+        if self.detector is not None:
+            self.history["detector"] = {
+                "train_loss": [float(v) for v in arrays["history.detector.train_loss"]],
+                "validation_loss": [float(v) for v in arrays["history.detector.validation_loss"]],
+                "best_epoch": int(arrays["history.detector.best_epoch"][0]),
+                "validation": self.history["validation"],
+            }
         self.train_time_s = float(arrays["train_time_s"][0])
         self.fitted = True
         self.reset()

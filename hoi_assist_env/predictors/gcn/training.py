@@ -8,6 +8,12 @@ improvement. :func:`branch_loss` is the paper's Eq. 8 (binary cross-entropy of t
 outputs against one-hot targets) for each of the four branches plus the horizon term;
 :func:`need_loss` trains the need head, which reads the trunk's output detached. Seeded: the same
 options and data give the same weights on the CPU, bit for bit.
+
+What a network is trained on is its :class:`Objective`: all four branches with the horizon and
+need terms (``"joint"`` training, one network), or -- as the second paper trains detection and
+prediction apart -- the two current-tuple branches for a detector and the two next-tuple branches
+with the horizon and need terms for a predictor (``"separate"``). A network with a learned
+segmentation (``two_level.TwoLevelGCN``) adds :func:`segmentation_loss`.
 """
 
 from __future__ import annotations
@@ -16,6 +22,7 @@ import copy
 import math
 from collections.abc import Callable, Sequence
 from contextlib import contextmanager
+from dataclasses import dataclass
 
 import numpy as np
 import torch
@@ -23,9 +30,10 @@ import torch.nn.functional as F
 from tqdm import tqdm
 
 from hoi_assist_env.data.episode import Episode
-from hoi_assist_env.predictors.gcn.features import N_CHANNELS, N_NODES, FeatureScaler
+from hoi_assist_env.predictors.gcn.features import FeatureScaler
 from hoi_assist_env.predictors.gcn.model import HEADS, N_NEED_HORIZONS, N_NEED_OBJECTS, GeometricGCN
 from hoi_assist_env.predictors.gcn.targets import N_ACTIONS, N_OBJECT_CLASSES, Targets, need_targets_of
+from hoi_assist_env.predictors.gcn.two_level import TwoLevelGCN
 from hoi_assist_env.timing import FPS
 
 #: target key of each head
@@ -41,6 +49,24 @@ CLASSES_OF = {
     "next_action": N_ACTIONS,
     "next_object": N_OBJECT_CLASSES,
 }
+#: frames at the start of every segment that the segmentation target marks as a boundary
+BOUNDARY_FRAMES = 5
+#: weight of a boundary frame against a within-segment one in :func:`segmentation_loss`
+BOUNDARY_POS_WEIGHT = 10.0
+Network = GeometricGCN | TwoLevelGCN
+
+
+@dataclass(frozen=True)
+class Objective:
+    """What one network's loss trains: its branches (a subset of ``HEADS``, in that order) and
+    the weights of the horizon, need and segmentation terms (0: left out)."""
+
+    heads: tuple[str, ...] = HEADS
+    horizon_weight: float = 0.1
+    need_weight: float = 1.0
+    segmentation_weight: float = 0.0
+
+
 #: One training item: (T, D, C) features and the targets of its frames (see :func:`target_tensors`).
 Item = tuple[torch.Tensor, dict[str, torch.Tensor]]
 
@@ -84,6 +110,22 @@ def target_tensors(episode: Episode) -> dict[str, torch.Tensor]:
     out = {key: torch.from_numpy(getattr(t, key).astype(np.int64)) for key in TARGET_OF.values()}
     out["horizon"] = torch.from_numpy(np.log1p(t.horizon_s).astype(np.float32))
     out["needs"] = torch.from_numpy(need_targets_of(episode.labels))
+    out["boundary"] = torch.from_numpy(boundary_targets(episode.labels))
+    return out
+
+
+def boundary_targets(labels: np.ndarray, frames: int = BOUNDARY_FRAMES) -> np.ndarray:
+    """(T,) float32 segmentation targets: 1 on the first ``frames`` frames of every segment
+    after the first, 0 inside segments, NaN on the first segment's first frames (no boundary
+    to tell) and on ignored (-1) frames. A causal model sees a segment start only once the new
+    motion has begun, so the target spans a few frames rather than one."""
+    labels = np.asarray(labels, dtype=np.int64)
+    out = np.zeros(labels.shape, dtype=np.float32)
+    starts = np.flatnonzero(np.diff(labels) != 0) + 1
+    for start in starts:
+        out[start : start + frames] = 1.0
+    out[: min(frames, len(out))] = np.where(out[: min(frames, len(out))] > 0, 1.0, np.nan)
+    out[labels < 0] = np.nan
     return out
 
 
@@ -91,10 +133,11 @@ def collate(items: list[Item], device: torch.device):
     """Pad ``items`` to one (B, T, D, C) batch on ``device``; returns (x, targets, lengths (B,))."""
     lengths = torch.tensor([x.shape[0] for x, _ in items])
     longest = int(lengths.max())
-    x = torch.zeros((len(items), longest, N_NODES, N_CHANNELS))
+    x = torch.zeros((len(items), longest, *items[0][0].shape[1:]))
     y = {k: torch.full((len(items), longest), -1, dtype=torch.long) for k in TARGET_OF.values()}
     y["horizon"] = torch.full((len(items), longest), float("nan"))
     y["needs"] = torch.full((len(items), longest, N_NEED_OBJECTS, N_NEED_HORIZONS), float("nan"))
+    y["boundary"] = torch.full((len(items), longest), float("nan"))
     for b, (xi, yi) in enumerate(items):
         n = xi.shape[0]
         x[b, :n] = xi
@@ -103,8 +146,10 @@ def collate(items: list[Item], device: torch.device):
     return x.to(device), {k: v.to(device) for k, v in y.items()}, lengths
 
 
-def forward(model: GeometricGCN, x: torch.Tensor, lengths: torch.Tensor | None = None, state=None):
+def forward(model: Network, x: torch.Tensor, lengths: torch.Tensor | None = None, state=None):
     """The network on a padded batch; padding never reaches a valid frame's output."""
+    if isinstance(model, TwoLevelGCN):
+        return model(x, state, lengths)
     if lengths is None or bool(torch.all(lengths == x.shape[1])):
         return model(x, state)
     frames, _ = model.encode_frames(x)
@@ -115,12 +160,15 @@ def forward(model: GeometricGCN, x: torch.Tensor, lengths: torch.Tensor | None =
 
 
 def branch_loss(
-    outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor], horizon_weight: float
+    outputs: dict[str, torch.Tensor],
+    targets: dict[str, torch.Tensor],
+    horizon_weight: float,
+    heads: Sequence[str] = HEADS,
 ) -> torch.Tensor:
-    """Eq. 8 (BCE on the softmax outputs vs one-hot targets) per branch + the horizon term
-    (``horizon_weight`` times smooth-L1 on log1p seconds)."""
+    """Eq. 8 (BCE on the softmax outputs vs one-hot targets) per branch of ``heads`` + the
+    horizon term (``horizon_weight`` times smooth-L1 on log1p seconds)."""
     total = outputs["horizon"].new_zeros(())
-    for head in HEADS:
+    for head in heads:
         y = targets[TARGET_OF[head]]
         mask = y >= 0
         if not bool(mask.any()):
@@ -133,6 +181,28 @@ def branch_loss(
     if horizon_weight > 0 and bool(mask.any()):
         total = total + horizon_weight * F.smooth_l1_loss(outputs["horizon"][mask], h[mask])
     return total
+
+
+def segmentation_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor]) -> torch.Tensor:
+    """Binary cross-entropy of the boundary logits against :func:`boundary_targets`, boundary
+    frames weighted :data:`BOUNDARY_POS_WEIGHT` (they are rare), masked frames out."""
+    y = targets["boundary"]
+    mask = torch.isfinite(y)
+    if not bool(mask.any()):
+        return outputs["boundary"].new_zeros(())
+    weight = torch.tensor(BOUNDARY_POS_WEIGHT, dtype=y.dtype, device=y.device)
+    return F.binary_cross_entropy_with_logits(outputs["boundary"][mask], y[mask], pos_weight=weight)
+
+
+def objective_loss(
+    outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor], objective: Objective
+) -> torch.Tensor:
+    """The monitored loss of ``objective``: :func:`branch_loss` plus the segmentation term (the
+    need term is added in training only: it trains a head the others do not reach)."""
+    loss = branch_loss(outputs, targets, objective.horizon_weight, objective.heads)
+    if objective.segmentation_weight > 0 and "boundary" in outputs:
+        loss = loss + objective.segmentation_weight * segmentation_loss(outputs, targets)
+    return loss
 
 
 def need_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor]) -> torch.Tensor:
@@ -188,41 +258,46 @@ def standardise(x: torch.Tensor, scaler: FeatureScaler) -> torch.Tensor:
     return torch.cat([(x[..., :4] - mean) / std * present, present], dim=-1)
 
 
-def evaluation_loss(
-    model: GeometricGCN, data: list[Item], device: torch.device, horizon_weight: float
-) -> float:
-    """:func:`branch_loss` over whole (standardised) episodes, weighted by their frames."""
+def evaluation_loss(model: Network, data: list[Item], device: torch.device, objective: Objective) -> float:
+    """:func:`objective_loss` over whole (standardised) episodes, weighted by their frames."""
     model.eval()
     with torch.no_grad():
         losses, weights = [], []
         for x, y in data:
             x, y, lengths = collate([(x, y)], device)
             outputs, _ = forward(model, x, lengths)
-            losses.append(float(branch_loss(outputs, y, horizon_weight)))
+            losses.append(float(objective_loss(outputs, y, objective)))
             weights.append(x.shape[1])
     return float(np.average(losses, weights=weights))
 
 
 def train_network(
-    build_model: Callable[[], GeometricGCN],
+    build_model: Callable[[], Network],
     train: list[Item],
     val: list[Item],
     scaler: FeatureScaler,
     options: dict,
     device: torch.device,
     validation: list[int],
-) -> tuple[GeometricGCN, dict]:
+    objective: Objective | None = None,
+    seed: int | None = None,
+) -> tuple[Network, dict]:
     """The training loop (see the module docstring); returns the network with the kept weights
     and its history (losses per epoch, the best epoch, the ``validation`` subjects).
 
     ``train`` holds raw features (augmented, then standardised with ``scaler`` per batch),
-    ``val`` standardised ones; ``options`` are the predictor's."""
+    ``val`` standardised ones; ``options`` are the predictor's; ``objective`` what the loss
+    trains (default: every branch with the options' horizon and need weights); ``seed`` the
+    seed of the weights, crops and augmentation (default: the options')."""
     o = options
-    rng = np.random.default_rng(o["seed"])
+    if objective is None:
+        objective = Objective(HEADS, o["horizon_weight"], o["need_weight"])
+    seed = o["seed"] if seed is None else seed
+    rng = np.random.default_rng(seed)
     history = {"train_loss": [], "validation_loss": [], "best_epoch": -1, "validation": validation}
     devices = [device.index or 0] if device.type == "cuda" else []
     with torch.random.fork_rng(devices=devices), torch_threads(o["threads"]):
-        torch.manual_seed(o["seed"])
+        torch.manual_seed(seed)
         model = build_model()
         optimiser = torch.optim.Adam(
             model.parameters(), lr=o["learning_rate"], weight_decay=o["weight_decay"]
@@ -239,18 +314,19 @@ def train_network(
                 x, y, lengths = collate(windows[b : b + o["batch_size"]], device)
                 x = standardise(augment(x, rng, o["augment_scale"], o["augment_shift"]), scaler)
                 outputs, _ = forward(model, x, lengths)
-                loss = branch_loss(outputs, y, o["horizon_weight"])
+                loss = objective_loss(outputs, y, objective)
                 optimiser.zero_grad()
                 # The need head reads the trunk's output detached: its loss trains it alone.
-                (loss + o["need_weight"] * need_loss(outputs, y)).backward()
+                if objective.need_weight > 0:
+                    (loss + objective.need_weight * need_loss(outputs, y)).backward()
+                else:
+                    loss.backward()
                 torch.nn.utils.clip_grad_norm_(model.trunk_parameters(), 5.0)
                 torch.nn.utils.clip_grad_norm_(model.needs.parameters(), 5.0)
                 optimiser.step()
                 total, count = total + float(loss.detach()) * x.shape[0], count + x.shape[0]
             history["train_loss"].append(total / max(count, 1))
-            monitored = (
-                evaluation_loss(model, val, device, o["horizon_weight"]) if val else history["train_loss"][-1]
-            )
+            monitored = evaluation_loss(model, val, device, objective) if val else history["train_loss"][-1]
             history["validation_loss"].append(monitored if val else float("nan"))
             bar.set_postfix(train=f"{history['train_loss'][-1]:.4f}", val=f"{monitored:.4f}" if val else "-")
             if not val:  # nothing held out: keep the last epoch

@@ -214,8 +214,10 @@ def _synthetic_episode(index: int, shuffled: bool = False, n: int = 120) -> Epis
     skeleton[:, 7] = 0.5 * (skeleton[:, 6] + hand)
     skeleton[:, 0] += 0.1 * (hand - hand.mean(axis=0))
     boxes, visible = np.full((n, 9, 4), np.nan), np.zeros((n, 9), bool)
+    positions = np.full((n, 9, 3), np.nan)
     for obj, (x, y) in ((0, (430, 340)), (3, (190, 340)), (2, (430, 260))):  # mug, phone, biscuit box
         boxes[:, obj], visible[:, obj] = [x - 15, y - 15, x + 15, y + 15], True
+        positions[:, obj] = [(x - 320) / 800, (240 - y) / 800, 0.5]  # a seen object has a position
     return Episode(
         subject_id=1,
         index=index,
@@ -225,12 +227,15 @@ def _synthetic_episode(index: int, shuffled: bool = False, n: int = 120) -> Epis
         skeleton_3d=np.zeros((n, 11, 3), np.float32),
         skeleton_2d=skeleton.astype(np.float32),
         object_boxes=boxes.astype(np.float32),
-        object_positions=np.full((n, 9, 3), np.nan, np.float32),
+        object_positions=positions.astype(np.float32),
         object_visible=visible,
         held=np.full((n, 2), -1, np.int8),
         labels=np.array([CYCLE[k] for k in seg], np.int16),
         script=np.array(CYCLE, np.int16),
         object_appearance=np.full((9, 17), np.nan, np.float32),
+        human_box=np.concatenate([skeleton.min(axis=1) - 20, skeleton.max(axis=1) + 20], axis=1).astype(
+            np.float32
+        ),
     )
 
 
