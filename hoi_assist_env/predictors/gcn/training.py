@@ -271,6 +271,38 @@ def evaluation_loss(model: Network, data: list[Item], device: torch.device, obje
     return float(np.average(losses, weights=weights))
 
 
+def train_epoch(
+    model: Network,
+    optimiser: torch.optim.Optimizer,
+    windows: list[Item],
+    scaler: FeatureScaler,
+    options: dict,
+    objective: Objective,
+    device: torch.device,
+    rng: np.random.Generator,
+) -> float:
+    """One pass over the crops ``windows`` in batches of ``options["batch_size"]`` (augmented with
+    ``rng``, standardised with ``scaler``); returns the mean of :func:`objective_loss` per crop."""
+    model.train()
+    total, count = 0.0, 0
+    for b in range(0, len(windows), options["batch_size"]):
+        x, y, lengths = collate(windows[b : b + options["batch_size"]], device)
+        x = standardise(augment(x, rng, options["augment_scale"], options["augment_shift"]), scaler)
+        outputs, _ = forward(model, x, lengths)
+        loss = objective_loss(outputs, y, objective)
+        optimiser.zero_grad()
+        # The need head reads the trunk's output detached: its loss trains it alone.
+        if objective.need_weight > 0:
+            (loss + objective.need_weight * need_loss(outputs, y)).backward()
+        else:
+            loss.backward()
+        torch.nn.utils.clip_grad_norm_(model.trunk_parameters(), 5.0)
+        torch.nn.utils.clip_grad_norm_(model.needs.parameters(), 5.0)
+        optimiser.step()
+        total, count = total + float(loss.detach()) * x.shape[0], count + x.shape[0]
+    return total / max(count, 1)
+
+
 def train_network(
     build_model: Callable[[], Network],
     train: list[Item],
@@ -307,25 +339,11 @@ def train_network(
             range(o["epochs"]), desc="gcn epochs", unit="epoch", leave=False, disable=not o["progress"]
         )
         for epoch in bar:
-            model.train()
-            windows = crop_windows(train, o["crop_s"], rng)
-            total, count = 0.0, 0
-            for b in range(0, len(windows), o["batch_size"]):
-                x, y, lengths = collate(windows[b : b + o["batch_size"]], device)
-                x = standardise(augment(x, rng, o["augment_scale"], o["augment_shift"]), scaler)
-                outputs, _ = forward(model, x, lengths)
-                loss = objective_loss(outputs, y, objective)
-                optimiser.zero_grad()
-                # The need head reads the trunk's output detached: its loss trains it alone.
-                if objective.need_weight > 0:
-                    (loss + objective.need_weight * need_loss(outputs, y)).backward()
-                else:
-                    loss.backward()
-                torch.nn.utils.clip_grad_norm_(model.trunk_parameters(), 5.0)
-                torch.nn.utils.clip_grad_norm_(model.needs.parameters(), 5.0)
-                optimiser.step()
-                total, count = total + float(loss.detach()) * x.shape[0], count + x.shape[0]
-            history["train_loss"].append(total / max(count, 1))
+            history["train_loss"].append(
+                train_epoch(
+                    model, optimiser, crop_windows(train, o["crop_s"], rng), scaler, o, objective, device, rng
+                )
+            )
             monitored = evaluation_loss(model, val, device, objective) if val else history["train_loss"][-1]
             history["validation_loss"].append(monitored if val else float("nan"))
             bar.set_postfix(train=f"{history['train_loss'][-1]:.4f}", val=f"{monitored:.4f}" if val else "-")
