@@ -148,7 +148,7 @@ def cmd_dataset(args: argparse.Namespace) -> int:
         )  # the new dataset is staged there
     start = time.perf_counter()
     try:
-        out = generate_dataset(args.out, video=args.video, **request)
+        out = generate_dataset(args.out, video=args.video, visual=args.visual, **request)
     except KeyboardInterrupt:
         print(
             f"\ninterrupted: nothing was written to {args.out} (a dataset there is as it was)",
@@ -269,6 +269,12 @@ def _add_dataset_command(sub) -> None:
         "activities, as HOIAssist-v1 plays them",
     )
     p.add_argument("--video", action="store_true", help="also render each episode with the true tuple drawn")
+    p.add_argument(
+        "--visual",
+        action="store_true",
+        help="also record the human's and objects' crops of the observer image (2 Hz, 16 x 16 px), "
+        "for the two-level gcn's visual stream",
+    )
     p.add_argument("--overwrite", action="store_true", help="replace an existing hoi-assist dataset in --out")
     p.set_defaults(func=cmd_dataset)
 

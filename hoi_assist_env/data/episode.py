@@ -20,6 +20,12 @@ object_appearance  (O, 17)      float32  appearance features of each object in t
 human_box          (T, 4)       float32  the human's box x_min, y_min, x_max, y_max, pixels;
                                          NaN when not in view; None in datasets written
                                          before it (optional: see OPTIONAL_ARRAY_SPECS)
+visual_frames      (N,)         int32    frames whose entity crops were taken (every
+                                         perception.crops.VISUAL_STRIDE-th); None unless
+                                         recorded with ``visual``
+visual_crops       (N, E, 16,   uint8    the human's and each object's crop of the observer
+                   16, 3)                image at those frames (perception.crops), zeros for
+                                         an entity not seen; None unless recorded
 =================  ===========  =======  ==================================================
 """
 
@@ -31,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hoi_assist_env.metrics.segmental import segments_of
+from hoi_assist_env.perception.crops import CROP_PX, N_ENTITIES
 from hoi_assist_env.perception.frame import Frame, Truth
 from hoi_assist_env.timing import FPS
 
@@ -47,6 +54,11 @@ ARRAY_SPECS: dict[str, tuple[str, tuple[int, ...] | None]] = {
 }
 #: per-episode arrays a dataset may lack (written by later versions), same form as ARRAY_SPECS.
 OPTIONAL_ARRAY_SPECS: dict[str, tuple[str, tuple[int, ...]]] = {"human_box": ("float32", (4,))}
+#: optional arrays of the frames crops were taken at (N of them, not T), recorded with ``visual``.
+VISUAL_ARRAY_SPECS: dict[str, tuple[str, tuple[int, ...]]] = {
+    "visual_frames": ("int32", ()),
+    "visual_crops": ("uint8", (N_ENTITIES, CROP_PX, CROP_PX, 3)),
+}
 
 
 def segments(labels: np.ndarray) -> list[tuple[int, int, int]]:
@@ -73,6 +85,8 @@ class Episode:
     script: np.ndarray
     object_appearance: np.ndarray
     human_box: np.ndarray | None = None
+    visual_frames: np.ndarray | None = None
+    visual_crops: np.ndarray | None = None
 
     @property
     def n_frames(self) -> int:
@@ -87,7 +101,11 @@ class Episode:
         return segments(self.labels)
 
     def frames(self, with_truth: bool = False) -> Iterator[Frame]:
-        """The episode as :class:`Frame` s; ``with_truth`` attaches the ground-truth label."""
+        """The episode as :class:`Frame` s; ``with_truth`` attaches the ground-truth label; the
+        frames the entity crops were taken at carry them (``visual_crops``)."""
+        sample = np.full(self.n_frames, -1, dtype=np.int64)
+        if self.visual_frames is not None:
+            sample[self.visual_frames] = np.arange(len(self.visual_frames))
         for t in range(self.n_frames):
             yield Frame(
                 time=float(self.time[t]),
@@ -100,6 +118,7 @@ class Episode:
                 truth=Truth(int(self.labels[t])) if with_truth else None,
                 object_appearance=self.object_appearance,
                 human_box=None if self.human_box is None else self.human_box[t],
+                visual_crops=None if sample[t] < 0 else self.visual_crops[sample[t]],
             )
 
     def arrays(self) -> dict[str, np.ndarray]:
@@ -109,7 +128,7 @@ class Episode:
         }
         out["script"] = np.asarray(self.script).astype("int16")
         out["object_appearance"] = np.asarray(self.object_appearance).astype("float32")
-        for name, (dtype, _) in OPTIONAL_ARRAY_SPECS.items():
+        for name, (dtype, _) in {**OPTIONAL_ARRAY_SPECS, **VISUAL_ARRAY_SPECS}.items():
             if getattr(self, name) is not None:
                 out[name] = np.asarray(getattr(self, name)).astype(dtype)
         return out

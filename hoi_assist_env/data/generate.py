@@ -70,6 +70,7 @@ def generate_dataset(
     overwrite: bool = False,
     progress: bool = True,
     scenario: str = "v0",
+    visual: bool = False,
 ) -> Path:
     """Record ``subjects`` x ``episodes_per_subject`` episodes into ``out``; returns ``out``.
 
@@ -77,6 +78,9 @@ def generate_dataset(
     episode off-screen (observer camera, 640 x 480) with the true tuple drawn on the frames.
     ``scenario`` ``"v1"`` records the subjects' routines with long activities on the v1 tables
     (``HOIAssist-v1``'s scripts, everything within reach); ``n_activities`` None draws 4..8 there.
+    ``visual`` also records the entity crops of the observer image (``perception.crops``: 2 Hz,
+    rendered off-screen), which the two-level ``gcn``'s visual stream reads; every other array is
+    the same either way.
     """
     n_activities = check_dataset_request(
         out, subjects, episodes_per_subject, seed, noise, activity_set, n_activities, overwrite, scenario
@@ -97,6 +101,7 @@ def generate_dataset(
             video,
             progress,
             scenario,
+            visual,
         )
     except BaseException:  # an interrupted or failed run leaves nothing behind, and ``out`` as it was
         shutil.rmtree(staging, ignore_errors=True)
@@ -117,6 +122,7 @@ def _record_into(
     video: bool,
     progress: bool,
     scenario: str,
+    visual: bool = False,
 ) -> None:
     """Record the episodes and write the metadata into ``out`` (the staging directory)."""
     profiles = DEFAULT_SUBJECTS[:subjects]
@@ -134,7 +140,16 @@ def _record_into(
                 )
             try:
                 episode = record_episode(
-                    profile, index, seed, activity_set, n_activities, noise_model, video_writer, ik, scenario
+                    profile,
+                    index,
+                    seed,
+                    activity_set,
+                    n_activities,
+                    noise_model,
+                    video_writer,
+                    ik,
+                    scenario,
+                    visual,
                 )
             finally:
                 if video_writer is not None:

@@ -19,6 +19,7 @@ from hoi_assist_env.human.kinematics import AvatarIK
 from hoi_assist_env.human.routines import V1_ACTIVITIES, routine_of, sample_routine_script
 from hoi_assist_env.human.subjects import SubjectProfile, subject_profile
 from hoi_assist_env.perception.appearance import appearance_features
+from hoi_assist_env.perception.crops import VISUAL_IMAGE_SIZE, VISUAL_STRIDE, crop_entities, entity_boxes
 from hoi_assist_env.perception.frame import Truth
 from hoi_assist_env.perception.noise import NoiseModel
 from hoi_assist_env.perception.stream import PerceptionStream
@@ -51,6 +52,7 @@ def record_episode(
     on_frame: Callable[[World, int], None] | None = None,
     ik: AvatarIK | None = None,
     scenario: str = "v0",
+    visual: bool = False,
 ) -> Episode:
     """Simulate one episode and return its arrays.
 
@@ -67,6 +69,9 @@ def record_episode(
         scenario: ``"v0"`` (scripts from the subjects' start weights, the datasets' default) or
             ``"v1"`` (the subjects' routines with long activities, on the v1 tables: what
             ``HOIAssist-v1`` plays, everything within reach).
+        visual: also record the entities' crops of the observer image every
+            ``perception.crops.VISUAL_STRIDE`` frames (rendered off-screen; the episode's
+            ``visual_crops`` and ``visual_frames``); every other array is the same either way.
     """
     if activity_set not in ACTIVITY_SETS:
         raise ValueError(f"unknown activity set {activity_set!r}; valid: {list(ACTIVITY_SETS)}")
@@ -83,17 +88,60 @@ def record_episode(
     max_frames = int(MAX_EPISODE_SECONDS_BY_SCENARIO[scenario] * CONTROL_HZ)
     frames = []
     labels = []
-    while not driver.done and len(labels) < max_frames:
-        label = driver.step()
-        world.step()
-        held = (driver.hands.held["r"], driver.hands.held["l"])
-        frames.append(stream.observe(len(labels) * world.control_dt, Truth(label, driver.waiting_for), held))
-        labels.append(label)
-        if on_frame is not None:
-            on_frame(world, label)
+    crops = VisualRecorder(world, (stream.camera.width, stream.camera.height)) if visual else None
+    try:
+        while not driver.done and len(labels) < max_frames:
+            label = driver.step()
+            world.step()
+            held = (driver.hands.held["r"], driver.hands.held["l"])
+            frames.append(
+                stream.observe(len(labels) * world.control_dt, Truth(label, driver.waiting_for), held)
+            )
+            if crops is not None:
+                crops.observe(len(labels), frames[-1])
+            labels.append(label)
+            if on_frame is not None:
+                on_frame(world, label)
+    finally:
+        if crops is not None:
+            crops.close()
     if world.physics_warnings():
         raise RuntimeError(f"physics warnings while recording: {world.physics_warnings()}")
-    return _episode(profile.subject_id, index, seed, activity_set, frames, labels, script, appearance)
+    episode = _episode(profile.subject_id, index, seed, activity_set, frames, labels, script, appearance)
+    if crops is not None:
+        episode.visual_frames, episode.visual_crops = crops.arrays()
+    return episode
+
+
+class VisualRecorder:
+    """Renders the observer camera at ``VISUAL_IMAGE_SIZE`` every ``VISUAL_STRIDE`` frames and
+    keeps the entities' crops (``perception.crops``) of the boxes the frame reports, in the
+    pixels of a ``frame_size`` (width, height) image."""
+
+    def __init__(self, world: World, frame_size: tuple[int, int]) -> None:
+        from hoi_assist_env.viz.render import SceneRenderer
+
+        self._renderer = SceneRenderer(world, *VISUAL_IMAGE_SIZE)
+        self._frame_size = frame_size
+        self._frames: list[int] = []
+        self._crops: list[np.ndarray] = []
+
+    def observe(self, index: int, frame) -> None:
+        """Crop frame number ``index`` (a :class:`~hoi_assist_env.perception.frame.Frame`) if it
+        falls on the stride."""
+        if index % VISUAL_STRIDE:
+            return
+        boxes = entity_boxes(frame.human_box, frame.object_boxes, frame.object_visible)
+        crops, _ = crop_entities(self._renderer.rgb("observer"), boxes, self._frame_size)
+        self._frames.append(index)
+        self._crops.append(crops)
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """((N,) int32 frame indices, (N, E, CROP_PX, CROP_PX, 3) uint8 crops)."""
+        return np.array(self._frames, dtype=np.int32), np.stack(self._crops).astype(np.uint8)
+
+    def close(self) -> None:
+        self._renderer.close()
 
 
 def _episode_script(

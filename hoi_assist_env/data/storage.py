@@ -20,8 +20,11 @@ the one its subject and index name (swapped or relabelled), an entry whose frame
 differ from its file's, or an episode file whose arrays are missing, malformed or hold values a
 recorder cannot write (no frames; non-finite time, skeletons, or boxes and positions of visible
 objects; time not increasing; held indices outside the objects; infinite appearance features;
-a human box row partly NaN). The optional arrays (``data.episode.OPTIONAL_ARRAY_SPECS``: the
-human box) may be absent -- datasets written before them load, with None in their place.
+a human box row partly NaN; visual crops without their frame indices or the other way round,
+indices not increasing or outside the episode). The optional arrays
+(``data.episode.OPTIONAL_ARRAY_SPECS``: the human box; ``VISUAL_ARRAY_SPECS``: the entity crops,
+recorded with ``--visual``) may be absent -- datasets written before or without them load, with
+None in their place.
 """
 
 from __future__ import annotations
@@ -36,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from hoi_assist_env import __version__
-from hoi_assist_env.data.episode import ARRAY_SPECS, OPTIONAL_ARRAY_SPECS, Episode
+from hoi_assist_env.data.episode import ARRAY_SPECS, OPTIONAL_ARRAY_SPECS, VISUAL_ARRAY_SPECS, Episode
 from hoi_assist_env.perception.appearance import N_APPEARANCE
 from hoi_assist_env.skeleton import SKELETON_JOINTS
 from hoi_assist_env.timing import CONTROL_HZ
@@ -57,6 +60,8 @@ ARRAY_DOCS = {
     "script": "(S,) planned segment labels, without the waits inserted at run time",
     "object_appearance": "(O, 17) colour and shape features of each object's crop in the observer image at the start; NaN when not in view",
     "human_box": "(T, 4) the human's box x_min, y_min, x_max, y_max in pixels; NaN when not in view (absent in datasets written before it)",
+    "visual_frames": "(N,) the frames the entity crops were taken at (every 15th; only with --visual)",
+    "visual_crops": "(N, E, 16, 16, 3) uint8 the human's and each object's crop of a 160 x 120 observer rendering at those frames; zeros for an entity not seen (only with --visual)",
 }
 
 
@@ -166,8 +171,15 @@ def write_metadata(path: Path, episodes: list[Episode], extra: dict) -> Path:
         "skeleton_joints": list(SKELETON_JOINTS),
         "arrays": {
             name: ARRAY_DOCS[name]
-            for name in (*ARRAY_SPECS, "script", "object_appearance", *OPTIONAL_ARRAY_SPECS)
-            if name not in OPTIONAL_ARRAY_SPECS or all(getattr(e, name) is not None for e in episodes)
+            for name in (
+                *ARRAY_SPECS,
+                "script",
+                "object_appearance",
+                *OPTIONAL_ARRAY_SPECS,
+                *VISUAL_ARRAY_SPECS,
+            )
+            if name not in {**OPTIONAL_ARRAY_SPECS, **VISUAL_ARRAY_SPECS}
+            or all(getattr(e, name) is not None for e in episodes)
         },
         **extra,
         "episodes": [
@@ -254,7 +266,8 @@ def _load_episode(root: Path, entry: dict, activity_set: str, seed: int) -> Epis
     try:
         with np.load(file, allow_pickle=False) as npz:
             arrays = {name: npz[name] for name in (*ARRAY_SPECS, "script", "object_appearance")}
-            arrays.update({name: npz[name] for name in OPTIONAL_ARRAY_SPECS if name in npz.files})
+            optional = (*OPTIONAL_ARRAY_SPECS, *VISUAL_ARRAY_SPECS)
+            arrays.update({name: npz[name] for name in optional if name in npz.files})
     except KeyError as err:
         raise DatasetError(f"episode file {file} lacks array {err}") from None
     except (OSError, ValueError, zipfile.BadZipFile, EOFError) as err:
@@ -268,6 +281,7 @@ def _load_episode(root: Path, entry: dict, activity_set: str, seed: int) -> Epis
             raise DatasetError(
                 f"episode file {file}: array {name!r} has shape {a.shape} {a.dtype}, expected ({n}, {', '.join(map(str, trailing))}) {dtype}"
             )
+    _check_visual(file, arrays, n)
     if arrays["object_appearance"].shape != (len(OBJECTS), N_APPEARANCE):
         raise DatasetError(
             f"episode file {file}: object_appearance has shape {arrays['object_appearance'].shape}"
@@ -281,6 +295,28 @@ def _load_episode(root: Path, entry: dict, activity_set: str, seed: int) -> Epis
             f"{arrays['script'].astype(int).tolist()}, listed {n_listed} and {script_listed}"
         )
     return Episode(subject_id=subject, index=index, seed=seed, activity_set=activity_set, **arrays)
+
+
+def _check_visual(file: Path, arrays: dict[str, np.ndarray], n_frames: int) -> None:
+    """Refuse entity crops without their frame indices (or the other way round), of the wrong
+    form, or at indices that do not increase within the episode."""
+    present = [name for name in VISUAL_ARRAY_SPECS if name in arrays]
+    if not present:
+        return
+    if len(present) != len(VISUAL_ARRAY_SPECS):
+        raise DatasetError(
+            f"episode file {file}: {present[0]} without {set(VISUAL_ARRAY_SPECS) - set(present)}"
+        )
+    frames = arrays["visual_frames"]
+    for name, (dtype, trailing) in VISUAL_ARRAY_SPECS.items():
+        a = arrays[name]
+        if a.dtype != np.dtype(dtype) or a.shape != (len(frames), *trailing):
+            raise DatasetError(
+                f"episode file {file}: array {name!r} has shape {a.shape} {a.dtype}, expected "
+                f"({len(frames)}, {', '.join(map(str, trailing))}) {dtype}"
+            )
+    if len(frames) and (np.any(np.diff(frames) <= 0) or frames[0] < 0 or frames[-1] >= n_frames):
+        raise DatasetError(f"episode file {file}: visual_frames must increase within 0..{n_frames - 1}")
 
 
 def _check_values(file: Path, arrays: dict[str, np.ndarray]) -> None:

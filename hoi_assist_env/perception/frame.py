@@ -49,6 +49,9 @@ class Frame:
         human_box: (4,) the human's box x_min, y_min, x_max, y_max in pixels (a person
             detector's output), NaN when not in view; None where not recorded (datasets
             written before it).
+        visual_crops: (E, 16, 16, 3) uint8 the human's and each object's crop of the observer
+            image (``perception.crops``), on the frames they were taken at (every
+            ``VISUAL_STRIDE``-th, when recorded or asked for); None on the others.
     """
 
     time: float
@@ -62,6 +65,7 @@ class Frame:
     object_appearance: np.ndarray | None = None
     torso_camera: np.ndarray | None = None
     human_box: np.ndarray | None = None
+    visual_crops: np.ndarray | None = None
 
     def without_truth(self) -> Frame:
         """A copy with the ground truth removed (what a predictor may see)."""

@@ -182,3 +182,40 @@ def test_the_human_box_is_recorded_and_optional(dataset_dir, tmp_path):
     np.savez(file, **arrays)
     with pytest.raises(DatasetError, match="human_box rows must be all finite or all NaN"):
         load_dataset(partial)
+
+
+def test_visual_crops_are_recorded_on_request_and_leave_every_other_array_alone(dataset_dir, tmp_path):
+    from hoi_assist_env.perception.crops import CROP_PX, N_ENTITIES, VISUAL_STRIDE
+
+    visual = generate_dataset(
+        tmp_path / "visual",
+        subjects=2,
+        episodes_per_subject=1,
+        seed=4,
+        n_activities=2,
+        progress=False,
+        visual=True,
+    )
+    plain = load_dataset(dataset_dir)
+    for with_crops, without in zip(load_dataset(visual).episodes, plain.episodes):
+        for name, a in without.arrays().items():
+            np.testing.assert_array_equal(with_crops.arrays()[name], a, err_msg=name)
+        assert without.visual_crops is None
+        frames, crops = with_crops.visual_frames, with_crops.visual_crops
+        np.testing.assert_array_equal(frames, np.arange(0, with_crops.n_frames, VISUAL_STRIDE))
+        assert crops.shape == (len(frames), N_ENTITIES, CROP_PX, CROP_PX, 3) and crops.dtype == np.uint8
+        assert crops[:, 0].any(axis=(1, 2, 3)).all(), "the human is in every crop set"
+        carried = [f.visual_crops is not None for f in with_crops.frames()]
+        assert np.flatnonzero(carried).tolist() == frames.tolist()
+
+    broken = _copy(visual, tmp_path / "broken")
+    file = sorted((broken / "episodes").glob("*.npz"))[0]
+    arrays = dict(np.load(file))
+    arrays["visual_frames"] = arrays["visual_frames"][::-1].copy()
+    np.savez(file, **arrays)
+    with pytest.raises(DatasetError, match="visual_frames must increase"):
+        load_dataset(broken)
+    arrays.pop("visual_frames")
+    np.savez(file, **arrays)
+    with pytest.raises(DatasetError, match="visual_crops without"):
+        load_dataset(broken)
