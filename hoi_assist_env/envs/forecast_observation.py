@@ -9,6 +9,7 @@ from gymnasium import spaces
 
 from hoi_assist_env.envs.policy import check_every_frame, frames_of_step
 from hoi_assist_env.predictors import NEED_HORIZONS_S, BasePredictor
+from hoi_assist_env.predictors.base import refuse_in_the_environment
 from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS
 
 
@@ -30,6 +31,7 @@ class ForecastObservation(gym.Wrapper):
 
     def __init__(self, env: gym.Env, predictor: BasePredictor) -> None:
         super().__init__(env)
+        refuse_in_the_environment(predictor)
         if getattr(predictor, "privileged", False):
             raise ValueError(
                 f"predictor {predictor.name!r} is privileged (it reads the script): an agent's "

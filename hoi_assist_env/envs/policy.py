@@ -55,6 +55,7 @@ from hoi_assist_env.predictors.base import (
     BasePredictor,
     Prediction,
     check_need_probs,
+    refuse_in_the_environment,
 )
 from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS, LABELS, label_of, required_in_reach, wait_label
 from hoi_assist_env.world.objects import BRINGS, FETCHED_FOR
@@ -201,6 +202,7 @@ class PredictorPolicy:
             raise ValueError(f"unknown rule {rule!r}; valid: {list(RULES)}")
         if not (np.isfinite(lead_s) and lead_s > 0):
             raise ValueError(f"lead_s must be a positive number of seconds, got {lead_s}")
+        refuse_in_the_environment(predictor)
         self.predictor = predictor
         self.name = predictor.name
         self.commit_threshold = threshold

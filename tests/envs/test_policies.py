@@ -101,6 +101,8 @@ def test_policy_options_and_malformed_forecasts_are_refused():
         PredictorPolicy(make_predictor("prior"), rule="soon")
     with pytest.raises(ValueError, match="lead_s"):
         PredictorPolicy(make_predictor("prior"), lead_s=0.0)
+    with pytest.raises(ValueError, match="does not render yet"):  # the crops exist in datasets only
+        PredictorPolicy(make_predictor("gcn", variant="2g_gcn", visual=True))
     with pytest.raises(ValueError, match="order must list fetchable objects"):
         FetchAllPolicy(order=["laptop"])
     with pytest.raises(ValueError, match="order must list fetchable objects"):

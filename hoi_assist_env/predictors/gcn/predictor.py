@@ -45,6 +45,7 @@ import numpy as np
 import torch
 
 from hoi_assist_env.data.episode import Episode
+from hoi_assist_env.perception.crops import CROP_PX, N_ENTITIES
 from hoi_assist_env.perception.frame import Frame
 from hoi_assist_env.predictors.base import NO_PREDICTION, BasePredictor, Prediction
 from hoi_assist_env.predictors.gcn import training
@@ -177,6 +178,8 @@ class GCNPredictor(BasePredictor):
         entity_dim: int = 32,
         segment_dim: int = 32,
         message_dim: int = 16,
+        visual: bool = False,
+        visual_dim: int = 16,
         dropout: float = 0.2,
         epochs: int = 40,
         patience: int = 10,
@@ -199,6 +202,10 @@ class GCNPredictor(BasePredictor):
     ) -> None:
         super().__init__(commit_threshold)
         training_mode = DEFAULT_TRAINING.get(variant, "joint") if training is None else training
+        if visual and variant != "2g_gcn":
+            raise ValueError(
+                f"visual=True needs variant='2g_gcn' (the light network has no visual stream), got {variant!r}"
+            )
         _check_options(
             temporal,
             variant,
@@ -214,6 +221,7 @@ class GCNPredictor(BasePredictor):
                 "entity_dim": entity_dim,
                 "segment_dim": segment_dim,
                 "message_dim": message_dim,
+                "visual_dim": visual_dim,
                 "epochs": epochs,
                 "patience": patience,
                 "batch_size": batch_size,
@@ -240,6 +248,8 @@ class GCNPredictor(BasePredictor):
             "entity_dim": int(entity_dim),
             "segment_dim": int(segment_dim),
             "message_dim": int(message_dim),
+            "visual": bool(visual),
+            "visual_dim": int(visual_dim),
             "dropout": float(dropout),
             "epochs": int(epochs),
             "patience": int(patience),
@@ -309,6 +319,7 @@ class GCNPredictor(BasePredictor):
                 segment_dim=o["segment_dim"],
                 message_dim=o["message_dim"],
                 bidirectional=self.offline,
+                visual_dim=o["visual_dim"] if o["visual"] else 0,
                 **shared,
             ).to(self.device)
         return GeometricGCN(
@@ -348,6 +359,39 @@ class GCNPredictor(BasePredictor):
         """(T, D, C) standardised node features of a recorded episode (after ``fit``)."""
         return self.scaler(self._episode_raw(episode))
 
+    @property
+    def uses_visual(self) -> bool:
+        """Whether the network reads the entities' crops of the observer image (``visual=True``)."""
+        return self.options["visual"]
+
+    def _episode_crops(self, episode: Episode) -> tuple[torch.Tensor, torch.Tensor] | None:
+        """The visual stream's input for a recorded episode: ((1, S, E, 16, 16, 3) crop sets,
+        (1, T) the set each frame holds, -1 before the first); None without a visual stream."""
+        if not self.uses_visual:
+            return None
+        if episode.visual_crops is None:
+            raise ValueError(
+                "this gcn predictor has a visual stream (visual=True), which reads the entities' crops "
+                "(a dataset's visual_crops), and this episode has none: record the dataset with "
+                "hoi-assist dataset --visual"
+            )
+        held = np.searchsorted(episode.visual_frames, np.arange(episode.n_frames), side="right") - 1
+        return torch.from_numpy(episode.visual_crops)[None], torch.from_numpy(held.astype(np.int64))[None]
+
+    def _frames_crops(self, frames: Sequence[Frame]) -> tuple[torch.Tensor, torch.Tensor] | None:
+        """:meth:`_episode_crops` from frames, the crop sets those frames carry."""
+        if not self.uses_visual:
+            return None
+        taken = [t for t, f in enumerate(frames) if f.visual_crops is not None]
+        if not taken:
+            raise ValueError(
+                "this gcn predictor has a visual stream (visual=True) and none of these frames "
+                "carries crops (Frame.visual_crops): record them (hoi-assist dataset --visual)"
+            )
+        crops = np.stack([frames[t].visual_crops for t in taken])
+        held = np.searchsorted(np.array(taken), np.arange(len(frames)), side="right") - 1
+        return torch.from_numpy(crops)[None], torch.from_numpy(held.astype(np.int64))[None]
+
     # ------------------------------------------------------------------ training
     def fit(self, episodes: Sequence[Episode]) -> None:
         """Train on ``episodes`` (see the module docstring); one subject is held out for early stopping."""
@@ -363,8 +407,13 @@ class GCNPredictor(BasePredictor):
         self.label_mask = np.zeros(N_LABELS, dtype=bool)
         self.label_mask[seen[seen >= 0]] = True
         targets = [training.target_tensors(e) for e in episodes]
-        train = [(torch.from_numpy(raws[i].astype(np.float32)), targets[i]) for i in train_idx]
-        val = [(torch.from_numpy(self.scaler(raws[i])), targets[i]) for i in val_idx]
+        visual = [self._episode_crops(e) for e in episodes] if o["visual"] else [None] * len(episodes)
+        for target, crops in zip(targets, visual):
+            if crops is not None:
+                target["crop_index"] = crops[1][0]
+        crop_sets = [None if crops is None else crops[0][0] for crops in visual]
+        train = [(torch.from_numpy(raws[i].astype(np.float32)), targets[i], crop_sets[i]) for i in train_idx]
+        val = [(torch.from_numpy(self.scaler(raws[i])), targets[i], crop_sets[i]) for i in val_idx]
         objectives = self._objectives()
         self.model, history = training.train_network(
             self._build_model, train, val, self.scaler, o, self.device, held, objectives[0], o["seed"]
@@ -390,15 +439,22 @@ class GCNPredictor(BasePredictor):
             training.Objective(HEADS[:2], 0.0, 0.0, segmentation),
         )
 
-    def _run_networks(self, x: torch.Tensor, state=None) -> tuple[dict[str, torch.Tensor], object]:
-        """The network(s) on (1, T, D, C) features: their outputs (the detector's current-tuple
-        branches in place of the main network's when detection is trained apart) and the state
-        that continues the sequence (the detector's paired with the main one's)."""
+    def _run_networks(
+        self, x: torch.Tensor, state=None, crops=None
+    ) -> tuple[dict[str, torch.Tensor], object]:
+        """The network(s) on (1, T, D, C) features (and the visual stream's ``crops``, see
+        ``two_level.held_crop_features``): their outputs (the detector's current-tuple branches in
+        place of the main network's when detection is trained apart) and the state that continues
+        the sequence (the detector's paired with the main one's)."""
+
+        def run(network, s):
+            return network(x, s, None, crops) if isinstance(network, TwoLevelGCN) else network(x, s)
+
         if self.detector is None:
-            return self.model(x, state)
+            return run(self.model, state)
         main_state, detector_state = (None, None) if state is None else state
-        outputs, main_state = self.model(x, main_state)
-        detected, detector_state = self.detector(x, detector_state)
+        outputs, main_state = run(self.model, main_state)
+        detected, detector_state = run(self.detector, detector_state)
         outputs = {
             **outputs,
             "current_action": detected["current_action"],
@@ -463,6 +519,7 @@ class GCNPredictor(BasePredictor):
         self._hidden: object = None  # the network state(s) carried from frame to frame
         self._previous: np.ndarray | None = None
         self._ema: dict[str, np.ndarray] = {}
+        self._held_crops: np.ndarray | None = None  # the last crop set seen (visual stream)
 
     def _require_fitted(self) -> None:
         if not self.fitted:
@@ -485,10 +542,25 @@ class GCNPredictor(BasePredictor):
         self._previous = positions[0]
         x = torch.from_numpy(self.scaler(raw)).to(self.device)[None]
         with torch.inference_mode(), training.torch_threads(self.options["threads"]):
-            outputs, self._hidden = self._run_networks(x, self._hidden)
+            outputs, self._hidden = self._run_networks(x, self._hidden, self._online_crops(frame))
             probs = self._distributions(outputs)
             horizon = outputs["horizon"][0].double().cpu().numpy()
         return self._decode(self._smooth(probs), horizon)[0]
+
+    def _online_crops(self, frame: Frame) -> tuple[torch.Tensor, torch.Tensor] | None:
+        """The visual stream's input for one frame: the last crop set seen up to it (index -1,
+        zeros, before any)."""
+        if not self.uses_visual:
+            return None
+        if frame.visual_crops is not None:
+            self._held_crops = np.asarray(frame.visual_crops, dtype=np.uint8)
+        if self._held_crops is None:
+            shape = (1, 1, N_ENTITIES, CROP_PX, CROP_PX, 3)
+            return torch.zeros(shape, dtype=torch.uint8, device=self.device), torch.full(
+                (1, 1), -1, device=self.device
+            )
+        crops = torch.from_numpy(self._held_crops).to(self.device)[None, None]
+        return crops, torch.zeros((1, 1), dtype=torch.long, device=self.device)
 
     def predict_sequence(self, frames: Sequence[Frame]) -> list[Prediction]:
         """Predictions for a whole episode at once (both variants; the causal one equals ``observe``)."""
@@ -499,10 +571,14 @@ class GCNPredictor(BasePredictor):
         self.reset()
         if not frames:
             return []
-        raw = self._raw_features(*_episode_arrays([self._missed(f) for f in frames]))
+        frames = [self._missed(f) for f in frames]
+        raw = self._raw_features(*_episode_arrays(frames))
         x = torch.from_numpy(self.scaler(raw)).to(self.device)[None]
+        crops = self._frames_crops(frames)
         with torch.inference_mode(), training.torch_threads(self.options["threads"]):
-            outputs, _ = self._run_networks(x)
+            outputs, _ = self._run_networks(
+                x, None, None if crops is None else tuple(c.to(self.device) for c in crops)
+            )
             probs = self._distributions(outputs)
             horizon = outputs["horizon"][0].double().cpu().numpy()
         return self._decode(self._smooth(probs), horizon)
@@ -511,8 +587,11 @@ class GCNPredictor(BasePredictor):
         """Raw per-frame network outputs for a recorded episode (logits and log1p horizon), (T, ...)."""
         self._require_fitted()
         x = torch.from_numpy(self.episode_features(episode)).to(self.device)[None]
+        crops = self._episode_crops(episode)
         with torch.inference_mode(), training.torch_threads(self.options["threads"]):
-            outputs, _ = self._run_networks(x)
+            outputs, _ = self._run_networks(
+                x, None, None if crops is None else tuple(c.to(self.device) for c in crops)
+            )
         return {k: v[0].cpu().numpy() for k, v in outputs.items()}
 
     # ------------------------------------------------------------------ checkpoints

@@ -67,8 +67,10 @@ class Objective:
     segmentation_weight: float = 0.0
 
 
-#: One training item: (T, D, C) features and the targets of its frames (see :func:`target_tensors`).
-Item = tuple[torch.Tensor, dict[str, torch.Tensor]]
+#: One training item: (T, D, C) features, the targets of its frames (:func:`target_tensors`; with
+#: a visual stream also ``"crop_index"`` (T,): the crop set each frame holds, -1 before the first)
+#: and the episode's (S, E, 16, 16, 3) uint8 crop sets, or None without a visual stream.
+Item = tuple[torch.Tensor, dict[str, torch.Tensor], torch.Tensor | None]
 
 
 @contextmanager
@@ -130,26 +132,54 @@ def boundary_targets(labels: np.ndarray, frames: int = BOUNDARY_FRAMES) -> np.nd
 
 
 def collate(items: list[Item], device: torch.device):
-    """Pad ``items`` to one (B, T, D, C) batch on ``device``; returns (x, targets, lengths (B,))."""
-    lengths = torch.tensor([x.shape[0] for x, _ in items])
+    """Pad ``items`` to one (B, T, D, C) batch on ``device``; returns (x, targets, lengths (B,)).
+
+    With crops, ``targets`` also holds ``"crops"`` (B, S, E, 16, 16, 3) uint8 -- per sequence the
+    crop sets its frames use, padded with zeros -- and ``"crop_index"`` (B, T) into them (-1:
+    none yet, and padding)."""
+    lengths = torch.tensor([item[0].shape[0] for item in items])
     longest = int(lengths.max())
     x = torch.zeros((len(items), longest, *items[0][0].shape[1:]))
     y = {k: torch.full((len(items), longest), -1, dtype=torch.long) for k in TARGET_OF.values()}
     y["horizon"] = torch.full((len(items), longest), float("nan"))
     y["needs"] = torch.full((len(items), longest, N_NEED_OBJECTS, N_NEED_HORIZONS), float("nan"))
     y["boundary"] = torch.full((len(items), longest), float("nan"))
-    for b, (xi, yi) in enumerate(items):
+    visual = items[0][2] is not None
+    if visual:
+        y["crop_index"] = torch.full((len(items), longest), -1, dtype=torch.long)
+        used = [torch.unique(yi["crop_index"][yi["crop_index"] >= 0]) for _, yi, _ in items]
+        y["crops"] = torch.zeros(
+            (len(items), max(1, max(len(u) for u in used)), *items[0][2].shape[1:]), dtype=torch.uint8
+        )
+    for b, (xi, yi, crops) in enumerate(items):
         n = xi.shape[0]
         x[b, :n] = xi
         for k, v in yi.items():
-            y[k][b, :n] = v
+            if k != "crop_index":
+                y[k][b, :n] = v
+        if visual:
+            index = yi["crop_index"]
+            y["crops"][b, : len(used[b])] = crops[used[b]]
+            y["crop_index"][b, :n] = torch.where(
+                index >= 0, torch.searchsorted(used[b], index.clamp(min=0)), -1
+            )
     return x.to(device), {k: v.to(device) for k, v in y.items()}, lengths
 
 
-def forward(model: Network, x: torch.Tensor, lengths: torch.Tensor | None = None, state=None):
-    """The network on a padded batch; padding never reaches a valid frame's output."""
+def forward(
+    model: Network,
+    x: torch.Tensor,
+    lengths: torch.Tensor | None = None,
+    state=None,
+    targets: dict[str, torch.Tensor] | None = None,
+):
+    """The network on a padded batch; padding never reaches a valid frame's output. The
+    two-level network reads the batch's crops from ``targets`` (see :func:`collate`)."""
     if isinstance(model, TwoLevelGCN):
-        return model(x, state, lengths)
+        crops = (
+            None if targets is None or "crops" not in targets else (targets["crops"], targets["crop_index"])
+        )
+        return model(x, state, lengths, crops)
     if lengths is None or bool(torch.all(lengths == x.shape[1])):
         return model(x, state)
     frames, _ = model.encode_frames(x)
@@ -218,13 +248,13 @@ def crop_windows(data: list[Item], crop_s: float, rng: np.random.Generator) -> l
     """Random crops of ``crop_s`` seconds, about one pass over every training frame, shuffled."""
     crop = max(2, int(round(crop_s * FPS)))
     items = []
-    for x, y in data:
+    for x, y, crops in data:
         n = x.shape[0]
         if n <= crop:
-            items.append((x, y))
+            items.append((x, y, crops))
             continue
         for start in np.sort(rng.integers(0, n - crop + 1, size=math.ceil(n / crop))):
-            items.append((x[start : start + crop], {k: v[start : start + crop] for k, v in y.items()}))
+            items.append((x[start : start + crop], {k: v[start : start + crop] for k, v in y.items()}, crops))
     order = rng.permutation(len(items))
     return [items[i] for i in order]
 
@@ -263,9 +293,9 @@ def evaluation_loss(model: Network, data: list[Item], device: torch.device, obje
     model.eval()
     with torch.no_grad():
         losses, weights = [], []
-        for x, y in data:
-            x, y, lengths = collate([(x, y)], device)
-            outputs, _ = forward(model, x, lengths)
+        for item in data:
+            x, y, lengths = collate([item], device)
+            outputs, _ = forward(model, x, lengths, targets=y)
             losses.append(float(objective_loss(outputs, y, objective)))
             weights.append(x.shape[1])
     return float(np.average(losses, weights=weights))
@@ -288,7 +318,7 @@ def train_epoch(
     for b in range(0, len(windows), options["batch_size"]):
         x, y, lengths = collate(windows[b : b + options["batch_size"]], device)
         x = standardise(augment(x, rng, options["augment_scale"], options["augment_shift"]), scaler)
-        outputs, _ = forward(model, x, lengths)
+        outputs, _ = forward(model, x, lengths, targets=y)
         loss = objective_loss(outputs, y, objective)
         optimiser.zero_grad()
         # The need head reads the trunk's output detached: its loss trains it alone.

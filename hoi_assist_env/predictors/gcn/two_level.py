@@ -13,6 +13,10 @@ E = 1 + O entities (the human, then the vocabulary's objects in ``OBJECTS`` orde
    box) flattened and mapped to F features; each object's two corner nodes flattened, with a
    learned embedding of its slot (which object it is), mapped by one shared layer; LayerNorm and
    ReLU: (B, T, E, F). An object is present where its corners are seen; the human always is.
+   With the visual stream (``visual_dim`` V > 0), each entity's crop of the observer image
+   (``perception.crops``; the last crop set a frame holds) is embedded by :class:`CropEncoder`, a
+   small CNN trained with the network, and concatenated to that entity's geometry before its
+   layer -- the second paper's fusion of visual features from each box with the geometric ones.
 3. Fusion level (:class:`EntityGraph`): a learned adjacency over the entities, absent ones
    masked out of every row's softmax, and a graph convolution with the self term:
    (B, T, E, F) -> (B, T, E, F).
@@ -58,22 +62,65 @@ State = tuple[torch.Tensor, torch.Tensor]
 PRESENT_CHANNEL = 4
 
 
-class EntityFeatures(nn.Module):
-    """Step 2: node features grouped into entity features (B, T, D, G) -> (B, T, E, F)."""
+class CropEncoder(nn.Module):
+    """(..., 16, 16, 3) uint8 crops -> (..., V) features: two stride-2 3x3 convolutions (16 -> 8
+    -> 4 pixels, ``channels`` wide) with ReLU, flattened (where in the box things are matters),
+    one fully connected layer with ReLU. Trained from scratch with the network (no downloaded
+    weights); an all-zero crop (an entity not seen) gives zeros."""
 
-    def __init__(self, n_human_nodes: int, n_objects: int, node_dim: int, entity_dim: int, slot_dim: int = 8):
+    def __init__(self, out_dim: int, channels: tuple[int, int] = (16, 32), crop_px: int = 16) -> None:
+        super().__init__()
+        self.conv1 = nn.Conv2d(3, channels[0], 3, stride=2, padding=1)
+        self.conv2 = nn.Conv2d(channels[0], channels[1], 3, stride=2, padding=1)
+        self.fc = nn.Linear(channels[1] * (crop_px // 4) ** 2, out_dim)
+        self.crop_px = crop_px
+
+    def forward(self, crops: torch.Tensor) -> torch.Tensor:
+        lead, px = crops.shape[:-3], self.crop_px
+        seen = crops.reshape(*lead, -1).amax(dim=-1, keepdim=True) > 0
+        x = crops.reshape(-1, px, px, 3).permute(0, 3, 1, 2).float() / 255.0 - 0.5
+        x = torch.relu(self.conv2(torch.relu(self.conv1(x))))
+        features = torch.relu(self.fc(x.flatten(1))).reshape(*lead, -1)
+        return features * seen
+
+
+def held_crop_features(encoder: CropEncoder, crops: torch.Tensor, crop_index: torch.Tensor) -> torch.Tensor:
+    """(B, T, E, V) the features of the crop set each frame holds, from (B, S, E, 16, 16, 3)
+    crop sets and (B, T) indices into them (-1: none yet -> zeros); the CNN runs once per set."""
+    features = encoder(crops)  # (B, S, E, V)
+    index = crop_index.clamp(min=0)
+    held = torch.gather(features, 1, index[:, :, None, None].expand(-1, -1, *features.shape[2:]))
+    return held * (crop_index >= 0)[:, :, None, None]
+
+
+class EntityFeatures(nn.Module):
+    """Step 2: node features grouped into entity features (B, T, D, G) [+ (B, T, E, V) visual
+    features] -> (B, T, E, F)."""
+
+    def __init__(
+        self,
+        n_human_nodes: int,
+        n_objects: int,
+        node_dim: int,
+        entity_dim: int,
+        slot_dim: int = 8,
+        visual_dim: int = 0,
+    ):
         super().__init__()
         self.n_human_nodes, self.n_objects = n_human_nodes, n_objects
-        self.human = nn.Linear(n_human_nodes * node_dim, entity_dim)
+        self.human = nn.Linear(n_human_nodes * node_dim + visual_dim, entity_dim)
         self.slot = nn.Embedding(n_objects, slot_dim)
-        self.object = nn.Linear(2 * node_dim + slot_dim, entity_dim)
+        self.object = nn.Linear(2 * node_dim + slot_dim + visual_dim, entity_dim)
         self.norm = nn.LayerNorm(entity_dim)
 
-    def forward(self, nodes: torch.Tensor) -> torch.Tensor:
-        human = self.human(nodes[..., : self.n_human_nodes, :].flatten(-2))
+    def forward(self, nodes: torch.Tensor, visual: torch.Tensor | None = None) -> torch.Tensor:
+        human = nodes[..., : self.n_human_nodes, :].flatten(-2)
         corners = nodes[..., self.n_human_nodes :, :].unflatten(-2, (self.n_objects, 2)).flatten(-2)
-        slot = self.slot.weight.expand(*corners.shape[:-1], -1)
-        objects = self.object(torch.cat([corners, slot], dim=-1))
+        objects = [corners, self.slot.weight.expand(*corners.shape[:-1], -1)]
+        if visual is not None:
+            human = torch.cat([human, visual[..., 0, :]], dim=-1)
+            objects.append(visual[..., 1:, :])
+        human, objects = self.human(human), self.object(torch.cat(objects, dim=-1))
         return torch.relu(self.norm(torch.cat([human.unsqueeze(-2), objects], dim=-2)))
 
 
@@ -254,13 +301,14 @@ class TwoLevelGCN(nn.Module):
         head_dim: int = 64,
         dropout: float = 0.2,
         bidirectional: bool = False,
+        visual_dim: int = 0,
     ) -> None:
         super().__init__()
         self.n_objects, self.bidirectional = n_objects, bidirectional
         self.embedding, self.adjacency, self.gcn = geometry_level(
             in_channels, embed_dim, adjacency_dim, gcn_dim, gcn_layers
         )
-        self.entities = EntityFeatures(n_human_nodes, n_objects, gcn_dim, entity_dim)
+        self.entities = EntityFeatures(n_human_nodes, n_objects, gcn_dim, entity_dim, visual_dim=visual_dim)
         self.entity_graph = EntityGraph(entity_dim, adjacency_dim)
         self.dropout = nn.Dropout(dropout)
         self.forward_recurrence = TwoLevelRecurrence(entity_dim, hidden, segment_dim, message_dim)
@@ -270,31 +318,43 @@ class TwoLevelGCN(nn.Module):
         state_dim = (hidden + segment_dim) * (2 if bidirectional else 1)
         self.readout = EntityReadOut(state_dim, head_dim, n_objects)
         self.needs = self.readout.needs
+        # last, so that without it every other weight starts as it does
+        self.crop_encoder = CropEncoder(visual_dim) if visual_dim > 0 else None
 
     def trunk_parameters(self) -> list[nn.Parameter]:
         """Every parameter but the need head's (they are clipped apart in training)."""
         need = {id(p) for p in self.needs.parameters()}
         return [p for p in self.parameters() if id(p) not in need]
 
-    def encode_entities(self, nodes: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """(B, T, D, C) -> ((B, T, E, F) entity features after the fusion level, (B, T, E) presence)."""
+    def encode_entities(
+        self, nodes: torch.Tensor, crops: tuple[torch.Tensor, torch.Tensor] | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """(B, T, D, C) [+ crop sets and their (B, T) index, see :func:`held_crop_features`] ->
+        ((B, T, E, F) entity features after the fusion level, (B, T, E) presence)."""
         corners_seen = nodes[..., self.entities.n_human_nodes :, PRESENT_CHANNEL] > 0.5
         objects_seen = corners_seen.unflatten(-1, (self.n_objects, 2)).all(dim=-1)
         present = torch.cat([torch.ones_like(objects_seen[..., :1]), objects_seen], dim=-1)
         m, _ = run_geometry_level(self.embedding, self.adjacency, self.gcn, nodes)
-        return self.dropout(self.entity_graph(self.entities(m), present)), present
+        visual = None
+        if self.crop_encoder is not None:
+            if crops is None:
+                raise ValueError("this network has a visual stream: pass the frames' crops")
+            visual = held_crop_features(self.crop_encoder, *crops)
+        return self.dropout(self.entity_graph(self.entities(m, visual), present)), present
 
     def forward(
         self,
         nodes: torch.Tensor,
         state: State | None = None,
         lengths: torch.Tensor | None = None,
+        crops: tuple[torch.Tensor, torch.Tensor] | None = None,
     ) -> tuple[dict[str, torch.Tensor], State]:
         """(B, T, D, C) node features -> (outputs, the forward direction's final state).
 
         ``state`` continues a sequence (causal use); ``lengths`` (B,) the valid frames of a
-        padded batch (the backward direction starts at each sequence's own end)."""
-        entities, present = self.encode_entities(nodes)
+        padded batch (the backward direction starts at each sequence's own end); ``crops`` the
+        visual stream's input (``(crop sets, crop index)``, see :func:`held_crop_features`)."""
+        entities, present = self.encode_entities(nodes, crops)
         states, boundary, state = self.forward_recurrence(entities, present, state)
         if self.backward_recurrence is not None:
             back, _, _ = self.backward_recurrence(

@@ -146,3 +146,34 @@ def test_boundary_targets_by_hand():
     y = boundary_targets(labels, frames=2)
     expected = [np.nan] * 2 + [0.0] * 6 + [1, 1] + [0.0] * 5 + [np.nan] * 2 + [1, 1, 0]
     np.testing.assert_array_equal(y, np.array(expected, dtype=np.float32))
+
+
+def test_crop_features_are_held_between_crop_sets_and_zero_before_and_for_unseen_entities():
+    from hoi_assist_env.predictors.gcn.two_level import CropEncoder, held_crop_features
+
+    torch.manual_seed(8)
+    encoder = CropEncoder(out_dim=5)
+    crops = torch.randint(1, 255, (2, 3, 1 + O, 16, 16, 3), dtype=torch.uint8)
+    crops[:, :, 4] = 0  # an entity not seen: a blank crop
+    index = torch.tensor([[-1, 0, 0, 1, 2, 2], [0, 0, 1, 1, 1, 2]])
+    with torch.no_grad():
+        held = held_crop_features(encoder, crops, index)
+        direct = encoder(crops)
+    assert held.shape == (2, 6, 1 + O, 5)
+    assert torch.all(held[0, 0] == 0) and torch.all(held[:, :, 4] == 0)
+    torch.testing.assert_close(held[0, 2], direct[0, 0])
+    torch.testing.assert_close(held[1, 4], direct[1, 1])
+
+
+def test_the_visual_stream_reaches_the_outputs_and_is_required():
+    torch.manual_seed(9)
+    model = TwoLevelGCN(N_JOINTS, O, N_CHANNELS, dropout=0.0, visual_dim=4, **SIZES).eval()
+    x = _nodes(9)
+    crops = torch.randint(0, 255, (B, 2, 1 + O, 16, 16, 3), dtype=torch.uint8)
+    index = torch.zeros((B, T), dtype=torch.long)
+    with torch.no_grad():
+        a, _ = model(x, crops=(crops, index))
+        b, _ = model(x, crops=(crops, torch.ones_like(index)))
+    assert not torch.allclose(a["next_action"], b["next_action"])
+    with pytest.raises(ValueError, match="visual stream"):
+        model(x)

@@ -140,3 +140,38 @@ def test_the_two_level_variant_refuses_frames_without_the_human_box(small_datase
     light = make_predictor("gcn", **TINY, epochs=1, validation_subjects=0)
     light.fit(old)  # the light model has no box nodes
     assert light.episode_features(old[0]).shape[1] == 29
+
+
+@pytest.fixture(scope="module")
+def visual_dataset(tmp_path_factory):
+    from hoi_assist_env.data import generate_dataset, load_dataset
+
+    out = tmp_path_factory.mktemp("visual") / "ds"
+    generate_dataset(
+        out, subjects=2, episodes_per_subject=1, seed=3, n_activities=2, progress=False, visual=True
+    )
+    return load_dataset(out)
+
+
+def test_the_visual_stream_trains_runs_online_as_offline_and_saves(visual_dataset, tmp_path):
+    from dataclasses import replace
+
+    predictor = make_predictor("gcn", **TWO_LEVEL, visual=True, visual_dim=4, epochs=1, validation_subjects=0)
+    assert predictor.uses_visual and predictor.model.crop_encoder is not None
+    predictor.fit(visual_dataset.episodes)
+    episode = visual_dataset.episodes[0]
+    online = run_episode(predictor, episode)
+    whole = predictor.predict_sequence(list(episode.frames()))
+    np.testing.assert_array_equal(online.next, [p.next for p in whole])
+    blank = replace(episode, visual_crops=np.zeros_like(episode.visual_crops))
+    assert not np.allclose(predictor.outputs(blank)["next_action"], predictor.outputs(episode)["next_action"])
+    predictor.save(tmp_path / "v")
+    restored = make_predictor("gcn")
+    restored.load(tmp_path / "v.safetensors")
+    np.testing.assert_array_equal(
+        restored.outputs(episode)["next_action"], predictor.outputs(episode)["next_action"]
+    )
+    with pytest.raises(ValueError, match="record the dataset with hoi-assist dataset --visual"):
+        predictor.outputs(replace(episode, visual_crops=None, visual_frames=None))
+    with pytest.raises(ValueError, match="visual=True needs variant='2g_gcn'"):
+        make_predictor("gcn", visual=True)
