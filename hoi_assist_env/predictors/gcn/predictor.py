@@ -440,21 +440,25 @@ class GCNPredictor(BasePredictor):
         )
 
     def _run_networks(
-        self, x: torch.Tensor, state=None, crops=None
+        self, x: torch.Tensor, state=None, crops=None, visual=None
     ) -> tuple[dict[str, torch.Tensor], object]:
         """The network(s) on (1, T, D, C) features (and the visual stream's ``crops``, see
-        ``two_level.held_crop_features``): their outputs (the detector's current-tuple branches in
-        place of the main network's when detection is trained apart) and the state that continues
-        the sequence (the detector's paired with the main one's)."""
+        ``two_level.held_crop_features``, or ``visual``, their features per network, main and
+        detector): their outputs (the detector's current-tuple branches in place of the main
+        network's when detection is trained apart) and the state that continues the sequence (the
+        detector's paired with the main one's)."""
+        main_visual, detector_visual = (None, None) if visual is None else visual
 
-        def run(network, s):
-            return network(x, s, None, crops) if isinstance(network, TwoLevelGCN) else network(x, s)
+        def run(network, s, v):
+            if isinstance(network, TwoLevelGCN):
+                return network(x, s, None, crops, visual=v)
+            return network(x, s)
 
         if self.detector is None:
-            return run(self.model, state)
+            return run(self.model, state, main_visual)
         main_state, detector_state = (None, None) if state is None else state
-        outputs, main_state = run(self.model, main_state)
-        detected, detector_state = run(self.detector, detector_state)
+        outputs, main_state = run(self.model, main_state, main_visual)
+        detected, detector_state = run(self.detector, detector_state, detector_visual)
         outputs = {
             **outputs,
             "current_action": detected["current_action"],
@@ -519,7 +523,7 @@ class GCNPredictor(BasePredictor):
         self._hidden: object = None  # the network state(s) carried from frame to frame
         self._previous: np.ndarray | None = None
         self._ema: dict[str, np.ndarray] = {}
-        self._held_crops: np.ndarray | None = None  # the last crop set seen (visual stream)
+        self._held_visual: tuple | None = None  # the last crop set's features per network
 
     def _require_fitted(self) -> None:
         if not self.fitted:
@@ -542,25 +546,32 @@ class GCNPredictor(BasePredictor):
         self._previous = positions[0]
         x = torch.from_numpy(self.scaler(raw)).to(self.device)[None]
         with torch.inference_mode(), training.torch_threads(self.options["threads"]):
-            outputs, self._hidden = self._run_networks(x, self._hidden, self._online_crops(frame))
+            outputs, self._hidden = self._run_networks(x, self._hidden, visual=self._online_visual(frame))
             probs = self._distributions(outputs)
             horizon = outputs["horizon"][0].double().cpu().numpy()
         return self._decode(self._smooth(probs), horizon)[0]
 
-    def _online_crops(self, frame: Frame) -> tuple[torch.Tensor, torch.Tensor] | None:
-        """The visual stream's input for one frame: the last crop set seen up to it (index -1,
-        zeros, before any)."""
+    def _online_visual(self, frame: Frame) -> tuple | None:
+        """The visual stream's (1, 1, E, V) features per network (main, detector) for one frame:
+        those of the last crop set seen up to it, embedded once when it arrives (zeros before any)."""
         if not self.uses_visual:
             return None
-        if frame.visual_crops is not None:
-            self._held_crops = np.asarray(frame.visual_crops, dtype=np.uint8)
-        if self._held_crops is None:
+        if frame.visual_crops is None and self._held_visual is not None:
+            return self._held_visual
+        if frame.visual_crops is None:
             shape = (1, 1, N_ENTITIES, CROP_PX, CROP_PX, 3)
-            return torch.zeros(shape, dtype=torch.uint8, device=self.device), torch.full(
-                (1, 1), -1, device=self.device
-            )
-        crops = torch.from_numpy(self._held_crops).to(self.device)[None, None]
-        return crops, torch.zeros((1, 1), dtype=torch.long, device=self.device)
+            crops = torch.zeros(shape, dtype=torch.uint8, device=self.device)
+            index = torch.full((1, 1), -1, dtype=torch.long, device=self.device)
+        else:
+            crops = torch.from_numpy(np.asarray(frame.visual_crops, dtype=np.uint8)).to(self.device)[
+                None, None
+            ]
+            index = torch.zeros((1, 1), dtype=torch.long, device=self.device)
+        self._held_visual = tuple(
+            None if network is None else network.crop_features((crops, index))
+            for network in (self.model, self.detector)
+        )
+        return self._held_visual
 
     def predict_sequence(self, frames: Sequence[Frame]) -> list[Prediction]:
         """Predictions for a whole episode at once (both variants; the causal one equals ``observe``)."""

@@ -326,20 +326,32 @@ class TwoLevelGCN(nn.Module):
         need = {id(p) for p in self.needs.parameters()}
         return [p for p in self.parameters() if id(p) not in need]
 
+    def crop_features(self, crops: tuple[torch.Tensor, torch.Tensor]) -> torch.Tensor:
+        """(B, T, E, V) the visual stream's features of the crop set each frame holds (crop sets
+        and their (B, T) index, see :func:`held_crop_features`); for a network with a visual stream."""
+        if self.crop_encoder is None:
+            raise ValueError("this network has no visual stream (visual=False)")
+        return held_crop_features(self.crop_encoder, *crops)
+
     def encode_entities(
-        self, nodes: torch.Tensor, crops: tuple[torch.Tensor, torch.Tensor] | None = None
+        self,
+        nodes: torch.Tensor,
+        crops: tuple[torch.Tensor, torch.Tensor] | None = None,
+        visual: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        """(B, T, D, C) [+ crop sets and their (B, T) index, see :func:`held_crop_features`] ->
-        ((B, T, E, F) entity features after the fusion level, (B, T, E) presence)."""
+        """(B, T, D, C) [+ crop sets and their (B, T) index, see :func:`held_crop_features`, or
+        their (B, T, E, V) features from :meth:`crop_features`] -> ((B, T, E, F) entity features
+        after the fusion level, (B, T, E) presence)."""
         corners_seen = nodes[..., self.entities.n_human_nodes :, PRESENT_CHANNEL] > 0.5
         objects_seen = corners_seen.unflatten(-1, (self.n_objects, 2)).all(dim=-1)
         present = torch.cat([torch.ones_like(objects_seen[..., :1]), objects_seen], dim=-1)
         m, _ = run_geometry_level(self.embedding, self.adjacency, self.gcn, nodes)
-        visual = None
-        if self.crop_encoder is not None:
+        if self.crop_encoder is None:
+            visual = None
+        elif visual is None:
             if crops is None:
                 raise ValueError("this network has a visual stream: pass the frames' crops")
-            visual = held_crop_features(self.crop_encoder, *crops)
+            visual = self.crop_features(crops)
         return self.dropout(self.entity_graph(self.entities(m, visual), present)), present
 
     def forward(
@@ -348,13 +360,15 @@ class TwoLevelGCN(nn.Module):
         state: State | None = None,
         lengths: torch.Tensor | None = None,
         crops: tuple[torch.Tensor, torch.Tensor] | None = None,
+        visual: torch.Tensor | None = None,
     ) -> tuple[dict[str, torch.Tensor], State]:
         """(B, T, D, C) node features -> (outputs, the forward direction's final state).
 
         ``state`` continues a sequence (causal use); ``lengths`` (B,) the valid frames of a
         padded batch (the backward direction starts at each sequence's own end); ``crops`` the
-        visual stream's input (``(crop sets, crop index)``, see :func:`held_crop_features`)."""
-        entities, present = self.encode_entities(nodes, crops)
+        visual stream's input (``(crop sets, crop index)``, see :func:`held_crop_features`), or
+        ``visual`` its features already computed (:meth:`crop_features`: online, once per set)."""
+        entities, present = self.encode_entities(nodes, crops, visual)
         states, boundary, state = self.forward_recurrence(entities, present, state)
         if self.backward_recurrence is not None:
             back, _, _ = self.backward_recurrence(
