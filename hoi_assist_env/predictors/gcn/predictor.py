@@ -2,8 +2,10 @@
 
 Inputs are the geometric node features of ``features.py`` (2D skeleton joints and object box
 corners from the observer camera, positions and velocities); the network is ``model.py``
-(Eqs. 1-5); the targets are ``targets.py`` (current tuple, next tuple by the label shift); the
-training loop and its losses are ``training.py``.
+(Eqs. 1-5) or ``two_level.py`` (the two-level 2G-GCN); the targets are ``targets.py`` (current
+tuple, next tuple by the label shift); the training loop and its losses are ``training.py``; the
+options and their checks ``options.py``; the frames' arrays and crops ``inputs.py``; the read-out
+``readout.py``.
 
 Training (``fit``): one subject of the training subjects (``validation_subjects``, drawn with
 ``seed``) is held out for early stopping -- never a test subject, the benchmark hands ``fit``
@@ -37,7 +39,6 @@ history) and ``<path>.json`` (configuration, vocabulary, version); no pickle. Ru
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Sequence
 
@@ -45,9 +46,8 @@ import numpy as np
 import torch
 
 from hoi_assist_env.data.episode import Episode
-from hoi_assist_env.perception.crops import CROP_PX, N_ENTITIES
 from hoi_assist_env.perception.frame import Frame
-from hoi_assist_env.predictors.base import NO_PREDICTION, BasePredictor, Prediction
+from hoi_assist_env.predictors.base import BasePredictor, Prediction
 from hoi_assist_env.predictors.gcn import training
 from hoi_assist_env.predictors.gcn.features import (
     N_CHANNELS,
@@ -58,100 +58,14 @@ from hoi_assist_env.predictors.gcn.features import (
     node_features,
     node_positions,
 )
+from hoi_assist_env.predictors.gcn.inputs import episode_crops, frame_arrays, frames_crops, one_crop_set
 from hoi_assist_env.predictors.gcn.model import HEADS, GeometricGCN
-from hoi_assist_env.predictors.gcn.targets import (
-    ACTION_OF_LABEL,
-    OBJECT_OF_LABEL,
-)
+from hoi_assist_env.predictors.gcn.options import checked_options, resolve_device
+from hoi_assist_env.predictors.gcn.readout import decode, distributions, smooth
 from hoi_assist_env.predictors.gcn.two_level import TwoLevelGCN
 from hoi_assist_env.vocabulary import LABELS, OBJECTS
 
 N_LABELS = len(LABELS)
-TEMPORAL = ("causal", "bidirectional")
-#: the networks: the light geometric graph + GRU (``model.py``) and the two-level 2G-GCN (``two_level.py``)
-VARIANTS = ("geometric_gru", "2g_gcn")
-#: "joint": one network trains every branch; "separate": a detector and a predictor network
-TRAINING = ("joint", "separate")
-#: the training each variant gets when ``training`` is not given
-DEFAULT_TRAINING = {"geometric_gru": "joint", "2g_gcn": "separate"}
-
-
-def resolve_device(device: str) -> torch.device:
-    """``"auto"`` -> CUDA when available, else the CPU; ``"cpu"``; ``"cuda"`` / ``"cuda:N"``."""
-    if device == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    if device == "cpu":
-        return torch.device("cpu")
-    if device.startswith("cuda"):
-        if not torch.cuda.is_available():
-            raise ValueError(f"device {device!r} requested but CUDA is not available; use 'auto' or 'cpu'")
-        return torch.device(device)
-    raise ValueError(f"unknown device {device!r}; valid: 'auto', 'cpu', 'cuda', 'cuda:N'")
-
-
-def _episode_arrays(frames: Sequence[Frame]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
-    """Skeleton pixels, object boxes, visibility and human boxes (None unless every frame has one)."""
-    boxes = [f.human_box for f in frames]
-    return (
-        np.stack([f.skeleton_2d for f in frames]),
-        np.stack([f.object_boxes for f in frames]),
-        np.stack([f.object_visible for f in frames]),
-        None if any(b is None for b in boxes) else np.stack(boxes),
-    )
-
-
-def _check_options(
-    temporal: str,
-    variant: str,
-    training_mode: str,
-    sizes: dict[str, int],
-    dropout: float,
-    smoothing: float,
-    rates: tuple[float, float, float, float, float, float],
-    validation_subjects: int,
-    augment: tuple[float, float],
-    threads: int,
-    image_size: tuple[int, int],
-) -> None:
-    """A ``ValueError`` naming the first option of :class:`GCNPredictor` out of its range
-    (``sizes``: name -> value of the positive integer options; ``rates``: learning rate,
-    weight decay, horizon weight, crop seconds, need weight, segmentation weight;
-    ``augment``: scale, shift)."""
-    augment_scale, augment_shift = augment
-    if temporal not in TEMPORAL:
-        raise ValueError(f"temporal must be one of {list(TEMPORAL)}, got {temporal!r}")
-    if variant not in VARIANTS:
-        raise ValueError(f"variant must be one of {list(VARIANTS)}, got {variant!r}")
-    if training_mode not in TRAINING:
-        raise ValueError(
-            f"training must be one of {list(TRAINING)} (or None: the variant's default), got {training_mode!r}"
-        )
-    for key, value in sizes.items():
-        if int(value) != value or value < 1:
-            raise ValueError(f"{key} must be a positive integer, got {value!r}")
-    if not 0.0 <= dropout < 1.0:
-        raise ValueError(f"dropout must be in [0, 1), got {dropout}")
-    if not 0.0 < smoothing <= 1.0:
-        raise ValueError(f"smoothing must be in (0, 1], got {smoothing}")
-    learning_rate, weight_decay, horizon_weight, crop_s, need_weight, segmentation_weight = rates
-    if (
-        min(weight_decay, horizon_weight, need_weight, segmentation_weight) < 0
-        or min(learning_rate, crop_s) <= 0
-    ):
-        raise ValueError(
-            "learning_rate and crop_s must be > 0, weight_decay, horizon_weight, need_weight and "
-            "segmentation_weight >= 0"
-        )
-    if int(validation_subjects) != validation_subjects or validation_subjects < 0:
-        raise ValueError(f"validation_subjects must be a non-negative integer, got {validation_subjects!r}")
-    if not 0.0 <= augment_scale < 1.0 or augment_shift < 0:
-        raise ValueError(
-            f"need 0 <= augment_scale < 1 and augment_shift >= 0, got {augment_scale}, {augment_shift}"
-        )
-    if int(threads) != threads or threads < 0:
-        raise ValueError(f"threads must be a non-negative integer (0: PyTorch's default), got {threads!r}")
-    if len(image_size) != 2 or min(image_size) <= 0:
-        raise ValueError(f"image_size must be (width, height) in pixels, got {image_size!r}")
 
 
 class GCNPredictor(BasePredictor):
@@ -201,77 +115,12 @@ class GCNPredictor(BasePredictor):
         progress: bool = True,
     ) -> None:
         super().__init__(commit_threshold)
-        training_mode = DEFAULT_TRAINING.get(variant, "joint") if training is None else training
-        if visual and variant != "2g_gcn":
-            raise ValueError(
-                f"visual=True needs variant='2g_gcn' (the light network has no visual stream), got {variant!r}"
-            )
-        _check_options(
-            temporal,
-            variant,
-            training_mode,
-            {
-                "embed_dim": embed_dim,
-                "adjacency_dim": adjacency_dim,
-                "gcn_dim": gcn_dim,
-                "gcn_layers": gcn_layers,
-                "frame_dim": frame_dim,
-                "hidden": hidden,
-                "head_dim": head_dim,
-                "entity_dim": entity_dim,
-                "segment_dim": segment_dim,
-                "message_dim": message_dim,
-                "visual_dim": visual_dim,
-                "epochs": epochs,
-                "patience": patience,
-                "batch_size": batch_size,
-            },
-            dropout,
-            smoothing,
-            (learning_rate, weight_decay, horizon_weight, crop_s, need_weight, segmentation_weight),
-            validation_subjects,
-            (augment_scale, augment_shift),
-            threads,
-            image_size,
-        )
-        self.options = {
-            "temporal": temporal,
-            "variant": variant,
-            "training": training_mode,
-            "embed_dim": int(embed_dim),
-            "adjacency_dim": int(adjacency_dim),
-            "gcn_dim": int(gcn_dim),
-            "gcn_layers": int(gcn_layers),
-            "frame_dim": int(frame_dim),
-            "hidden": int(hidden),
-            "head_dim": int(head_dim),
-            "entity_dim": int(entity_dim),
-            "segment_dim": int(segment_dim),
-            "message_dim": int(message_dim),
-            "visual": bool(visual),
-            "visual_dim": int(visual_dim),
-            "dropout": float(dropout),
-            "epochs": int(epochs),
-            "patience": int(patience),
-            "learning_rate": float(learning_rate),
-            "weight_decay": float(weight_decay),
-            "batch_size": int(batch_size),
-            "crop_s": float(crop_s),
-            "validation_subjects": int(validation_subjects),
-            "horizon_weight": float(horizon_weight),
-            "need_weight": float(need_weight),
-            "segmentation_weight": float(segmentation_weight),
-            "augment_scale": float(augment_scale),
-            "augment_shift": float(augment_shift),
-            "smoothing": float(smoothing),
-            "image_size": [int(image_size[0]), int(image_size[1])],
-            "seed": int(seed),
-            "device": device,
-            "threads": int(threads),
-            "progress": bool(progress),
-        }
-        self.device = resolve_device(device)
-        self.offline = temporal == "bidirectional"
+        arguments = dict(locals())  # every constructor argument but commit_threshold is an option
+        for name in ("self", "commit_threshold", "__class__"):
+            arguments.pop(name, None)
+        self.options = checked_options(arguments)
+        self.device = resolve_device(self.options["device"])
+        self.offline = self.options["temporal"] == "bidirectional"
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(self.options["seed"])
             self.model = self._build_model()
@@ -364,34 +213,6 @@ class GCNPredictor(BasePredictor):
         """Whether the network reads the entities' crops of the observer image (``visual=True``)."""
         return self.options["visual"]
 
-    def _episode_crops(self, episode: Episode) -> tuple[torch.Tensor, torch.Tensor] | None:
-        """The visual stream's input for a recorded episode: ((1, S, E, 16, 16, 3) crop sets,
-        (1, T) the set each frame holds, -1 before the first); None without a visual stream."""
-        if not self.uses_visual:
-            return None
-        if episode.visual_crops is None:
-            raise ValueError(
-                "this gcn predictor has a visual stream (visual=True), which reads the entities' crops "
-                "(a dataset's visual_crops), and this episode has none: record the dataset with "
-                "hoi-assist dataset --visual"
-            )
-        held = np.searchsorted(episode.visual_frames, np.arange(episode.n_frames), side="right") - 1
-        return torch.from_numpy(episode.visual_crops)[None], torch.from_numpy(held.astype(np.int64))[None]
-
-    def _frames_crops(self, frames: Sequence[Frame]) -> tuple[torch.Tensor, torch.Tensor] | None:
-        """:meth:`_episode_crops` from frames, the crop sets those frames carry."""
-        if not self.uses_visual:
-            return None
-        taken = [t for t, f in enumerate(frames) if f.visual_crops is not None]
-        if not taken:
-            raise ValueError(
-                "this gcn predictor has a visual stream (visual=True) and none of these frames "
-                "carries crops (Frame.visual_crops): record them (hoi-assist dataset --visual)"
-            )
-        crops = np.stack([frames[t].visual_crops for t in taken])
-        held = np.searchsorted(np.array(taken), np.arange(len(frames)), side="right") - 1
-        return torch.from_numpy(crops)[None], torch.from_numpy(held.astype(np.int64))[None]
-
     # ------------------------------------------------------------------ training
     def fit(self, episodes: Sequence[Episode]) -> None:
         """Train on ``episodes`` (see the module docstring); one subject is held out for early stopping."""
@@ -407,7 +228,7 @@ class GCNPredictor(BasePredictor):
         self.label_mask = np.zeros(N_LABELS, dtype=bool)
         self.label_mask[seen[seen >= 0]] = True
         targets = [training.target_tensors(e) for e in episodes]
-        visual = [self._episode_crops(e) for e in episodes] if o["visual"] else [None] * len(episodes)
+        visual = [episode_crops(e) for e in episodes] if o["visual"] else [None] * len(episodes)
         for target, crops in zip(targets, visual):
             if crops is not None:
                 target["crop_index"] = crops[1][0]
@@ -466,57 +287,6 @@ class GCNPredictor(BasePredictor):
         }
         return outputs, (main_state, detector_state)
 
-    # ------------------------------------------------------------------ read-out
-    def _decode(self, probs: dict[str, np.ndarray], horizon: np.ndarray) -> list[Prediction]:
-        """Tuples from (T, classes) distributions of the four heads and (T,) log1p horizons;
-        each prediction's need forecast from ``probs["needs"]`` (T, K, J)."""
-        needs = probs["needs"].astype(np.float32)
-        mask = self.label_mask.astype(np.float64)
-        current_scores = (
-            probs["current_action"][:, ACTION_OF_LABEL] * probs["current_object"][:, OBJECT_OF_LABEL]
-        )
-        current = np.argmax(current_scores * mask, axis=1)
-        next_scores = (
-            probs["next_action"][:, ACTION_OF_LABEL] * probs["next_object"][:, OBJECT_OF_LABEL] * mask
-        )
-        next_scores[np.arange(len(current)), current] = 0.0
-        nxt = np.argmax(next_scores, axis=1)
-        totals = next_scores.sum(axis=1)
-        chosen = next_scores[np.arange(len(nxt)), nxt]
-        seconds = np.maximum(np.expm1(horizon), 0.0)
-        out = []
-        for t in range(len(current)):
-            if totals[t] <= 0:
-                out.append(Prediction(int(current[t]), NO_PREDICTION, 0.0, math.inf, needs[t]))
-            else:
-                confidence = float(chosen[t] / totals[t])
-                out.append(Prediction(int(current[t]), int(nxt[t]), confidence, float(seconds[t]), needs[t]))
-        return out
-
-    def _distributions(self, outputs: dict[str, torch.Tensor]) -> dict[str, np.ndarray]:
-        """(T, classes) softmax distributions of the first sequence of a batch, as float64, and
-        ``"needs"``: (T, K, J) the need head's sigmoids."""
-        out = {h: torch.softmax(outputs[h][0].double(), dim=-1).cpu().numpy() for h in HEADS}
-        out["needs"] = torch.sigmoid(outputs["needs"][0].double()).cpu().numpy()
-        return out
-
-    def _smooth(self, probs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        """The causal EMA of the module docstring, continuing from the online state."""
-        alpha = self.options["smoothing"]
-        if alpha >= 1.0:
-            self._ema = {h: p[-1] for h, p in probs.items()}
-            return probs
-        out = {}
-        for head, p in probs.items():
-            smoothed = np.empty_like(p)
-            state = self._ema.get(head)
-            for t in range(p.shape[0]):
-                state = p[t] if state is None else (1.0 - alpha) * state + alpha * p[t]
-                smoothed[t] = state
-            self._ema[head] = state
-            out[head] = smoothed
-        return out
-
     # ------------------------------------------------------------------ online / offline
     def reset(self) -> None:
         super().reset()
@@ -547,9 +317,9 @@ class GCNPredictor(BasePredictor):
         x = torch.from_numpy(self.scaler(raw)).to(self.device)[None]
         with torch.inference_mode(), training.torch_threads(self.options["threads"]):
             outputs, self._hidden = self._run_networks(x, self._hidden, visual=self._online_visual(frame))
-            probs = self._distributions(outputs)
+            probs = distributions(outputs)
             horizon = outputs["horizon"][0].double().cpu().numpy()
-        return self._decode(self._smooth(probs), horizon)[0]
+        return decode(smooth(probs, self._ema, self.options["smoothing"]), horizon, self.label_mask)[0]
 
     def _online_visual(self, frame: Frame) -> tuple | None:
         """The visual stream's (1, 1, E, V) features per network (main, detector) for one frame:
@@ -558,17 +328,9 @@ class GCNPredictor(BasePredictor):
             return None
         if frame.visual_crops is None and self._held_visual is not None:
             return self._held_visual
-        if frame.visual_crops is None:
-            shape = (1, 1, N_ENTITIES, CROP_PX, CROP_PX, 3)
-            crops = torch.zeros(shape, dtype=torch.uint8, device=self.device)
-            index = torch.full((1, 1), -1, dtype=torch.long, device=self.device)
-        else:
-            crops = torch.from_numpy(np.asarray(frame.visual_crops, dtype=np.uint8)).to(self.device)[
-                None, None
-            ]
-            index = torch.zeros((1, 1), dtype=torch.long, device=self.device)
+        crops = one_crop_set(frame.visual_crops, self.device)
         self._held_visual = tuple(
-            None if network is None else network.crop_features((crops, index))
+            None if network is None else network.crop_features(crops)
             for network in (self.model, self.detector)
         )
         return self._held_visual
@@ -583,22 +345,22 @@ class GCNPredictor(BasePredictor):
         if not frames:
             return []
         frames = [self._missed(f) for f in frames]
-        raw = self._raw_features(*_episode_arrays(frames))
+        raw = self._raw_features(*frame_arrays(frames))
         x = torch.from_numpy(self.scaler(raw)).to(self.device)[None]
-        crops = self._frames_crops(frames)
+        crops = frames_crops(frames) if self.uses_visual else None
         with torch.inference_mode(), training.torch_threads(self.options["threads"]):
             outputs, _ = self._run_networks(
                 x, None, None if crops is None else tuple(c.to(self.device) for c in crops)
             )
-            probs = self._distributions(outputs)
+            probs = distributions(outputs)
             horizon = outputs["horizon"][0].double().cpu().numpy()
-        return self._decode(self._smooth(probs), horizon)
+        return decode(smooth(probs, self._ema, self.options["smoothing"]), horizon, self.label_mask)
 
     def outputs(self, episode: Episode) -> dict[str, np.ndarray]:
         """Raw per-frame network outputs for a recorded episode (logits and log1p horizon), (T, ...)."""
         self._require_fitted()
         x = torch.from_numpy(self.episode_features(episode)).to(self.device)[None]
-        crops = self._episode_crops(episode)
+        crops = episode_crops(episode) if self.uses_visual else None
         with torch.inference_mode(), training.torch_threads(self.options["threads"]):
             outputs, _ = self._run_networks(
                 x, None, None if crops is None else tuple(c.to(self.device) for c in crops)
