@@ -74,6 +74,11 @@ def frame_from_observation(obs: dict, appearance: np.ndarray | None = None, imag
     positions = np.asarray(obs["object_positions"], dtype=np.float64).copy()
     boxes[~visible] = np.nan
     positions[~visible] = np.nan
+    human_box = None
+    if "human_box" in obs:  # absent from observations made before it
+        seen = bool(np.asarray(obs["human_visible"]).reshape(-1)[0])
+        human_box = np.asarray(obs["human_box"], dtype=np.float64) * np.concatenate([size, size])
+        human_box = human_box.astype(np.float32) if seen else np.full(4, np.nan, dtype=np.float32)
     return Frame(
         time=float(obs["time_s"][0]),
         skeleton_3d=np.asarray(obs["skeleton_3d"], dtype=np.float64),
@@ -83,6 +88,7 @@ def frame_from_observation(obs: dict, appearance: np.ndarray | None = None, imag
         object_visible=visible,
         held=np.asarray(obs["held"], dtype=np.int64) - 1,
         object_appearance=appearance,
+        human_box=human_box,
     )
 
 

@@ -141,7 +141,8 @@ class PPOPolicy:
         self.steps += 1
         if not decide or not robot_free(obs):  # RequestWhenFree drops a request while busy
             return NO_FETCH
-        agent_obs = dict(obs)
+        # the keys it learned on (an agent saved before the human_box keys does not know them)
+        agent_obs = {k: obs[k] for k in self.model.observation_space.spaces if k in obs}
         if need_probs is not None:
             agent_obs["need_probs"] = np.asarray(need_probs, dtype=np.float32)
         action, _ = self.model.predict(

@@ -25,6 +25,9 @@ K = 11 joints in :data:`hoi_assist_env.skeleton.SKELETON_JOINTS` order), all flo
 - ``object_positions`` (O, 3): object centres in the torso frame, metres, clipped to +-10;
   zeros where not visible.
 - ``object_visible`` (O,): MultiBinary detection flags.
+- ``human_box`` (4,): the human's box (a person detector's: the projected extent of the
+  avatar), x_min, y_min, x_max, y_max normalised like ``skeleton_2d``; zeros when not in view.
+- ``human_visible`` (1,): MultiBinary, whether the human's box was detected.
 - ``held`` (2,): MultiDiscrete, object index + 1 in the right and left hand, 0 when empty.
 - ``robot_qpos`` (19,): base x, y (m, world), yaw (rad, wrapped to +-pi), right arm (7, rad),
   left arm (7, rad), right and left gripper opening (m); bounded by the room, the joint ranges
@@ -201,6 +204,8 @@ class ObservationEncoder:
                 "object_boxes": spaces.Box(-1.0, 2.0, (N_OBJECTS, 4), f32),
                 "object_positions": spaces.Box(-10.0, 10.0, (N_OBJECTS, 3), f32),
                 "object_visible": spaces.MultiBinary(N_OBJECTS),
+                "human_box": spaces.Box(-1.0, 2.0, (4,), f32),
+                "human_visible": spaces.MultiBinary(1),
                 "held": spaces.MultiDiscrete([N_OBJECTS + 1, N_OBJECTS + 1]),
                 "robot_qpos": spaces.Box(self.qpos_low.astype(f32), self.qpos_high.astype(f32), (n,), f32),
                 "robot_qvel": spaces.Box(-50.0, 50.0, (n,), f32),
@@ -217,6 +222,9 @@ class ObservationEncoder:
         visible = np.asarray(frame.object_visible, dtype=bool)
         boxes = np.where(visible[:, None], frame.object_boxes / np.concatenate([size2, size2]), 0.0)
         positions = np.where(visible[:, None], frame.object_positions, 0.0)
+        human_box = np.full(4, np.nan) if frame.human_box is None else np.asarray(frame.human_box, np.float64)
+        human_seen = bool(np.all(np.isfinite(human_box)))
+        human_box = human_box / np.concatenate([size2, size2]) if human_seen else np.zeros(4)
         qpos = d.qpos[self.qpos_adr].copy()
         qpos[2] = (qpos[2] + np.pi) % (2 * np.pi) - np.pi
         status = getattr(controller.status, "value", controller.status)
@@ -228,6 +236,8 @@ class ObservationEncoder:
             "object_boxes": np.clip(np.nan_to_num(boxes), -1.0, 2.0).astype(f32),
             "object_positions": np.clip(np.nan_to_num(positions), -10.0, 10.0).astype(f32),
             "object_visible": visible.astype(np.int8),
+            "human_box": np.clip(human_box, -1.0, 2.0).astype(f32),
+            "human_visible": np.array([human_seen], dtype=np.int8),
             "held": np.clip(np.asarray(frame.held, dtype=np.int64) + 1, 0, N_OBJECTS),
             "robot_qpos": np.clip(qpos, self.qpos_low, self.qpos_high).astype(f32),
             "robot_qvel": np.clip(d.qvel[self.qvel_adr], -50.0, 50.0).astype(f32),

@@ -137,3 +137,36 @@ def test_the_policy_refuses_an_env_it_did_not_learn_on(tmp_path):
         policy.reset({"scenario": "v0"})
     with pytest.raises(ValueError, match="deterministic must be true or false"):
         PPOPolicy(tmp_path, deterministic="yes")
+
+
+def test_an_agent_that_learned_without_the_human_box_still_plays(tmp_path):
+    """Agents saved before the observation had ``human_box`` / ``human_visible`` are fed the keys
+    they learned on."""
+    gym = pytest.importorskip("gymnasium")
+    sb3 = pytest.importorskip("stable_baselines3", reason="the rl extra is not installed")
+    from hoi_assist_env.envs.ppo_policy import PPOPolicy
+    from hoi_assist_env.evaluation.ppo_records import save_agent
+
+    class WithoutHumanBox(gym.ObservationWrapper):
+        def __init__(self, env):
+            super().__init__(env)
+            keep = {k: v for k, v in env.observation_space.spaces.items() if not k.startswith("human_")}
+            self.observation_space = gym.spaces.Dict(keep)
+
+        def observation(self, observation):
+            return {k: observation[k] for k in self.observation_space.spaces}
+
+    setup = AgentSetup()
+    env = WithoutHumanBox(make_agent_env(setup, None, subject=1, max_episode_seconds=30.0))
+    save_agent(
+        tmp_path, sb3.PPO("MultiInputPolicy", env, seed=3, n_steps=16, batch_size=16, device="cpu"), setup
+    )
+    policy = PPOPolicy(tmp_path)
+    bench = HOIAssistEnv(
+        scenario="v1", subject=1, controller_factory=teleport_factory, max_episode_seconds=2.0
+    )
+    obs, info = bench.reset(seed=0)
+    policy.reset(info)
+    assert "human_box" in obs and "human_box" not in policy.model.observation_space.spaces
+    assert 0 <= policy.act(obs, info) <= len(FETCHABLE_OBJECTS)
+    bench.close()

@@ -186,6 +186,29 @@ def test_object_appearance_only_when_asked():
     assert make_predictor("gwr").uses_appearance and not make_predictor("markov").uses_appearance
 
 
+def test_observations_carry_the_human_box_that_frames_restore():
+    from hoi_assist_env.envs.policy import frame_from_observation
+
+    env = _env(max_episode_seconds=2.0)
+    obs, _ = env.reset(seed=3)
+    seen = 0
+    for _ in range(20):
+        truth = env.session.frame.human_box
+        frame = frame_from_observation(obs)
+        if np.all(np.isfinite(truth)):
+            seen += 1
+            assert obs["human_visible"][0] == 1
+            np.testing.assert_allclose(frame.human_box, truth, atol=1e-3)  # pixels, float32 round trip
+        else:
+            assert obs["human_visible"][0] == 0 and not obs["human_box"].any()
+            assert np.isnan(frame.human_box).all()
+        obs, *_ = env.step(NO_REQUEST)
+    assert seen > 0
+    env.close()
+    old_obs = {k: v for k, v in obs.items() if not k.startswith("human_")}  # made before the keys
+    assert frame_from_observation(old_obs).human_box is None
+
+
 def test_stable_baselines3_check_env_warns_only_about_the_2d_keys():
     """SB3's checker (the `rl` extra) passes; its only warnings are the four documented ones: 2-D
     Box keys, which its MultiInputPolicy flattens."""

@@ -118,3 +118,29 @@ def test_policy_options_and_malformed_forecasts_are_refused():
     with pytest.raises(ValueError, match="gives no need forecast"):
         PredictorPolicy(make_predictor("oracle"), rule="forecast")._forecast(Prediction(1, 2, 1.0), obs, 0.0)
     env.close()
+
+
+def test_the_two_level_gcn_reads_the_human_box_from_the_env(small_dataset):
+    """The two-level gcn needs every frame's human box: the env's observations carry it."""
+    predictor = make_predictor(
+        "gcn",
+        variant="2g_gcn",
+        embed_dim=4,
+        adjacency_dim=4,
+        gcn_dim=4,
+        hidden=8,
+        head_dim=8,
+        entity_dim=8,
+        segment_dim=8,
+        message_dim=4,
+        epochs=1,
+        validation_subjects=0,
+        progress=False,
+    )
+    predictor.fit(small_dataset.episodes[:2])
+    observe, boxed = predictor.observe, []
+    predictor.observe = lambda frame: (boxed.append(frame.human_box is not None), observe(frame))[1]
+    env = _env(max_episode_seconds=2.0)
+    _run(env, PredictorPolicy(predictor), seed=0)
+    assert len(boxed) >= 60 and all(boxed)  # every control step's frame, each with its box
+    env.close()
