@@ -1,7 +1,7 @@
 """HOIAssist-v0 throughput: env steps per second with the oracle policy and the controller active.
 
 Usage: python benchmarks/env_speed.py [--episodes 2] [--subject 1] [--seed 0] [--perception camera|oracle]
-       [--teleport] [--ik-rate-hz 30] [--vector] [--out DIR]
+       [--teleport] [--ik-rate-hz 30] [--visual-crops] [--vector] [--out DIR]
 
 Prints, without rendering: env steps per second and the multiple of real time (one step =
 1/30 s), the ratio of env step time to ``mj_step`` time (the world's physics step, measured in
@@ -12,6 +12,8 @@ memory of the process holding one environment, and (``--vector``) the scaling of
 ``AsyncVectorEnv`` over 2 processes (the same episode in each worker, then two different ones).
 ``--teleport`` swaps the controller for the test double that teleports objects
 (``tests/envs/doubles.py``): the environment's own cost, without the robot's.
+``--visual-crops`` makes the env with ``visual_crops=True`` (the entities' crops, one 160 x 120
+render every 15 control steps): its cost, against a run without.
 Targets: >= 20x real time on one core (step / ``mj_step`` <= 2.0), the slowest 1% of steps
 within 10x the median, ``reset()`` median <= 100 ms, < 500 MB. Printed, never asserted.
 """
@@ -150,6 +152,7 @@ def single(
     perception: str,
     teleport: bool,
     ik_rate_hz: float = CONTROL_HZ,
+    visual_crops: bool = False,
 ) -> None:
     factory = None
     if teleport:
@@ -157,19 +160,27 @@ def single(
     elif ik_rate_hz != CONTROL_HZ:
         factory = partial(default_controller, ik_rate_hz=ik_rate_hz)
     env = HOIAssistEnv(
-        subject=subject, perception=perception, privileged_info=True, controller_factory=factory
-    )  # the oracle reads the script
+        subject=subject,
+        perception=perception,
+        privileged_info=True,  # the oracle reads the script
+        controller_factory=factory,
+        visual_crops=visual_crops,
+    )
     policy = PredictorPolicy(make_predictor("oracle"))
     world_step = Timed(env.session.world.step)
     env.session.world.step = world_step
     controller_step = Timed(env.session.controller.step)
     env.session.controller.step = controller_step
     times = _run_episodes(env, policy, episodes, seed, record, teleport)
-    what = f"HOIAssist-v0, {episodes} episode(s) from seed {seed}, no rendering, oracle policy, " + (
-        "the teleporting controller double (the environment's own cost)"
-        if teleport
-        else f"physical controller, {perception} perception"
-        + ("" if ik_rate_hz == CONTROL_HZ else f", IK at {ik_rate_hz:g} Hz")
+    what = (
+        f"HOIAssist-v0, {episodes} episode(s) from seed {seed}, no rendering, oracle policy, "
+        + (
+            "the teleporting controller double (the environment's own cost)"
+            if teleport
+            else f"physical controller, {perception} perception"
+            + ("" if ik_rate_hz == CONTROL_HZ else f", IK at {ik_rate_hz:g} Hz")
+        )
+        + (", with the entities' crops (visual_crops=True)" if visual_crops else "")
     )
     _record_figures(record, times, world_step, controller_step, what, teleport)
     env.close()
@@ -264,6 +275,9 @@ def main() -> None:
         default=float(CONTROL_HZ),
         help="the controller's IK rate: 30 (every control step, the default), 15, 10, ...",
     )
+    parser.add_argument(
+        "--visual-crops", action="store_true", help="observe the entities' crops (visual_crops=True)"
+    )
     add_out_argument(parser)
     args = parser.parse_args()
     if args.teleport and args.ik_rate_hz != CONTROL_HZ:
@@ -273,7 +287,16 @@ def main() -> None:
     except ValueError as err:
         parser.error(str(err))
     record = SpeedRecord()
-    single(record, args.episodes, args.subject, args.seed, args.perception, args.teleport, args.ik_rate_hz)
+    single(
+        record,
+        args.episodes,
+        args.subject,
+        args.seed,
+        args.perception,
+        args.teleport,
+        args.ik_rate_hz,
+        args.visual_crops,
+    )
     if args.vector:
         vector(record, args.vector_steps, args.subject, args.seed)
     record.write(args.out)

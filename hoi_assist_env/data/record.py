@@ -113,16 +113,35 @@ def record_episode(
     return episode
 
 
-class VisualRecorder:
-    """Renders the observer camera at ``VISUAL_IMAGE_SIZE`` every ``VISUAL_STRIDE`` frames and
-    keeps the entities' crops (``perception.crops``) of the boxes the frame reports, in the
-    pixels of a ``frame_size`` (width, height) image."""
+class CropCamera:
+    """The entities' crops of the observer camera: renders it at ``VISUAL_IMAGE_SIZE`` and cuts
+    the human's and each object's crop (``perception.crops``) at the boxes a frame reports, in
+    the pixels of a ``frame_size`` (width, height) image. Used by :class:`VisualRecorder` and by
+    the environment (``visual_crops=True``)."""
 
     def __init__(self, world: World, frame_size: tuple[int, int]) -> None:
         from hoi_assist_env.viz.render import SceneRenderer
 
+        self.world = world
         self._renderer = SceneRenderer(world, *VISUAL_IMAGE_SIZE)
         self._frame_size = frame_size
+
+    def crops(self, frame) -> np.ndarray:
+        """(E, CROP_PX, CROP_PX, 3) uint8 crops of the world now at ``frame``'s boxes (a
+        :class:`~hoi_assist_env.perception.frame.Frame`); zeros for an entity not seen."""
+        boxes = entity_boxes(frame.human_box, frame.object_boxes, frame.object_visible)
+        crops, _ = crop_entities(self._renderer.rgb("observer"), boxes, self._frame_size)
+        return crops.astype(np.uint8)
+
+    def close(self) -> None:
+        self._renderer.close()
+
+
+class VisualRecorder:
+    """Keeps the :class:`CropCamera` crops of every ``VISUAL_STRIDE``-th frame of an episode."""
+
+    def __init__(self, world: World, frame_size: tuple[int, int]) -> None:
+        self._camera = CropCamera(world, frame_size)
         self._frames: list[int] = []
         self._crops: list[np.ndarray] = []
 
@@ -131,17 +150,15 @@ class VisualRecorder:
         falls on the stride."""
         if index % VISUAL_STRIDE:
             return
-        boxes = entity_boxes(frame.human_box, frame.object_boxes, frame.object_visible)
-        crops, _ = crop_entities(self._renderer.rgb("observer"), boxes, self._frame_size)
         self._frames.append(index)
-        self._crops.append(crops)
+        self._crops.append(self._camera.crops(frame))
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
         """((N,) int32 frame indices, (N, E, CROP_PX, CROP_PX, 3) uint8 crops)."""
         return np.array(self._frames, dtype=np.int32), np.stack(self._crops).astype(np.uint8)
 
     def close(self) -> None:
-        self._renderer.close()
+        self._camera.close()
 
 
 def _episode_script(

@@ -143,6 +143,7 @@ def make_agent_env(setup: AgentSetup, predictor=None, **env_kwargs) -> gym.Env:
         decision_interval_s=setup.decision_interval_s,
         step_observations=predictor is not None,
         object_appearance=bool(getattr(predictor, "uses_appearance", False)),
+        visual_crops=bool(getattr(predictor, "uses_visual", False)),
         **env_kwargs,
     )
     if predictor is not None:

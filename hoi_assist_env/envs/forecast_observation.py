@@ -7,9 +7,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from hoi_assist_env.envs.policy import check_every_frame, frames_of_step
+from hoi_assist_env.envs.policy import check_every_frame, check_visual_crops, frames_of_step
 from hoi_assist_env.predictors import NEED_HORIZONS_S, BasePredictor
-from hoi_assist_env.predictors.base import refuse_in_the_environment
 from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS
 
 
@@ -31,7 +30,6 @@ class ForecastObservation(gym.Wrapper):
 
     def __init__(self, env: gym.Env, predictor: BasePredictor) -> None:
         super().__init__(env)
-        refuse_in_the_environment(predictor)
         if getattr(predictor, "privileged", False):
             raise ValueError(
                 f"predictor {predictor.name!r} is privileged (it reads the script): an agent's "
@@ -56,6 +54,7 @@ class ForecastObservation(gym.Wrapper):
     def reset(self, *, seed=None, options=None):
         obs, info = self.env.reset(seed=seed, options=options)
         check_every_frame(info, f"ForecastObservation's predictor {self.predictor.name!r}")
+        check_visual_crops(self.predictor, info, f"ForecastObservation's predictor {self.predictor.name!r}")
         self.predictor.reset()
         self._appearance = info.get("object_appearance")
         if getattr(self.predictor, "uses_appearance", False) and self._appearance is None:

@@ -44,12 +44,14 @@ from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
+from gymnasium import spaces
 
 from hoi_assist_env.data.record import observe_appearance
 from hoi_assist_env.envs.config import AssistConfig
 from hoi_assist_env.envs.scenario import Scenario
 from hoi_assist_env.envs.session import AssistSession, ControllerFactory
 from hoi_assist_env.envs.spaces import ObservationEncoder, action_space, decode
+from hoi_assist_env.envs.visual_crops import VISUAL_SPACES, VisualCrops
 from hoi_assist_env.timing import CONTROL_HZ
 from hoi_assist_env.world.anthropometry import DEFAULT_BODIES
 
@@ -112,6 +114,10 @@ class HOIAssistEnv(gym.Env):
             a predictor that reads every frame needs when the agent decides less often
             (:class:`~hoi_assist_env.envs.policy.PredictorPolicy`,
             :class:`~hoi_assist_env.envs.forecast_observation.ForecastObservation`).
+        visual_crops: also observe the entities' crops of the observer image, 2 Hz
+            (``visual_crops``, ``visual_crops_new``: :mod:`~hoi_assist_env.envs.visual_crops`;
+            one 160 x 120 off-screen render every 15 control steps), for predictors with
+            ``uses_visual`` (the two-level ``gcn`` with ``visual=True``). Default False.
         privileged_info: put ``info["truth"]`` (the script, the current and next planned label,
             what the human waits for, which objects started away) in every step's info --
             **privileged**, for the oracle policy, the benchmarks' timelines and the demo's
@@ -142,6 +148,7 @@ class HOIAssistEnv(gym.Env):
         privileged_info: bool = False,
         decision_interval_s: float | None = None,
         step_observations: bool = False,
+        visual_crops: bool = False,
         **config: object,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -168,11 +175,15 @@ class HOIAssistEnv(gym.Env):
         self.width, self.height = int(width), int(height)
         self._factory = controller_factory
         self.object_appearance = bool(object_appearance)
+        self.visual_crops = bool(visual_crops)
+        self._crops = VisualCrops((640, 480)) if self.visual_crops else None
         self.privileged_info = bool(privileged_info)
         self._sessions: dict[int, AssistSession] = {}
         self.session = self._session(subject or 1)
         self.action_space = action_space(self.config.scenario)
         self.observation_space = self._encoder.space
+        if self._crops is not None:
+            self.observation_space = spaces.Dict({**self._encoder.space.spaces, **VISUAL_SPACES})
         self._renderer = None
         #: the 320 x 240 observer renderer of ``object_appearance``, kept across resets
         self._appearance_renderer = None
@@ -209,14 +220,22 @@ class HOIAssistEnv(gym.Env):
         session_seed = _draw_episode_seed(self.np_random)
         frame = self.session.start(session_seed, scenario)
         self._needs_reset = False
-        obs = self._encoder(frame, self.session.controller, self.session.time)
+        if self._crops is not None:
+            self._crops.start(self.session.world, frame)
+        obs = self._observe(frame)
         info = self._info([], waiting=False)
         info["episode_seed"] = session_seed
         info["scenario"] = self.config.scenario
         info["decision_interval_s"] = self.decision_interval_s
         info["step_observations"] = self.step_observations
+        info["visual_crops"] = self.visual_crops
         info["object_appearance"] = self._appearance() if self.object_appearance else None
         return obs, info
+
+    def _observe(self, frame) -> dict:
+        """The observation of ``frame`` now (with the held crop set when ``visual_crops``)."""
+        obs = self._encoder(frame, self.session.controller, self.session.time)
+        return obs if self._crops is None else self._crops.add(obs)
 
     def _appearance(self) -> np.ndarray:
         if self._appearance_renderer is None:
@@ -235,10 +254,12 @@ class HOIAssistEnv(gym.Env):
             ctrl, _ = session.before_physics(label if k == 0 else None)
             session.world.step(ctrl)
             result = session.after_physics()
+            if self._crops is not None:
+                self._crops.advance(result.frame)
             reward += float(result.reward)
             events.extend(result.events)
             if self.step_observations:
-                step_obs.append(self._encoder(result.frame, session.controller, session.time))
+                step_obs.append(self._observe(result.frame))
             if result.terminated or result.truncated:
                 break
         if refusal is not None:
@@ -253,7 +274,7 @@ class HOIAssistEnv(gym.Env):
                 },
             )
         truncated, reason = bool(result.truncated), result.truncation_reason
-        obs = step_obs[-1] if step_obs else self._encoder(result.frame, session.controller, session.time)
+        obs = step_obs[-1] if step_obs else self._observe(result.frame)
         info = self._info(events, result.waiting)
         if self.step_observations:
             info["step_observations"] = step_obs
@@ -292,3 +313,5 @@ class HOIAssistEnv(gym.Env):
             if renderer is not None:
                 renderer.close()
                 setattr(self, attr, None)
+        if self._crops is not None:
+            self._crops.close()

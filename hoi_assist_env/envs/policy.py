@@ -55,7 +55,6 @@ from hoi_assist_env.predictors.base import (
     BasePredictor,
     Prediction,
     check_need_probs,
-    refuse_in_the_environment,
 )
 from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS, LABELS, label_of, required_in_reach, wait_label
 from hoi_assist_env.world.objects import BRINGS, FETCHED_FOR
@@ -89,7 +88,24 @@ def frame_from_observation(obs: dict, appearance: np.ndarray | None = None, imag
         held=np.asarray(obs["held"], dtype=np.int64) - 1,
         object_appearance=appearance,
         human_box=human_box,
+        visual_crops=_new_crops(obs),
     )
+
+
+def _new_crops(obs: dict) -> np.ndarray | None:
+    """The observation's crop set on the frame it was taken (``visual_crops_new``), else None."""
+    if "visual_crops" not in obs or not np.asarray(obs["visual_crops_new"]).reshape(-1)[0]:
+        return None
+    return np.asarray(obs["visual_crops"], dtype=np.uint8)
+
+
+def check_visual_crops(predictor, reset_info: dict, who: str) -> None:
+    """ValueError unless the env shows the entities' crops to a predictor with ``uses_visual``."""
+    if getattr(predictor, "uses_visual", False) and not reset_info.get("visual_crops", False):
+        raise ValueError(
+            f"{who} reads the entities' crops of the observer image (visual=True): make the env with "
+            "visual_crops=True (benchmark assist does so for such a row)"
+        )
 
 
 def check_every_frame(reset_info: dict, who: str) -> None:
@@ -208,7 +224,6 @@ class PredictorPolicy:
             raise ValueError(f"unknown rule {rule!r}; valid: {list(RULES)}")
         if not (np.isfinite(lead_s) and lead_s > 0):
             raise ValueError(f"lead_s must be a positive number of seconds, got {lead_s}")
-        refuse_in_the_environment(predictor)
         self.predictor = predictor
         self.name = predictor.name
         self.commit_threshold = threshold
@@ -237,6 +252,7 @@ class PredictorPolicy:
         self.scenario = info.get("scenario", "v1")
         if not self.privileged and info:
             check_every_frame(info, f"predictor {self.predictor.name!r}")
+            check_visual_crops(self.predictor, info, f"predictor {self.predictor.name!r}")
         self.ledger.reset()
         self.last_prediction = None
 

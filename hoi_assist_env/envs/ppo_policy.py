@@ -20,7 +20,7 @@ import numpy as np
 
 from hoi_assist_env.envs.agent import AgentSetup, scaled_time
 from hoi_assist_env.envs.hoi_assist import CONTROL_DT_S
-from hoi_assist_env.envs.policy import check_every_frame, frames_of_step, robot_free
+from hoi_assist_env.envs.policy import check_every_frame, check_visual_crops, frames_of_step, robot_free
 from hoi_assist_env.envs.spaces import NO_FETCH
 from hoi_assist_env.predictors.base import Prediction
 
@@ -124,7 +124,9 @@ class PPOPolicy:
         self.every = int(round(ratio))
         if self.predictor is not None:
             if info:
-                check_every_frame(info, f"the PPO agent's forecast predictor {self.predictor.name!r}")
+                who = f"the PPO agent's forecast predictor {self.predictor.name!r}"
+                check_every_frame(info, who)
+                check_visual_crops(self.predictor, info, who)
             self.predictor.reset()
         self.appearance = info.get("object_appearance")
         self.steps = 0

@@ -294,13 +294,14 @@ def make_policy(
 
 def make_env(config: AssistConfig, policy, **kwargs) -> HOIAssistEnv:
     """The benchmark's env for ``config``: the observer render at reset only for a predictor
-    that reads object appearance; ``info["truth"]`` (privileged) on, for the episode's label
+    that reads object appearance, the entities' crops only for one that reads them; ``info["truth"]`` (privileged) on, for the episode's label
     timeline and script in the scores and for the oracle row -- the other rows never read it;
     one decision per control step (:data:`~hoi_assist_env.envs.hoi_assist.CONTROL_DT_S`): the
     predictors read every frame, and a row's requests go out in the step it decides them."""
     predictor = getattr(policy, "predictor", None)
     fields = {k: getattr(config, k) for k in AssistConfig.__dataclass_fields__}
     kwargs.setdefault("object_appearance", bool(getattr(predictor, "uses_appearance", False)))
+    kwargs.setdefault("visual_crops", bool(getattr(predictor, "uses_visual", False)))
     kwargs.setdefault("privileged_info", True)
     kwargs.setdefault("decision_interval_s", CONTROL_DT_S)
     return HOIAssistEnv(**fields, **kwargs)

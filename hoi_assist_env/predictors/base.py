@@ -133,16 +133,6 @@ class Predictor(Protocol):
     def load(self, path: str | Path) -> None: ...
 
 
-def refuse_in_the_environment(predictor) -> None:
-    """A ``ValueError`` for a predictor the environment cannot feed (``uses_visual``)."""
-    if getattr(predictor, "uses_visual", False):
-        raise ValueError(
-            f"predictor {getattr(predictor, 'name', predictor)!r} reads the entities' crops of the "
-            "observer image (visual=True), which the environment does not render yet: use it on "
-            "recorded datasets (benchmark prediction / anticipation), or train it with visual=False"
-        )
-
-
 class BasePredictor(ABC):
     """Common plumbing: truth guard, config, checkpoints (arrays + JSON, no pickle).
 
@@ -162,8 +152,7 @@ class BasePredictor(ABC):
     #: features): the environment then renders that image at reset (one off-screen render).
     uses_appearance = False
     #: True for a predictor that reads ``Frame.visual_crops`` (the entities' crops of the observer
-    #: image, recorded with ``hoi-assist dataset --visual``): the environment does not render them
-    #: yet, so such a predictor runs on recorded datasets only (the env paths refuse it).
+    #: image: ``hoi-assist dataset --visual``, or the environment made with ``visual_crops=True``).
     uses_visual = False
     #: True for a predictor whose every prediction carries a need forecast (``need_probs``).
     forecasts_needs = False

@@ -15,6 +15,22 @@ import numpy as np
 
 from hoi_assist_env.vocabulary import LABELS, label_of
 
+#: A two-level gcn small enough to fit in a second (the env tests only need it to run).
+TINY_TWO_LEVEL_GCN = dict(
+    variant="2g_gcn",
+    embed_dim=4,
+    adjacency_dim=4,
+    gcn_dim=4,
+    hidden=8,
+    head_dim=8,
+    entity_dim=8,
+    segment_dim=8,
+    message_dim=4,
+    epochs=1,
+    validation_subjects=0,
+    progress=False,
+)
+
 
 @dataclass(frozen=True)
 class _Result:

@@ -10,7 +10,7 @@ from hoi_assist_env.predictors import NEED_HORIZONS_S, make_predictor
 from hoi_assist_env.predictors.base import BasePredictor, Prediction
 from hoi_assist_env.vocabulary import FETCHABLE_OBJECTS
 from hoi_assist_env.world.objects import BRINGS
-from tests.envs.doubles import teleport_factory
+from tests.envs.doubles import TINY_TWO_LEVEL_GCN, teleport_factory
 
 
 def _run(env, policy, seed):
@@ -101,8 +101,8 @@ def test_policy_options_and_malformed_forecasts_are_refused():
         PredictorPolicy(make_predictor("prior"), rule="soon")
     with pytest.raises(ValueError, match="lead_s"):
         PredictorPolicy(make_predictor("prior"), lead_s=0.0)
-    with pytest.raises(ValueError, match="does not render yet"):  # the crops exist in datasets only
-        PredictorPolicy(make_predictor("gcn", variant="2g_gcn", visual=True))
+    with pytest.raises(ValueError, match="make the env with visual_crops=True"):
+        PredictorPolicy(make_predictor("gcn", variant="2g_gcn", visual=True)).reset({"scenario": "v1"})
     with pytest.raises(ValueError, match="order must list fetchable objects"):
         FetchAllPolicy(order=["laptop"])
     with pytest.raises(ValueError, match="order must list fetchable objects"):
@@ -122,21 +122,7 @@ def test_policy_options_and_malformed_forecasts_are_refused():
 
 def test_the_two_level_gcn_reads_the_human_box_from_the_env(small_dataset):
     """The two-level gcn needs every frame's human box: the env's observations carry it."""
-    predictor = make_predictor(
-        "gcn",
-        variant="2g_gcn",
-        embed_dim=4,
-        adjacency_dim=4,
-        gcn_dim=4,
-        hidden=8,
-        head_dim=8,
-        entity_dim=8,
-        segment_dim=8,
-        message_dim=4,
-        epochs=1,
-        validation_subjects=0,
-        progress=False,
-    )
+    predictor = make_predictor("gcn", **TINY_TWO_LEVEL_GCN)
     predictor.fit(small_dataset.episodes[:2])
     observe, boxed = predictor.observe, []
     predictor.observe = lambda frame: (boxed.append(frame.human_box is not None), observe(frame))[1]

@@ -153,5 +153,5 @@ def test_forecast_observation_adds_the_predictors_forecast():
         ForecastObservation(base, make_predictor("oracle"))
     with pytest.raises(ValueError, match="no need forecast"):
         ForecastObservation(base, make_predictor("reactive"))
-    with pytest.raises(ValueError, match="does not render yet"):
-        ForecastObservation(base, make_predictor("gcn", variant="2g_gcn", visual=True))
+    with pytest.raises(ValueError, match="make the env with visual_crops=True"):
+        ForecastObservation(base, make_predictor("gcn", variant="2g_gcn", visual=True)).reset(seed=0)
