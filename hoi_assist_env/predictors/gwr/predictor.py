@@ -58,6 +58,7 @@ Table I values are the defaults of the learning parameters (``activation_thresho
   dataset's ``held`` is the simulator's exact state --; ``"near_hands"``, the paper's, the GWR_o
   classes of every visible object near a hand merged into one vector, without ``held``.
 
+Every option is a constructor argument, checked and recorded by ``options.py``.
 ``smoothing`` = 0.2, GWR_m's cap of 300 and the ``next_links`` read-out were chosen by a small
 search on validation splits of the training subjects (the CHANGELOG keeps it); the other values
 of ours were set once and not searched.
@@ -80,46 +81,11 @@ from hoi_assist_env.predictors.gwr.associative import AssociativeGWR
 from hoi_assist_env.predictors.gwr.needs import ChainNeeds
 from hoi_assist_env.predictors.gwr.network import GWR, GWRParams
 from hoi_assist_env.predictors.gwr.objects import ObjectClasses
+from hoi_assist_env.predictors.gwr.options import SHARED_GWR_PARAMS, checked_options
 from hoi_assist_env.timing import FPS
 from hoi_assist_env.vocabulary import LABELS
 
 N_LABELS = len(LABELS)
-READOUTS = ("strongest", "beam", "next_links")
-#: What the need forecast reads at each step of GWR_a's chain (:mod:`~hoi_assist_env.predictors.gwr.needs`).
-NEED_READOUTS = ("labels", "next_links")
-#: The :class:`GWRParams` options the four networks share (each its own edge age and size).
-SHARED_GWR_PARAMS = ("activation_threshold", "firing_threshold", "eps_b", "eps_n", "tau_b", "tau_n", "kappa")
-
-
-def _check_options(
-    window: int,
-    lag: int,
-    readout: str,
-    need_readout: str,
-    epochs: int,
-    stride: int,
-    link_epochs: int,
-    horizon_s: float,
-    object_weight: float,
-    smoothing: float,
-) -> None:
-    """A ``ValueError`` naming the first option of :class:`GWRPredictor` out of its range."""
-    if window < lag or lag < 1:
-        raise ValueError(f"need window >= lag >= 1, got window={window}, lag={lag}")
-    if readout not in READOUTS:
-        raise ValueError(f"readout must be one of {list(READOUTS)}, got {readout!r}")
-    if need_readout not in NEED_READOUTS:
-        raise ValueError(f"need_readout must be one of {list(NEED_READOUTS)}, got {need_readout!r}")
-    if epochs < 1 or stride < 1:
-        raise ValueError(f"epochs and stride must be >= 1, got epochs={epochs}, stride={stride}")
-    if not 0 <= link_epochs <= epochs:
-        raise ValueError(f"link_epochs must be in [0, epochs={epochs}], got {link_epochs}")
-    if horizon_s <= 0:
-        raise ValueError(f"horizon_s must be > 0, got {horizon_s}")
-    if object_weight <= 0:
-        raise ValueError(f"object_weight must be > 0, got {object_weight}")
-    if not 0.0 < smoothing <= 1.0:
-        raise ValueError(f"smoothing must be in (0, 1], got {smoothing}")
 
 
 class GWRPredictor(BasePredictor):
@@ -161,45 +127,10 @@ class GWRPredictor(BasePredictor):
         object_context: str = "held",
     ) -> None:
         super().__init__(commit_threshold)
-        _check_options(
-            window,
-            lag,
-            readout,
-            need_readout,
-            epochs,
-            stride,
-            link_epochs,
-            horizon_s,
-            object_weight,
-            smoothing,
-        )
-        self.options = {
-            "activation_threshold": activation_threshold,
-            "firing_threshold": firing_threshold,
-            "eps_b": eps_b,
-            "eps_n": eps_n,
-            "tau_b": tau_b,
-            "tau_n": tau_n,
-            "kappa": kappa,
-            "max_edge_age": list(max_edge_age),
-            "epochs": int(epochs),
-            "mu": mu,
-            "gamma": gamma,
-            "window": int(window),
-            "lag": int(lag),
-            "horizon_s": horizon_s,
-            "stride": int(stride),
-            "max_neurons": list(max_neurons),
-            "max_chain": int(max_chain),
-            "input_scale": float(input_scale),
-            "smoothing": float(smoothing),
-            "next_window": int(next_window),
-            "readout": readout,
-            "need_readout": need_readout,
-            "object_weight": float(object_weight),
-            "link_epochs": int(link_epochs),
-            "object_context": object_context,
-        }
+        arguments = dict(locals())  # every constructor argument but commit_threshold is an option
+        for name in ("self", "commit_threshold", "__class__"):
+            arguments.pop(name, None)
+        self.options = checked_options(arguments)
         self.components = int(math.ceil(window / lag))
         self.lags = np.arange(self.components) * lag
         self._build_networks()
