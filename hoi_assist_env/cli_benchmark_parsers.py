@@ -50,6 +50,14 @@ def _add_prediction(bench_sub) -> None:
     p.add_argument("--data", required=True, help="dataset directory written by `hoi-assist dataset`")
     p.add_argument("--protocol", default="loso", choices=("loso",), help="leave-one-subject-out (default)")
     p.add_argument("--out", required=True, help="results directory (finished folds kept in OUT/folds)")
+    p.add_argument(
+        "--seeds",
+        type=int,
+        nargs="+",
+        metavar="S",
+        help="train with each of these seeds (two or more; a predictor with a seed option): each run "
+        "in OUT/seed_S, OUT/results.json their mean and standard deviation",
+    )
     p.add_argument("--resume", action="store_true", help=RESUME_FOLDS_HELP)
     p.add_argument("--no-figures", action="store_true", help="skip the matplotlib figures")
     p.set_defaults(func=cmd_benchmark_prediction)

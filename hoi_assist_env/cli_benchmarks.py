@@ -304,8 +304,15 @@ def cmd_benchmark_prediction(args: argparse.Namespace) -> int:
     with refusing():  # the name, options, dataset and --out before any fold runs
         config = read_config(args.config)
         dataset = load_dataset(args.data)
-        check_prediction_run(args.predictor, config, dataset, args.protocol, args.out, args.resume)
+        if args.seeds is not None:
+            from hoi_assist_env.evaluation.seeds import check_seeds_run
+
+            check_seeds_run(args.predictor, config, dataset, args.seeds, args.protocol, args.out, args.resume)
+        else:
+            check_prediction_run(args.predictor, config, dataset, args.protocol, args.out, args.resume)
         writable_dir(args.out)  # last: it creates --out
+    if args.seeds is not None:
+        return _prediction_seeds(args, config, dataset)
     try:
         results, runs = benchmark_prediction(
             args.predictor, config, dataset, args.protocol, out=args.out, resume=args.resume
@@ -316,6 +323,35 @@ def cmd_benchmark_prediction(args: argparse.Namespace) -> int:
     print(MARKDOWN_HEADER)
     print(markdown_row(results))
     print(f"wrote {out.resolve()}/results.json, results.md" + ("" if args.no_figures else " and figures"))
+    return 0
+
+
+def _prediction_seeds(args: argparse.Namespace, config: dict, dataset) -> int:
+    """``benchmark prediction --seeds``: every seed's run, then their combination."""
+    from hoi_assist_env.evaluation.prediction import MARKDOWN_HEADER, markdown_row
+    from hoi_assist_env.evaluation.seeds import benchmark_prediction_seeds
+
+    try:
+        results = benchmark_prediction_seeds(
+            args.predictor,
+            config,
+            dataset,
+            args.seeds,
+            args.out,
+            args.protocol,
+            resume=args.resume,
+            figures=not args.no_figures,
+        )
+    except KeyboardInterrupt:
+        print(
+            f"\ninterrupted: the finished seeds and folds are kept in {args.out}/seed_*; the same command "
+            "with --resume runs the rest",
+            file=sys.stderr,
+        )
+        return EXIT_INTERRUPTED
+    print(MARKDOWN_HEADER)
+    print(markdown_row(results))
+    print(f"wrote {Path(args.out).resolve()}/results.json (mean and std over seeds {args.seeds}) and seed_*/")
     return 0
 
 

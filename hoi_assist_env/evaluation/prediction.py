@@ -266,16 +266,23 @@ def _conventions(commit_threshold: float) -> dict:
 
 
 def markdown_row(results: dict) -> str:
+    """One table row; the F1 and edit cells of a several-seed result read ``mean ± std``."""
     o = results["overall"]
-    det, pred, lead = o["detection"], o["prediction"], o["lead_time"]
+    lead, std = o["lead_time"], results.get("seed_std")
     name = result_name(results) + (" (privileged upper bound)" if results.get("privileged") else "")
     if results.get("evaluation") == "offline":
         name += " (offline, non-causal)"
+
+    def f1(branch: str, key: str) -> str:
+        value = f"{o[branch][key]:.1f}"
+        return value if std is None else f"{value} ± {std[branch][key]:.1f}"
+
+    def triple(branch: str, average: str) -> str:
+        return " / ".join(f1(branch, f"f1@{k}_{average}") for k in (10, 25, 50))
+
     return (
-        f"| {name} | {det['f1@10_pooled']:.1f} / {det['f1@25_pooled']:.1f} / {det['f1@50_pooled']:.1f} "
-        f"| {pred['f1@10_pooled']:.1f} / {pred['f1@25_pooled']:.1f} / {pred['f1@50_pooled']:.1f} "
-        f"| {pred['f1@10_sequence']:.1f} / {pred['f1@25_sequence']:.1f} / {pred['f1@50_sequence']:.1f} "
-        f"| {pred['edit']:.1f} | {lead['median_s']:.2f} / {lead['mean_s']:.2f} | {100 * lead['miss_rate']:.0f}% "
+        f"| {name} | {triple('detection', 'pooled')} | {triple('prediction', 'pooled')} "
+        f"| {triple('prediction', 'sequence')} | {f1('prediction', 'edit')} | {lead['median_s']:.2f} / {lead['mean_s']:.2f} | {100 * lead['miss_rate']:.0f}% "
         f"| {100 * o['false_commit_rate']:.1f}% | {o['latency_ms']['median']:.3f} / {o['latency_ms']['p99']:.3f} |"
     )
 

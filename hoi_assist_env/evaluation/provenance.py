@@ -54,5 +54,7 @@ def result_name(results: dict) -> str:
     and the options it was given (``--config``) where there are any, e.g. ``gwr (readout=beam)``.
     A result written before ``options`` was recorded ran with the predictor's defaults."""
     options = results.get("options") or {}
-    given = ", ".join(f"{k}={v}" for k, v in options.items())
-    return results["predictor"] + (f" ({given})" if given else "")
+    given = [f"{k}={v}" for k, v in options.items()]
+    if "seeds" in results:  # evaluation/seeds.py: the mean over several training seeds
+        given.append(f"mean ± std over seeds {', '.join(str(s) for s in results['seeds'])}")
+    return results["predictor"] + (f" ({', '.join(given)})" if given else "")
