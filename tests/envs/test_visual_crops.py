@@ -1,5 +1,7 @@
 """The entities' crops in the observation (HOIAssistEnv(visual_crops=True)), teleport double."""
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -43,6 +45,16 @@ def test_a_crop_set_every_15_control_steps_held_in_between():
     env.close()
     plain, _ = _env().reset(seed=2)
     assert "visual_crops" not in plain and "visual_crops" not in _env().observation_space.spaces
+
+
+def test_check_env_passes_with_the_crops():
+    from gymnasium.utils.env_checker import check_env
+
+    env = _env(visual_crops=True, max_episode_seconds=1.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env, skip_render_check=True)  # includes the same seed giving the same crops
+    env.close()
 
 
 @pytest.fixture(scope="module")
