@@ -16,9 +16,8 @@ from tests.envs.doubles import TINY_TWO_LEVEL_GCN, teleport_factory
 
 
 def _env(**kw):
-    return HOIAssistEnv(
-        subject=1, controller_factory=teleport_factory, object_appearance=False, max_episode_seconds=3.0, **kw
-    )
+    kw.setdefault("max_episode_seconds", 3.0)
+    return HOIAssistEnv(subject=1, controller_factory=teleport_factory, object_appearance=False, **kw)
 
 
 def test_a_crop_set_every_15_control_steps_held_in_between():
