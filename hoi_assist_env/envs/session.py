@@ -355,9 +355,7 @@ class AssistSession:
         fetch = FETCHED_FOR.get(obj, obj)
         # The env's own rule, judged on the true state as the referee judges deliveries (not the
         # robot's knowledge): a request for an object already within reach asks for no fetch.
-        if obj in self.world.index.object_body and self.world.reach_zone.contains(
-            self.world.object_position(obj)
-        ):
+        if obj in self.world.index.object_body and self.world.within_reach(obj):
             event.update(accepted=False, reason=f"{obj} is already within reach", within_reach=True)
             return event
         if self.controller.target == fetch and self.controller.busy:
@@ -463,7 +461,7 @@ class AssistSession:
 
     def _in_zone(self, obj: str) -> bool:
         """Whether object ``obj`` rests inside the human's reach zone now."""
-        return bool(self.world.reach_zone.contains(self.world.object_position(obj)))
+        return self.world.within_reach(obj)
 
     def truth(self) -> dict:
         """Ground truth for ``info``: current and next planned labels, the script, waiting."""

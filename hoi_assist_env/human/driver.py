@@ -133,12 +133,14 @@ class HumanDriver:
         )
 
     def in_reach(self, obj: str) -> bool:
-        """Whether ``obj`` lies in the reach zone now (read from the simulation) and is free to take."""
+        """Whether ``obj`` lies in the reach zone now (read from the simulation, an object in its
+        holder judged by the holder: :meth:`~hoi_assist_env.world.builder.World.within_reach`) and
+        is free to take."""
         if obj not in self.world.index.object_body:
             return False
         if self.available is not None and not self.available(obj):
             return False
-        return self.world.reach_zone.contains(self.world.object_position(obj))
+        return self.world.within_reach(obj)
 
     # ------------------------------------------------------------------ segments
     def _start_segment(self) -> None:

@@ -25,7 +25,7 @@ from hoi_assist_env.world.assets import OBJECTS_XML, ROBOT_XML, ROOM_XML, merge_
 from hoi_assist_env.world.avatar import add_avatar, rest_qpos
 from hoi_assist_env.world.index import WorldIndex
 from hoi_assist_env.world.layout import SURFACES, ObjectLayout, Placement, default_layout
-from hoi_assist_env.world.objects import OBJECTS
+from hoi_assist_env.world.objects import FETCHED_FOR, OBJECTS
 from hoi_assist_env.world.yumi import GRIPPER_OPEN_M, HOME_POSE, SIDES
 
 PHYSICS_TIMESTEP = 1.0 / 480.0
@@ -37,6 +37,8 @@ SEAT_TOP_Z = 0.46
 #: Default robot start (x, y, yaw) and the region a seed samples it from.
 ROBOT_START = (1.8, -1.4, 2.3)
 ROBOT_START_REGION = ((1.3, 2.3), (-1.9, -0.9))
+#: How far (m) an object's origin may be from a slot of its holder and still rest in it (:meth:`World.rests_in`).
+SLOT_TOLERANCE_M = 0.02
 
 
 @dataclass(frozen=True)
@@ -106,6 +108,7 @@ class World:
         self._sleep_policy = model.tree_sleep_policy.copy()
         self._contype = model.geom_contype.copy()
         self._conaffinity = model.geom_conaffinity.copy()
+        self._slot_sites: dict[str, np.ndarray] = {}
         self.reset()
 
     @property
@@ -145,6 +148,35 @@ class World:
         if name not in self.index.object_body:
             raise KeyError(f"object {name!r} is not in this world; present: {list(self.index.object_names)}")
         return self.data.xpos[self.index.object_body[name]].copy()
+
+    def within_reach(self, name: str) -> bool:
+        """Whether object ``name`` lies in the human's reach zone now (read from the simulation).
+
+        An object resting in a holder the robot brings it in (:data:`~hoi_assist_env.world.objects.FETCHED_FOR`:
+        the test tube in its rack) is judged by its holder, which is what a fetch brings: a tube in
+        a rack standing in the zone is within reach even where the tube itself is past the zone's
+        edge. Resting in: within :data:`SLOT_TOLERANCE_M` of one of the holder's slots.
+        """
+        holder = FETCHED_FOR.get(name)
+        if holder is not None and holder in self.index.object_body and self.rests_in(name, holder):
+            return self.reach_zone.contains(self.object_position(holder))
+        return self.reach_zone.contains(self.object_position(name))
+
+    def rests_in(self, name: str, holder: str) -> bool:
+        """Whether object ``name``'s origin is within :data:`SLOT_TOLERANCE_M` of a slot of ``holder``
+        (its ``{holder}_slot_{i}`` sites)."""
+        slots = self._slot_sites.get(holder)
+        if slots is None:
+            m = self.model
+            names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_SITE, i) for i in range(m.nsite)]
+            slots = np.array(
+                [i for i, n in enumerate(names) if n and n.startswith(f"{holder}_slot_")], dtype=int
+            )
+            self._slot_sites[holder] = slots
+        if not len(slots):
+            return False
+        gaps = np.linalg.norm(self.data.site_xpos[slots] - self.object_position(name), axis=1)
+        return bool(gaps.min() <= SLOT_TOLERANCE_M)
 
     def wake(self, body: int) -> None:
         """Wake the kinematic tree of ``body`` at the next step.

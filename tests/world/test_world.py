@@ -130,3 +130,34 @@ def test_tour_runs_without_physics_warnings():
     assert steps == sum(int(round(w.duration_s * 30)) for w in default_tour())
     assert world.physics_warnings() == {}
     assert np.all(np.isfinite(world.data.qpos))
+
+
+def _shift_objects(world, names, delta):
+    """Translate objects' free joints by ``delta`` (3,) m and run forward kinematics."""
+    for name in names:
+        adr = world.index.object_qpos[name]
+        world.data.qpos[adr : adr + 3] += delta
+    mujoco.mj_forward(world.model, world.data)
+
+
+def test_a_tube_in_its_rack_is_within_reach_where_its_rack_is(default_world):
+    """The robot brings the tube in its rack, so the human's rule judges a tube resting in its rack
+    by the rack: the rack inside the zone's edge, the tube just past it, is within reach."""
+    world = default_world
+    world.reset()
+    zone = world.reach_zone
+    offset = world.object_position("test_tube") - world.object_position("tube_rack")
+    assert world.rests_in("test_tube", "tube_rack")
+    # The rack 5 mm inside the zone's x edge on the side the tube sticks out of.
+    edge_x = zone.centre[0] + np.sign(offset[0]) * zone.half_extents[0]
+    target = np.array([edge_x - np.sign(offset[0]) * 0.005, zone.centre[1], zone.centre[2] + 0.005])
+    _shift_objects(world, ("tube_rack", "test_tube"), target - world.object_position("tube_rack"))
+    assert zone.contains(world.object_position("tube_rack"))
+    assert not zone.contains(world.object_position("test_tube")), "the tube's own origin is past the edge"
+    assert world.within_reach("test_tube")
+    # Out of its rack the tube is judged by itself.
+    _shift_objects(world, ("test_tube",), np.array([0.0, 0.0, 0.08]))
+    assert not world.rests_in("test_tube", "tube_rack")
+    assert world.within_reach("test_tube") == zone.contains(world.object_position("test_tube"))
+    assert world.within_reach("mug") == zone.contains(world.object_position("mug"))
+    world.reset()
