@@ -197,7 +197,8 @@ def _add_bodies(spec: mujoco.MjSpec, world: World, object_geoms: np.ndarray) -> 
             geom.type = kind
             geom.size = [0.01, 0.01, 0.01]
             geom.pos = PARKED
-            geom.contype, geom.conaffinity = OBJECT, ROBOT
+            # pairs with the robot (the held limit) and with the other objects (the object limits)
+            geom.contype, geom.conaffinity = OBJECT, ROBOT | OBJECT
             geom.rgba = [0.0, 0.0, 0.0, 0.0]
     return low_furniture
 

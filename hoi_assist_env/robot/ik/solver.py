@@ -208,14 +208,21 @@ class WholeBodyIK:
         return self.clearance.furniture(self.configuration, base_poses)
 
     def _object_limit(self, ignore: tuple[str, ...], side: str) -> ActiveRowsCollisionLimit | None:
-        key = (side, tuple(sorted(ignore)))
+        """The ``side`` arm -- and the object it holds, through its stand-ins -- against every
+        object but ``ignore`` and the held one (1 cm kept, rows from 6 cm)."""
+        held = self.held[1] if self.held is not None and self.held[0] == side else None
+        key = (side, tuple(sorted(ignore)), held)
         if key not in self._object_limits:
-            others = [g for n, gs in self._object_ik_geoms.items() if n not in ignore for g in gs]
+            skip = set(ignore) | {held}
+            others = [g for n, gs in self._object_ik_geoms.items() if n not in skip for g in gs]
             if not others:
                 return None
+            near = list(self._arm_geoms[side])
+            if held is not None:
+                near += list(self.ik_model.held_proxy[side].values())
             self._object_limits[key] = ActiveRowsCollisionLimit(
                 self.model,
-                [(self._arm_geoms[side], others)],
+                [(near, others)],
                 minimum_distance_from_collisions=0.01,
                 collision_detection_distance=0.06,
             )
