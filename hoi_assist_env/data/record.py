@@ -131,7 +131,7 @@ class CropCamera:
         :class:`~hoi_assist_env.perception.frame.Frame`); zeros for an entity not seen."""
         boxes = entity_boxes(frame.human_box, frame.object_boxes, frame.object_visible)
         crops, _ = crop_entities(self._renderer.rgb("observer"), boxes, self._frame_size)
-        return crops.astype(np.uint8)
+        return crops
 
     def close(self) -> None:
         self._renderer.close()
@@ -155,7 +155,7 @@ class VisualRecorder:
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
         """((N,) int32 frame indices, (N, E, CROP_PX, CROP_PX, 3) uint8 crops)."""
-        return np.array(self._frames, dtype=np.int32), np.stack(self._crops).astype(np.uint8)
+        return np.array(self._frames, dtype=np.int32), np.stack(self._crops)
 
     def close(self) -> None:
         self._camera.close()

@@ -176,7 +176,7 @@ class HOIAssistEnv(gym.Env):
         self._factory = controller_factory
         self.object_appearance = bool(object_appearance)
         self.visual_crops = bool(visual_crops)
-        self._crops = VisualCrops((640, 480)) if self.visual_crops else None
+        self._crops = VisualCrops() if self.visual_crops else None
         self.privileged_info = bool(privileged_info)
         self._sessions: dict[int, AssistSession] = {}
         self.session = self._session(subject or 1)
@@ -221,7 +221,8 @@ class HOIAssistEnv(gym.Env):
         frame = self.session.start(session_seed, scenario)
         self._needs_reset = False
         if self._crops is not None:
-            self._crops.start(self.session.world, frame)
+            camera = self.session.stream.camera
+            self._crops.start(self.session.world, frame, (camera.width, camera.height))
         obs = self._observe(frame)
         info = self._info([], waiting=False)
         info["episode_seed"] = session_seed

@@ -36,19 +36,20 @@ class VisualCrops:
     each control step, :meth:`add` to an observation. The renderer is kept across resets of the
     same world."""
 
-    def __init__(self, frame_size: tuple[int, int]) -> None:
-        self._frame_size = frame_size
+    def __init__(self) -> None:
         self._camera: CropCamera | None = None
         self._index = 0
         self._held = np.zeros(VISUAL_SPACES["visual_crops"].shape, dtype=np.uint8)
         self._new = False
 
-    def start(self, world: World, frame: Frame) -> None:
-        """A new episode in ``world``, its first frame ``frame``: the first set is taken."""
+    def start(self, world: World, frame: Frame, frame_size: tuple[int, int]) -> None:
+        """A new episode in ``world``, its first frame ``frame`` (its boxes in the pixels of a
+        ``frame_size`` (width, height) image: the perception stream's camera): the first set is
+        taken."""
         if self._camera is not None and self._camera.world is not world:
             self.close()
         if self._camera is None:
-            self._camera = CropCamera(world, self._frame_size)
+            self._camera = CropCamera(world, frame_size)
         self._index = -1
         self.advance(frame)
 

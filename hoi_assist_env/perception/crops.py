@@ -8,8 +8,8 @@ resampled to a :data:`CROP_PX` square, RGB uint8. Entities: E = 1 + O (the human
 ``valid`` False.
 
 Crops are taken every :data:`VISUAL_STRIDE` control steps (at :data:`VISUAL_RATE_HZ`) from a
-:data:`VISUAL_IMAGE_SIZE` rendering -- small enough that a dataset with them is about twice the
-size of one without -- and a consumer holds the last crops in between.
+:data:`VISUAL_IMAGE_SIZE` rendering -- a dataset with them measured 13% larger than one without
+(43 against 38 MB per hour) -- and a consumer holds the last crops in between.
 
 Resampling: each box, enlarged by :data:`CROP_MARGIN` of its size on every side, is sampled at
 the centres of a ``CROP_PX x CROP_PX`` grid (nearest pixel; points outside the image read

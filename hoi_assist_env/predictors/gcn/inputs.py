@@ -30,6 +30,13 @@ def frame_arrays(frames: Sequence[Frame]) -> tuple[np.ndarray, np.ndarray, np.nd
     )
 
 
+def _crop_sets(crops: np.ndarray, taken: np.ndarray, n_frames: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """(1, S, E, 16, 16, 3) crop sets taken at the increasing frames ``taken`` (S,) and (1, T)
+    the newest set at or before each of ``n_frames`` frames (-1 before the first)."""
+    held = np.searchsorted(taken, np.arange(n_frames), side="right") - 1
+    return torch.from_numpy(crops)[None], torch.from_numpy(held.astype(np.int64))[None]
+
+
 def episode_crops(episode: Episode) -> tuple[torch.Tensor, torch.Tensor]:
     """A recorded episode's crop sets, (1, S, E, 16, 16, 3) uint8, and (1, T) the set each frame
     holds (-1 before the first); a ``ValueError`` for an episode recorded without crops."""
@@ -38,8 +45,7 @@ def episode_crops(episode: Episode) -> tuple[torch.Tensor, torch.Tensor]:
             "this gcn predictor has a visual stream (visual=True), which reads the entities' crops "
             f"(a dataset's visual_crops), and this episode has none: {RECORD_CROPS}"
         )
-    held = np.searchsorted(episode.visual_frames, np.arange(episode.n_frames), side="right") - 1
-    return torch.from_numpy(episode.visual_crops)[None], torch.from_numpy(held.astype(np.int64))[None]
+    return _crop_sets(episode.visual_crops, episode.visual_frames, episode.n_frames)
 
 
 def frames_crops(frames: Sequence[Frame]) -> tuple[torch.Tensor, torch.Tensor]:
@@ -50,9 +56,7 @@ def frames_crops(frames: Sequence[Frame]) -> tuple[torch.Tensor, torch.Tensor]:
             "this gcn predictor has a visual stream (visual=True) and none of these frames "
             "carries crops (Frame.visual_crops): record them (hoi-assist dataset --visual)"
         )
-    crops = np.stack([frames[t].visual_crops for t in taken])
-    held = np.searchsorted(np.array(taken), np.arange(len(frames)), side="right") - 1
-    return torch.from_numpy(crops)[None], torch.from_numpy(held.astype(np.int64))[None]
+    return _crop_sets(np.stack([frames[t].visual_crops for t in taken]), np.array(taken), len(frames))
 
 
 def one_crop_set(crops: np.ndarray | None, device: torch.device) -> tuple[torch.Tensor, torch.Tensor]:

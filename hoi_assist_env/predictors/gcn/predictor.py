@@ -269,6 +269,8 @@ class GCNPredictor(BasePredictor):
         network's when detection is trained apart) and the state that continues the sequence (the
         detector's paired with the main one's)."""
         main_visual, detector_visual = (None, None) if visual is None else visual
+        if crops is not None:
+            crops = tuple(c.to(self.device) for c in crops)
 
         def run(network, s, v):
             if isinstance(network, TwoLevelGCN):
@@ -349,9 +351,7 @@ class GCNPredictor(BasePredictor):
         x = torch.from_numpy(self.scaler(raw)).to(self.device)[None]
         crops = frames_crops(frames) if self.uses_visual else None
         with torch.inference_mode(), training.torch_threads(self.options["threads"]):
-            outputs, _ = self._run_networks(
-                x, None, None if crops is None else tuple(c.to(self.device) for c in crops)
-            )
+            outputs, _ = self._run_networks(x, None, crops)
             probs = distributions(outputs)
             horizon = outputs["horizon"][0].double().cpu().numpy()
         return decode(smooth(probs, self._ema, self.options["smoothing"]), horizon, self.label_mask)
@@ -362,9 +362,7 @@ class GCNPredictor(BasePredictor):
         x = torch.from_numpy(self.episode_features(episode)).to(self.device)[None]
         crops = episode_crops(episode) if self.uses_visual else None
         with torch.inference_mode(), training.torch_threads(self.options["threads"]):
-            outputs, _ = self._run_networks(
-                x, None, None if crops is None else tuple(c.to(self.device) for c in crops)
-            )
+            outputs, _ = self._run_networks(x, None, crops)
         return {k: v[0].cpu().numpy() for k, v in outputs.items()}
 
     # ------------------------------------------------------------------ checkpoints
